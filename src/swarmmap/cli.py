@@ -1,0 +1,267 @@
+"""The ``swarmmap`` command line. Thin: parse, load the scenario, call the library, write the run.
+
+Exit codes: 0 success; 2 bad input (one line on stderr, nothing written); 1 internal failure.
+"""
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import click
+
+from .errors import DomainError, SwarmmapError
+
+CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
+
+
+class Ctx:
+    def __init__(self, quiet: bool):
+        self.quiet = quiet
+
+
+def _echo(ctx: Ctx, msg: str) -> None:
+    if not ctx.quiet:
+        click.echo(msg)
+
+
+@click.group(context_settings=CONTEXT)
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors; no progress bars.")
+@click.version_option(package_name="swarmmap")
+@click.pass_context
+def cli(click_ctx, quiet):
+    """Maps from what resource-constrained robot swarms can sense.
+
+    Simulate a swarm in a domain you describe (or load real robot logs) and get obstacle counts
+    by persistent homology, a roadmap, a metric map, PDE feature maps and scalar fields.
+
+    \b
+    Example:
+      swarmmap demo --out runs/demo
+      swarmmap domains
+      swarmmap scenario show demo > my.toml && swarmmap scenario check my.toml
+    """
+    click_ctx.obj = Ctx(quiet)
+
+
+def _run(ctx: Ctx, scenario, out: Path, force: bool) -> dict:
+    from .io.rundir import run_directory
+    from .pipeline import run_scenario
+    from .progress import progress_reporter
+
+    with progress_reporter(quiet=ctx.quiet) as progress, run_directory(out, force=force) as writer:
+        summary = run_scenario(scenario, writer, progress=progress)
+    return summary
+
+
+@cli.command(context_settings=CONTEXT)
+@click.option("--out", "out", type=click.Path(path_type=Path), default=Path("runs/demo"), show_default=True,
+              help="Run directory to write.")
+@click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
+@click.pass_obj
+def demo(ctx: Ctx, out: Path, force: bool):
+    """Run the main job on the embedded default scenario (two obstacles, 50 robots, 160 s).
+
+    Writes scenario.toml, summary.json, figures/*.png and report.html into OUT.
+
+    \b
+    Example:
+      swarmmap demo --out runs/demo --force
+    """
+    from .scenario import load_scenario
+
+    scenario = load_scenario("demo")
+    summary = _run(ctx, scenario, out, force)
+    _echo(ctx, f"demo: {summary['domain']['name']}, true topology b0={summary['truth']['betti0']} "
+               f"b1={summary['truth']['betti1']}; report: {out / 'report.html'}")
+
+
+@cli.command(context_settings=CONTEXT)
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
+@click.pass_obj
+def domains(ctx: Ctx, as_json: bool):
+    """List the built-in domains with their size, topology and thesis figure.
+
+    \b
+    Example:
+      swarmmap domains
+      swarmmap domains --json | jq '.[].name'
+    """
+    from .domain import BUILTINS
+
+    rows = []
+    for name, spec in BUILTINS.items():
+        d = spec.make()
+        rows.append({"name": name, "size_m": list(d.size_m), "obstacles": d.n_obstacles,
+                     "betti0": spec.betti0, "betti1": spec.betti1, "figure": spec.figure,
+                     "transmitters": len(d.transmitters), "description": d.description})
+    if as_json:
+        click.echo(json.dumps(rows, indent=2))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="built-in domains")
+    for col in ("name", "size (m)", "b0", "b1", "thesis"):
+        table.add_column(col, no_wrap=True)
+    table.add_column("description")
+    for r in rows:
+        table.add_row(r["name"], f"{r['size_m'][0]:g} x {r['size_m'][1]:g}", str(r["betti0"]), str(r["betti1"]),
+                      r["figure"], r["description"])
+    Console().print(table)
+
+
+@cli.group(context_settings=CONTEXT)
+def domain():
+    """Inspect a domain: a built-in name, a scenario file, a ROS map YAML or an image.
+
+    \b
+    Example:
+      swarmmap domain show two-obstacles --out two.png
+    """
+
+
+def _load_domain(source: str, size_m, resolution_m, unknown):
+    from . import domain as dm
+    from .io import images, rosmap
+    from .scenario import build_domain, load_scenario
+
+    p = Path(source)
+    if source in dm.BUILTINS:
+        return dm.builtin(source)
+    if not p.exists():
+        raise DomainError(f"domain {source!r}: neither a built-in name ({', '.join(dm.BUILTINS)}) nor a file")
+    suffix = p.suffix.lower()
+    if suffix == ".toml":
+        return build_domain(load_scenario(p).domain)
+    if suffix in (".yaml", ".yml"):
+        return rosmap.read_ros_map_domain(p, unknown=unknown)
+    if size_m is None and resolution_m is None:
+        raise DomainError(f"image {p.name}: give --size-m W H or --resolution-m R")
+    return images.read_image_domain(p, size_m=size_m, resolution_m=resolution_m)
+
+
+@domain.command("show", context_settings=CONTEXT)
+@click.argument("source", metavar="NAME|FILE")
+@click.option("--out", "out", type=click.Path(path_type=Path, dir_okay=False), required=True,
+              help="PNG file to write.")
+@click.option("--size-m", nargs=2, type=float, default=None, help="Image domains: width and height in metres.")
+@click.option("--resolution-m", type=float, default=None, help="Image domains: pixel size in metres.")
+@click.option("--unknown", type=click.Choice(["occupied", "free"]), default="occupied", show_default=True,
+              help="ROS maps: how unknown cells count.")
+@click.option("--force", is_flag=True, help="Overwrite an existing PNG.")
+@click.pass_obj
+def domain_show(ctx: Ctx, source, out: Path, size_m, resolution_m, unknown, force):
+    """Draw a domain (obstacles, transmitters) to a PNG and print its true topology.
+
+    NAME|FILE is a built-in name, a scenario .toml, a ROS map .yaml, or a PNG/PGM image
+    (with --size-m or --resolution-m).
+
+    \b
+    Example:
+      swarmmap domain show complex-20m --out complex.png
+      swarmmap domain show ../shared/data/ros_maps/nav2_depot/depot.yaml --out depot.png
+      swarmmap domain show cave.png --size-m 16 16 --out cave-domain.png
+    """
+    from . import viz
+    from .errors import RunDirError
+    from .io.atomic import write_atomic
+
+    if out.suffix.lower() != ".png":
+        raise RunDirError(f"--out {str(out)!r}: expected a .png file")
+    if out.exists() and not force:
+        raise RunDirError(f"--out {str(out)!r}: file exists (use --force to overwrite)")
+    d = _load_domain(source, size_m, resolution_m, unknown)
+    topo = d.topology()
+    fig, ax = viz.new_figure()
+    viz.plot_domain(d, ax=ax, title=f"{d.name}: b0={topo.components}, b1={topo.holes}")
+    write_atomic(out, lambda t: fig.savefig(t, format="png", dpi=120))
+    xmin, xmax, ymin, ymax = d.bounds_m
+    _echo(ctx, f"{d.name}: [{xmin:g}, {xmax:g}] x [{ymin:g}, {ymax:g}] m, components={topo.components}, "
+               f"holes={topo.holes}; wrote {out}")
+
+
+@cli.group(context_settings=CONTEXT)
+def scenario():
+    """Show built-in scenarios and validate scenario files.
+
+    \b
+    Example:
+      swarmmap scenario show demo
+      swarmmap scenario check my.toml
+    """
+
+
+@scenario.command("show", context_settings=CONTEXT)
+@click.argument("name", required=False)
+def scenario_show(name):
+    """Print built-in scenario NAME as TOML (without NAME: list the built-in scenarios).
+
+    \b
+    Example:
+      swarmmap scenario show demo > my.toml
+    """
+    from .scenario import builtin_scenario_text, builtin_scenarios
+
+    if name is None:
+        for n, desc in builtin_scenarios().items():
+            click.echo(f"{n:<24} {desc}")
+        return
+    click.echo(builtin_scenario_text(name), nl=False)
+
+
+@scenario.command("check", context_settings=CONTEXT)
+@click.argument("file", type=click.Path(path_type=Path))
+@click.pass_obj
+def scenario_check(ctx: Ctx, file: Path):
+    """Validate scenario FILE and print what it resolves to (defaults filled, paths absolute).
+
+    Exit 0 if valid; 2 with one line naming the bad key otherwise.
+
+    \b
+    Example:
+      swarmmap scenario check examples/my_lab.toml
+    """
+    from .scenario import load_scenario, scenario_to_toml
+
+    s = load_scenario(file)
+    if not ctx.quiet:
+        click.echo(f"# {file}: valid")
+        click.echo(scenario_to_toml(s), nl=False)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: run the CLI and map errors to exit codes (0 ok, 2 bad input, 1 internal failure)."""
+    try:
+        cli.main(args=argv, prog_name="swarmmap", standalone_mode=False)
+    except click.exceptions.Exit as exc:
+        return exc.exit_code
+    except click.exceptions.Abort:
+        click.echo("swarmmap: aborted", err=True)
+        return 1
+    except click.ClickException as exc:
+        exc.show()
+        return 2
+    except SwarmmapError as exc:
+        click.echo(f"swarmmap: error: {exc}", err=True)
+        return 2
+    except KeyboardInterrupt:
+        click.echo("swarmmap: interrupted", err=True)
+        return 130
+    except Exception as exc:  # an internal failure: one line, and the traceback on request
+        if os.environ.get("SWARMMAP_DEBUG"):
+            raise
+        click.echo(f"swarmmap: internal error: {type(exc).__name__}: {exc} "
+                   "(set SWARMMAP_DEBUG=1 for the traceback)", err=True)
+        return 1
+    return 0
+
+
+def console_main() -> None:
+    """The ``swarmmap`` console script."""
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    console_main()

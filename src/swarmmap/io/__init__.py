@@ -1,0 +1,1 @@
+"""File formats: atomic writes, run directories, ROS maps, images, pose logs, the HTML report."""

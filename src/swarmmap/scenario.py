@@ -1,0 +1,345 @@
+"""Scenario files: TOML loaded into frozen, validated dataclasses.
+
+A scenario says which domain to use, how the swarm moves, how robots localize and how maps are
+made. :func:`load_scenario` reads a file or a built-in name; :func:`parse_scenario` validates a
+dict. Every problem raises :class:`~swarmmap.errors.ScenarioError` naming ``section.key``, the
+value and what is expected. Relative paths resolve against the scenario file's folder.
+Sections and keys are declared once, as dataclass fields below; the loader is generic, so adding
+a key is adding a field (with its check in the field metadata).
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+import types
+from dataclasses import MISSING, asdict, dataclass, field, fields, is_dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
+
+import tomli_w
+
+from .errors import DomainError, ScenarioError
+
+LocalizationModel = Literal["odometry", "odometry+boundary-fix", "rssi", "exact"]
+
+
+def _opt(default=MISSING, *, check=None, doc: str = "", path: bool = False):
+    """A scenario field: ``check(value)`` returns None if fine, else the expectation it violates."""
+    kw = {"default_factory": default} if callable(default) and default is not MISSING else {"default": default}
+    return field(**kw, metadata={"check": check, "doc": doc, "path": path})
+
+
+def _positive(v):
+    return None if v > 0 else "a positive number"
+
+
+def _nonneg(v):
+    return None if v >= 0 else "a number >= 0"
+
+
+def _probability(v):
+    return None if 0.0 <= v <= 1.0 else "a probability in [0, 1]"
+
+
+def _positive_pair(v):
+    return None if all(t > 0 for t in v) else "two positive lengths in metres"
+
+
+@dataclass(frozen=True)
+class TransmitterConfig:
+    """One radio beacon for RSSI localization (eq. 6.2)."""
+
+    position_m: tuple[float, float] = _opt(doc="(x, y) in metres, world frame")
+    power: float = _opt(1.0, check=_positive, doc="transmitted power Pow_i")
+    gain: float = _opt(1.0, check=_positive, doc="gain K_i")
+
+
+@dataclass(frozen=True)
+class DomainConfig:
+    """``[domain]``: exactly one of ``builtin`` | ``ros_map`` | ``image`` | ``size_m`` (+ shapes)."""
+
+    builtin: str | None = _opt(None, doc="name of a built-in domain (swarmmap domains)")
+    ros_map: str | None = _opt(None, path=True, doc="ROS map_server YAML file")
+    image: str | None = _opt(None, path=True, doc="PNG/PGM image, dark = obstacle, top row = far edge")
+    size_m: tuple[float, float] | None = _opt(None, check=_positive_pair, doc="(width, height) in metres")
+    resolution_m: float | None = _opt(None, check=_positive, doc="image pixel size in metres")
+    origin_m: tuple[float, float] | None = _opt(None, doc="world position of the lower-left corner, metres")
+    obstacles: tuple[tuple[tuple[float, float], ...], ...] = _opt(tuple, doc="polygons, vertices in metres")
+    circles: tuple[tuple[float, float, float], ...] = _opt(tuple, doc="discs [cx, cy, r] in metres")
+    unknown: Literal["occupied", "free"] = _opt("occupied", doc="how unknown ROS-map cells count")
+    transmitters: tuple[TransmitterConfig, ...] | None = _opt(None, doc="replace the domain's beacons")
+
+
+@dataclass(frozen=True)
+class SwarmConfig:
+    """``[swarm]``: the robots and how long they run."""
+
+    robots: int = _opt(50, check=_positive, doc="number of robots N")
+    duration_s: float = _opt(160.0, check=_positive, doc="simulated time T, seconds")
+
+
+@dataclass(frozen=True)
+class LocalizationConfig:
+    """``[localization]``: how each robot estimates its position."""
+
+    model: LocalizationModel = _opt("odometry", doc="odometry (Type II) | odometry+boundary-fix (Type I) | rssi | exact")
+
+
+@dataclass(frozen=True)
+class MappingConfig:
+    """``[mapping]``: the evidence grid and the maps made from it."""
+
+    resolution_m: float = _opt(0.02, check=_positive, doc="grid cell size, metres")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole scenario. ``source`` is the file it came from (None for a dict or built-in)."""
+
+    seed: int = _opt(0, check=_nonneg, doc="root seed of every random stream")
+    name: str = _opt("scenario", doc="label")
+    description: str = _opt("", doc="free text")
+    domain: DomainConfig = _opt(DomainConfig)
+    swarm: SwarmConfig = _opt(SwarmConfig)
+    localization: LocalizationConfig = _opt(LocalizationConfig)
+    mapping: MappingConfig = _opt(MappingConfig)
+
+
+# ----------------------------------------------------------------------------------------------
+# Generic validation
+# ----------------------------------------------------------------------------------------------
+
+def _expectation(tp) -> str:
+    origin = get_origin(tp)
+    if tp is float:
+        return "a number"
+    if tp is int:
+        return "an integer"
+    if tp is str:
+        return "a string"
+    if tp is bool:
+        return "true or false"
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in get_args(tp))
+    if origin in (Union, types.UnionType):
+        return " or ".join(_expectation(a) for a in get_args(tp) if a is not type(None))
+    if origin is tuple:
+        args = get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return f"an array of ({_expectation(args[0])})"
+        return "[" + ", ".join(_expectation(a) for a in args) + "]"
+    if is_dataclass(tp):
+        return "a table"
+    return str(tp)
+
+
+def _fail(where: str, value: Any, expected: str):
+    shown = repr(value)
+    if len(shown) > 80:
+        shown = shown[:77] + "..."
+    raise ScenarioError(f"{where} = {shown}: expected {expected}")
+
+
+def _convert(value: Any, tp, where: str):
+    origin = get_origin(tp)
+    if origin in (Union, types.UnionType):
+        (inner,) = [a for a in get_args(tp) if a is not type(None)]
+        return _convert(value, inner, where)
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            _fail(where, value, "a finite number")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            _fail(where, value, "an integer")
+        return value
+    if tp in (str, bool):
+        if not isinstance(value, tp):
+            _fail(where, value, _expectation(tp))
+        return value
+    if origin is Literal:
+        if value not in get_args(tp):
+            _fail(where, value, _expectation(tp))
+        return value
+    if origin is tuple:
+        args = get_args(tp)
+        if not isinstance(value, list):
+            _fail(where, value, _expectation(tp))
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            _fail(where, value, _expectation(tp))
+        return tuple(_convert(v, a, where) for v, a in zip(value, args))
+    if is_dataclass(tp):
+        if not isinstance(value, dict):
+            _fail(where, value, "a table")
+        return _build(tp, value, where)
+    raise TypeError(f"unsupported scenario type {tp!r} at {where}")  # a programming error
+
+
+def _build(cls, data: dict, prefix: str = ""):
+    hints = get_type_hints(cls)
+    known = {f.name: f for f in fields(cls)}
+    for key in data:
+        if key not in known:
+            where = f"{prefix}.{key}" if prefix else key
+            raise ScenarioError(
+                f"{where} = {data[key]!r}: unknown key; expected one of " + ", ".join(known)
+            )
+    kwargs = {}
+    for name, f in known.items():
+        where = f"{prefix}.{name}" if prefix else name
+        if name not in data:
+            if f.default is MISSING and f.default_factory is MISSING:
+                raise ScenarioError(f"{where} is missing: expected {_expectation(hints[name])}")
+            continue
+        value = _convert(data[name], hints[name], where)
+        check = f.metadata.get("check")
+        if check is not None:
+            problem = check(value)
+            if problem:
+                _fail(where, data[name], problem)
+        kwargs[name] = value
+    return cls(**kwargs)
+
+
+def _check_domain(d: DomainConfig, base_dir: Path | None) -> DomainConfig:
+    sources = [k for k in ("builtin", "ros_map", "image") if getattr(d, k) is not None]
+    if not sources and d.size_m is not None:
+        sources = ["size_m"]
+    if len(sources) != 1:
+        shown = ", ".join(sources) if sources else "none"
+        raise ScenarioError(
+            f"domain = [{shown}]: expected exactly one of domain.builtin, domain.ros_map, "
+            f"domain.image or domain.size_m (+ obstacles/circles)"
+        )
+    src = sources[0]
+    if src != "size_m" and (d.obstacles or d.circles):
+        raise ScenarioError(f"domain.obstacles: polygons and circles need domain.size_m, not domain.{src}")
+    if src in ("builtin", "ros_map") and (d.size_m is not None or d.resolution_m is not None):
+        key = "size_m" if d.size_m is not None else "resolution_m"
+        raise ScenarioError(f"domain.{key} = {getattr(d, key)!r}: not allowed with domain.{src}")
+    if src in ("builtin", "ros_map") and d.origin_m is not None:
+        raise ScenarioError(f"domain.origin_m = {list(d.origin_m)!r}: not allowed with domain.{src} (it has its own)")
+    if src == "builtin":
+        from .domain import BUILTINS
+
+        if d.builtin not in BUILTINS:
+            _fail("domain.builtin", d.builtin, "one of " + ", ".join(BUILTINS))
+    if src == "image" and (d.size_m is None) == (d.resolution_m is None):
+        raise ScenarioError("domain.image: expected exactly one of domain.size_m or domain.resolution_m")
+    if src == "size_m" and d.resolution_m is not None:
+        raise ScenarioError(f"domain.resolution_m = {d.resolution_m!r}: only used with domain.image")
+    updates = {}
+    for key in ("ros_map", "image"):
+        value = getattr(d, key)
+        if value is None:
+            continue
+        p = Path(value).expanduser()
+        if not p.is_absolute():
+            p = (base_dir or Path.cwd()) / p
+        if not p.is_file():
+            _fail(f"domain.{key}", value, f"an existing file (looked for {p})")
+        updates[key] = str(p.resolve())
+    if updates:
+        from dataclasses import replace
+
+        d = replace(d, **updates)
+    return d
+
+
+def parse_scenario(data: dict, *, base_dir: Path | None = None) -> Scenario:
+    """Validate a scenario dict (as read from TOML) and return the frozen :class:`Scenario`.
+
+    The domain is also built once, so that a bad polygon or an unreadable map is reported now,
+    as a ScenarioError naming ``domain``.
+    """
+    scenario = _build(Scenario, data)
+    dom = _check_domain(scenario.domain, base_dir)
+    from dataclasses import replace
+
+    scenario = replace(scenario, domain=dom)
+    try:
+        build_domain(scenario.domain)
+    except DomainError as exc:
+        raise ScenarioError(f"domain: {exc}") from None
+    return scenario
+
+
+def builtin_scenarios() -> dict[str, str]:
+    """Names of the built-in scenarios mapped to their one-line descriptions."""
+    out = {}
+    for entry in sorted(resources.files("swarmmap.scenarios").iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml"):
+            data = tomllib.loads(entry.read_text())
+            out[entry.name[:-5]] = data.get("description", "")
+    return out
+
+
+def builtin_scenario_text(name: str) -> str:
+    """The TOML text of built-in scenario ``name``."""
+    entry = resources.files("swarmmap.scenarios") / f"{name}.toml"
+    if not entry.is_file():
+        raise ScenarioError(f"scenario {name!r} is not built in: expected one of {', '.join(builtin_scenarios())}")
+    return entry.read_text()
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a scenario from a TOML file, or a built-in scenario by name."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        try:
+            text = p.read_text()
+        except OSError as exc:
+            raise ScenarioError(f"scenario file {str(p)!r}: cannot read it ({exc.strerror})") from None
+        base = p.resolve().parent
+    else:
+        text = builtin_scenario_text(str(name_or_path))
+        base = None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"scenario file {str(p)!r}: not valid TOML ({exc})") from None
+    return parse_scenario(data, base_dir=base)
+
+
+def scenario_to_dict(scenario: Scenario) -> dict:
+    """Plain dict of the fully resolved scenario (None values dropped, tuples as lists)."""
+
+    def clean(v):
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items() if x is not None}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        return v
+
+    return clean(asdict(scenario))
+
+
+def scenario_to_toml(scenario: Scenario) -> str:
+    """TOML text of the fully resolved scenario; :func:`parse_scenario` reads it back unchanged."""
+    return tomli_w.dumps(scenario_to_dict(scenario))
+
+
+def build_domain(cfg: DomainConfig):
+    """Build the :class:`~swarmmap.domain.Domain` a ``[domain]`` section describes."""
+    from . import domain as dm
+    from .io import images, rosmap
+
+    if cfg.builtin is not None:
+        dom = dm.builtin(cfg.builtin)
+    elif cfg.ros_map is not None:
+        dom = rosmap.read_ros_map_domain(cfg.ros_map, unknown=cfg.unknown)
+    elif cfg.image is not None:
+        dom = images.read_image_domain(
+            cfg.image, size_m=cfg.size_m, resolution_m=cfg.resolution_m, origin_m=cfg.origin_m or (0.0, 0.0)
+        )
+    else:
+        dom = dm.from_shapes(cfg.size_m, obstacles=cfg.obstacles, circles=cfg.circles,
+                             origin_m=cfg.origin_m or (0.0, 0.0), name="polygons")
+    if cfg.transmitters is not None:
+        dom = dom.with_transmitters(
+            dm.Transmitter(position_m=t.position_m, power=t.power, gain=t.gain) for t in cfg.transmitters
+        )
+    return dom
