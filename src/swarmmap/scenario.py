@@ -71,19 +71,62 @@ class DomainConfig:
     transmitters: tuple[TransmitterConfig, ...] | None = _opt(None, doc="replace the domain's beacons")
 
 
+def _count(v):
+    return None if v >= 0 else "an integer >= 0"
+
+
 @dataclass(frozen=True)
 class SwarmConfig:
-    """``[swarm]``: the robots and how long they run."""
+    """``[swarm]``: the robots, their correlated random walk (eq. 4.1 / 5.1) and what they record.
+
+    Defaults are the thesis's chapter-5 values (section 5.7): v = 0.2 m/s, p_th = 0.2 per step,
+    sensing radius 0.06 m. The actuation noise W has covariance ``motion_noise_std_m**2 * I`` per
+    step; the thesis's "diagonal 0.1" is read as 0.1 cm^2, i.e. a standard deviation of 3.16 mm.
+    """
 
     robots: int = _opt(50, check=_positive, doc="number of robots N")
     duration_s: float = _opt(160.0, check=_positive, doc="simulated time T, seconds")
+    dt_s: float = _opt(0.2, check=_positive, doc="time step, s (the Pheeno EKF rate, section 4.7)")
+    speed_mps: float = _opt(0.2, check=_nonneg, doc="constant speed v, m/s")
+    turn_probability: float = _opt(0.2, check=_probability, doc="p_th: chance per step of a new uniform heading")
+    motion_noise_std_m: float = _opt(0.1 ** 0.5 / 100, check=_nonneg, doc="std of W per axis per step, m")
+    sensing_radius_m: float = _opt(0.06, check=_nonneg, doc="robot-robot avoidance radius r, m")
+    obstacle_clearance_m: float = _opt(0.0, check=_nonneg, doc="keep this far from obstacles, m")
+    avoidance: Literal["random", "reflect"] = _opt("random", doc="random free heading (4.6) | specular reflection (4.7)")
+    max_retries: int = _opt(16, check=_count, doc="headings tried after a blocked move before waiting")
+    start: Literal["boundary", "wall", "uniform", "given"] = _opt("boundary", doc="initial placement")
+    start_band_m: float = _opt(0.1, check=_positive, doc="width of the start band along the boundary, m")
+    start_wall: Literal["left", "right", "bottom", "top"] = _opt("left", doc="the wall of start = 'wall'")
+    start_positions_m: tuple[tuple[float, float], ...] = _opt(tuple, doc="start = 'given': one [x, y] per robot")
+    record_every_s: float = _opt(0.5, check=_positive, doc="interval between recorded samples, s")
+    loss_fraction: float = _opt(0.0, check=_probability, doc="fraction of robots that stop at a random time")
+    collision_resolution_m: float | None = _opt(None, check=_positive,
+                                                doc="collision-map cell, m (default sensing radius / 4)")
 
 
 @dataclass(frozen=True)
 class LocalizationConfig:
-    """``[localization]``: how each robot estimates its position."""
+    """``[localization]``: how each robot estimates its position (thesis sections 4.7, 6.1).
+
+    The Pheeno values P = diag(0.2, 0.2, 0.1), Q = diag(2, 2, 4), R = diag(0.1, 5, 0.4) are in
+    the robots' own units; the SI defaults here make the Type II position sigma grow to about
+    0.1 m after 160 s (measured by ``swarmmap simulate`` on the demo, see the README).
+    """
 
     model: LocalizationModel = _opt("odometry", doc="odometry (Type II) | odometry+boundary-fix (Type I) | rssi | exact")
+    initial_std_m: float = _opt(0.01, check=_positive, doc="P0 position std, m")
+    initial_heading_std_rad: float = _opt(0.02, check=_positive, doc="P0 heading std, rad")
+    encoder_distance_std_m: float = _opt(0.002, check=_positive, doc="encoder distance noise per step, m")
+    encoder_heading_std_rad: float = _opt(0.01, check=_positive, doc="encoder heading-change noise per step, rad")
+    compass_std_rad: float = _opt(0.05, check=_positive, doc="compass noise, rad")
+    heading_process_std_rad: float = _opt(0.001, check=_positive, doc="heading process noise per step, rad")
+    fix_distance_m: float = _opt(0.1, check=_positive, doc="Type I: fixes within this distance of the boundary, m")
+    fix_std_m: float = _opt(0.01, check=_positive, doc="Type I: std of the absolute fix, m")
+    rssi_std: float = _opt(0.01, check=_positive, doc="RSSI noise N_S (signal units)")
+    rssi_alpha: float = _opt(2.0, check=_positive, doc="path-loss exponent alpha of eq. 6.2")
+    velocity_std_mps: float = _opt(0.01, check=_positive, doc="velocity measurement noise N_V, m/s")
+    velocity_process_std_mps: float = _opt(0.15, check=_positive, doc="std of W_v per step, m/s")
+    exact_std_m: float = _opt(0.005, check=_positive, doc="exact: the fixed position std, m")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,367 @@
+"""Numba kernels of the swarm simulator: one fused loop per step over robots.
+
+These loops are unavoidable (bounded per-robot retries, a cell-list neighbour search, small
+per-robot matrix updates), so they are compiled with numba; each has a slow, obviously-correct
+NumPy/Python reference in ``tests/test_sim_kernels.py``. The kernels are deterministic: every
+random number is drawn beforehand from the run's ``numpy.random.Generator`` and passed in.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+FREE = -2
+OBSTACLE = -1
+COARSE_SHIFT = 3  # coarse clearance blocks are 2**3 = 8 cells per side (CollisionMap.coarse_clearance)
+
+
+@njit(cache=True, inline="always")
+def _blocked_at(clearance, gx0, gy0, gdx, gdy, x, y):
+    ny, nx = clearance.shape
+    fx = (x - gx0) / gdx
+    fy = (y - gy0) / gdy
+    if not (fx >= 0.0 and fy >= 0.0 and fx <= nx and fy <= ny):  # also catches NaN
+        return True
+    ix = min(int(fx), nx - 1)
+    iy = min(int(fy), ny - 1)
+    return clearance[iy, ix] == 0
+
+
+@njit(cache=True)
+def path_blocked(clearance, gx0, gy0, gdx, gdy, x0, y0, x1, y1):
+    """Whether the segment (x0, y0)-(x1, y1) meets a blocked cell (clearance 0), sampled every half cell."""
+    step = 0.5 * min(gdx, gdy)
+    length = math.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2)
+    n = int(length / step) + 1
+    for k in range(1, n + 1):
+        f = k / n
+        if _blocked_at(clearance, gx0, gy0, gdx, gdy, x0 + f * (x1 - x0), y0 + f * (y1 - y0)):
+            return True
+    return False
+
+
+@njit(cache=True)
+def build_cell_list(pos, cx0, cy0, csize, ncx, ncy, start, order, spos):
+    """Counting sort of robots into square cells of side ``csize`` (>= the sensing radius).
+
+    Robots of cell ``c`` are ``order[start[c]:start[c + 1]]``; ``start`` has ncx*ncy + 1 entries;
+    ``spos[k] = pos[order[k]]`` keeps neighbours contiguous in memory.
+    """
+    n = pos.shape[0]
+    start[:] = 0
+    cell = np.empty(n, np.int64)
+    for i in range(n):
+        gx = min(max(int((pos[i, 0] - cx0) / csize), 0), ncx - 1)
+        gy = min(max(int((pos[i, 1] - cy0) / csize), 0), ncy - 1)
+        c = gy * ncx + gx
+        cell[i] = c
+        start[c + 1] += 1
+    for c in range(ncx * ncy):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    for i in range(n):
+        c = cell[i]
+        order[fill[c]] = i
+        spos[fill[c], 0] = pos[i, 0]
+        spos[fill[c], 1] = pos[i, 1]
+        fill[c] += 1
+
+
+@njit(cache=True)
+def _approaching_robot(i, px, py, x, y, spos, r2, start, order, cx0, cy0, csize, ncx, ncy):
+    """Index of a robot within the sensing radius of (px, py) that the move from (x, y) approaches, else FREE."""
+    # only the cells the disc of radius r around (px, py) overlaps (at most 2 x 2 when csize >= 2r)
+    r = math.sqrt(r2)
+    inv = 1.0 / csize
+    x_lo = min(max(int((px - r - cx0) * inv), 0), ncx - 1)
+    x_hi = min(max(int((px + r - cx0) * inv), 0), ncx - 1)
+    y_lo = min(max(int((py - r - cy0) * inv), 0), ncy - 1)
+    y_hi = min(max(int((py + r - cy0) * inv), 0), ncy - 1)
+    for yy in range(y_lo, y_hi + 1):
+        for xx in range(x_lo, x_hi + 1):
+            c = yy * ncx + xx
+            for k in range(start[c], start[c + 1]):
+                dx1 = px - spos[k, 0]
+                dy1 = py - spos[k, 1]
+                d1 = dx1 * dx1 + dy1 * dy1
+                if d1 < r2 and order[k] != i:
+                    dx0 = x - spos[k, 0]
+                    dy0 = y - spos[k, 1]
+                    if d1 < dx0 * dx0 + dy0 * dy0:
+                        return order[k]
+    return FREE
+
+
+@njit(cache=True)
+def _check_move(i, x, y, px, py, spos, clearance, coarse, gx0, gy0, gdx, gdy, r2, start, order,
+                cx0, cy0, csize, ncx, ncy):
+    # Fast path: the whole move lies within the clearance disc around the current cell centre.
+    ny, nx = clearance.shape
+    ix = min(max(int((x - gx0) / gdx), 0), nx - 1)
+    iy = min(max(int((y - gy0) / gdy), 0), ny - 1)
+    reach = math.sqrt((px - x) ** 2 + (py - y) ** 2) + math.sqrt(gdx * gdx + gdy * gdy)
+    if coarse[iy >> COARSE_SHIFT, ix >> COARSE_SHIFT] * min(gdx, gdy) <= reach and path_blocked(clearance, gx0, gy0, gdx, gdy, x, y, px, py):
+        return OBSTACLE
+    if r2 > 0.0:
+        return _approaching_robot(i, px, py, x, y, spos, r2, start, order, cx0, cy0, csize, ncx, ncy)
+    return FREE
+
+
+@njit(cache=True)
+def _wrap(a):
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def motion_step(pos, heading, active, clearance, coarse, gx0, gy0, gdx, gdy, step_m, radius_m, reflect, max_retries,
+                turn_heading, noise_xy, pool, start, order, spos, cx0, cy0, csize, ncx, ncy,
+                out_pos, out_heading, out_dist, out_dphi):
+    """Advance every robot one step of the correlated random walk with avoidance (eq. 4.1 / 5.1).
+
+    Parameters
+    ----------
+    pos : (N, 2) true positions, m. heading : (N,) rad. active : (N,) bool; inactive robots stay put.
+    clearance, coarse, gx0, gy0, gdx, gdy : the collision map as clearance in cells (uint8 (ny, nx),
+        0 = blocked; :attr:`CollisionMap.clearance`), its 8 x 8 block minimum
+        (:attr:`CollisionMap.coarse_clearance`) and its grid.
+    step_m : v * dt, m. radius_m : sensing radius for robot-robot avoidance (0 disables it).
+    reflect : specular reflection first (section 4.7), then random headings.
+    max_retries : new headings tried after a rejected move before the robot waits in place.
+    turn_heading : (N,) new heading of the robots that turn this step (probability p_th), NaN elsewhere.
+    noise_xy : (N, 2) actuation noise W, m.
+    pool : uniforms in [0, 1) consumed in order for avoidance headings; when exhausted, robots
+        that still need a heading wait this step.
+    start, order, spos, cx0, cy0, csize, ncx, ncy : cell list of ``pos`` (:func:`build_cell_list`).
+
+    Outputs (written): out_pos, out_heading, out_dist (commanded distance travelled, 0 when
+    waiting) and out_dphi (heading change, wrapped to [-pi, pi)).
+    Robots are visited in cell-list order (memory locality); the result does not depend on the
+    order except through which robot takes which pool entry.
+    Returns the number of robots that waited.
+    """
+    n = pos.shape[0]
+    r2 = radius_m * radius_m
+    k = 0
+    waited = 0
+    for ii in range(n):
+        i = order[ii]
+        x = pos[i, 0]
+        y = pos[i, 1]
+        th0 = heading[i]
+        if not active[i]:
+            out_pos[i, 0] = x
+            out_pos[i, 1] = y
+            out_heading[i] = th0
+            out_dist[i] = 0.0
+            out_dphi[i] = 0.0
+            continue
+        th = th0
+        if not math.isnan(turn_heading[i]):
+            th = turn_heading[i]
+        wx = noise_xy[i, 0]
+        wy = noise_xy[i, 1]
+        moved = False
+        for attempt in range(max_retries + 1):
+            ux = math.cos(th)
+            uy = math.sin(th)
+            px = x + step_m * ux + wx
+            py = y + step_m * uy + wy
+            hit = _check_move(i, x, y, px, py, spos, clearance, coarse, gx0, gy0, gdx, gdy, r2, start, order,
+                              cx0, cy0, csize, ncx, ncy)
+            if hit == FREE:
+                moved = True
+                break
+            if attempt == max_retries:
+                break
+            if reflect and attempt == 0:
+                if hit >= 0:  # mirror the heading about the line between the two robots
+                    nx_ = pos[hit, 0] - x
+                    ny_ = pos[hit, 1] - y
+                    nn = math.sqrt(nx_ * nx_ + ny_ * ny_)
+                    if nn > 0.0:
+                        nx_ /= nn
+                        ny_ /= nn
+                        d = ux * nx_ + uy * ny_
+                        th = math.atan2(uy - 2.0 * d * ny_, ux - 2.0 * d * nx_)
+                        continue
+                else:  # an axis-aligned mirror: flip the blocked velocity component
+                    bx = path_blocked(clearance, gx0, gy0, gdx, gdy, x, y, x + step_m * ux + wx, y)
+                    by = path_blocked(clearance, gx0, gy0, gdx, gdy, x, y, x, y + step_m * uy + wy)
+                    fx = -ux if (bx or not by) else ux
+                    fy = -uy if (by or not bx) else uy
+                    th = math.atan2(fy, fx)
+                    continue
+            if k >= pool.shape[0]:
+                break
+            th = (2.0 * pool[k] - 1.0) * math.pi
+            k += 1
+        if moved:
+            out_pos[i, 0] = px
+            out_pos[i, 1] = py
+            out_dist[i] = step_m
+        else:
+            out_pos[i, 0] = x
+            out_pos[i, 1] = y
+            out_dist[i] = 0.0
+            waited += 1
+        out_heading[i] = th
+        out_dphi[i] = _wrap(th - th0)
+    return waited
+
+
+@njit(cache=True)
+def odometry_ekf_step(mean, cov, active, dist, dphi, heading, true_xy, normals, q_xy, q_phi,
+                      std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax):
+    """Unicycle EKF of the Pheeno robots (thesis section 4.7), in place, one step per robot.
+
+    Sensors (simulated here from the truth and the standard normals ``normals[:, 2:]``): encoder
+    increments z_d = dist + std_dist n2, z_phi = dphi + std_dphi n3, compass z_c = heading +
+    std_compass n4 and, for robots within ``fix_distance`` of the boundary (Type I; pass a
+    negative distance to disable), an absolute fix z = true_xy + std_fix (n5, n6).
+
+    State s = [x, y, phi]. Prediction with the encoder increments u = (z_d, z_phi) as the input
+    of the odometry model: phi' = phi + z_phi, x' = x + z_d cos phi', y' = y + z_d sin phi';
+    P' = F P F^T + G M G^T + Q with M = diag(std_dist^2, std_dphi^2) and Q = diag(q_xy, q_xy, q_phi),
+    the slip noise q_xy only for robots that moved (``dist > 0``: a robot knows when it waited).
+    Scalar sequential updates are exact since the compass and the fix are linear in the state.
+    Written out with scalars (3 x 3 symmetric P): no allocation in the loop.
+    """
+    n = mean.shape[0]
+    vd = std_dist * std_dist
+    vp = std_dphi * std_dphi
+    vc = std_compass * std_compass
+    vf = std_fix * std_fix
+    for i in range(n):
+        if not active[i]:
+            continue
+        d = dist[i] + std_dist * normals[i, 2]
+        phi = mean[i, 2] + dphi[i] + std_dphi * normals[i, 3]
+        c = math.cos(phi)
+        s = math.sin(phi)
+        a = -d * s
+        b = d * c
+        x = mean[i, 0] + b
+        y = mean[i, 1] - a
+        p00 = cov[i, 0, 0]; p01 = cov[i, 0, 1]; p02 = cov[i, 0, 2]
+        p11 = cov[i, 1, 1]; p12 = cov[i, 1, 2]; p22 = cov[i, 2, 2]
+        # F P F^T with F = [[1, 0, a], [0, 1, b], [0, 0, 1]], plus G M G^T, G = [[c, a], [s, b], [0, 1]]
+        q00 = p00 + 2.0 * a * p02 + a * a * p22 + vd * c * c + vp * a * a
+        q01 = p01 + a * p12 + b * p02 + a * b * p22 + vd * c * s + vp * a * b
+        q11 = p11 + 2.0 * b * p12 + b * b * p22 + vd * s * s + vp * b * b
+        q02 = p02 + a * p22 + vp * a
+        q12 = p12 + b * p22 + vp * b
+        q22 = p22 + vp + q_phi
+        if dist[i] > 0.0:
+            q00 += q_xy
+            q11 += q_xy
+        # compass: z = phi + n
+        innov = _wrap(heading[i] + std_compass * normals[i, 4] - phi)
+        S = q22 + vc
+        k0 = q02 / S; k1 = q12 / S; k2 = q22 / S
+        x += k0 * innov; y += k1 * innov; phi += k2 * innov
+        q00 -= k0 * q02; q01 -= k0 * q12; q02 -= k0 * q22
+        q11 -= k1 * q12; q12 -= k1 * q22; q22 -= k2 * q22
+        if fix_distance >= 0.0:
+            tx = true_xy[i, 0]
+            ty = true_xy[i, 1]
+            if min(tx - xmin, xmax - tx, ty - ymin, ymax - ty) <= fix_distance:
+                innov = tx + std_fix * normals[i, 5] - x  # fix on x
+                S = q00 + vf
+                k0 = q00 / S; k1 = q01 / S; k2 = q02 / S
+                x += k0 * innov; y += k1 * innov; phi += k2 * innov
+                q11 -= k1 * q01; q12 -= k1 * q02; q22 -= k2 * q02
+                q00, q01, q02 = q00 - k0 * q00, q01 - k0 * q01, q02 - k0 * q02
+                innov = ty + std_fix * normals[i, 6] - y  # fix on y
+                S = q11 + vf
+                k0 = q01 / S; k1 = q11 / S; k2 = q12 / S
+                x += k0 * innov; y += k1 * innov; phi += k2 * innov
+                q00 -= k0 * q01; q02 -= k0 * q12; q22 -= k2 * q12
+                q01, q11, q12 = q01 - k1 * q01, q11 - k1 * q11, q12 - k1 * q12
+        mean[i, 0] = x; mean[i, 1] = y; mean[i, 2] = phi
+        cov[i, 0, 0] = q00; cov[i, 0, 1] = q01; cov[i, 0, 2] = q02
+        cov[i, 1, 0] = q01; cov[i, 1, 1] = q11; cov[i, 1, 2] = q12
+        cov[i, 2, 0] = q02; cov[i, 2, 1] = q12; cov[i, 2, 2] = q22
+
+
+@njit(cache=True, inline="always")
+def _scalar_update(m, P, K, axis, innov, var, dim):
+    """Kalman update of state ``m`` / covariance ``P`` with z = m[axis] + n, n ~ N(0, var); K is scratch."""
+    S = P[axis, axis] + var
+    for a in range(dim):
+        K[a] = P[a, axis] / S
+    for a in range(dim):
+        m[a] += K[a] * innov
+    for a in range(dim):
+        for b in range(dim):
+            P[a, b] -= K[a] * K[b] * S
+
+
+@njit(cache=True)
+def rssi_ekf_step(mean, cov, active, moved, z_signal, z_vel, tx_pos, tx_scale, alpha, dt, q_x, q_v, var_signal, var_vel):
+    """EKF on the linear [X, V] model (eq. 6.1) with RSSI and velocity outputs (eq. 6.2), in place.
+
+    Prediction X' = X + dt V, V' = V with the exact discretisation of the noise when the velocity
+    jump W_v happens before the move: Q = [[q_x + dt^2 q_v, dt q_v], [dt q_v, q_v]] per axis
+    (q_x only where the robot ``moved``).
+    Outputs S_m = tx_scale[m] * ||X - X_m||^-alpha (tx_scale = K_m * Pow_m) and V; the batch EKF
+    update is done as sequential scalar updates with every Jacobian taken at the predicted state.
+    """
+    n = mean.shape[0]
+    nt = tx_pos.shape[0]
+    P = np.empty((4, 4))
+    prior = np.empty(4)
+    H = np.empty(4)
+    PH = np.empty(4)
+    K = np.empty(4)
+    for i in range(n):
+        if not active[i]:
+            continue
+        m = mean[i]
+        m[0] += dt * m[2]
+        m[1] += dt * m[3]
+        C = cov[i]
+        for a in range(2):
+            for b in range(2):
+                # blocks of A C A^T with A = [[I, dt I], [0, I]]
+                xx = C[a, b] + dt * (C[a + 2, b] + C[a, b + 2]) + dt * dt * C[a + 2, b + 2]
+                xv = C[a, b + 2] + dt * C[a + 2, b + 2]
+                vx = C[a + 2, b] + dt * C[a + 2, b + 2]
+                P[a, b] = xx
+                P[a, b + 2] = xv
+                P[a + 2, b] = vx
+                P[a + 2, b + 2] = C[a + 2, b + 2]
+        qx = q_x if moved[i] else 0.0
+        for a in range(2):
+            P[a, a] += qx + dt * dt * q_v
+            P[a, a + 2] += dt * q_v
+            P[a + 2, a] += dt * q_v
+            P[a + 2, a + 2] += q_v
+        for a in range(4):
+            prior[a] = m[a]
+        for t in range(nt):
+            dx = prior[0] - tx_pos[t, 0]
+            dy = prior[1] - tx_pos[t, 1]
+            r2 = dx * dx + dy * dy
+            h = tx_scale[t] * r2 ** (-0.5 * alpha)
+            g = -alpha * h / r2
+            H[0] = g * dx
+            H[1] = g * dy
+            H[2] = 0.0
+            H[3] = 0.0
+            innov = z_signal[i, t] - h - (H[0] * (m[0] - prior[0]) + H[1] * (m[1] - prior[1]))
+            S = var_signal
+            for a in range(4):
+                PH[a] = P[a, 0] * H[0] + P[a, 1] * H[1]
+            S += H[0] * PH[0] + H[1] * PH[1]
+            for a in range(4):
+                m[a] += PH[a] / S * innov
+            for a in range(4):
+                for b in range(4):
+                    P[a, b] -= PH[a] * PH[b] / S
+        for axis in range(2):
+            _scalar_update(m, P, K, 2 + axis, z_vel[i, axis] - m[2 + axis], var_vel, 4)
+        for a in range(4):
+            for b in range(4):
+                C[a, b] = 0.5 * (P[a, b] + P[b, a])

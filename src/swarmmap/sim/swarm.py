@@ -1,0 +1,275 @@
+"""The swarm simulator: N point robots on a correlated random walk, each running its estimator.
+
+One batch-first :class:`SwarmState` is advanced by :func:`step`; :func:`simulate` loops it and
+records a :class:`~swarmmap.poselog.PoseLog`. Every step (duration dt):
+
+1. motion (eq. 4.1 / 5.1): with probability p_th a new uniform heading; the move v dt u(theta) + W
+   is taken if its path stays in free space and does not approach a robot within the sensing
+   radius; otherwise new headings are tried (or a specular reflection first), at most
+   ``max_retries`` times, and then the robot waits this step (so crowding never stalls a step);
+2. sensing: encoder increments, compass and (Type I) boundary fixes, or RSSI and velocity;
+3. the estimator update (:mod:`swarmmap.sim.kernels`).
+
+The neighbour search is a cell list (cells of side >= r), O(N) per step. Robot-robot checks use
+the positions at the start of the step for every robot (order-independent).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..domain import Domain, segment_hits_rectangle
+from ..errors import ScenarioError
+from ..poselog import PoseLog
+from ..scenario import LocalizationConfig, SwarmConfig
+from . import kernels
+from .world import CollisionMap
+
+
+@dataclass(eq=False)
+class SwarmState:
+    """The whole swarm at time ``t_s`` (arrays are batch-first, robots along axis 0).
+
+    robot (N,) robot ids (the state is kept sorted by space for memory locality, see
+    :func:`sort_by_cell`); true_xy (N, 2) m; heading (N,) rad; mean (N, k) estimator state ([x, y, phi] for odometry,
+    [x, y, vx, vy] for RSSI, [x, y] for exact); cov (N, k, k); active (N,) bool (False once a
+    robot is lost); lost_at_s (N,) s (inf = never); waited (int) robots that waited last step.
+    """
+
+    t_s: float
+    step: int
+    robot: np.ndarray
+    true_xy: np.ndarray
+    heading: np.ndarray
+    mean: np.ndarray
+    cov: np.ndarray
+    active: np.ndarray
+    lost_at_s: np.ndarray
+    waited: int = 0
+
+    @property
+    def position_mean(self) -> np.ndarray:
+        """Estimated positions (N, 2), m."""
+        return self.mean[:, :2]
+
+    @property
+    def position_cov(self) -> np.ndarray:
+        """Position covariances (N, 2, 2), m^2."""
+        return self.cov[:, :2, :2]
+
+
+@dataclass(frozen=True, eq=False)
+class World:
+    """What stays fixed during a run: the domain, its collision map and the cell-list layout."""
+
+    domain: Domain
+    collision: CollisionMap
+    cell_m: float
+    ncx: int
+    ncy: int
+
+    @classmethod
+    def build(cls, domain: Domain, swarm: SwarmConfig) -> "World":
+        res = swarm.collision_resolution_m or (swarm.sensing_radius_m / 4.0 if swarm.sensing_radius_m > 0 else 0.01)
+        cmap = CollisionMap.from_domain(domain, resolution_m=res, clearance_m=swarm.obstacle_clearance_m)
+        w, h = domain.size_m
+        cell = max(swarm.sensing_radius_m, 1e-3, math.sqrt(w * h / max(swarm.robots, 1)) / 2.0)
+        return cls(domain, cmap, cell, max(1, int(math.ceil(w / cell))), max(1, int(math.ceil(h / cell))))
+
+
+def check_transmitters(domain: Domain) -> None:
+    """Refuse RSSI layouts the estimator cannot observe (thesis Lemma 1 / Theorem 6)."""
+    tx = domain.transmitters
+    if len(tx) < 2:
+        raise ScenarioError(f"domain.transmitters: {len(tx)} given; expected at least two for localization.model = 'rssi'")
+    for k, t in enumerate(tx):
+        if domain.contains(np.asarray(t.position_m)):
+            raise ScenarioError(
+                f"domain.transmitters[{k}].position_m = {list(t.position_m)}: expected a point outside the domain "
+                f"{list(domain.bounds_m)}"
+            )
+    if len(tx) == 2 and segment_hits_rectangle(tx[0].position_m, tx[1].position_m, domain.bounds_m, infinite=True):
+        raise ScenarioError(
+            f"domain.transmitters = {[list(t.position_m) for t in tx]}: the line through the two transmitters "
+            "crosses the domain, where RSSI localization is unobservable (thesis Lemma 1); expected it to miss"
+        )
+
+
+def _start_positions(world: World, swarm: SwarmConfig, rng: np.random.Generator) -> np.ndarray:
+    n = swarm.robots
+    xmin, xmax, ymin, ymax = world.domain.bounds_m
+    if swarm.start == "given":
+        p = np.asarray(swarm.start_positions_m, dtype=float).reshape(-1, 2)
+        ok = world.collision.is_free(p)
+        if not ok.all():
+            k = int(np.flatnonzero(~ok)[0])
+            raise ScenarioError(f"swarm.start_positions_m[{k}] = {p[k].tolist()}: expected a free point in the domain")
+        return p
+    band = swarm.start_band_m
+    out = np.empty((0, 2))
+    for _ in range(200):
+        m = 4 * n + 64
+        pts = np.column_stack([rng.uniform(xmin, xmax, m), rng.uniform(ymin, ymax, m)])
+        if swarm.start == "boundary":
+            d = np.minimum.reduce([pts[:, 0] - xmin, xmax - pts[:, 0], pts[:, 1] - ymin, ymax - pts[:, 1]])
+            pts = pts[d <= band]
+        elif swarm.start == "wall":
+            axis, lo = {"left": (0, True), "right": (0, False), "bottom": (1, True), "top": (1, False)}[swarm.start_wall]
+            edge = (xmin, xmax, ymin, ymax)[2 * axis + (0 if lo else 1)]
+            pts = pts[np.abs(pts[:, axis] - edge) <= band]
+        pts = pts[world.collision.is_free(pts) & world.domain.is_free(pts)]
+        out = np.vstack([out, pts])
+        if len(out) >= n:
+            return out[:n]
+    raise ScenarioError(f"swarm.start = {swarm.start!r}: found only {len(out)} free start points for {n} robots "
+                        f"(widen swarm.start_band_m = {band})")
+
+
+def init_state(world: World, swarm: SwarmConfig, loc: LocalizationConfig, rng: np.random.Generator) -> SwarmState:
+    """Place the robots and initialise each estimator from an accurate X(0), theta(0) (section 4.3)."""
+    n = swarm.robots
+    pos = _start_positions(world, swarm, rng)
+    heading = rng.uniform(-np.pi, np.pi, n)
+    s0, h0 = loc.initial_std_m, loc.initial_heading_std_rad
+    if loc.model in ("odometry", "odometry+boundary-fix"):
+        mean = np.column_stack([pos + s0 * rng.standard_normal((n, 2)), heading + h0 * rng.standard_normal(n)])
+        cov = np.broadcast_to(np.diag([s0 ** 2, s0 ** 2, h0 ** 2]), (n, 3, 3)).copy()
+    elif loc.model == "rssi":
+        v = swarm.speed_mps * np.column_stack([np.cos(heading), np.sin(heading)])
+        sv = loc.velocity_std_mps
+        mean = np.column_stack([pos + s0 * rng.standard_normal((n, 2)), v + sv * rng.standard_normal((n, 2))])
+        cov = np.broadcast_to(np.diag([s0 ** 2, s0 ** 2, sv ** 2, sv ** 2]), (n, 4, 4)).copy()
+    else:  # exact: a known, fixed Gaussian error around the truth
+        se = loc.exact_std_m
+        mean = pos + se * rng.standard_normal((n, 2))
+        cov = np.broadcast_to(np.eye(2) * se ** 2, (n, 2, 2)).copy()
+    lost = np.full(n, np.inf)
+    n_lost = int(round(swarm.loss_fraction * n))
+    if n_lost:
+        who = rng.choice(n, size=n_lost, replace=False)
+        lost[who] = rng.uniform(0.0, swarm.duration_s, n_lost)
+    return SwarmState(t_s=0.0, step=0, robot=np.arange(n), true_xy=pos, heading=heading, mean=mean, cov=cov,
+                      active=np.ones(n, bool), lost_at_s=lost)
+
+
+_N_SENSOR_NORMALS = {"odometry": 3, "odometry+boundary-fix": 5, "rssi": 0, "exact": 0}
+
+
+class _Scratch:
+    """Work arrays reused between steps (allocation-free stepping)."""
+
+    def __init__(self, world: World, n: int):
+        self.start = np.zeros(world.ncx * world.ncy + 1, np.int64)
+        self.order = np.empty(n, np.int64)
+        self.spos = np.empty((n, 2))
+        self.pos = np.empty((n, 2))
+        self.heading = np.empty(n)
+        self.dist = np.empty(n)
+        self.dphi = np.empty(n)
+
+
+def step(state: SwarmState, world: World, swarm: SwarmConfig, loc: LocalizationConfig,
+         rng: np.random.Generator, *, scratch: _Scratch | None = None) -> SwarmState:
+    """Advance the swarm one time step ``swarm.dt_s``; returns the new state (inputs are not modified)."""
+    n = state.true_xy.shape[0]
+    sc = scratch or _Scratch(world, n)
+    dt = swarm.dt_s
+    active = state.active & (state.lost_at_s > state.t_s)
+    u = rng.random(n + n // 4 + 64)  # turn tests, then the pool of avoidance headings
+    turn = u[:n] < swarm.turn_probability
+    turn_heading = np.full(n, np.nan)
+    turn_heading[turn] = rng.uniform(-np.pi, np.pi, int(turn.sum()))
+    normals = rng.standard_normal((n, 2 + _N_SENSOR_NORMALS[loc.model]))  # W (2), then the sensors' noise
+    noise = swarm.motion_noise_std_m * normals[:, :2]
+    pool = u[n:]
+    g = world.collision.grid
+    x0, _, y0, _ = world.domain.bounds_m
+    kernels.build_cell_list(state.true_xy, x0, y0, world.cell_m, world.ncx, world.ncy, sc.start, sc.order, sc.spos)
+    waited = kernels.motion_step(
+        state.true_xy, state.heading, active, world.collision.clearance, world.collision.coarse_clearance, g.origin_m[0], g.origin_m[1],
+        g.cell_m[0], g.cell_m[1], swarm.speed_mps * dt, swarm.sensing_radius_m, swarm.avoidance == "reflect",
+        swarm.max_retries, turn_heading, noise, pool, sc.start, sc.order, sc.spos, x0, y0, world.cell_m,
+        world.ncx, world.ncy, sc.pos, sc.heading, sc.dist, sc.dphi,
+    )
+    true_xy, heading = sc.pos.copy(), sc.heading.copy()
+    mean, cov = state.mean.copy(), state.cov.copy()
+    model = loc.model
+    if model in ("odometry", "odometry+boundary-fix"):
+        xmin, xmax, ymin, ymax = world.domain.bounds_m
+        fix_distance = loc.fix_distance_m if model == "odometry+boundary-fix" else -1.0
+        kernels.odometry_ekf_step(mean, cov, active, sc.dist, sc.dphi, heading, true_xy, normals,
+                                  swarm.motion_noise_std_m ** 2, loc.heading_process_std_rad ** 2,
+                                  loc.encoder_distance_std_m, loc.encoder_heading_std_rad, loc.compass_std_rad,
+                                  loc.fix_std_m, fix_distance, xmin, xmax, ymin, ymax)
+    elif model == "rssi":
+        tx = world.domain.transmitters
+        tx_pos = np.array([t.position_m for t in tx], dtype=float)
+        tx_scale = np.array([t.gain * t.power for t in tx], dtype=float)
+        r = np.linalg.norm(true_xy[:, None, :] - tx_pos[None], axis=-1)
+        z_signal = tx_scale * r ** (-loc.rssi_alpha) + loc.rssi_std * rng.standard_normal((n, len(tx)))
+        moving = (sc.dist > 0)[:, None]
+        vel = np.where(moving, swarm.speed_mps * np.column_stack([np.cos(heading), np.sin(heading)]), 0.0)
+        z_vel = vel + loc.velocity_std_mps * rng.standard_normal((n, 2))
+        kernels.rssi_ekf_step(mean, cov, active, sc.dist > 0, z_signal, z_vel, tx_pos, tx_scale, loc.rssi_alpha, dt,
+                              swarm.motion_noise_std_m ** 2, loc.velocity_process_std_mps ** 2,
+                              loc.rssi_std ** 2, loc.velocity_std_mps ** 2)
+    else:
+        fresh = true_xy + loc.exact_std_m * rng.standard_normal((n, 2))
+        mean = np.where(active[:, None], fresh, mean)
+    return replace(state, t_s=(state.step + 1) * dt, step=state.step + 1, true_xy=true_xy, heading=heading,
+                   mean=mean, cov=cov, active=active, waited=int(waited))
+
+
+def sort_by_cell(state: SwarmState, world: World) -> SwarmState:
+    """The same swarm with its robots stored in cell-list order (ids kept in ``state.robot``).
+
+    Neighbours then sit close in memory, which keeps large swarms cache-friendly; results do not
+    depend on the storage order except through the order avoidance headings are drawn.
+    """
+    x0, _, y0, _ = world.domain.bounds_m
+    gx = np.clip(((state.true_xy[:, 0] - x0) / world.cell_m).astype(np.int64), 0, world.ncx - 1)
+    gy = np.clip(((state.true_xy[:, 1] - y0) / world.cell_m).astype(np.int64), 0, world.ncy - 1)
+    p = np.argsort(gy * world.ncx + gx, kind="stable")
+    return replace(state, robot=state.robot[p], true_xy=state.true_xy[p], heading=state.heading[p],
+                   mean=state.mean[p], cov=state.cov[p], active=state.active[p], lost_at_s=state.lost_at_s[p])
+
+
+def simulate(domain: Domain, swarm: SwarmConfig, loc: LocalizationConfig, *,
+             rng: np.random.Generator | int | None = None, progress=None) -> tuple[PoseLog, SwarmState]:
+    """Run the swarm for ``swarm.duration_s`` and return the recorded PoseLog and the final state.
+
+    Every ``record_every_s`` each active robot records (t, estimated mean, covariance, true
+    position); t = 0 (the accurate start) is recorded too. ``progress(task, fraction)`` is
+    called about a hundred times.
+    """
+    rng = np.random.default_rng(rng)
+    if loc.model == "rssi":
+        check_transmitters(domain)
+    world = World.build(domain, swarm)
+    state = init_state(world, swarm, loc, rng)
+    n_steps = max(1, int(round(swarm.duration_s / swarm.dt_s)))
+    every = max(1, int(round(swarm.record_every_s / swarm.dt_s)))
+    sc = _Scratch(world, swarm.robots)
+    frames = [_frame(state)]
+    tick = max(1, n_steps // 100)
+    for k in range(n_steps):
+        if k % 16 == 0:
+            state = sort_by_cell(state, world)
+        state = step(state, world, swarm, loc, rng, scratch=sc)
+        if (k + 1) % every == 0 or k + 1 == n_steps:
+            frames.append(_frame(state))
+        if progress is not None and (k % tick == 0 or k + 1 == n_steps):
+            progress("simulate", (k + 1) / n_steps)
+    return PoseLog.concat(frames), state
+
+
+def _frame(state: SwarmState) -> PoseLog:
+    live = np.flatnonzero(state.active & (state.lost_at_s > state.t_s))
+    live = live[np.argsort(state.robot[live])]
+    c = state.position_cov[live]
+    m = state.position_mean[live]
+    return PoseLog.from_arrays(robot=state.robot[live], t=np.full(live.size, state.t_s), x=m[:, 0], y=m[:, 1],
+                               cxx=c[:, 0, 0], cxy=c[:, 0, 1], cyy=c[:, 1, 1],
+                               true_x=state.true_xy[live, 0], true_y=state.true_xy[live, 1])
