@@ -45,14 +45,21 @@ def cli(click_ctx, quiet):
     click_ctx.obj = Ctx(quiet)
 
 
-def _run(ctx: Ctx, scenario, out: Path, force: bool) -> dict:
-    from .io.rundir import run_directory
+def _run(ctx: Ctx, scenario, out: Path, force: bool, **stages) -> dict:
+    from .io.rundir import check_out_dir, run_directory
     from .pipeline import run_scenario
     from .progress import progress_reporter
 
+    check_out_dir(out, force=force)  # refuse before any work
     with progress_reporter(quiet=ctx.quiet) as progress, run_directory(out, force=force) as writer:
-        summary = run_scenario(scenario, writer, progress=progress)
+        summary = run_scenario(scenario, writer, progress=progress, **stages)
     return summary
+
+
+def _sim_line(summary: dict) -> str:
+    s = summary["simulation"]
+    return (f"{s['robots']} robots, {s['duration_s']:g} s, {s['samples']} samples, mean error "
+            f"{s['mean_error_m']:.3f} m, mean NEES {s['mean_nees']:.2f}, final sigma {s['final_mean_sigma_m']:.3f} m")
 
 
 @cli.command(context_settings=CONTEXT)
@@ -63,7 +70,8 @@ def _run(ctx: Ctx, scenario, out: Path, force: bool) -> dict:
 def demo(ctx: Ctx, out: Path, force: bool):
     """Run the main job on the embedded default scenario (two obstacles, 50 robots, 160 s).
 
-    Writes scenario.toml, summary.json, figures/*.png and report.html into OUT.
+    Simulates the swarm with odometry (thesis section 5.7) and writes scenario.toml,
+    poses.parquet, summary.json, figures/*.png and report.html into OUT.
 
     \b
     Example:
@@ -73,8 +81,40 @@ def demo(ctx: Ctx, out: Path, force: bool):
 
     scenario = load_scenario("demo")
     summary = _run(ctx, scenario, out, force)
-    _echo(ctx, f"demo: {summary['domain']['name']}, true topology b0={summary['truth']['betti0']} "
-               f"b1={summary['truth']['betti1']}; report: {out / 'report.html'}")
+    _echo(ctx, f"demo: {summary['domain']['name']} (true b0={summary['truth']['betti0']}, "
+               f"b1={summary['truth']['betti1']}); {_sim_line(summary)}; report: {out / 'report.html'}")
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("scenario_file", metavar="SCENARIO")
+@click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="Run directory to write.")
+@click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
+@click.option("--animate", is_flag=True, help="Also write figures/swarm.gif (robots and covariance ellipses).")
+@click.option("--seed", type=int, default=None, help="Override the scenario's seed.")
+@click.pass_obj
+def simulate(ctx: Ctx, scenario_file: str, out: Path, force: bool, animate: bool, seed):
+    """Simulate a swarm: correlated random walks, avoidance and each robot's estimator.
+
+    SCENARIO is a scenario .toml file or a built-in scenario name. Writes poses.parquet (the
+    PoseLog: robot, t, x, y, cxx, cxy, cyy, true_x, true_y), summary.json (errors, NEES, final
+    sigma), figures/trajectories.png, figures/localization_error.png and report.html.
+
+    \b
+    Example:
+      swarmmap simulate demo --out runs/sim --animate
+      swarmmap simulate my_lab.toml --out runs/lab --seed 3
+    """
+    from dataclasses import replace
+
+    from .scenario import load_scenario
+
+    scenario = load_scenario(scenario_file)
+    if seed is not None:
+        if seed < 0:
+            raise click.BadParameter(f"{seed}: expected a seed >= 0", param_hint="--seed")
+        scenario = replace(scenario, seed=seed)
+    summary = _run(ctx, scenario, out, force, animate=animate)
+    _echo(ctx, f"simulate: {_sim_line(summary)}; wrote {out}")
 
 
 @cli.command(context_settings=CONTEXT)

@@ -304,10 +304,28 @@ def parse_scenario(data: dict, *, base_dir: Path | None = None) -> Scenario:
 
     scenario = replace(scenario, domain=dom)
     try:
-        build_domain(scenario.domain)
+        dom = build_domain(scenario.domain)
     except DomainError as exc:
         raise ScenarioError(f"domain: {exc}") from None
+    _check_swarm(scenario, dom)
     return scenario
+
+
+def _check_swarm(s: Scenario, dom) -> None:
+    sw = s.swarm
+    if sw.start == "given" and len(sw.start_positions_m) != sw.robots:
+        raise ScenarioError(f"swarm.start_positions_m: {len(sw.start_positions_m)} positions given; "
+                            f"expected one per robot (swarm.robots = {sw.robots})")
+    if sw.start != "given" and sw.start_positions_m:
+        raise ScenarioError(f"swarm.start_positions_m: only used with swarm.start = 'given', not {sw.start!r}")
+    if sw.duration_s < sw.dt_s:
+        raise ScenarioError(f"swarm.duration_s = {sw.duration_s!r}: expected at least one step (swarm.dt_s = {sw.dt_s})")
+    if sw.record_every_s < sw.dt_s:
+        raise ScenarioError(f"swarm.record_every_s = {sw.record_every_s!r}: expected >= swarm.dt_s = {sw.dt_s}")
+    if s.localization.model == "rssi":
+        from .sim.swarm import check_transmitters
+
+        check_transmitters(dom)
 
 
 def builtin_scenarios() -> dict[str, str]:

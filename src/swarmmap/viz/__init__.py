@@ -9,8 +9,9 @@ import matplotlib
 matplotlib.use("Agg")  # headless by default; figures are written to files
 
 from .domain import plot_domain  # noqa: E402
+from .swarm import animate_swarm, plot_error_growth, plot_trajectories  # noqa: E402
 
-__all__ = ["plot_domain", "new_figure"]
+__all__ = ["plot_domain", "plot_trajectories", "plot_error_growth", "animate_swarm", "new_figure"]
 
 
 def new_figure(*, size_in=(5.0, 5.0)):

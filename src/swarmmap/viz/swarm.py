@@ -1,0 +1,87 @@
+"""Figures of a swarm run: trajectories with covariance ellipses, and the animation."""
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.patches import Ellipse
+
+from .domain import plot_domain
+
+
+def _ellipse(mean, cov, *, nsigma=2.0, **kw):
+    vals, vecs = np.linalg.eigh(cov)
+    vals = np.clip(vals, 0, None)
+    angle = np.degrees(np.arctan2(vecs[1, 1], vecs[0, 1]))
+    return Ellipse(mean, 2 * nsigma * np.sqrt(vals[1]), 2 * nsigma * np.sqrt(vals[0]), angle=angle, fill=False, **kw)
+
+
+def plot_trajectories(log, domain, *, ax=None, robots: int = 4, nsigma: float = 2.0):
+    """True (solid) and estimated (dashed) paths of the first ``robots`` robots over the domain,
+    with the ``nsigma`` covariance ellipse of each robot's last estimate. Returns the axes."""
+    ax = plot_domain(domain, ax=ax, show_transmitters=True, title=f"{domain.name}: trajectories")
+    ids = np.unique(log["robot"])[:robots]
+    colors = [f"C{k % 10}" for k in range(len(ids))]
+    for rid, col in zip(ids, colors):
+        sel = log["robot"] == rid
+        if log.has_truth:
+            ax.plot(log["true_x"][sel], log["true_y"][sel], "-", color=col, lw=0.8)
+        ax.plot(log["x"][sel], log["y"][sel], "--", color=col, lw=0.8)
+        last = np.flatnonzero(sel)[-1]
+        ax.add_patch(_ellipse(log.means[last], log.covariances[last], nsigma=nsigma, edgecolor=col, lw=1.0))
+    ax.plot([], [], "k-", lw=0.8, label="true")
+    ax.plot([], [], "k--", lw=0.8, label="estimate")
+    ax.legend(loc="upper right", fontsize="small")
+    return ax
+
+
+def plot_error_growth(log, *, ax=None):
+    """Mean position error and mean sigma (m) against time (s), with the mean NEES on a twin axis."""
+    if ax is None:
+        from . import new_figure
+
+        _, ax = new_figure(size_in=(6.0, 3.5))
+    t = log["t"]
+    ts, inv = np.unique(t, return_inverse=True)
+    err = np.linalg.norm(log.errors(), axis=1)
+    sigma = np.sqrt(0.5 * (log["cxx"] + log["cyy"]))
+    counts = np.bincount(inv)
+    ax.plot(ts, np.bincount(inv, err) / counts, label="mean |error|")
+    ax.plot(ts, np.bincount(inv, sigma) / counts, label="mean sigma")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("m")
+    ax.legend(loc="upper left", fontsize="small")
+    ax2 = ax.twinx()
+    ax2.plot(ts, np.bincount(inv, log.nees()) / counts, color="0.5", lw=0.8, label="mean NEES")
+    ax2.axhline(2.0, color="0.5", ls=":", lw=0.8)
+    ax2.set_ylabel("NEES (2 if consistent)")
+    return ax
+
+
+def animate_swarm(log, domain, *, frames: int = 40, nsigma: float = 2.0, size_in=(5.0, 5.0)):
+    """A matplotlib animation of the robots (true positions) and their covariance ellipses.
+
+    Returns ``(figure, animation)``; save the animation with a Pillow writer (GIF).
+    """
+    from matplotlib.animation import FuncAnimation
+
+    from . import new_figure
+
+    fig, ax = new_figure(size_in=size_in)
+    plot_domain(domain, ax=ax, show_transmitters=False)
+    times = np.unique(log["t"])
+    picks = times[np.linspace(0, len(times) - 1, min(frames, len(times))).round().astype(int)]
+    dots = ax.plot([], [], "o", ms=3, color="tab:blue")[0]
+    patches: list = []
+
+    def draw(k):
+        for p in patches:
+            p.remove()
+        patches.clear()
+        sel = log["t"] == picks[k]
+        truth = np.column_stack([log["true_x"][sel], log["true_y"][sel]]) if log.has_truth else log.means[sel]
+        dots.set_data(truth[:, 0], truth[:, 1])
+        for m, c in zip(log.means[sel], log.covariances[sel]):
+            patches.append(ax.add_patch(_ellipse(m, c, nsigma=nsigma, edgecolor="tab:orange", lw=0.5)))
+        ax.set_title(f"{domain.name}: t = {picks[k]:.0f} s")
+        return [dots, *patches]
+
+    return fig, FuncAnimation(fig, draw, frames=len(picks), blit=False)

@@ -1,0 +1,184 @@
+import numpy as np
+import pytest
+from scipy import stats
+
+from swarmmap import domain as dm
+from swarmmap.errors import LogFormatError, ScenarioError
+from swarmmap.poselog import PoseLog, read_parquet, write_parquet
+from swarmmap.scenario import LocalizationConfig, SwarmConfig
+from swarmmap.sim import World, init_state, simulate, sort_by_cell, step
+
+
+def _run_steps(domain, swarm, loc, seed, check):
+    rng = np.random.default_rng(seed)
+    world = World.build(domain, swarm)
+    state = init_state(world, swarm, loc, rng)
+    check(state)
+    for k in range(int(round(swarm.duration_s / swarm.dt_s))):
+        if k % 16 == 0:
+            state = sort_by_cell(state, world)
+        state = step(state, world, swarm, loc, rng)
+        check(state)
+    return state
+
+
+def _cave(shared):
+    from swarmmap.io.images import read_image_domain
+
+    return read_image_domain(shared / "stage_bitmaps" / "cave.png", size_m=(16.0, 16.0))
+
+
+@pytest.mark.parametrize("name, avoidance", [
+    ("two-obstacles", "random"), ("two-obstacles", "reflect"), ("five-small-squares", "random"),
+    ("four-obstacles", "reflect"), ("complex-20m", "random"), ("l-shape", "random"), ("cave", "random"),
+])
+def test_no_robot_ever_inside_an_obstacle(name, avoidance, request):
+    d = _cave(request.getfixturevalue("shared_data")) if name == "cave" else dm.builtin(name)
+    robots = 120 if d.size_m[0] > 5 else 60
+    swarm = SwarmConfig(robots=robots, duration_s=40.0, avoidance=avoidance, start="uniform")
+    loc = LocalizationConfig(model="odometry")
+
+    def check(state):
+        assert d.is_free(state.true_xy).all()
+        assert np.all(np.linalg.eigvalsh(state.cov) > 0)
+        np.testing.assert_array_equal(state.cov, np.swapaxes(state.cov, 1, 2))
+
+    _run_steps(d, swarm, loc, 3, check)
+
+
+def test_same_seed_gives_identical_parquet(tmp_path):
+    d = dm.builtin("three-obstacles")
+    swarm = SwarmConfig(robots=30, duration_s=20.0, loss_fraction=0.2)
+    for model in ("odometry", "rssi"):
+        paths = []
+        for k in range(2):
+            log, _ = simulate(d, swarm, LocalizationConfig(model=model), rng=np.random.default_rng(42))
+            paths.append(write_parquet(tmp_path / f"{model}{k}.parquet", log))
+        assert paths[0].read_bytes() == paths[1].read_bytes()
+        other, _ = simulate(d, swarm, LocalizationConfig(model=model), rng=np.random.default_rng(43))
+        assert not np.array_equal(other["x"], log["x"])
+        back = read_parquet(paths[0])
+        np.testing.assert_array_equal(back["cxy"], log["cxy"])
+
+
+def test_robot_loss_stops_recording():
+    swarm = SwarmConfig(robots=40, duration_s=30.0, loss_fraction=0.5)
+    log, state = simulate(dm.builtin("empty"), swarm, LocalizationConfig(), rng=5)
+    last_t = np.array([log["t"][log["robot"] == r].max() for r in range(40)])
+    assert np.sum(last_t < 30.0) == 20
+    assert np.isinf(state.lost_at_s).sum() == 20
+
+
+NEES_DOMAIN = dm.from_shapes((4.0, 4.0), obstacles=[[(1.5, 1.5), (2.5, 1.5), (2.5, 2.5), (1.5, 2.5)]],
+                             transmitters=[dm.Transmitter((-1.0, -1.0)), dm.Transmitter((5.0, -1.0))])
+
+
+@pytest.fixture(scope="module")
+def runs():
+    out = {}
+    for model in ("odometry", "odometry+boundary-fix", "rssi", "exact"):
+        swarm = SwarmConfig(robots=240, duration_s=120.0, record_every_s=10.0, start="uniform")
+        out[model] = simulate(NEES_DOMAIN, swarm, LocalizationConfig(model=model), rng=2026)[0]
+    return out
+
+
+@pytest.mark.parametrize("model", ["odometry", "odometry+boundary-fix", "rssi", "exact"])
+def test_nees_in_chi2_band(runs, model):
+    log = runs[model]
+    n = 240
+    lo, hi = stats.chi2.ppf([0.025, 0.975], 2 * n) / n
+    for t in (60.0, 120.0):
+        sel = log["t"] == t
+        assert sel.sum() == n
+        assert lo <= log.nees()[sel].mean() <= hi, (model, t)
+
+
+def _sigma(log, t):
+    sel = log["t"] == t
+    return np.sqrt(0.5 * (log["cxx"][sel] + log["cyy"][sel])).mean()
+
+
+def test_type2_grows_type1_and_rssi_stay_bounded(runs):
+    s2 = [_sigma(runs["odometry"], t) for t in (30.0, 60.0, 120.0)]
+    assert s2[0] < s2[1] < s2[2] and s2[2] > 1.3 * s2[0]
+    for model in ("odometry+boundary-fix", "rssi"):
+        s = [_sigma(runs[model], t) for t in (30.0, 60.0, 90.0, 120.0)]
+        assert max(s) < 0.06 and max(s) < 0.5 * s2[2], model  # bounded, far below Type II
+    s = [_sigma(runs["rssi"], t) for t in (60.0, 90.0, 120.0)]
+    assert max(s) < 1.1 * min(s)  # RSSI: stationary once converged (Lemma 1)
+
+
+def test_straight_steps_have_length_v_dt():
+    d = dm.from_shapes((100.0, 100.0))
+    rng = np.random.default_rng(0)
+    start = rng.uniform(45, 55, size=(500, 2))
+    swarm = SwarmConfig(robots=500, duration_s=2.0, turn_probability=0.0, motion_noise_std_m=0.0,
+                        sensing_radius_m=0.0, start="given", start_positions_m=tuple(map(tuple, start)),
+                        collision_resolution_m=0.25)
+    loc = LocalizationConfig(model="exact")
+    world = World.build(d, swarm)
+    state = init_state(world, swarm, loc, rng)
+    h0 = state.heading.copy()
+    for _ in range(10):
+        prev = state.true_xy.copy()
+        state = step(state, world, swarm, loc, rng)
+        np.testing.assert_allclose(np.linalg.norm(state.true_xy - prev, axis=1), 0.2 * 0.2, rtol=1e-12)
+    np.testing.assert_array_equal(state.heading, h0)
+
+
+def test_heading_change_rate_matches_p_th():
+    d = dm.from_shapes((100.0, 100.0))
+    rng = np.random.default_rng(1)
+    start = rng.uniform(45, 55, size=(2000, 2))
+    p = 0.2
+    swarm = SwarmConfig(robots=2000, duration_s=4.0, turn_probability=p, sensing_radius_m=0.0,
+                        start="given", start_positions_m=tuple(map(tuple, start)), collision_resolution_m=0.25)
+    loc = LocalizationConfig(model="exact")
+    world = World.build(d, swarm)
+    state = init_state(world, swarm, loc, rng)
+    changes = 0
+    for _ in range(20):
+        h = state.heading.copy()
+        state = step(state, world, swarm, loc, rng)
+        changes += int(np.sum(state.heading != h))
+    rate = changes / (2000 * 20)
+    assert abs(rate - p) < 4 * np.sqrt(p * (1 - p) / 40000)
+
+
+def test_crowding_never_stalls():
+    swarm = SwarmConfig(robots=600, duration_s=2.0, start="uniform")
+    d = dm.from_shapes((1.0, 1.0))
+    state = _run_steps(d, swarm, LocalizationConfig(), 9, lambda s: None)
+    assert state.waited > 0 and d.is_free(state.true_xy).all()
+
+
+def test_start_near_one_wall():
+    swarm = SwarmConfig(robots=50, duration_s=0.2, start="wall", start_wall="bottom", start_band_m=0.1)
+    world = World.build(dm.builtin("one-obstacle"), swarm)
+    state = init_state(world, swarm, LocalizationConfig(), np.random.default_rng(0))
+    assert np.all(state.true_xy[:, 1] <= 0.1)
+
+
+@pytest.mark.parametrize("tx, match", [
+    ([(1.0, 1.0), (3.0, -1.0)], r"transmitters\[0\]"),
+    ([(-0.5, 1.0), (2.5, 1.0)], "Lemma 1"),
+    ([(-0.5, -0.5)], "at least two"),
+])
+def test_rssi_layouts_refused(tx, match):
+    from swarmmap.scenario import parse_scenario
+
+    with pytest.raises(ScenarioError, match=match):
+        parse_scenario({"domain": {"builtin": "empty", "transmitters": [{"position_m": list(p)} for p in tx]},
+                        "localization": {"model": "rssi"}})
+
+
+def test_poselog_validation():
+    good = dict(robot=[0, 1], t=[0.0, 0.0], x=[0.1, 0.2], y=[0.1, 0.2], cxx=[1e-4, 1e-4], cxy=[0.0, 0.0],
+                cyy=[1e-4, 1e-4])
+    PoseLog.from_arrays(**good).validate()
+    with pytest.raises(LogFormatError, match="'x' row 1"):
+        PoseLog.from_arrays(**{**good, "x": [0.1, np.nan]}).validate()
+    with pytest.raises(LogFormatError, match="positive definite"):
+        PoseLog.from_arrays(**{**good, "cxy": [0.0, 2e-4]}).validate()
+    with pytest.raises(LogFormatError, match="'cyy' is missing"):
+        PoseLog.from_arrays(**{k: v for k, v in good.items() if k != "cyy"}).validate()
