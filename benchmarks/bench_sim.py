@@ -1,0 +1,92 @@
+"""Simulator throughput: robot-steps per second with avoidance and the odometry EKF.
+
+Domains are empty squares scaled with N so the density stays at the thesis's (50 robots in
+4 m^2); robots start uniformly. Each figure is printed beside the plain vectorised NumPy +
+k-d tree reference (benchmarks/reference_sim.py) measured in the same run.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from swarmmap import domain as dm
+from swarmmap.scenario import LocalizationConfig, SwarmConfig
+from swarmmap.sim import World, init_state, sort_by_cell, step
+
+from reference_sim import reference_step
+
+SIZES = (100, 1_000, 10_000, 100_000)
+
+
+def _time(fn, budget_s: float, min_reps: int = 3) -> float:
+    reps, t0 = 0, time.perf_counter()
+    while reps < min_reps or time.perf_counter() - t0 < budget_s:
+        fn()
+        reps += 1
+    return (time.perf_counter() - t0) / reps
+
+
+def run(sizes=SIZES, budget_s: float = 1.5) -> list[dict]:
+    rows = []
+    for n in sizes:
+        side = math.sqrt(n * 4.0 / 50.0)
+        swarm = SwarmConfig(robots=n, duration_s=100.0, start="uniform")
+        loc = LocalizationConfig(model="odometry")
+        world = World.build(dm.from_shapes((side, side)), swarm)
+        _ = world.collision.coarse_clearance
+        rng = np.random.default_rng(0)
+        state = init_state(world, swarm, loc, rng)
+        box = {"state": state, "k": 0}
+
+        def fast():
+            if box["k"] % 16 == 0:
+                box["state"] = sort_by_cell(box["state"], world)
+            box["state"] = step(box["state"], world, swarm, loc, rng)
+            box["k"] += 1
+
+        fast()  # compile
+        t_fast = _time(fast, budget_s)
+        ref = {"pos": state.true_xy.copy(), "heading": state.heading.copy(), "mean": state.mean.copy(),
+               "cov": state.cov.copy()}
+
+        def slow():
+            ref["pos"], ref["heading"], ref["mean"], ref["cov"] = reference_step(
+                ref["pos"], ref["heading"], ref["mean"], ref["cov"], world.collision, step_m=0.04, r=0.06,
+                p_turn=0.2, noise_std=swarm.motion_noise_std_m, max_retries=swarm.max_retries, rng=rng)
+
+        t_ref = _time(slow, budget_s)
+        rows.append({"robots": n, "domain_m": round(side, 1), "swarmmap_steps_per_s": n / t_fast,
+                     "reference_steps_per_s": n / t_ref, "speedup": t_ref / t_fast, "t_step_s": t_fast})
+    return rows
+
+
+def exponent(rows, key="t_step_s", min_n=1000) -> float:
+    """Least-squares slope of log(time per step) against log(N) for N >= min_n."""
+    pts = [(math.log(r["robots"]), math.log(r[key])) for r in rows if r["robots"] >= min_n]
+    x, y = np.array(pts).T
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def main():
+    from rich.console import Console
+    from rich.table import Table
+
+    rows = run()
+    table = Table(title="simulator: robot-steps/s (avoidance + odometry EKF, one core)")
+    for col in ("robots", "domain (m)", "swarmmap", "numpy + k-d tree reference", "speedup"):
+        table.add_column(col, justify="right")
+    for r in rows:
+        table.add_row(f"{r['robots']:,}", f"{r['domain_m']} x {r['domain_m']}", f"{r['swarmmap_steps_per_s']:.3g}",
+                      f"{r['reference_steps_per_s']:.3g}", f"{r['speedup']:.1f}x")
+    Console().print(table)
+    for r in rows:
+        r["t_ref_s"] = r["robots"] / r["reference_steps_per_s"]
+    print(f"cost exponent (time per step ~ N^k, N >= 1000): swarmmap k = {exponent(rows):.3f}, "
+          f"reference k = {exponent(rows, 't_ref_s'):.3f}; goal: >= 3e6 robot-steps/s at N >= 1000, k <= 1.1")
+    return rows
+
+
+if __name__ == "__main__":
+    main()

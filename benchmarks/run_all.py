@@ -1,0 +1,12 @@
+"""`make bench`: every benchmark, each figure beside its reference measured in the same run."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import bench_sim  # noqa: E402
+
+if __name__ == "__main__":
+    bench_sim.main()

@@ -1,0 +1,171 @@
+"""Fast kernels against slow, obviously-correct references."""
+import numpy as np
+import pytest
+
+from swarmmap import domain as dm
+from swarmmap.sim import kernels
+from swarmmap.sim.world import CollisionMap
+
+
+def _wrap(a):
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def _random_spd(rng, n, k, scale):
+    a = rng.normal(size=(n, k, k)) * scale
+    return a @ np.swapaxes(a, 1, 2) + np.eye(k) * scale ** 2
+
+
+def test_odometry_ekf_matches_matrix_form(rng):
+    n = 50
+    mean = np.column_stack([rng.uniform(0, 2, (n, 2)), rng.uniform(-3, 3, n)])
+    cov = _random_spd(rng, n, 3, 0.05)
+    dist = rng.choice([0.0, 0.04], n)
+    dphi = rng.normal(0, 0.5, n)
+    heading = rng.uniform(-3, 3, n)
+    true_xy = rng.uniform(0, 2, (n, 2))
+    normals = rng.standard_normal((n, 7))
+    q_xy, q_phi, sd, sp, sc, sf, fixd = 1e-5, 1e-6, 2e-3, 1e-2, 5e-2, 1e-2, 0.3
+    m_fast, c_fast = mean.copy(), cov.copy()
+    kernels.odometry_ekf_step(m_fast, c_fast, np.ones(n, bool), dist, dphi, heading, true_xy, normals,
+                              q_xy, q_phi, sd, sp, sc, sf, fixd, 0.0, 2.0, 0.0, 2.0)
+    for i in range(n):
+        d = dist[i] + sd * normals[i, 2]
+        u_phi = dphi[i] + sp * normals[i, 3]
+        phi = mean[i, 2] + u_phi
+        x = mean[i] + [d * np.cos(phi), d * np.sin(phi), u_phi]
+        F = np.array([[1, 0, -d * np.sin(phi)], [0, 1, d * np.cos(phi)], [0, 0, 1]])
+        G = np.array([[np.cos(phi), -d * np.sin(phi)], [np.sin(phi), d * np.cos(phi)], [0, 1]])
+        Q = np.diag([q_xy if dist[i] > 0 else 0.0] * 2 + [q_phi])
+        P = F @ cov[i] @ F.T + G @ np.diag([sd ** 2, sp ** 2]) @ G.T + Q
+        tx, ty = true_xy[i]
+        fix = min(tx, 2 - tx, ty, 2 - ty) <= fixd
+        H = np.array([[0, 0, 1.0]] + ([[1, 0, 0], [0, 1, 0]] if fix else []))
+        z = np.array([heading[i] + sc * normals[i, 4]] + ([tx + sf * normals[i, 5], ty + sf * normals[i, 6]] if fix else []))
+        R = np.diag([sc ** 2] + [sf ** 2] * (2 if fix else 0))
+        innov = z - H @ x
+        innov[0] = _wrap(innov[0])
+        S = H @ P @ H.T + R
+        K = P @ H.T @ np.linalg.inv(S)
+        np.testing.assert_allclose(m_fast[i], x + K @ innov, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(c_fast[i], P - K @ S @ K.T, rtol=1e-8, atol=1e-14)
+
+
+def test_rssi_ekf_matches_batch_form(rng):
+    n = 30
+    mean = np.column_stack([rng.uniform(0, 2, (n, 2)), rng.normal(0, 0.2, (n, 2))])
+    cov = _random_spd(rng, n, 4, 0.03)
+    tx = np.array([[-0.5, -0.5], [2.5, -0.5], [1.0, 3.0]])
+    scale = np.array([1.0, 2.0, 0.5])
+    z_sig = rng.uniform(0.1, 1.0, (n, 3))
+    z_vel = rng.normal(0, 0.2, (n, 2))
+    moved = rng.random(n) < 0.7
+    dt, qx, qv, vs, vv, alpha = 0.2, 1e-5, 0.02, 1e-4, 1e-4, 2.0
+    m_fast, c_fast = mean.copy(), cov.copy()
+    kernels.rssi_ekf_step(m_fast, c_fast, np.ones(n, bool), moved, z_sig, z_vel, tx, scale, alpha, dt, qx, qv, vs, vv)
+    A = np.block([[np.eye(2), dt * np.eye(2)], [np.zeros((2, 2)), np.eye(2)]])
+    for i in range(n):
+        q = qx if moved[i] else 0.0
+        Q = np.block([[(q + dt * dt * qv) * np.eye(2), dt * qv * np.eye(2)], [dt * qv * np.eye(2), qv * np.eye(2)]])
+        x = A @ mean[i]
+        P = A @ cov[i] @ A.T + Q
+        d = x[:2] - tx
+        r2 = (d ** 2).sum(axis=1)
+        h = scale * r2 ** (-alpha / 2)
+        H = np.zeros((5, 4))
+        H[:3, :2] = (-alpha * h / r2)[:, None] * d
+        H[3, 2] = H[4, 3] = 1.0
+        R = np.diag([vs] * 3 + [vv] * 2)
+        innov = np.concatenate([z_sig[i] - h, z_vel[i] - x[2:]])
+        S = H @ P @ H.T + R
+        K = P @ H.T @ np.linalg.inv(S)
+        np.testing.assert_allclose(m_fast[i], x + K @ innov, rtol=1e-8, atol=1e-12)
+        np.testing.assert_allclose(c_fast[i], P - K @ S @ K.T, rtol=1e-7, atol=1e-14)
+
+
+def _cell_list(pos, x0, y0, csize, ncx, ncy):
+    start = np.zeros(ncx * ncy + 1, np.int64)
+    order = np.empty(len(pos), np.int64)
+    spos = np.empty_like(pos)
+    kernels.build_cell_list(pos, x0, y0, csize, ncx, ncy, start, order, spos)
+    return start, order, spos
+
+
+def test_cell_list_partitions_robots(rng):
+    pos = rng.uniform(0, 2, (500, 2))
+    start, order, spos = _cell_list(pos, 0.0, 0.0, 0.25, 8, 8)
+    assert sorted(order) == list(range(500))
+    np.testing.assert_array_equal(spos, pos[order])
+    for c in range(64):
+        members = order[start[c]:start[c + 1]]
+        gx = np.minimum((pos[members, 0] / 0.25).astype(int), 7)
+        gy = np.minimum((pos[members, 1] / 0.25).astype(int), 7)
+        assert np.all(gy * 8 + gx == c)
+
+
+def test_motion_without_retries_matches_brute_force(rng):
+    d = dm.builtin("two-obstacles")
+    cmap = CollisionMap.from_domain(d, resolution_m=0.015)
+    n = 400
+    pos = rng.uniform(0, 2, (n, 2))
+    pos = pos[cmap.is_free(pos)][:300]
+    n = len(pos)
+    heading = rng.uniform(-np.pi, np.pi, n)
+    turn = np.where(rng.random(n) < 0.3, rng.uniform(-np.pi, np.pi, n), np.nan)
+    noise = 0.003 * rng.standard_normal((n, 2))
+    r, step_m = 0.06, 0.04
+    csize = 0.125
+    start, order, spos = _cell_list(pos, 0.0, 0.0, csize, 16, 16)
+    out = [np.empty((n, 2)), np.empty(n), np.empty(n), np.empty(n)]
+    g = cmap.grid
+    kernels.motion_step(pos, heading, np.ones(n, bool), cmap.clearance, cmap.coarse_clearance, 0.0, 0.0,
+                        g.cell_m[0], g.cell_m[1], step_m, r, False, 0, turn, noise, np.zeros(0), start, order, spos,
+                        0.0, 0.0, csize, 16, 16, *out)
+    new_pos, new_heading, dist, dphi = out
+    for i in range(n):
+        th = heading[i] if np.isnan(turn[i]) else turn[i]
+        prop = pos[i] + step_m * np.array([np.cos(th), np.sin(th)]) + noise[i]
+        samples = pos[i] + np.linspace(0, 1, 200)[:, None] * (prop - pos[i])
+        hits_wall = not cmap.is_free(samples).all()
+        others = np.delete(pos, i, axis=0)
+        d1 = np.linalg.norm(others - prop, axis=1)
+        d0 = np.linalg.norm(others - pos[i], axis=1)
+        approaches = np.any((d1 < r) & (d1 < d0))
+        ok = not hits_wall and not approaches
+        assert new_heading[i] == pytest.approx(th)
+        assert dphi[i] == pytest.approx(_wrap(th - heading[i]))
+        np.testing.assert_allclose(new_pos[i], prop if ok else pos[i])
+        assert dist[i] == (step_m if ok else 0.0)
+
+
+def test_collision_map_is_conservative(rng):
+    d = dm.builtin("four-obstacles")
+    cmap = CollisionMap.from_domain(d, resolution_m=0.02)
+    g = cmap.grid
+    free_cells = np.argwhere(cmap.blocked == 0)
+    pick = free_cells[rng.choice(len(free_cells), 5000)]
+    pts = np.column_stack([g.origin_m[0] + (pick[:, 1] + rng.random(5000)) * g.cell_m[0],
+                           g.origin_m[1] + (pick[:, 0] + rng.random(5000)) * g.cell_m[1]])
+    assert d.is_free(pts).all()
+    # clearance (cells) is a lower bound of the distance from a cell centre to any blocked cell
+    iy, ix = np.nonzero(cmap.blocked)
+    centres = g.centres()
+    for cy, cx in pick[:200]:
+        dist = np.min(np.hypot(centres[iy, ix, 0] - centres[cy, cx, 0], centres[iy, ix, 1] - centres[cy, cx, 1]))
+        assert cmap.clearance[cy, cx] * g.cell_m[0] <= dist + 1e-12
+        assert cmap.coarse_clearance[cy >> 3, cx >> 3] <= cmap.clearance[cy, cx]
+
+
+def test_path_blocked_matches_dense_sampling(rng):
+    d = dm.builtin("five-small-squares")
+    cmap = CollisionMap.from_domain(d, resolution_m=0.01)
+    g = cmap.grid
+    for _ in range(300):
+        a = rng.uniform(0.3, 1.7, 2)
+        b = a + rng.normal(0, 0.05, 2)
+        dense = not cmap.is_free(a + np.linspace(0, 1, 400)[:, None] * (b - a)).all()
+        fast = kernels.path_blocked(cmap.clearance, g.origin_m[0], g.origin_m[1], g.cell_m[0], g.cell_m[1], *a, *b)
+        # sampling every half cell may only miss corner clips that dense sampling catches
+        assert fast <= dense
+        if not cmap.is_free(b):
+            assert fast
