@@ -286,8 +286,9 @@ def _hexagon(cx, cy, r):
 
 
 def _thesis_pair(scale: float) -> tuple[Transmitter, ...]:
-    # Two beacons below the domain, on the line y = -0.25 * size: it misses the domain (Lemma 1).
-    return (Transmitter((-0.25 * scale, -0.25 * scale)), Transmitter((1.25 * scale, -0.25 * scale)))
+    # Two beacons below the domain, on the line y = -0.5 * size: it misses the domain (Lemma 1),
+    # and stays far enough from it that the two signal gradients are never nearly parallel inside.
+    return (Transmitter((-0.5 * scale, -0.5 * scale)), Transmitter((1.5 * scale, -0.5 * scale)))
 
 
 @dataclass(frozen=True)

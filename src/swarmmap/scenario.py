@@ -122,7 +122,7 @@ class LocalizationConfig:
     heading_process_std_rad: float = _opt(0.001, check=_positive, doc="heading process noise per step, rad")
     fix_distance_m: float = _opt(0.1, check=_positive, doc="Type I: fixes within this distance of the boundary, m")
     fix_std_m: float = _opt(0.01, check=_positive, doc="Type I: std of the absolute fix, m")
-    rssi_std: float = _opt(0.01, check=_positive, doc="RSSI noise N_S (signal units)")
+    rssi_std: float = _opt(0.002, check=_positive, doc="RSSI noise N_S (signal units)")
     rssi_alpha: float = _opt(2.0, check=_positive, doc="path-loss exponent alpha of eq. 6.2")
     velocity_std_mps: float = _opt(0.01, check=_positive, doc="velocity measurement noise N_V, m/s")
     velocity_process_std_mps: float = _opt(0.15, check=_positive, doc="std of W_v per step, m/s")

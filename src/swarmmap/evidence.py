@@ -1,0 +1,258 @@
+"""Free-space probability grids from PoseLogs (thesis eqs. 4.2-4.3, 5.2 and 6.3).
+
+For every recorded sample (mu, Sigma) the probability p_ijk that the robot occupied cell i is the
+integral of N(mu, Sigma) over the cell (eq. 4.2): exact products of normal CDF differences when
+Sigma is diagonal, the bivariate normal rectangle probability (Genz's BVNU, after Drezner and
+Wesolowsky) when it is correlated. Only cells within ``window_sigma`` standard deviations of mu
+are evaluated; outside, p < 1e-9. The integrals are folded into a score per cell:
+
+* ``"sum"`` (eq. 4.3 / 5.2): s_i = sum log(1 / (1 - p_ijk)), linearly rescaled by its maximum to
+  [0, C] (``scale_c``, default 5: 1 - e^-5 = 0.993) and p_f = 1 - exp(-s^C);
+* ``"mean-above-rho"`` (eq. 6.3): s_i = mean of log(1 / (1 - p)) over P_i = {p_ijk > rho},
+  p_f = 1 - exp(-s), then the 3 x 3 moving average of section 6.2.1 (``filter_size``).
+
+The loops are numba kernels (one sample's window at a time, the CDF evaluated once per cell
+corner and shared by the four cells around it); ``tests/test_evidence.py`` checks them against
+high-precision quadrature and scipy.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numba import njit
+from scipy import ndimage
+
+from .grid import GridGeometry
+from .poselog import PoseLog
+
+# Gauss-Legendre nodes (the negative half) and weights on [-1, 1] for 6, 12 and 20 points (BVNU).
+_GL = [np.polynomial.legendre.leggauss(k) for k in (6, 12, 20)]
+GL_X = np.zeros((3, 10))
+GL_W = np.zeros((3, 10))
+for _k, (_x, _w) in enumerate(_GL):
+    _half = _x < 0
+    GL_X[_k, : _half.sum()] = _x[_half]
+    GL_W[_k, : _half.sum()] = _w[_half]
+GL_N = np.array([3, 6, 10])
+_TWO_PI = 2.0 * math.pi
+_SQRT_TWO_PI = math.sqrt(_TWO_PI)
+
+
+@njit(cache=True, inline="always")
+def _phi(x):
+    """Standard normal CDF."""
+    return 0.5 * math.erfc(-x / math.sqrt(2.0))
+
+
+@njit(cache=True)
+def bvnu(dh, dk, r, gl_x, gl_w, gl_n):
+    """P(X > dh, Y > dk) for a standard bivariate normal with correlation r (Genz's BVNU).
+
+    Accurate to about 1e-15 (A. Genz, "Numerical computation of rectangular bivariate and
+    trivariate normal and t probabilities", Stat. Comput. 14, 2004).
+    """
+    if dh == math.inf or dk == math.inf:
+        return 0.0
+    if dh == -math.inf:
+        return 1.0 if dk == -math.inf else _phi(-dk)
+    if dk == -math.inf:
+        return _phi(-dh)
+    ar = abs(r)
+    ng = 0 if ar < 0.3 else (1 if ar < 0.75 else 2)
+    lg = gl_n[ng]
+    h = dh
+    k = dk
+    hk = h * k
+    bvn = 0.0
+    if ar < 0.925:
+        hs = (h * h + k * k) / 2.0
+        asr = math.asin(r)
+        for i in range(lg):
+            sn = math.sin(asr * (gl_x[ng, i] + 1.0) / 2.0)
+            bvn += gl_w[ng, i] * math.exp((sn * hk - hs) / (1.0 - sn * sn))
+            sn = math.sin(asr * (-gl_x[ng, i] + 1.0) / 2.0)
+            bvn += gl_w[ng, i] * math.exp((sn * hk - hs) / (1.0 - sn * sn))
+        return bvn * asr / (2.0 * _TWO_PI) + _phi(-h) * _phi(-k)
+    if r < 0.0:
+        k = -k
+        hk = -hk
+    if ar < 1.0:
+        as_ = (1.0 - r) * (1.0 + r)
+        a = math.sqrt(as_)
+        bs = (h - k) ** 2
+        c = (4.0 - hk) / 8.0
+        d = (12.0 - hk) / 16.0
+        bvn = a * math.exp(-(bs / as_ + hk) / 2.0) * (1.0 - c * (bs - as_) * (1.0 - d * bs / 5.0) / 3.0
+                                                    + c * d * as_ * as_ / 5.0)
+        if hk > -160.0:
+            b = math.sqrt(bs)
+            bvn -= math.exp(-hk / 2.0) * _SQRT_TWO_PI * _phi(-b / a) * b * (1.0 - c * bs * (1.0 - d * bs / 5.0) / 3.0)
+        a = a / 2.0
+        for i in range(lg):
+            for sgn in (1.0, -1.0):
+                xs = (a * (sgn * gl_x[ng, i] + 1.0)) ** 2
+                rs = math.sqrt(1.0 - xs)
+                asr = -(bs / xs + hk) / 2.0
+                if asr > -100.0:
+                    bvn += a * gl_w[ng, i] * math.exp(asr) * (
+                        math.exp(-hk * xs / (2.0 * (1.0 + rs) ** 2)) / rs - (1.0 + c * xs * (1.0 + d * xs)))
+        bvn = -bvn / _TWO_PI
+    if r > 0.0:
+        bvn += _phi(-max(h, k))
+    else:
+        bvn = -bvn + max(0.0, _phi(-h) - _phi(-k))
+    return bvn
+
+
+@njit(cache=True, inline="always")
+def _interval(a, b):
+    """Phi(b) - Phi(a) for a <= b, computed on the tail side for relative accuracy."""
+    s = math.sqrt(0.5)
+    if a > 0.0:
+        return 0.5 * (math.erfc(a * s) - math.erfc(b * s))
+    if b < 0.0:
+        return 0.5 * (math.erfc(-b * s) - math.erfc(-a * s))
+    return 1.0 - 0.5 * (math.erfc(-a * s) + math.erfc(b * s))
+
+
+@njit(cache=True)
+def _window(mu, sd, origin, cell, n, window_sigma):
+    lo = int(math.floor((mu - window_sigma * sd - origin) / cell))
+    hi = int(math.floor((mu + window_sigma * sd - origin) / cell))
+    return max(lo, 0), min(hi, n - 1)
+
+
+@njit(cache=True)
+def _accumulate(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, rho, mode, score, count,
+                gl_x, gl_w, gl_n):
+    """Add every sample's cell integrals to ``score`` (and ``count``); returns the number of integrals.
+
+    mode 0: score += -log1p(-p) for every cell; mode 1: only where p > rho, and count += 1 there.
+    """
+    total = 0
+    px = np.empty(nx + 1)  # per-column x-interval probabilities (diagonal case)
+    py = np.empty(ny + 1)
+    F = np.empty((ny + 1) * (nx + 1))
+    for s in range(means.shape[0]):
+        mx = means[s, 0]
+        my = means[s, 1]
+        sxx = covs[s, 0, 0]
+        syy = covs[s, 1, 1]
+        sxy = covs[s, 0, 1]
+        sx = math.sqrt(sxx)
+        sy = math.sqrt(syy)
+        r = sxy / (sx * sy)
+        ix0, ix1 = _window(mx, sx, x0, dx, nx, window_sigma)
+        iy0, iy1 = _window(my, sy, y0, dy, ny, window_sigma)
+        if ix0 > ix1 or iy0 > iy1:
+            continue
+        wx = ix1 - ix0 + 1
+        wy = iy1 - iy0 + 1
+        total += wx * wy
+        if abs(r) < 1e-12:
+            # diagonal: p = (Phi(bx) - Phi(ax)) (Phi(by) - Phi(ay))
+            for a in range(wx):
+                px[a] = _interval((x0 + (ix0 + a) * dx - mx) / sx, (x0 + (ix0 + a + 1) * dx - mx) / sx)
+            for b in range(wy):
+                py[b] = _interval((y0 + (iy0 + b) * dy - my) / sy, (y0 + (iy0 + b + 1) * dy - my) / sy)
+            for b in range(wy):
+                for a in range(wx):
+                    p = py[b] * px[a]
+                    _add(score, count, iy0 + b, ix0 + a, p, rho, mode)
+        else:
+            # correlated: lower CDF F(h, k) = BVNU(-h, -k, r) on the (wy + 1) x (wx + 1) corner lattice
+            for b in range(wy + 1):
+                k = (y0 + (iy0 + b) * dy - my) / sy
+                for a in range(wx + 1):
+                    h = (x0 + (ix0 + a) * dx - mx) / sx
+                    F[b * (wx + 1) + a] = bvnu(-h, -k, r, gl_x, gl_w, gl_n)
+            for b in range(wy):
+                for a in range(wx):
+                    j = b * (wx + 1) + a
+                    p = F[j + wx + 2] - F[j + wx + 1] - F[j + 1] + F[j]
+                    if p < 0.0:
+                        p = 0.0
+                    _add(score, count, iy0 + b, ix0 + a, p, rho, mode)
+    return total
+
+
+@njit(cache=True, inline="always")
+def _add(score, count, iy, ix, p, rho, mode):
+    if p >= 1.0:
+        p = 1.0 - 1e-16
+    if mode == 0:
+        score[iy, ix] += -math.log1p(-p)
+    elif p > rho:
+        score[iy, ix] += -math.log1p(-p)
+        count[iy, ix] += 1
+
+
+@njit(cache=True)
+def cell_integrals(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, gl_x, gl_w, gl_n):
+    """Dense (n_samples, ny, nx) array of p_ijk (eq. 4.2), zero outside each window. For tests."""
+    out = np.zeros((means.shape[0], ny, nx))
+    cnt = np.zeros((ny, nx), np.int64)
+    for s in range(means.shape[0]):
+        sc = np.zeros((ny, nx))
+        _accumulate(means[s:s + 1], covs[s:s + 1], x0, y0, dx, dy, nx, ny, window_sigma, -1.0, 0, sc, cnt,
+                    gl_x, gl_w, gl_n)
+        out[s] = -np.expm1(-sc)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class EvidenceGrid:
+    """Result of :func:`free_probability`: p_f (ny, nx) in [0, 1] on ``grid``, the raw scores and counts.
+
+    ``count`` is |P_i| for the mean-above-rho score (zeros for ``sum``); ``integrals`` the number
+    of cell integrals evaluated.
+    """
+
+    grid: GridGeometry
+    p_free: np.ndarray
+    score: np.ndarray
+    count: np.ndarray
+    integrals: int
+
+
+def free_probability(log: PoseLog, grid: GridGeometry, *, score: Literal["sum", "mean-above-rho"] = "sum",
+                     rho: float = 0.05, scale_c: float = 5.0, filter_size: int | None = None,
+                     window_sigma: float = 6.0) -> EvidenceGrid:
+    """The probability p_f that each cell of ``grid`` is free, from a PoseLog.
+
+    Parameters
+    ----------
+    log : the samples (validated); only ``x, y, cxx, cxy, cyy`` are used.
+    score : ``"sum"`` (eq. 4.3 / 5.2) or ``"mean-above-rho"`` (eq. 6.3).
+    rho : the tolerance of eq. 6.3 (thesis: 0.05).
+    scale_c : C of the linear rescale of the ``sum`` score to [0, C] (1 - e^-C close to one).
+    filter_size : side of the moving-average filter; default 3 for ``mean-above-rho``
+        (section 6.2.1), none (1) for ``sum``.
+    window_sigma : cells within this many standard deviations of the mean are integrated.
+    """
+    means = np.ascontiguousarray(log.means)
+    covs = np.ascontiguousarray(log.covariances)
+    ny, nx = grid.shape
+    s = np.zeros((ny, nx))
+    count = np.zeros((ny, nx), np.int64)
+    mode = 0 if score == "sum" else 1
+    if score not in ("sum", "mean-above-rho"):
+        raise ValueError(f"score = {score!r}: expected 'sum' or 'mean-above-rho'")
+    n = _accumulate(means, covs, grid.origin_m[0], grid.origin_m[1], grid.cell_m[0], grid.cell_m[1], nx, ny,
+                    window_sigma, rho, mode, s, count, GL_X, GL_W, GL_N)
+    if score == "sum":
+        top = s.max()
+        sc = s * (scale_c / top) if top > 0 else s
+        p = -np.expm1(-sc)
+        size = filter_size or 1
+    else:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean_score = np.where(count > 0, s / np.maximum(count, 1), 0.0)
+        p = -np.expm1(-mean_score)
+        size = 3 if filter_size is None else filter_size
+    if size > 1:
+        p = ndimage.uniform_filter(p, size=size, mode="nearest")
+    return EvidenceGrid(grid=grid, p_free=np.clip(p, 0.0, 1.0), score=s, count=count, integrals=int(n))

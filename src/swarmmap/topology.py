@@ -1,0 +1,197 @@
+"""Persistent homology of free-space maps (thesis sections 4.5, 5.4.1, 6.2.2, 7.5.2), with GUDHI.
+
+* :func:`grid_persistence`: the filtration of section 5.4.1. Cell centres with p_f >= 1 - delta
+  are vertices, joined to their 8 neighbours, every triangle filled; delta sweeps
+  ``delta_range`` (default [0.1, 0.9]). Computed as the sublevel filtration of f = 1 - p_f on a
+  GUDHI cubical complex whose top cells are the grid cells (T-construction): a cell's closed
+  square enters at f, so diagonal neighbours meet at a corner. The union of closed squares and
+  the 8-neighbour clique complex have the same nerve, hence the same persistence;
+  :func:`flag_persistence` builds the clique complex explicitly (a SimplexTree) and the tests
+  check the two agree.
+* :func:`cubical_persistence` with ``construction="V"``: values on vertices (section 7.5.2).
+* :func:`rips_persistence`: the chapter-4 path: point cloud by rejection sampling (Alg. 1),
+  max-min landmarks, a Rips filtration up to 3 Delta (Delta the covering radius), or an alpha
+  complex as the faster exact alternative in 2-D.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from .grid import GridGeometry
+
+EMPTY = np.zeros((0, 2))
+
+
+@dataclass(frozen=True, eq=False)
+class Persistence:
+    """Barcodes per homology dimension, (n, 2) arrays of [birth, death] (death = inf for arrows),
+    over the filtration range ``range_`` = (lo, hi)."""
+
+    intervals: dict[int, np.ndarray]
+    range_: tuple[float, float]
+
+    def bars(self, dim: int) -> np.ndarray:
+        return self.intervals.get(dim, EMPTY)
+
+    def arrows(self, dim: int) -> np.ndarray:
+        """Bars still alive at the end of the range."""
+        b = self.bars(dim)
+        return b[~np.isfinite(b[:, 1])]
+
+    def betti(self, dim: int) -> int:
+        """Number of arrows in dimension ``dim`` (the thesis's count of components / obstacles)."""
+        return int(len(self.arrows(dim)))
+
+    @property
+    def delta_opt(self) -> float:
+        """The largest death among the non-arrow bars of every dimension (range start if none)."""
+        deaths = [b[np.isfinite(b[:, 1]), 1] for b in self.intervals.values()]
+        deaths = np.concatenate(deaths) if deaths else np.zeros(0)
+        return float(deaths.max()) if deaths.size else float(self.range_[0])
+
+    @property
+    def alpha_opt(self) -> float:
+        """The free/obstacle threshold alpha_opt = 1 - delta_opt (section 5.4.1)."""
+        return 1.0 - self.delta_opt
+
+    def to_dict(self) -> dict:
+        return {"betti0": self.betti(0), "betti1": self.betti(1), "delta_opt": self.delta_opt,
+                "alpha_opt": self.alpha_opt}
+
+
+def _clip_to_range(pairs: dict[int, np.ndarray], lo: float, hi: float) -> dict[int, np.ndarray]:
+    out = {}
+    for dim, b in pairs.items():
+        b = np.asarray(b, dtype=float).reshape(-1, 2)
+        b = b[b[:, 0] <= hi]
+        birth = np.maximum(b[:, 0], lo)
+        death = np.where(b[:, 1] > hi, np.inf, b[:, 1])
+        keep = death > birth
+        out[dim] = np.column_stack([birth[keep], death[keep]])
+    return out
+
+
+def _range_values(p_free: np.ndarray, delta_range) -> tuple[np.ndarray, float, float]:
+    lo, hi = (float(v) for v in delta_range)
+    if not 0.0 <= lo < hi <= 1.0:
+        raise ValueError(f"delta_range = {delta_range!r}: expected 0 <= lo < hi <= 1")
+    f = 1.0 - np.asarray(p_free, dtype=float)
+    f = np.where(f > hi, 2.0, np.maximum(f, lo))  # cells never entering the range stay out
+    return f, lo, hi
+
+
+def grid_persistence(p_free: np.ndarray, *, delta_range=(0.1, 0.9)) -> Persistence:
+    """H0 and H1 barcodes of the section-5.4.1 filtration of a p_f grid (ny, nx).
+
+    Implements the filtration delta = 1 - alpha of section 5.4.1 (8-connectivity).
+    """
+    import gudhi
+
+    f, lo, hi = _range_values(p_free, delta_range)
+    cc = gudhi.CubicalComplex(top_dimensional_cells=f)
+    cc.compute_persistence(homology_coeff_field=2, min_persistence=0.0)
+    pairs = {d: cc.persistence_intervals_in_dimension(d) for d in (0, 1)}
+    return Persistence(_clip_to_range(pairs, lo, hi), (lo, hi))
+
+
+def cubical_persistence(values: np.ndarray, *, construction: Literal["V", "T"] = "V",
+                        value_range=(0.1, 0.9)) -> Persistence:
+    """Sublevel persistence of ``values`` on a cubical complex (section 7.5.2 uses the V-construction:
+    values on vertices, a square present when its four corners are)."""
+    import gudhi
+
+    lo, hi = (float(v) for v in value_range)
+    v = np.asarray(values, dtype=float)
+    v = np.where(v > hi, 2.0, np.maximum(v, lo))
+    cc = gudhi.CubicalComplex(vertices=v) if construction == "V" else gudhi.CubicalComplex(top_dimensional_cells=v)
+    cc.compute_persistence(homology_coeff_field=2, min_persistence=0.0)
+    pairs = {d: cc.persistence_intervals_in_dimension(d) for d in (0, 1)}
+    return Persistence(_clip_to_range(pairs, lo, hi), (lo, hi))
+
+
+def flag_persistence(p_free: np.ndarray, *, delta_range=(0.1, 0.9)) -> Persistence:
+    """The section-5.4.1 complex built literally: vertices at cell centres, 8-neighbour edges and
+    every triangle, lower-star values f = 1 - p_f, in a GUDHI SimplexTree. Slower reference of
+    :func:`grid_persistence`."""
+    import gudhi
+
+    f, lo, hi = _range_values(p_free, delta_range)
+    ny, nx = f.shape
+    idx = np.arange(ny * nx).reshape(ny, nx)
+    st = gudhi.SimplexTree()
+    st.insert_batch(idx.reshape(1, -1), f.ravel())
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
+    fv = f.ravel()
+    edges = np.concatenate([np.stack([idx[:, :-1].ravel(), idx[:, 1:].ravel()]),
+                            np.stack([idx[:-1, :].ravel(), idx[1:, :].ravel()]),
+                            np.stack([a, d]), np.stack([b, c])], axis=1)
+    st.insert_batch(edges, fv[edges].max(axis=0))
+    tris = np.concatenate([np.stack(t) for t in ((a, b, c), (a, b, d), (a, c, d), (b, c, d))], axis=1)
+    st.insert_batch(tris, fv[tris].max(axis=0))
+    st.compute_persistence(homology_coeff_field=2, min_persistence=0.0, persistence_dim_max=False)
+    pairs = {dd: st.persistence_intervals_in_dimension(dd) for dd in (0, 1)}
+    return Persistence(_clip_to_range(pairs, lo, hi), (lo, hi))
+
+
+def point_cloud(p_free: np.ndarray, grid: GridGeometry, *, samples: int = 16_000, threshold: float = 0.2,
+                rng: np.random.Generator | int | None = None) -> np.ndarray:
+    """Algorithm 1: uniform samples over the grid, kept where the cell's p_f >= ``threshold``. (k, 2), m."""
+    rng = np.random.default_rng(rng)
+    xmin, xmax, ymin, ymax = grid.extent_m
+    pts = np.column_stack([rng.uniform(xmin, xmax, samples), rng.uniform(ymin, ymax, samples)])
+    iy, ix = grid.to_index(pts)
+    return pts[p_free[iy, ix] >= threshold]
+
+
+def maxmin_landmarks(points: np.ndarray, n: int, *, rng: np.random.Generator | int | None = None
+                     ) -> tuple[np.ndarray, float]:
+    """Sequential max-min landmark selection (section 4.5); returns (landmarks (n, 2), covering radius Delta).
+
+    Written out (n distance updates of the whole cloud) because no installed library offers it.
+    """
+    rng = np.random.default_rng(rng)
+    k = min(n, len(points))
+    if k == 0:
+        return np.zeros((0, 2)), 0.0
+    chosen = np.empty(k, dtype=np.int64)
+    chosen[0] = rng.integers(len(points))
+    dist = np.linalg.norm(points - points[chosen[0]], axis=1)
+    for i in range(1, k):
+        chosen[i] = int(np.argmax(dist))
+        dist = np.minimum(dist, np.linalg.norm(points - points[chosen[i]], axis=1))
+    return points[chosen], float(dist.max())
+
+
+def rips_persistence(p_free: np.ndarray, grid: GridGeometry, *, samples: int = 16_000, threshold: float = 0.2,
+                     landmarks: int = 1000, scale: float = 3.0, complex_: Literal["rips", "alpha"] = "rips",
+                     rng: np.random.Generator | int | None = None) -> tuple[Persistence, np.ndarray, float]:
+    """The chapter-4 barcodes: Rips (edge length up to ``scale`` * Delta) or alpha complex
+    (radius up to ``scale`` * Delta / 2) on max-min landmarks of the Algorithm-1 point cloud.
+
+    Returns (persistence, landmarks, Delta); arrows are bars alive at the end of the range.
+    """
+    import gudhi
+
+    rng = np.random.default_rng(rng)
+    cloud = point_cloud(p_free, grid, samples=samples, threshold=threshold, rng=rng)
+    marks, delta = maxmin_landmarks(cloud, landmarks, rng=rng)
+    top = scale * delta
+    if complex_ == "rips":
+        st = gudhi.RipsComplex(points=marks, max_edge_length=top).create_simplex_tree(max_dimension=2)
+        hi = top
+    else:
+        st = gudhi.AlphaComplex(points=marks).create_simplex_tree()
+        hi = (top / 2.0) ** 2  # alpha filtration values are squared radii
+    st.compute_persistence(homology_coeff_field=2, min_persistence=0.0)
+    pairs = {}
+    for d in (0, 1):
+        b = np.asarray(st.persistence_intervals_in_dimension(d), dtype=float).reshape(-1, 2)
+        b = b[b[:, 0] <= hi]
+        b = np.column_stack([b[:, 0], np.where(b[:, 1] >= hi, np.inf, b[:, 1])])
+        if complex_ == "alpha":
+            b = 2.0 * np.sqrt(b)  # report as diameters, comparable with Rips edge lengths
+        pairs[d] = b[b[:, 1] > b[:, 0]]
+    return Persistence(pairs, (0.0, top)), marks, delta
