@@ -80,9 +80,168 @@ def demo(ctx: Ctx, out: Path, force: bool):
     from .scenario import load_scenario
 
     scenario = load_scenario("demo")
-    summary = _run(ctx, scenario, out, force)
-    _echo(ctx, f"demo: {summary['domain']['name']} (true b0={summary['truth']['betti0']}, "
-               f"b1={summary['truth']['betti1']}); {_sim_line(summary)}; report: {out / 'report.html'}")
+    summary = _run(ctx, scenario, out, force, map_=True)
+    _echo(ctx, f"demo: {summary['domain']['name']}: {_sim_line(summary)}")
+    _echo(ctx, f"demo: {_map_line(summary)}; report: {out / 'report.html'}")
+
+
+def _map_line(summary: dict) -> str:
+    parts = [f"truth b0={summary['truth']['betti0']} b1={summary['truth']['betti1']}"]
+    if "topology" in summary:
+        t = summary["topology"]
+        parts.append(f"barcode b0={t['betti0']} b1={t['betti1']} (alpha_opt {t['alpha_opt']:.2f})")
+        parts.append(f"{summary['segmentation']['obstacles']} obstacles segmented")
+        parts.append(f"roadmap {summary['roadmap']['nodes']} nodes / {summary['roadmap']['edges']} edges")
+    if "rips" in summary:
+        parts.append(f"rips b0={summary['rips']['betti0']} b1={summary['rips']['betti1']}")
+    if "metric" in summary:
+        parts.append(f"metric map error {summary['metric']['mae']:.3f}")
+    return ", ".join(parts)
+
+
+def _methods(value: str | None):
+    if value is None:
+        return None
+    items = tuple(v.strip() for v in value.split(",") if v.strip())
+    bad = [v for v in items if v not in ("topological", "metric", "rips")]
+    if bad or not items:
+        raise click.BadParameter(f"{value!r}: expected a comma-separated list of topological, metric, rips",
+                                 param_hint="--method")
+    return items
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("scenario_file", metavar="SCENARIO")
+@click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="Run directory to write.")
+@click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
+@click.option("--method", "method", default=None, help="Maps to make: topological,metric,rips (default: the scenario's).")
+@click.option("--animate", is_flag=True, help="Also write figures/swarm.gif.")
+@click.option("--seed", type=int, default=None, help="Override the scenario's seed.")
+@click.pass_obj
+def run(ctx: Ctx, scenario_file: str, out: Path, force: bool, method, animate: bool, seed):
+    """Simulate a scenario, then map it: the whole chapter 4-6 pipeline into one run directory.
+
+    Writes everything `simulate` and `map` write: poses.parquet, evidence.npz, roadmap.graphml,
+    map.yaml + map.pgm (ROS map_server), summary.json, figures/*.png and report.html.
+
+    \b
+    Example:
+      swarmmap run demo --out runs/demo-full --method topological,metric,rips
+    """
+    from dataclasses import replace
+
+    from .scenario import load_scenario
+
+    scenario = load_scenario(scenario_file)
+    if seed is not None:
+        scenario = replace(scenario, seed=_seed(seed))
+    methods = _methods(method)
+    if methods:
+        scenario = replace(scenario, mapping=replace(scenario.mapping, methods=methods))
+    summary = _run(ctx, scenario, out, force, map_=True, animate=animate)
+    _echo(ctx, f"run: {_sim_line(summary)}")
+    _echo(ctx, f"run: {_map_line(summary)}; wrote {out}")
+
+
+def _seed(seed: int) -> int:
+    if seed < 0:
+        raise click.BadParameter(f"{seed}: expected a seed >= 0", param_hint="--seed")
+    return seed
+
+
+@cli.command("map", context_settings=CONTEXT)
+@click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False))
+@click.option("--method", "method", default=None, help="Maps to make: topological,metric,rips (default: the scenario's).")
+@click.option("--out", "out", type=click.Path(path_type=Path), default=None,
+              help="Write a new run directory instead of updating RUN_DIR.")
+@click.option("--force", is_flag=True, help="Replace a non-empty --out directory.")
+@click.pass_obj
+def map_cmd(ctx: Ctx, run_dir: Path, method, out, force):
+    """Make maps from the PoseLog of a run: p_f grid, barcode, obstacles, roadmap, metric map.
+
+    RUN_DIR holds scenario.toml and poses.parquet (from `swarmmap simulate`, or a PoseLog
+    converted from real robots). Without --out the run directory is updated in one step.
+
+    \b
+    Example:
+      swarmmap simulate demo --out runs/sim && swarmmap map runs/sim --method topological,metric,rips
+    """
+    from dataclasses import replace
+
+    from .errors import RunDirError
+    from .io.rundir import run_directory
+    from .pipeline import finish_run, map_stage
+    from .poselog import read_parquet
+    from .progress import progress_reporter
+    from .scenario import build_domain, load_scenario, scenario_to_toml
+
+    for name in ("scenario.toml", "poses.parquet"):
+        if not (run_dir / name).is_file():
+            raise RunDirError(f"RUN_DIR {str(run_dir)!r}: {name} is missing (make one with `swarmmap simulate`)")
+    scenario = load_scenario(run_dir / "scenario.toml")
+    methods = _methods(method)
+    if methods:
+        scenario = replace(scenario, mapping=replace(scenario.mapping, methods=methods))
+    log = read_parquet(run_dir / "poses.parquet")
+    domain = build_domain(scenario.domain)
+    summary_path = run_dir / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
+    for key in ("evidence", "topology", "segmentation", "roadmap", "metric", "rips", "truth"):
+        summary.pop(key, None)
+    target = out or run_dir
+    with progress_reporter(quiet=ctx.quiet) as progress, \
+            run_directory(target, force=force or out is None, keep=None if out else run_dir) as writer:
+        summary.update(map_stage(log, scenario, domain, writer, progress=progress))
+        toml_text = scenario_to_toml(scenario)
+        writer.text("scenario.toml", toml_text)
+        if out is not None:
+            writer.file("poses.parquet", lambda t: t.write_bytes((run_dir / "poses.parquet").read_bytes()))
+        finish_run(writer, summary, title=f"swarmmap run: {scenario.name}", scenario_toml=toml_text)
+    _echo(ctx, f"map: {_map_line(summary)}; wrote {target}")
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False))
+@click.option("--start", nargs=2, type=float, required=True, help="Start point X Y in metres.")
+@click.option("--goal", nargs=2, type=float, required=True, help="Goal point X Y in metres.")
+@click.pass_obj
+def plan(ctx: Ctx, run_dir: Path, start, goal):
+    """Plan a route on the roadmap of a mapped run: the shortest path from start to goal.
+
+    Joins both points to the roadmap (roadmap.graphml) through free space of the map
+    (evidence.npz), and writes route.geojson (a LineString in metres) and figures/route.png.
+
+    \b
+    Example:
+      swarmmap plan runs/demo --start 0.2 0.2 --goal 1.8 1.8
+    """
+    import networkx as nx
+    import numpy as np
+
+    from . import roadmap, viz
+    from .errors import RunDirError
+    from .grid import GridGeometry
+    from .io.atomic import write_atomic, write_json
+
+    for name in ("roadmap.graphml", "evidence.npz"):
+        if not (run_dir / name).is_file():
+            raise RunDirError(f"RUN_DIR {str(run_dir)!r}: {name} is missing (run `swarmmap map` with topological first)")
+    graph = nx.read_graphml(run_dir / "roadmap.graphml")
+    with np.load(run_dir / "evidence.npz") as z:
+        occupied = z["occupied"]
+        clearance = z["clearance_m"]
+        grid = GridGeometry(origin_m=tuple(z["origin_m"]), cell_m=tuple(z["cell_m"]), shape=occupied.shape)
+        cells = z["agvd"]
+        labels = z["labels"]
+    route = roadmap.plan_route(graph, ~occupied, clearance, grid, start, goal)
+    write_json(run_dir / "route.geojson", roadmap.route_geojson(route))
+    vd = roadmap.AGVD(grid=grid, cells=cells, labels=labels, clearance_m=clearance)
+    fig, ax = viz.new_figure()
+    viz.plot_agvd(vd, graph, occupied, grid, ax=ax, route=route, title="route on the roadmap")
+    (run_dir / "figures").mkdir(exist_ok=True)
+    write_atomic(run_dir / "figures" / "route.png", lambda t: fig.savefig(t, format="png", dpi=120))
+    _echo(ctx, f"plan: {route['length_m']:.3f} m, minimum clearance {route['min_clearance_m']:.3f} m; "
+               f"wrote {run_dir / 'route.geojson'}")
 
 
 @cli.command(context_settings=CONTEXT)
@@ -110,9 +269,7 @@ def simulate(ctx: Ctx, scenario_file: str, out: Path, force: bool, animate: bool
 
     scenario = load_scenario(scenario_file)
     if seed is not None:
-        if seed < 0:
-            raise click.BadParameter(f"{seed}: expected a seed >= 0", param_hint="--seed")
-        scenario = replace(scenario, seed=seed)
+        scenario = replace(scenario, seed=_seed(seed))
     summary = _run(ctx, scenario, out, force, animate=animate)
     _echo(ctx, f"simulate: {_sim_line(summary)}; wrote {out}")
 

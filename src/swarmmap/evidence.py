@@ -130,7 +130,8 @@ def _accumulate(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, rho, mode, sc
                 gl_x, gl_w, gl_n):
     """Add every sample's cell integrals to ``score`` (and ``count``); returns the number of integrals.
 
-    mode 0: score += -log1p(-p) for every cell; mode 1: only where p > rho, and count += 1 there.
+    mode 0: score += -log1p(-p) for every cell; mode 1: only where p > rho. In both modes
+    count += 1 where p > rho (|P_i| of eq. 6.3).
     """
     total = 0
     px = np.empty(nx + 1)  # per-column x-interval probabilities (diagonal case)
@@ -183,11 +184,11 @@ def _accumulate(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, rho, mode, sc
 def _add(score, count, iy, ix, p, rho, mode):
     if p >= 1.0:
         p = 1.0 - 1e-16
-    if mode == 0:
-        score[iy, ix] += -math.log1p(-p)
-    elif p > rho:
-        score[iy, ix] += -math.log1p(-p)
+    if p > rho:
         count[iy, ix] += 1
+        score[iy, ix] += -math.log1p(-p)
+    elif mode == 0:
+        score[iy, ix] += -math.log1p(-p)
 
 
 @njit(cache=True)
@@ -207,7 +208,7 @@ def cell_integrals(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, gl_x, gl_w
 class EvidenceGrid:
     """Result of :func:`free_probability`: p_f (ny, nx) in [0, 1] on ``grid``, the raw scores and counts.
 
-    ``count`` is |P_i| for the mean-above-rho score (zeros for ``sum``); ``integrals`` the number
+    ``count`` is |P_i|, the number of samples with p_ijk > rho per cell; ``integrals`` the number
     of cell integrals evaluated.
     """
 

@@ -18,11 +18,12 @@ from .scenario import Scenario, build_domain, scenario_to_toml
 
 
 def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True, animate: bool = False,
-                 progress: ProgressFn | None = None) -> dict:
+                 map_: bool = False, progress: ProgressFn | None = None) -> dict:
     """Run ``scenario``, write its artefacts, figures, ``summary.json`` and ``report.html``.
 
     Stages: the domain (figure, true topology), then with ``simulate`` the swarm
-    (``poses.parquet``, trajectory and error figures, and with ``animate`` ``figures/swarm.gif``).
+    (``poses.parquet``, trajectory and error figures, and with ``animate`` ``figures/swarm.gif``),
+    then with ``map_`` the maps of :func:`map_stage`.
     Returns the summary dict (also written as ``summary.json``).
     """
     from . import viz
@@ -51,15 +52,17 @@ def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True
         "truth": {"betti0": truth.components, "betti1": truth.holes},
     }
     if simulate:
-        summary["simulation"] = simulate_stage(scenario, domain, writer, animate=animate, progress=progress)
+        log, summary["simulation"] = simulate_stage(scenario, domain, writer, animate=animate, progress=progress)
+        if map_:
+            summary.update(map_stage(log, scenario, domain, writer, progress=progress))
     summary["elapsed_s"] = round(time.perf_counter() - t0, 3)
     finish_run(writer, summary, title=f"swarmmap run: {scenario.name}", scenario_toml=toml_text)
     return summary
 
 
 def simulate_stage(scenario: Scenario, domain, writer: RunWriter, *, animate: bool = False,
-                   progress: ProgressFn | None = None) -> dict:
-    """Simulate the swarm, write ``poses.parquet`` and its figures; return the summary section."""
+                   progress: ProgressFn | None = None) -> tuple[PoseLog, dict]:
+    """Simulate the swarm, write ``poses.parquet`` and its figures; return the log and its summary section."""
     from . import viz
     from .sim import simulate
 
@@ -81,8 +84,9 @@ def simulate_stage(scenario: Scenario, domain, writer: RunWriter, *, animate: bo
 
         fig, anim = viz.animate_swarm(log, domain)
         writer.file("figures/swarm.gif", lambda t: anim.save(t, writer=PillowWriter(fps=8), dpi=60))
-        writer.figures.append("figures/swarm.gif")
-    return simulation_summary(log, wall_s=wall, robots=scenario.swarm.robots, dt_s=scenario.swarm.dt_s)
+        if "figures/swarm.gif" not in writer.figures:
+            writer.figures.append("figures/swarm.gif")
+    return log, simulation_summary(log, wall_s=wall, robots=scenario.swarm.robots, dt_s=scenario.swarm.dt_s)
 
 
 def simulation_summary(log: PoseLog, *, wall_s: float, robots: int, dt_s: float) -> dict:
@@ -108,3 +112,89 @@ def finish_run(writer: RunWriter, summary: dict, *, title: str, scenario_toml: s
     """Write ``summary.json`` and ``report.html`` (which shows every figure written so far)."""
     writer.json("summary.json", summary)
     writer.text("report.html", render_report(summary, writer.figures, title=title, scenario_toml=scenario_toml))
+
+
+def map_stage(log: PoseLog, scenario: Scenario, domain, writer: RunWriter, *, methods=None,
+              progress: ProgressFn | None = None) -> dict:
+    """Evidence grid, persistence threshold, segmentation, roadmap and metric map of a PoseLog.
+
+    Writes ``evidence.npz``, ``roadmap.graphml``, ``map.yaml`` + ``map.pgm`` and the figures;
+    returns the summary sections (evidence, topology, rips, segmentation, roadmap, metric, truth).
+    """
+    import networkx as nx
+
+    from . import evidence, metric, roadmap, segment, topology, viz
+    from .grid import GridGeometry
+    from .io.rosmap import write_ros_map
+
+    cfg = scenario.mapping
+    methods = tuple(methods or cfg.methods)
+    report = progress or (lambda task, frac: None)
+    grid = GridGeometry.covering(domain.origin_m, domain.size_m, cfg.resolution_m)
+    score = cfg.score if cfg.score != "auto" else ("mean-above-rho" if scenario.localization.model == "rssi" else "sum")
+    report("map", 0.0)
+    t0 = time.perf_counter()
+    ev = evidence.free_probability(log, grid, score=score, rho=cfg.rho, scale_c=cfg.scale_c,
+                                   filter_size=cfg.filter_size, window_sigma=cfg.window_sigma)
+    t_ev = time.perf_counter() - t0
+    report("map", 0.4)
+    out: dict = {"evidence": {"score": score, "cells": list(grid.shape), "resolution_m": min(grid.cell_m),
+                              "integrals": ev.integrals, "seconds": round(t_ev, 3)}}
+    fig, ax = viz.new_figure(size_in=(5.6, 5.0))
+    viz.plot_free_probability(ev.p_free, grid, ax=ax)
+    writer.figure("free_probability.png", fig)
+
+    pers = topology.grid_persistence(ev.p_free, delta_range=cfg.delta_range)
+    threshold = pers.alpha_opt
+    seg = segment.segment_obstacles(ev.p_free, threshold)
+    occupied = seg.labels > 0
+    truth = domain.rasterize(grid)
+    true_topo = domain.topology()
+    out["truth"] = {"betti0": true_topo.components, "betti1": true_topo.holes}
+    report("map", 0.6)
+    if "topological" in methods:
+        out["topology"] = pers.to_dict()
+        fig, ax = viz.new_figure(size_in=(6.0, 4.0))
+        viz.plot_barcode(pers, ax=ax, title=f"barcode: b0 = {pers.betti(0)}, b1 = {pers.betti(1)}")
+        writer.figure("barcode.png", fig)
+        out["segmentation"] = {"obstacles": seg.obstacles, "components": seg.n,
+                               "agrees_with_h1": seg.obstacles == pers.betti(1)}
+        fig, ax = viz.new_figure()
+        viz.plot_segmentation(seg, grid, ax=ax)
+        writer.figure("segmentation.png", fig)
+        vd = roadmap.agvd(~occupied, seg.labels, grid)
+        graph = roadmap.roadmap_graph(vd, prune_m=cfg.prune_m)
+        writer.file("roadmap.graphml", lambda t: nx.write_graphml(graph, t))
+        out["roadmap"] = {"nodes": graph.number_of_nodes(), "edges": graph.number_of_edges(),
+                          "length_m": float(sum(d["length_m"] for _, _, d in graph.edges(data=True)))}
+        fig, ax = viz.new_figure()
+        viz.plot_agvd(vd, graph, occupied, grid, ax=ax)
+        writer.figure("agvd.png", fig)
+        extra = {"agvd": vd.cells, "labels": seg.labels, "clearance_m": vd.clearance_m}
+    else:
+        extra = {}
+    report("map", 0.8)
+    if "metric" in methods:
+        sig = np.sqrt(np.linalg.eigvalsh(log.covariances)[:, 1])
+        covered = ev.count > 0
+        n_pi = int(np.median(ev.count[covered])) if covered.any() else 0
+        out["metric"] = {"threshold": threshold, "mae": metric.misclassification(occupied, truth),
+                         "bound_6_27": metric.bound_6_27(float(sig.max()), min(grid.cell_m), n_pi),
+                         "sigma_max_m": float(sig.max()), "median_P_i": n_pi}
+        axes = viz.plot_metric_map(occupied, grid, truth=truth, threshold=threshold)
+        writer.figure("metric_map.png", axes[0].figure)
+        write_ros_map(writer.path("map.yaml"), grid, metric.occupancy_for_ros(occupied))
+    if "rips" in methods:
+        rp, marks, delta = topology.rips_persistence(
+            ev.p_free, grid, samples=cfg.rips_samples, threshold=cfg.rips_threshold, landmarks=cfg.rips_landmarks,
+            complex_=cfg.rips_complex, rng=np.random.default_rng(np.random.SeedSequence(scenario.seed).spawn(2)[1]))
+        out["rips"] = {"betti0": rp.betti(0), "betti1": rp.betti(1), "covering_radius_m": delta,
+                       "complex": cfg.rips_complex}
+        fig, ax = viz.new_figure(size_in=(6.0, 4.0))
+        viz.plot_barcode(rp, ax=ax, title=f"{cfg.rips_complex} barcode on {len(marks)} landmarks", xlabel="scale (m)")
+        writer.figure("rips_barcode.png", fig)
+    arrays = {"p_free": ev.p_free, "score": ev.score, "count": ev.count, "occupied": occupied,
+              "origin_m": np.array(grid.origin_m), "cell_m": np.array(grid.cell_m), **extra}
+    writer.file("evidence.npz", lambda t: np.savez_compressed(t, **arrays))
+    report("map", 1.0)
+    return out

@@ -129,11 +129,27 @@ class LocalizationConfig:
     exact_std_m: float = _opt(0.005, check=_positive, doc="exact: the fixed position std, m")
 
 
+MapMethod = Literal["topological", "metric", "rips"]
+
+
 @dataclass(frozen=True)
 class MappingConfig:
-    """``[mapping]``: the evidence grid and the maps made from it."""
+    """``[mapping]``: the evidence grid and the maps made from it (chapters 4-6)."""
 
     resolution_m: float = _opt(0.02, check=_positive, doc="grid cell size, metres")
+    score: Literal["auto", "sum", "mean-above-rho"] = _opt(
+        "auto", doc="eq. 4.3/5.2 sum | eq. 6.3 mean above rho | auto (mean-above-rho for rssi, else sum)")
+    rho: float = _opt(0.05, check=_probability, doc="tolerance rho of eq. 6.3")
+    scale_c: float = _opt(5.0, check=_positive, doc="C of the sum score's rescale to [0, C]")
+    filter_size: int | None = _opt(None, check=_positive, doc="moving-average side (default 3 for eq. 6.3, else 1)")
+    window_sigma: float = _opt(6.0, check=_positive, doc="cells within this many sigma are integrated")
+    delta_range: tuple[float, float] = _opt((0.1, 0.9), doc="filtration range of delta = 1 - alpha")
+    methods: tuple[MapMethod, ...] = _opt(("topological", "metric"), doc="maps to make: topological, metric, rips")
+    rips_samples: int = _opt(16000, check=_positive, doc="Algorithm 1 samples")
+    rips_threshold: float = _opt(0.2, check=_probability, doc="Algorithm 1 rejection threshold on p_f")
+    rips_landmarks: int = _opt(1000, check=_positive, doc="max-min landmarks")
+    rips_complex: Literal["rips", "alpha"] = _opt("rips", doc="Rips (thesis) or alpha complex")
+    prune_m: float = _opt(0.1, check=_nonneg, doc="roadmap spurs shorter than this are pruned, m")
 
 
 @dataclass(frozen=True)
@@ -322,6 +338,11 @@ def _check_swarm(s: Scenario, dom) -> None:
         raise ScenarioError(f"swarm.duration_s = {sw.duration_s!r}: expected at least one step (swarm.dt_s = {sw.dt_s})")
     if sw.record_every_s < sw.dt_s:
         raise ScenarioError(f"swarm.record_every_s = {sw.record_every_s!r}: expected >= swarm.dt_s = {sw.dt_s}")
+    lo, hi = s.mapping.delta_range
+    if not 0.0 <= lo < hi <= 1.0:
+        raise ScenarioError(f"mapping.delta_range = {list(s.mapping.delta_range)!r}: expected [lo, hi] with 0 <= lo < hi <= 1")
+    if not s.mapping.methods:
+        raise ScenarioError("mapping.methods = []: expected at least one of 'topological', 'metric', 'rips'")
     if s.localization.model == "rssi":
         from .sim.swarm import check_transmitters
 

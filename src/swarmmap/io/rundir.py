@@ -30,7 +30,8 @@ class RunWriter:
 
     def __init__(self, root: Path):
         self.root = root
-        self.figures: list[str] = []
+        figs = root / "figures"
+        self.figures: list[str] = sorted(f"figures/{p.name}" for p in figs.glob("*.png")) if figs.is_dir() else []
 
     def path(self, rel: str) -> Path:
         p = self.root / rel
@@ -51,20 +52,25 @@ class RunWriter:
         """Save a matplotlib figure as PNG under ``figures/`` and remember it for the report."""
         rel = rel if rel.startswith("figures/") else f"figures/{rel}"
         p = atomic.write_atomic(self.path(rel), lambda t: fig.savefig(t, format="png", dpi=120))
-        self.figures.append(rel)
+        if rel not in self.figures:
+            self.figures.append(rel)
         return p
 
 
 @contextlib.contextmanager
-def run_directory(out: str | Path, *, force: bool = False):
+def run_directory(out: str | Path, *, force: bool = False, keep: str | Path | None = None):
     """Context manager yielding a :class:`RunWriter`; on success the run replaces ``out``.
 
-    On an exception the staging folder is deleted and ``out`` is left as it was.
+    ``keep``: an existing run directory whose files are copied into the staging folder first
+    (to update a run in one step). On an exception the staging folder is deleted and ``out``
+    is left as it was.
     """
     out = check_out_dir(out, force=force).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".staging", dir=out.parent))
     try:
+        if keep is not None:
+            shutil.copytree(keep, stage, dirs_exist_ok=True)
         yield RunWriter(stage)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)

@@ -8,11 +8,6 @@ import matplotlib
 
 matplotlib.use("Agg")  # headless by default; figures are written to files
 
-from .domain import plot_domain  # noqa: E402
-from .swarm import animate_swarm, plot_error_growth, plot_trajectories  # noqa: E402
-
-__all__ = ["plot_domain", "plot_trajectories", "plot_error_growth", "animate_swarm", "new_figure"]
-
 
 def new_figure(*, size_in=(5.0, 5.0)):
     """A new figure and axes (no pyplot state machine, so nothing leaks between runs)."""
@@ -20,3 +15,11 @@ def new_figure(*, size_in=(5.0, 5.0)):
 
     fig = Figure(figsize=size_in, layout="constrained")
     return fig, fig.add_subplot()
+
+
+from .domain import plot_domain  # noqa: E402
+from .maps import plot_agvd, plot_barcode, plot_free_probability, plot_metric_map, plot_segmentation  # noqa: E402
+from .swarm import animate_swarm, plot_error_growth, plot_trajectories  # noqa: E402
+
+__all__ = ["new_figure", "plot_domain", "plot_trajectories", "plot_error_growth", "animate_swarm",
+           "plot_free_probability", "plot_barcode", "plot_segmentation", "plot_agvd", "plot_metric_map"]

@@ -1,0 +1,112 @@
+"""Figures of the maps: p_f contours, barcodes, segmentation, AGVD, metric map and error, routes."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from . import new_figure
+
+
+def _ax(ax, size_in=(5.0, 5.0)):
+    return ax if ax is not None else new_figure(size_in=size_in)[1]
+
+
+def _frame(ax, grid, title):
+    ax.set_aspect("equal")
+    ax.set_xlim(grid.extent_m[:2])
+    ax.set_ylim(grid.extent_m[2:])
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
+
+
+def plot_free_probability(p_free, grid, *, ax=None, title="p_f: probability that a cell is free"):
+    """Filled contours of p_f over the grid (thesis Figs. 4.3, 5.5, 6.3)."""
+    ax = _ax(ax)
+    cs = ax.contourf(grid.x_centres(), grid.y_centres(), p_free, levels=np.linspace(0, 1, 11), cmap="viridis")
+    ax.figure.colorbar(cs, ax=ax, shrink=0.8, label="p_f")
+    _frame(ax, grid, title)
+    return ax
+
+
+def plot_barcode(persistence, *, ax=None, title="barcode", xlabel="delta = 1 - alpha"):
+    """H0 and H1 bars; arrows (alive at the range end) end in an arrow head; delta_opt dashed (Figs. 5.6, 6.5)."""
+    ax = _ax(ax, size_in=(6.0, 4.0))
+    lo, hi = persistence.range_
+    y = 0
+    ticks = []
+    for dim, color in ((0, "tab:blue"), (1, "tab:red")):
+        bars = persistence.bars(dim)
+        bars = bars[np.argsort(bars[:, 0])]
+        start = y
+        for b, d in bars:
+            end = hi if not np.isfinite(d) else d
+            ax.plot([b, end], [y, y], color=color, lw=2)
+            if not np.isfinite(d):
+                ax.annotate("", xy=(hi + 0.03 * (hi - lo), y), xytext=(hi, y),
+                            arrowprops=dict(arrowstyle="->", color=color, lw=1.5))
+            y += 1
+        ticks.append(((start + y - 1) / 2 if y > start else start, f"H{dim} ({persistence.betti(dim)} arrows)"))
+        y += 2
+    ax.axvline(persistence.delta_opt, ls="--", color="0.3", lw=1)
+    ax.text(persistence.delta_opt, 0.98, f" delta_opt = {persistence.delta_opt:.2f}", va="top", fontsize="small",
+            transform=ax.get_xaxis_transform())
+    ax.set_yticks([t for t, _ in ticks], [lab for _, lab in ticks])
+    ax.set_xlim(lo, hi + 0.06 * (hi - lo))
+    ax.set_xlabel(xlabel)
+    ax.set_title(title)
+    return ax
+
+
+def plot_segmentation(seg, grid, *, ax=None, title=None):
+    """Each segmented obstacle in its own colour, boundaries in black (Fig. 5.7)."""
+    from matplotlib.colors import ListedColormap
+
+    ax = _ax(ax)
+    lab = np.where(seg.labels > 0, seg.labels, np.nan)
+    n = max(seg.n, 1)
+    cmap = ListedColormap([f"C{k % 10}" for k in range(n)])
+    ax.imshow(lab, origin="lower", extent=grid.extent_m, cmap=cmap, vmin=0.5, vmax=n + 0.5, interpolation="nearest")
+    ax.imshow(np.where(seg.boundary, 0.0, np.nan), origin="lower", extent=grid.extent_m, cmap="gray",
+              interpolation="nearest")
+    _frame(ax, grid, title or f"segmentation: {seg.obstacles} obstacles off the boundary ({seg.n} in all)")
+    return ax
+
+
+def plot_agvd(agvd, graph, occupied, grid, *, ax=None, title=None, route=None):
+    """Obstacles (grey), AGVD cells and the roadmap edges (black) (Fig. 5.8); optionally a route."""
+    ax = _ax(ax)
+    ax.imshow(np.where(occupied, 0.45, 1.0), origin="lower", extent=grid.extent_m, cmap="gray", vmin=0, vmax=1,
+              interpolation="nearest")
+    for _, _, data in graph.edges(data=True):
+        pts = np.array(json.loads(data["path"]))
+        ax.plot(pts[:, 0], pts[:, 1], "k-", lw=1.2)
+    xy = np.array([[d["x"], d["y"]] for _, d in graph.nodes(data=True)]).reshape(-1, 2)
+    ax.plot(xy[:, 0], xy[:, 1], "o", ms=2.5, color="tab:orange")
+    if route is not None:
+        p = route["points"]
+        ax.plot(p[:, 0], p[:, 1], "-", color="tab:red", lw=2.0, label=f"route {route['length_m']:.2f} m")
+        ax.plot(*p[0], "s", color="tab:green", ms=7)
+        ax.plot(*p[-1], "*", color="tab:red", ms=10)
+        ax.legend(loc="upper right", fontsize="small")
+    _frame(ax, grid, title or f"AGVD roadmap: {graph.number_of_nodes()} nodes, {graph.number_of_edges()} edges")
+    return ax
+
+
+def plot_metric_map(occupied, grid, *, truth=None, axes=None, threshold=None):
+    """The thresholded map (Fig. 6.6) and, with ``truth``, the absolute error (Fig. 6.7). Returns the axes."""
+    if axes is None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(9.5 if truth is not None else 5.0, 4.5), layout="constrained")
+        axes = fig.subplots(1, 2 if truth is not None else 1, squeeze=False)[0]
+    t = f" (p_f < {threshold:.2f} occupied)" if threshold is not None else ""
+    axes[0].imshow(np.where(occupied, 0.0, 1.0), origin="lower", extent=grid.extent_m, cmap="gray", vmin=0, vmax=1,
+                   interpolation="nearest")
+    _frame(axes[0], grid, "metric map" + t)
+    if truth is not None:
+        err = np.asarray(occupied) != np.asarray(truth)
+        axes[1].imshow(err, origin="lower", extent=grid.extent_m, cmap="Reds", vmin=0, vmax=1, interpolation="nearest")
+        _frame(axes[1], grid, f"error: {err.mean():.3f} of the cells misclassified")
+    return axes
