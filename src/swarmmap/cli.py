@@ -228,6 +228,9 @@ def plan(ctx: Ctx, run_dir: Path, start, goal):
             raise RunDirError(f"RUN_DIR {str(run_dir)!r}: {name} is missing (run `swarmmap map` with topological first)")
     graph = nx.read_graphml(run_dir / "roadmap.graphml")
     with np.load(run_dir / "evidence.npz") as z:
+        if "agvd" not in z.files:
+            raise RunDirError(f"RUN_DIR {str(run_dir)!r}: its last map has no roadmap "
+                              "(run `swarmmap map RUN_DIR --method topological`)")
         occupied = z["occupied"]
         clearance = z["clearance_m"]
         grid = GridGeometry(origin_m=tuple(z["origin_m"]), cell_m=tuple(z["cell_m"]), shape=occupied.shape)

@@ -149,9 +149,14 @@ def _segment_free(free: np.ndarray, grid: GridGeometry, a, b) -> bool:
     return bool(inside.all() and free[iy, ix].all())
 
 
-def plan_route(road: nx.Graph, free: np.ndarray, clearance_m: np.ndarray, grid: GridGeometry, start, goal) -> dict:
-    """Shortest route start -> roadmap -> goal; the connectors are straight free segments to the
-    nearest visible roadmap nodes. Returns {"points": (k, 2) m, "length_m", "min_clearance_m"}.
+def plan_route(road: nx.Graph, free: np.ndarray, clearance_m: np.ndarray, grid: GridGeometry, start, goal, *,
+               attach_candidates: int = 30) -> dict:
+    """Shortest route start -> roadmap -> goal (networkx Dijkstra on ``length_m``).
+
+    Start and goal join the roadmap by straight free segments to each of their
+    ``attach_candidates`` nearest visible nodes, so the connectors are part of the optimisation;
+    a straight free segment from start to goal is taken as is.
+    Returns {"points": (k, 2) m, "length_m", "min_clearance_m"}.
 
     Raises :class:`SwarmmapError` if start/goal is not free or cannot see the roadmap.
     """
@@ -164,28 +169,26 @@ def plan_route(road: nx.Graph, free: np.ndarray, clearance_m: np.ndarray, grid: 
         return _route_stats(pts, clearance_m, grid)
     nodes = list(road.nodes)
     xy = np.array([[road.nodes[n]["x"], road.nodes[n]["y"]] for n in nodes])
-
-    def attach(p, name):
-        order = np.argsort(np.linalg.norm(xy - np.asarray(p), axis=1))
-        for k in order[:200]:
-            if _segment_free(free, grid, p, xy[k]):
-                return nodes[k]
-        raise SwarmmapError(f"--{name} {p[0]:g} {p[1]:g}: no roadmap node is visible through free space")
-
-    a, b = attach(start, "start"), attach(goal, "goal")
+    g = road.copy()
+    for name, p in (("start", start), ("goal", goal)):
+        order = np.argsort(np.linalg.norm(xy - np.asarray(p), axis=1))[:attach_candidates]
+        links = [k for k in order if _segment_free(free, grid, p, xy[k])]
+        if not links:
+            raise SwarmmapError(f"--{name} {p[0]:g} {p[1]:g}: no roadmap node is visible through free space")
+        for k in links:
+            g.add_edge(f"__{name}", nodes[k], length_m=float(np.linalg.norm(xy[k] - np.asarray(p))),
+                       path=json.dumps([list(map(float, p)), xy[k].tolist()]))
     try:
-        route = nx.shortest_path(road, a, b, weight="length_m")
+        route = nx.shortest_path(g, "__start", "__goal", weight="length_m")
     except nx.NetworkXNoPath:
         raise SwarmmapError("no route: start and goal are on disconnected parts of the roadmap") from None
     pts = [np.asarray(start, float)]
     for u, v in zip(route[:-1], route[1:]):
-        path = np.array(json.loads(road.edges[u, v]["path"]))
-        if np.allclose(path[0], [road.nodes[v]["x"], road.nodes[v]["y"]]):
+        path = np.array(json.loads(g.edges[u, v]["path"]))
+        end_v = np.asarray(goal, float) if v == "__goal" else np.array([g.nodes[v]["x"], g.nodes[v]["y"]])
+        if np.allclose(path[0], end_v):
             path = path[::-1]
         pts.extend(path)
-    if len(route) == 1:
-        pts.append(xy[nodes.index(a)])
-    pts.append(np.asarray(goal, float))
     return _route_stats(np.array(pts), clearance_m, grid)
 
 

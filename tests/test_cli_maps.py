@@ -1,0 +1,72 @@
+import json
+
+import networkx as nx
+import pytest
+
+from swarmmap.cli import main
+from swarmmap.poselog import read_parquet
+
+SMALL = """seed = 5
+[domain]
+builtin = "one-obstacle"
+[swarm]
+robots = 30
+duration_s = 60.0
+[localization]
+model = "odometry+boundary-fix"
+[mapping]
+resolution_m = 0.04
+methods = ["topological", "metric", "rips"]
+rips_samples = 4000
+rips_landmarks = 300
+"""
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cli")
+    (root / "s.toml").write_text(SMALL)
+    out = root / "run"
+    assert main(["--quiet", "run", str(root / "s.toml"), "--out", str(out)]) == 0
+    return out
+
+
+def test_run_writes_every_artefact(run_dir):
+    s = json.loads((run_dir / "summary.json").read_text())
+    for key in ("simulation", "evidence", "topology", "segmentation", "roadmap", "metric", "rips", "truth"):
+        assert key in s
+    assert s["truth"] == {"betti0": 1, "betti1": 1}
+    assert set(s["topology"]) == {"betti0", "betti1", "delta_opt", "alpha_opt"}
+    assert 0.0 <= s["metric"]["mae"] <= 1.0
+    assert nx.read_graphml(run_dir / "roadmap.graphml").number_of_nodes() == s["roadmap"]["nodes"]
+    assert len(read_parquet(run_dir / "poses.parquet")) == s["simulation"]["samples"]
+    html = (run_dir / "report.html").read_text()
+    for fig in ("free_probability", "barcode", "segmentation", "agvd", "metric_map", "rips_barcode"):
+        assert (run_dir / "figures" / f"{fig}.png").is_file() and f"figures/{fig}.png" in html
+
+
+def test_map_updates_in_place_and_to_out(run_dir, tmp_path):
+    assert main(["--quiet", "map", str(run_dir), "--method", "metric"]) == 0
+    s = json.loads((run_dir / "summary.json").read_text())
+    assert "metric" in s and "topology" not in s and "simulation" in s
+    out = tmp_path / "maps"
+    assert main(["--quiet", "map", str(run_dir), "--out", str(out), "--method", "topological"]) == 0
+    assert (out / "roadmap.graphml").is_file() and (out / "poses.parquet").is_file()
+    assert main(["--quiet", "map", str(run_dir), "--method", "bogus"]) == 2
+
+
+def test_plan_writes_a_route(tmp_path, run_dir, capsys):
+    assert main(["--quiet", "map", str(run_dir), "--method", "metric"]) == 0
+    assert main(["plan", str(run_dir), "--start", "0.2", "0.2", "--goal", "1.8", "1.8"]) == 2  # no roadmap
+    assert main(["--quiet", "map", str(run_dir), "--method", "topological,metric"]) == 0
+    assert main(["plan", str(run_dir), "--start", "0.2", "0.2", "--goal", "1.8", "1.8"]) == 0
+    gj = json.loads((run_dir / "route.geojson").read_text())
+    assert gj["geometry"]["type"] == "LineString" and gj["properties"]["length_m"] > 2.26
+    assert (run_dir / "figures" / "route.png").is_file()
+    assert main(["plan", str(run_dir), "--start", "1.0", "1.0", "--goal", "1.8", "1.8"]) == 2
+    assert "--start" in capsys.readouterr().err
+
+
+def test_map_needs_a_run(tmp_path):
+    assert main(["--quiet", "map", str(tmp_path)]) == 2
+    assert main(["--quiet", "plan", str(tmp_path), "--start", "0", "0", "--goal", "1", "1"]) == 2

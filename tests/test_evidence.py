@@ -1,0 +1,107 @@
+import numpy as np
+import pytest
+from scipy import integrate, special, stats
+
+from swarmmap import evidence as ev
+from swarmmap.grid import GridGeometry
+from swarmmap.poselog import PoseLog
+
+
+def _quad_cell(mu, cov, x0, x1, y0, y1):
+    """High-precision reference: integrate the x-marginal times the conditional y-probability."""
+    sx, sy = np.sqrt(cov[0, 0]), np.sqrt(cov[1, 1])
+    r = cov[0, 1] / (sx * sy)
+    s = np.sqrt(1 - r * r)
+
+    def f(x):
+        z = (x - mu[0]) / sx
+        m = mu[1] + r * sy * z
+        return stats.norm.pdf(z) / sx * (special.ndtr((y1 - m) / (sy * s)) - special.ndtr((y0 - m) / (sy * s)))
+
+    lo, hi = max(x0, mu[0] - 12 * sx), min(x1, mu[0] + 12 * sx)
+    if lo >= hi:
+        return 0.0
+    val, _ = integrate.quad(f, lo, hi, epsabs=1e-14, epsrel=1e-12, limit=200, points=[mu[0]] if lo < mu[0] < hi else None)
+    return val
+
+
+def _dense(mu, cov, grid):
+    m = np.asarray(mu, float)[None]
+    c = np.asarray(cov, float)[None]
+    ny, nx = grid.shape
+    return ev.cell_integrals(m, c, grid.origin_m[0], grid.origin_m[1], grid.cell_m[0], grid.cell_m[1], nx, ny, 8.0,
+                             ev.GL_X, ev.GL_W, ev.GL_N)[0]
+
+
+@pytest.mark.parametrize("sx, sy, r", [
+    (0.05, 0.03, 0.0), (0.05, 0.03, 0.4), (0.04, 0.04, 0.8), (0.05, 0.02, 0.99), (0.03, 0.05, -0.99),
+    (0.002, 0.003, 0.5), (0.003, 0.001, 0.0),   # sigma much smaller than a cell
+    (0.6, 0.4, 0.3), (0.5, 0.5, -0.95),         # sigma much larger than a cell
+])
+def test_cell_integrals_match_quadrature(rng, sx, sy, r):
+    grid = GridGeometry(origin_m=(0.0, 0.0), cell_m=(0.02, 0.02), shape=(50, 50))
+    for _ in range(2):
+        mu = rng.uniform(0.3, 0.7, 2)
+        cov = np.array([[sx * sx, r * sx * sy], [r * sx * sy, sy * sy]])
+        p = _dense(mu, cov, grid)
+        iy, ix = np.unravel_index(np.argsort(p.ravel())[::-1][:6], p.shape)  # the heaviest cells
+        edge_iy, edge_ix = rng.integers(0, 50, 6), rng.integers(0, 50, 6)  # and random ones
+        for a, b in zip(np.concatenate([iy, edge_iy]), np.concatenate([ix, edge_ix])):
+            ref = _quad_cell(mu, cov, b * 0.02, (b + 1) * 0.02, a * 0.02, (a + 1) * 0.02)
+            assert abs(p[a, b] - ref) < 1e-7, (a, b, p[a, b], ref)
+
+
+def test_cell_integrals_against_scipy_multivariate_normal(rng):
+    grid = GridGeometry(origin_m=(0.0, 0.0), cell_m=(0.05, 0.05), shape=(10, 10))
+    mu = np.array([0.27, 0.22])
+    cov = np.array([[0.01, 0.006], [0.006, 0.008]])
+    p = _dense(mu, cov, grid)
+    mvn = stats.multivariate_normal(mu, cov)
+    for a, b in [(4, 5), (3, 3), (6, 2), (0, 0)]:
+        x0, x1, y0, y1 = b * 0.05, (b + 1) * 0.05, a * 0.05, (a + 1) * 0.05
+        ref = mvn.cdf([x1, y1]) - mvn.cdf([x0, y1]) - mvn.cdf([x1, y0]) + mvn.cdf([x0, y0])
+        assert p[a, b] == pytest.approx(ref, abs=2e-5)  # scipy's own accuracy is ~1e-5
+
+
+def test_mass_is_one_when_the_grid_covers_the_window():
+    grid = GridGeometry(origin_m=(0.0, 0.0), cell_m=(0.01, 0.013), shape=(150, 200))
+    for r in (0.0, 0.7, -0.97):
+        cov = np.array([[0.01 ** 2, r * 0.01 * 0.015], [r * 0.01 * 0.015, 0.015 ** 2]])
+        assert _dense([1.0, 0.97], cov, grid).sum() == pytest.approx(1.0, abs=1e-9)
+
+
+def test_bvnu_is_a_cdf(rng):
+    for _ in range(200):
+        h, k, r = rng.normal(0, 2), rng.normal(0, 2), rng.uniform(-0.999, 0.999)
+        v = ev.bvnu(h, k, r, ev.GL_X, ev.GL_W, ev.GL_N)
+        assert 0.0 <= v <= 1.0
+        assert v <= min(special.ndtr(-h), special.ndtr(-k)) + 1e-15
+    assert ev.bvnu(0.0, 0.0, 0.0, ev.GL_X, ev.GL_W, ev.GL_N) == pytest.approx(0.25, abs=1e-15)
+    assert ev.bvnu(0.0, 0.0, 0.5, ev.GL_X, ev.GL_W, ev.GL_N) == pytest.approx(0.25 + np.arcsin(0.5) / (2 * np.pi), abs=1e-15)
+
+
+def _log(means, sig, rho=0.0):
+    n = len(means)
+    return PoseLog.from_arrays(robot=np.zeros(n), t=np.arange(n, dtype=float), x=means[:, 0], y=means[:, 1],
+                               cxx=np.full(n, sig ** 2), cxy=np.full(n, rho * sig ** 2), cyy=np.full(n, sig ** 2))
+
+
+def test_scores(rng):
+    grid = GridGeometry(origin_m=(0.0, 0.0), cell_m=(0.02, 0.02), shape=(50, 50))
+    means = rng.uniform(0.2, 0.5, (300, 2))
+    s = ev.free_probability(_log(means, 0.01), grid, score="sum", scale_c=4.0)
+    assert s.p_free.max() == pytest.approx(1 - np.exp(-4.0))
+    assert s.p_free.min() >= 0 and s.p_free[45:, 45:].max() < 1e-6
+    m = ev.free_probability(_log(means, 0.01), grid, score="mean-above-rho", filter_size=1)
+    covered = m.count > 0
+    assert np.all(m.p_free[~covered] == 0)
+    # eq. 6.3: p_f = 1 - exp(-mean log(1/(1-p))) is a mean in log space of the kept p, so it lies in [rho, max p]
+    assert np.all(m.p_free[covered] > 0.05 - 1e-12) and m.p_free.max() < 1
+
+
+def test_diagonal_and_correlated_paths_agree(rng):
+    grid = GridGeometry(origin_m=(0.0, 0.0), cell_m=(0.02, 0.02), shape=(40, 40))
+    means = rng.uniform(0.2, 0.6, (50, 2))
+    a = ev.free_probability(_log(means, 0.03, 0.0), grid)
+    b = ev.free_probability(_log(means, 0.03, 1e-9), grid)
+    np.testing.assert_allclose(a.score, b.score, atol=1e-8)

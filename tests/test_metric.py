@@ -1,0 +1,42 @@
+import math
+
+import numpy as np
+import pytest
+
+from swarmmap import metric, segment
+from swarmmap.grid import GridGeometry
+from swarmmap.io import rosmap
+
+
+def test_misclassification_closed_form():
+    a = np.zeros((10, 10), bool)
+    b = a.copy()
+    b[:2, :3] = True
+    assert metric.misclassification(a, b) == 0.06
+
+
+def test_bound_6_27_formula():
+    s = 0.01
+    q = (1 - math.exp(-s * s / (2 * 0.02 ** 2))) ** 2
+    assert metric.bound_6_27(0.02, 0.02, 4) == pytest.approx(1 - (1 - q) ** 0.25)
+    assert math.isnan(metric.bound_6_27(0.02, 0.02, 0))
+
+
+def test_ros_export_reloads_through_the_domain_loader(tmp_path, rng):
+    grid = GridGeometry.covering((0.0, 0.0), (2.0, 1.0), 0.05)
+    occ = rng.random(grid.shape) < 0.3
+    rosmap.write_ros_map(tmp_path / "map.yaml", grid, metric.occupancy_for_ros(occ))
+    d = rosmap.read_ros_map_domain(tmp_path / "map.yaml")
+    assert d.bounds_m == pytest.approx((0.0, 2.0, 0.0, 1.0))
+    np.testing.assert_array_equal(d.bitmap[1], occ)
+
+
+def test_segmentation_counts_and_boundaries():
+    p = np.ones((20, 20))
+    p[5:9, 5:9] = 0.0
+    p[12:15, 2:6] = 0.0
+    p[0:3, 15:18] = 0.0  # touches the wall: an obstacle, not a hole
+    p[9, 9] = 0.0  # diagonal to the first block: a separate 4-connected obstacle
+    seg = segment.segment_obstacles(p, 0.5)
+    assert seg.n == 4 and seg.obstacles == 3
+    assert seg.boundary[5:9, 5:9].sum() == 12  # the 4 x 4 block's ring
