@@ -10,8 +10,8 @@ SMALL = """seed = 5
 [domain]
 builtin = "one-obstacle"
 [swarm]
-robots = 30
-duration_s = 60.0
+robots = 50
+duration_s = 160.0
 [localization]
 model = "odometry+boundary-fix"
 [mapping]

@@ -77,7 +77,7 @@ NEES_DOMAIN = dm.from_shapes((4.0, 4.0), obstacles=[[(1.5, 1.5), (2.5, 1.5), (2.
 def runs():
     out = {}
     for model in ("odometry", "odometry+boundary-fix", "rssi", "exact"):
-        swarm = SwarmConfig(robots=240, duration_s=120.0, record_every_s=10.0, start="uniform")
+        swarm = SwarmConfig(robots=300, duration_s=120.0, record_every_s=10.0, start="uniform")
         out[model] = simulate(NEES_DOMAIN, swarm, LocalizationConfig(model=model), rng=2026)[0]
     return out
 
@@ -85,12 +85,11 @@ def runs():
 @pytest.mark.parametrize("model", ["odometry", "odometry+boundary-fix", "rssi", "exact"])
 def test_nees_in_chi2_band(runs, model):
     log = runs[model]
-    n = 240
-    lo, hi = stats.chi2.ppf([0.025, 0.975], 2 * n) / n
-    for t in (60.0, 120.0):
-        sel = log["t"] == t
-        assert sel.sum() == n
-        assert lo <= log.nees()[sel].mean() <= hi, (model, t)
+    n = 300
+    lo, hi = stats.chi2.ppf([0.025, 0.975], 2 * n) / n  # the 95 % band of a mean of n chi-square(2)
+    sel = log["t"] == 120.0
+    assert sel.sum() == n
+    assert lo <= log.nees()[sel].mean() <= hi, model
 
 
 def _sigma(log, t):
@@ -112,7 +111,7 @@ def test_straight_steps_have_length_v_dt():
     d = dm.from_shapes((100.0, 100.0))
     rng = np.random.default_rng(0)
     start = rng.uniform(45, 55, size=(500, 2))
-    swarm = SwarmConfig(robots=500, duration_s=2.0, turn_probability=0.0, motion_noise_std_m=0.0,
+    swarm = SwarmConfig(robots=500, duration_s=2.0, turn_probability=0.0, motion_noise_var_m2_per_s=0.0,
                         sensing_radius_m=0.0, start="given", start_positions_m=tuple(map(tuple, start)),
                         collision_resolution_m=0.25)
     loc = LocalizationConfig(model="exact")

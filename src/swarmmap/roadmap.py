@@ -154,7 +154,7 @@ def plan_route(road: nx.Graph, free: np.ndarray, clearance_m: np.ndarray, grid: 
     """Shortest route start -> roadmap -> goal (networkx Dijkstra on ``length_m``).
 
     Start and goal join the roadmap by straight free segments to each of their
-    ``attach_candidates`` nearest visible nodes, so the connectors are part of the optimisation;
+    ``attach_candidates`` nearest visible nodes (of the 20 times as many nearest), so the connectors are part of the optimisation;
     a straight free segment from start to goal is taken as is.
     Returns {"points": (k, 2) m, "length_m", "min_clearance_m"}.
 
@@ -171,8 +171,12 @@ def plan_route(road: nx.Graph, free: np.ndarray, clearance_m: np.ndarray, grid: 
     xy = np.array([[road.nodes[n]["x"], road.nodes[n]["y"]] for n in nodes])
     g = road.copy()
     for name, p in (("start", start), ("goal", goal)):
-        order = np.argsort(np.linalg.norm(xy - np.asarray(p), axis=1))[:attach_candidates]
-        links = [k for k in order if _segment_free(free, grid, p, xy[k])]
+        links = []
+        for k in np.argsort(np.linalg.norm(xy - np.asarray(p), axis=1))[:20 * attach_candidates]:
+            if _segment_free(free, grid, p, xy[k]):
+                links.append(k)
+                if len(links) == attach_candidates:
+                    break
         if not links:
             raise SwarmmapError(f"--{name} {p[0]:g} {p[1]:g}: no roadmap node is visible through free space")
         for k in links:

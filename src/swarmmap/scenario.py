@@ -80,8 +80,10 @@ class SwarmConfig:
     """``[swarm]``: the robots, their correlated random walk (eq. 4.1 / 5.1) and what they record.
 
     Defaults are the thesis's chapter-5 values (section 5.7): v = 0.2 m/s, p_th = 0.2 per step,
-    sensing radius 0.06 m. The actuation noise W has covariance ``motion_noise_std_m**2 * I`` per
-    step; the thesis's "diagonal 0.1" is read as 0.1 cm^2, i.e. a standard deviation of 3.16 mm.
+    sensing radius 0.06 m. The actuation noise W is Brownian: covariance
+    ``motion_noise_var_m2_per_s * dt * I`` per step. The thesis's "diagonal 0.1" (its simulations
+    work in cm, and state no time step) is read as 0.1 cm^2 per second of motion, so that the
+    noise does not depend on the step chosen here.
     """
 
     robots: int = _opt(50, check=_positive, doc="number of robots N")
@@ -89,7 +91,7 @@ class SwarmConfig:
     dt_s: float = _opt(0.2, check=_positive, doc="time step, s (the Pheeno EKF rate, section 4.7)")
     speed_mps: float = _opt(0.2, check=_nonneg, doc="constant speed v, m/s")
     turn_probability: float = _opt(0.2, check=_probability, doc="p_th: chance per step of a new uniform heading")
-    motion_noise_std_m: float = _opt(0.1 ** 0.5 / 100, check=_nonneg, doc="std of W per axis per step, m")
+    motion_noise_var_m2_per_s: float = _opt(1e-5, check=_nonneg, doc="variance rate of W per axis, m^2/s")
     sensing_radius_m: float = _opt(0.06, check=_nonneg, doc="robot-robot avoidance radius r, m")
     obstacle_clearance_m: float = _opt(0.0, check=_nonneg, doc="keep this far from obstacles, m")
     avoidance: Literal["random", "reflect"] = _opt("random", doc="random free heading (4.6) | specular reflection (4.7)")
@@ -103,20 +105,25 @@ class SwarmConfig:
     collision_resolution_m: float | None = _opt(None, check=_positive,
                                                 doc="collision-map cell, m (default sensing radius / 4)")
 
+    @property
+    def motion_noise_std_m(self) -> float:
+        """Standard deviation of W per axis per step, m."""
+        return (self.motion_noise_var_m2_per_s * self.dt_s) ** 0.5
+
 
 @dataclass(frozen=True)
 class LocalizationConfig:
     """``[localization]``: how each robot estimates its position (thesis sections 4.7, 6.1).
 
     The Pheeno values P = diag(0.2, 0.2, 0.1), Q = diag(2, 2, 4), R = diag(0.1, 5, 0.4) are in
-    the robots' own units; the SI defaults here make the Type II position sigma grow to about
-    0.1 m after 160 s (measured by ``swarmmap simulate`` on the demo, see the README).
+    the robots' own units; the SI defaults here make the Type II position sigma grow to a few
+    centimetres after 160 s (``swarmmap simulate demo`` prints it; see the README).
     """
 
     model: LocalizationModel = _opt("odometry", doc="odometry (Type II) | odometry+boundary-fix (Type I) | rssi | exact")
     initial_std_m: float = _opt(0.01, check=_positive, doc="P0 position std, m")
     initial_heading_std_rad: float = _opt(0.02, check=_positive, doc="P0 heading std, rad")
-    encoder_distance_std_m: float = _opt(0.002, check=_positive, doc="encoder distance noise per step, m")
+    encoder_distance_std_m: float = _opt(0.001, check=_positive, doc="encoder distance noise per step, m")
     encoder_heading_std_rad: float = _opt(0.01, check=_positive, doc="encoder heading-change noise per step, rad")
     compass_std_rad: float = _opt(0.05, check=_positive, doc="compass noise, rad")
     heading_process_std_rad: float = _opt(0.001, check=_positive, doc="heading process noise per step, rad")
