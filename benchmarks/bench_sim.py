@@ -80,7 +80,7 @@ def main():
     for r in rows:
         table.add_row(f"{r['robots']:,}", f"{r['domain_m']} x {r['domain_m']}", f"{r['swarmmap_steps_per_s']:.3g}",
                       f"{r['reference_steps_per_s']:.3g}", f"{r['speedup']:.1f}x")
-    Console().print(table)
+    Console(width=150).print(table)
     for r in rows:
         r["t_ref_s"] = r["robots"] / r["reference_steps_per_s"]
     print(f"cost exponent (time per step ~ N^k, N >= 1000): swarmmap k = {exponent(rows):.3f}, "

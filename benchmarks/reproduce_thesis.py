@@ -74,14 +74,14 @@ def main(seeds=SEEDS):
         t.add_column(col, justify="right")
     for r in c5:
         t.add_row(r["domain"], str(r["true_b1"]), f"{r['correct']}/{r['runs']}", f"{r['delta_opt_mean']:.2f}")
-    Console().print(t)
+    Console(width=150).print(t)
     c6 = chapter6(seeds)
     t = Table(title="chapter 6: RSSI, N = 50, T = 300 s: metric map error (thesis 5-8 %)")
     for col in ("domain", "mean MAE", "max MAE", "b1 correct"):
         t.add_column(col, justify="right")
     for r in c6:
         t.add_row(r["domain"], f"{r['mae_mean']:.4f}", f"{r['mae_max']:.4f}", f"{r['correct_b1']}/{r['runs']}")
-    Console().print(t)
+    Console(width=150).print(t)
     mean_mae = float(np.mean([r["mae_mean"] for r in c6]))
     ok5 = all(r["correct"] >= 9 for r in c5)
     print(f"chapter 5 goal (>= 9/10 on every domain): {'met' if ok5 else 'NOT met'}; "

@@ -107,6 +107,36 @@ def bvnu(dh, dk, r, gl_x, gl_w, gl_n):
     return bvn
 
 
+@njit(cache=True)
+def _lattice_small_r(hh, qh, nh, kk, qk, nk, r, F, gl_x, gl_w, gl_n):
+    """F[b * nh + a] = P(X < hh[a], Y < kk[b]) for |r| < 0.925: BVNU's first branch with the
+    per-sample constants (the sines of the Gauss-Legendre nodes, the marginal CDFs) hoisted out
+    of the corner loop. P(X < h, Y < k) = BVNU(-h, -k, r), and h k, h^2 + k^2 do not change sign."""
+    ng = 0 if abs(r) < 0.3 else (1 if abs(r) < 0.75 else 2)
+    lg = gl_n[ng]
+    asr = math.asin(r)
+    sn = np.empty(2 * lg)
+    inv = np.empty(2 * lg)
+    wt = np.empty(2 * lg)
+    for i in range(lg):
+        for j, t in ((2 * i, gl_x[ng, i] + 1.0), (2 * i + 1, -gl_x[ng, i] + 1.0)):
+            v = math.sin(asr * t / 2.0)
+            sn[j] = v
+            inv[j] = 1.0 / (1.0 - v * v)
+            wt[j] = gl_w[ng, i]
+    scale = asr / (2.0 * _TWO_PI)
+    for b in range(nk):
+        k = kk[b]
+        for a in range(nh):
+            h = hh[a]
+            hk = h * k
+            hs = (h * h + k * k) / 2.0
+            acc = 0.0
+            for j in range(2 * lg):
+                acc += wt[j] * math.exp((sn[j] * hk - hs) * inv[j])
+            F[b * nh + a] = acc * scale + qh[a] * qk[b]
+
+
 @njit(cache=True, inline="always")
 def _interval(a, b):
     """Phi(b) - Phi(a) for a <= b, computed on the tail side for relative accuracy."""
@@ -137,6 +167,10 @@ def _accumulate(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, rho, mode, sc
     px = np.empty(nx + 1)  # per-column x-interval probabilities (diagonal case)
     py = np.empty(ny + 1)
     F = np.empty((ny + 1) * (nx + 1))
+    hh = np.empty(nx + 1)  # standardised corner coordinates and their normal CDFs
+    qh = np.empty(nx + 1)
+    kk = np.empty(ny + 1)
+    qk = np.empty(ny + 1)
     for s in range(means.shape[0]):
         mx = means[s, 0]
         my = means[s, 1]
@@ -165,11 +199,18 @@ def _accumulate(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, rho, mode, sc
                     _add(score, count, iy0 + b, ix0 + a, p, rho, mode)
         else:
             # correlated: lower CDF F(h, k) = BVNU(-h, -k, r) on the (wy + 1) x (wx + 1) corner lattice
+            for a in range(wx + 1):
+                hh[a] = (x0 + (ix0 + a) * dx - mx) / sx
+                qh[a] = _phi(hh[a])
             for b in range(wy + 1):
-                k = (y0 + (iy0 + b) * dy - my) / sy
-                for a in range(wx + 1):
-                    h = (x0 + (ix0 + a) * dx - mx) / sx
-                    F[b * (wx + 1) + a] = bvnu(-h, -k, r, gl_x, gl_w, gl_n)
+                kk[b] = (y0 + (iy0 + b) * dy - my) / sy
+                qk[b] = _phi(kk[b])
+            if abs(r) < 0.925:
+                _lattice_small_r(hh, qh, wx + 1, kk, qk, wy + 1, r, F, gl_x, gl_w, gl_n)
+            else:
+                for b in range(wy + 1):
+                    for a in range(wx + 1):
+                        F[b * (wx + 1) + a] = bvnu(-hh[a], -kk[b], r, gl_x, gl_w, gl_n)
             for b in range(wy):
                 for a in range(wx):
                     j = b * (wx + 1) + a
