@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test test-all bench clean
+.PHONY: demo test test-all bench figures clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,12 @@ test-all: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/run_all.py
+
+# the README's figures: the demo's, copied into docs/figures
+figures: demo
+	mkdir -p docs/figures
+	cp runs/demo/figures/free_probability.png runs/demo/figures/barcode.png runs/demo/figures/agvd.png \
+	   runs/demo/figures/metric_map.png runs/demo/figures/trajectories.png docs/figures/
 
 clean:
 	rm -rf $(VENV) runs build src/*.egg-info .pytest_cache
