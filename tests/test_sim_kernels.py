@@ -28,7 +28,7 @@ def test_odometry_ekf_matches_matrix_form(rng):
     q_xy, q_phi, sd, sp, sc, sf, fixd = 1e-5, 1e-6, 2e-3, 1e-2, 5e-2, 1e-2, 0.3
     m_fast, c_fast = mean.copy(), cov.copy()
     kernels.odometry_ekf_step(m_fast, c_fast, np.ones(n, bool), dist, dphi, heading, true_xy, normals,
-                              q_xy, q_phi, sd, sp, sc, sf, fixd, 0.0, 2.0, 0.0, 2.0)
+                              q_xy, q_phi, sd, sp, sc, sf, fixd, 0.0, 2.0, 0.0, 2.0, m_fast, c_fast)
     for i in range(n):
         d = dist[i] + sd * normals[i, 2]
         u_phi = dphi[i] + sp * normals[i, 3]
@@ -111,7 +111,8 @@ def test_motion_without_retries_matches_brute_force(rng):
     pos = pos[cmap.is_free(pos)][:300]
     n = len(pos)
     heading = rng.uniform(-np.pi, np.pi, n)
-    turn = np.where(rng.random(n) < 0.3, rng.uniform(-np.pi, np.pi, n), np.nan)
+    u_turn, u_heading = rng.random(n), rng.random(n)
+    turn = np.where(u_turn < 0.3, (2 * u_heading - 1) * np.pi, np.nan)
     noise = 0.003 * rng.standard_normal((n, 2))
     r, step_m = 0.06, 0.04
     csize = 0.125
@@ -119,7 +120,7 @@ def test_motion_without_retries_matches_brute_force(rng):
     out = [np.empty((n, 2)), np.empty(n), np.empty(n), np.empty(n)]
     g = cmap.grid
     kernels.motion_step(pos, heading, np.ones(n, bool), cmap.clearance, cmap.coarse_clearance, 0.0, 0.0,
-                        g.cell_m[0], g.cell_m[1], step_m, r, False, 0, turn, noise, np.zeros(0), start, order, spos,
+                        g.cell_m[0], g.cell_m[1], step_m, r, False, 0, 0.3, u_turn, u_heading, noise, np.zeros(0), start, order, spos,
                         0.0, 0.0, csize, 16, 16, *out)
     new_pos, new_heading, dist, dphi = out
     for i in range(n):

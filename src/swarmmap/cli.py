@@ -33,8 +33,8 @@ def _echo(ctx: Ctx, msg: str) -> None:
 def cli(click_ctx, quiet):
     """Maps from what resource-constrained robot swarms can sense.
 
-    Simulate a swarm in a domain you describe (or load real robot logs) and get obstacle counts
-    by persistent homology, a roadmap, a metric map, PDE feature maps and scalar fields.
+    Simulate a swarm in a domain you describe (or map a PoseLog of real robots) and get
+    obstacle counts by persistent homology, a topological roadmap to plan on and a metric map.
 
     \b
     Example:
@@ -46,11 +46,10 @@ def cli(click_ctx, quiet):
 
 
 def _run(ctx: Ctx, scenario, out: Path, force: bool, **stages) -> dict:
-    from .io.rundir import check_out_dir, run_directory
+    from .io.rundir import run_directory
     from .pipeline import run_scenario
     from .progress import progress_reporter
 
-    check_out_dir(out, force=force)  # refuse before any work
     with progress_reporter(quiet=ctx.quiet) as progress, run_directory(out, force=force) as writer:
         summary = run_scenario(scenario, writer, progress=progress, **stages)
     return summary

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import tomllib
 import types
-from dataclasses import MISSING, asdict, dataclass, field, fields, is_dataclass
+from dataclasses import MISSING, asdict, dataclass, field, fields, is_dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
@@ -24,10 +24,10 @@ from .errors import DomainError, ScenarioError
 LocalizationModel = Literal["odometry", "odometry+boundary-fix", "rssi", "exact"]
 
 
-def _opt(default=MISSING, *, check=None, doc: str = "", path: bool = False):
+def _opt(default=MISSING, *, check=None, doc: str = ""):
     """A scenario field: ``check(value)`` returns None if fine, else the expectation it violates."""
     kw = {"default_factory": default} if callable(default) and default is not MISSING else {"default": default}
-    return field(**kw, metadata={"check": check, "doc": doc, "path": path})
+    return field(**kw, metadata={"check": check, "doc": doc})
 
 
 def _positive(v):
@@ -60,8 +60,8 @@ class DomainConfig:
     """``[domain]``: exactly one of ``builtin`` | ``ros_map`` | ``image`` | ``size_m`` (+ shapes)."""
 
     builtin: str | None = _opt(None, doc="name of a built-in domain (swarmmap domains)")
-    ros_map: str | None = _opt(None, path=True, doc="ROS map_server YAML file")
-    image: str | None = _opt(None, path=True, doc="PNG/PGM image, dark = obstacle, top row = far edge")
+    ros_map: str | None = _opt(None, doc="ROS map_server YAML file")
+    image: str | None = _opt(None, doc="PNG/PGM image, dark = obstacle, top row = far edge")
     size_m: tuple[float, float] | None = _opt(None, check=_positive_pair, doc="(width, height) in metres")
     resolution_m: float | None = _opt(None, check=_positive, doc="image pixel size in metres")
     origin_m: tuple[float, float] | None = _opt(None, doc="world position of the lower-left corner, metres")
@@ -308,11 +308,7 @@ def _check_domain(d: DomainConfig, base_dir: Path | None) -> DomainConfig:
         if not p.is_file():
             _fail(f"domain.{key}", value, f"an existing file (looked for {p})")
         updates[key] = str(p.resolve())
-    if updates:
-        from dataclasses import replace
-
-        d = replace(d, **updates)
-    return d
+    return replace(d, **updates) if updates else d
 
 
 def parse_scenario(data: dict, *, base_dir: Path | None = None) -> Scenario:
@@ -322,10 +318,7 @@ def parse_scenario(data: dict, *, base_dir: Path | None = None) -> Scenario:
     as a ScenarioError naming ``domain``.
     """
     scenario = _build(Scenario, data)
-    dom = _check_domain(scenario.domain, base_dir)
-    from dataclasses import replace
-
-    scenario = replace(scenario, domain=dom)
+    scenario = replace(scenario, domain=_check_domain(scenario.domain, base_dir))
     try:
         dom = build_domain(scenario.domain)
     except DomainError as exc:

@@ -116,7 +116,7 @@ def _wrap(a):
 
 @njit(cache=True)
 def motion_step(pos, heading, active, clearance, coarse, gx0, gy0, gdx, gdy, step_m, radius_m, reflect, max_retries,
-                turn_heading, noise_xy, pool, start, order, spos, cx0, cy0, csize, ncx, ncy,
+                p_turn, u_turn, u_heading, noise_xy, pool, start, order, spos, cx0, cy0, csize, ncx, ncy,
                 out_pos, out_heading, out_dist, out_dphi):
     """Advance every robot one step of the correlated random walk with avoidance (eq. 4.1 / 5.1).
 
@@ -129,7 +129,8 @@ def motion_step(pos, heading, active, clearance, coarse, gx0, gy0, gdx, gdy, ste
     step_m : v * dt, m. radius_m : sensing radius for robot-robot avoidance (0 disables it).
     reflect : specular reflection first (section 4.7), then random headings.
     max_retries : new headings tried after a rejected move before the robot waits in place.
-    turn_heading : (N,) new heading of the robots that turn this step (probability p_th), NaN elsewhere.
+    p_turn, u_turn, u_heading : a robot whose uniform ``u_turn[i] < p_turn`` (p_th) takes the new
+        heading (2 u_heading[i] - 1) pi.
     noise_xy : (N, 2) actuation noise W, m.
     pool : uniforms in [0, 1) consumed in order for avoidance headings; when exhausted, robots
         that still need a heading wait this step.
@@ -158,8 +159,8 @@ def motion_step(pos, heading, active, clearance, coarse, gx0, gy0, gdx, gdy, ste
             out_dphi[i] = 0.0
             continue
         th = th0
-        if not math.isnan(turn_heading[i]):
-            th = turn_heading[i]
+        if u_turn[i] < p_turn:
+            th = (2.0 * u_heading[i] - 1.0) * math.pi
         wx = noise_xy[i, 0]
         wy = noise_xy[i, 1]
         moved = False
@@ -213,8 +214,10 @@ def motion_step(pos, heading, active, clearance, coarse, gx0, gy0, gdx, gdy, ste
 
 @njit(cache=True)
 def odometry_ekf_step(mean, cov, active, dist, dphi, heading, true_xy, normals, q_xy, q_phi,
-                      std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax):
-    """Unicycle EKF of the Pheeno robots (thesis section 4.7), in place, one step per robot.
+                      std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax,
+                      mean_out, cov_out):
+    """Unicycle EKF of the Pheeno robots (thesis section 4.7), one step per robot, into
+    ``mean_out``/``cov_out`` (which may be ``mean``/``cov`` themselves).
 
     Sensors (simulated here from the truth and the standard normals ``normals[:, 2:]``): encoder
     increments z_d = dist + std_dist n2, z_phi = dphi + std_dphi n3, compass z_c = heading +
@@ -235,6 +238,10 @@ def odometry_ekf_step(mean, cov, active, dist, dphi, heading, true_xy, normals, 
     vf = std_fix * std_fix
     for i in range(n):
         if not active[i]:
+            for a in range(3):
+                mean_out[i, a] = mean[i, a]
+                for b in range(3):
+                    cov_out[i, a, b] = cov[i, a, b]
             continue
         d = dist[i] + std_dist * normals[i, 2]
         phi = mean[i, 2] + dphi[i] + std_dphi * normals[i, 3]
@@ -279,10 +286,10 @@ def odometry_ekf_step(mean, cov, active, dist, dphi, heading, true_xy, normals, 
                 x += k0 * innov; y += k1 * innov; phi += k2 * innov
                 q00 -= k0 * q01; q02 -= k0 * q12; q22 -= k2 * q12
                 q01, q11, q12 = q01 - k1 * q01, q11 - k1 * q11, q12 - k1 * q12
-        mean[i, 0] = x; mean[i, 1] = y; mean[i, 2] = phi
-        cov[i, 0, 0] = q00; cov[i, 0, 1] = q01; cov[i, 0, 2] = q02
-        cov[i, 1, 0] = q01; cov[i, 1, 1] = q11; cov[i, 1, 2] = q12
-        cov[i, 2, 0] = q02; cov[i, 2, 1] = q12; cov[i, 2, 2] = q22
+        mean_out[i, 0] = x; mean_out[i, 1] = y; mean_out[i, 2] = phi
+        cov_out[i, 0, 0] = q00; cov_out[i, 0, 1] = q01; cov_out[i, 0, 2] = q02
+        cov_out[i, 1, 0] = q01; cov_out[i, 1, 1] = q11; cov_out[i, 1, 2] = q12
+        cov_out[i, 2, 0] = q02; cov_out[i, 2, 1] = q12; cov_out[i, 2, 2] = q22
 
 
 @njit(cache=True, inline="always")

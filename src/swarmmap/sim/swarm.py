@@ -164,8 +164,6 @@ class _Scratch:
         self.start = np.zeros(world.ncx * world.ncy + 1, np.int64)
         self.order = np.empty(n, np.int64)
         self.spos = np.empty((n, 2))
-        self.pos = np.empty((n, 2))
-        self.heading = np.empty(n)
         self.dist = np.empty(n)
         self.dphi = np.empty(n)
 
@@ -176,34 +174,31 @@ def step(state: SwarmState, world: World, swarm: SwarmConfig, loc: LocalizationC
     n = state.true_xy.shape[0]
     sc = scratch or _Scratch(world, n)
     dt = swarm.dt_s
+    true_xy, heading = np.empty((n, 2)), np.empty(n)  # the new state's arrays, written by the kernels
     active = state.active & (state.lost_at_s > state.t_s)
-    u = rng.random(n + n // 4 + 64)  # turn tests, then the pool of avoidance headings
-    turn = u[:n] < swarm.turn_probability
-    turn_heading = np.full(n, np.nan)
-    turn_heading[turn] = rng.uniform(-np.pi, np.pi, int(turn.sum()))
+    u = rng.random(2 * n + n // 4 + 64)  # turn tests, new headings, then the avoidance pool
     normals = rng.standard_normal((n, 2 + _N_SENSOR_NORMALS[loc.model]))  # W (2), then the sensors' noise
     noise = swarm.motion_noise_std_m * normals[:, :2]
-    pool = u[n:]
     g = world.collision.grid
     x0, _, y0, _ = world.domain.bounds_m
     kernels.build_cell_list(state.true_xy, x0, y0, world.cell_m, world.ncx, world.ncy, sc.start, sc.order, sc.spos)
     waited = kernels.motion_step(
         state.true_xy, state.heading, active, world.collision.clearance, world.collision.coarse_clearance, g.origin_m[0], g.origin_m[1],
         g.cell_m[0], g.cell_m[1], swarm.speed_mps * dt, swarm.sensing_radius_m, swarm.avoidance == "reflect",
-        swarm.max_retries, turn_heading, noise, pool, sc.start, sc.order, sc.spos, x0, y0, world.cell_m,
-        world.ncx, world.ncy, sc.pos, sc.heading, sc.dist, sc.dphi,
+        swarm.max_retries, swarm.turn_probability, u[:n], u[n:2 * n], noise, u[2 * n:], sc.start, sc.order,
+        sc.spos, x0, y0, world.cell_m, world.ncx, world.ncy, true_xy, heading, sc.dist, sc.dphi,
     )
-    true_xy, heading = sc.pos.copy(), sc.heading.copy()
-    mean, cov = state.mean.copy(), state.cov.copy()
     model = loc.model
     if model in ("odometry", "odometry+boundary-fix"):
         xmin, xmax, ymin, ymax = world.domain.bounds_m
         fix_distance = loc.fix_distance_m if model == "odometry+boundary-fix" else -1.0
-        kernels.odometry_ekf_step(mean, cov, active, sc.dist, sc.dphi, heading, true_xy, normals,
+        mean, cov = np.empty_like(state.mean), np.empty_like(state.cov)
+        kernels.odometry_ekf_step(state.mean, state.cov, active, sc.dist, sc.dphi, heading, true_xy, normals,
                                   swarm.motion_noise_std_m ** 2, loc.heading_process_std_rad ** 2,
                                   loc.encoder_distance_std_m, loc.encoder_heading_std_rad, loc.compass_std_rad,
-                                  loc.fix_std_m, fix_distance, xmin, xmax, ymin, ymax)
+                                  loc.fix_std_m, fix_distance, xmin, xmax, ymin, ymax, mean, cov)
     elif model == "rssi":
+        mean, cov = state.mean.copy(), state.cov.copy()
         tx = world.domain.transmitters
         tx_pos = np.array([t.position_m for t in tx], dtype=float)
         tx_scale = np.array([t.gain * t.power for t in tx], dtype=float)
@@ -217,7 +212,7 @@ def step(state: SwarmState, world: World, swarm: SwarmConfig, loc: LocalizationC
                               loc.rssi_std ** 2, loc.velocity_std_mps ** 2)
     else:
         fresh = true_xy + loc.exact_std_m * rng.standard_normal((n, 2))
-        mean = np.where(active[:, None], fresh, mean)
+        mean, cov = np.where(active[:, None], fresh, state.mean), state.cov
     return replace(state, t_s=(state.step + 1) * dt, step=state.step + 1, true_xy=true_xy, heading=heading,
                    mean=mean, cov=cov, active=active, waited=int(waited))
 
