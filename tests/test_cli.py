@@ -35,6 +35,9 @@ BAD = [
     (GOOD.replace('builtin = "one-obstacle"', "size_m = [2.0, 2.0]\ncircles = [[5.0, 1.0, 0.2]]"), "circles[0]"),
     (GOOD.replace('builtin = "one-obstacle"', 'image = "plan.png"'), "domain.image"),
     (GOOD.replace("[domain]", "[domain]\norigin_m = [1.0, 1.0]"), "domain.origin_m"),
+    (GOOD.replace("duration_s = 5.0", "duration_s = 5.0\nrecord_every_s = 0.5"), "swarm.record_every_s"),
+    (GOOD.replace('model = "exact"', 'model = "rssi"').replace("[domain]", "[domain]\ntransmitters = [{position_m = [1.0, 1.0]}, {position_m = [3.0, -1.0]}]"),
+     "domain.transmitters[0]"),
     ("seed = 3\n[domain\n", "not valid TOML"),
 ]
 
@@ -127,3 +130,17 @@ def test_every_help_has_example(capsys, path):
     assert main([*path, "--help"]) == 0
     out = capsys.readouterr().out
     assert "Example" in out and "swarmmap" in out
+
+
+def test_simulate_with_animation(tmp_path):
+    (tmp_path / "s.toml").write_text(GOOD.replace("duration_s = 5.0", "duration_s = 8.0"))
+    out = tmp_path / "sim"
+    assert main(["--quiet", "simulate", str(tmp_path / "s.toml"), "--out", str(out), "--animate", "--seed", "4"]) == 0
+    s = json.loads((out / "summary.json").read_text())["simulation"]
+    assert {"robots", "samples", "duration_s", "mean_error_m", "max_error_m", "mean_nees", "final_mean_sigma_m"} <= set(s)
+    assert s["robots"] == 10 and s["samples"] == 10 * 21  # t = 0 and every 0.4 s up to 8 s
+    assert (out / "figures" / "swarm.gif").read_bytes()[:6] == b"GIF89a"
+    assert (out / "figures" / "trajectories.png").is_file()
+    assert 'seed = 4' in (out / "scenario.toml").read_text()
+    assert main(["--quiet", "simulate", str(tmp_path / "s.toml"), "--out", str(tmp_path / "x"), "--seed", "-1"]) == 2
+    assert not (tmp_path / "x").exists()

@@ -89,7 +89,9 @@ def _map_line(summary: dict) -> str:
     if "topology" in summary:
         t = summary["topology"]
         parts.append(f"barcode b0={t['betti0']} b1={t['betti1']} (alpha_opt {t['alpha_opt']:.2f})")
-        parts.append(f"{summary['segmentation']['obstacles']} obstacles segmented")
+        seg = summary["segmentation"]
+        parts.append(f"{seg['obstacles']} obstacles segmented"
+                     + ("" if seg["agrees_with_h1"] else " (DISAGREES with the H1 arrows)"))
         parts.append(f"roadmap {summary['roadmap']['nodes']} nodes / {summary['roadmap']['edges']} edges")
     if "rips" in summary:
         parts.append(f"rips b0={summary['rips']['betti0']} b1={summary['rips']['betti1']}")

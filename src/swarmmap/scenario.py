@@ -100,7 +100,7 @@ class SwarmConfig:
     start_band_m: float = _opt(0.1, check=_positive, doc="width of the start band along the boundary, m")
     start_wall: Literal["left", "right", "bottom", "top"] = _opt("left", doc="the wall of start = 'wall'")
     start_positions_m: tuple[tuple[float, float], ...] = _opt(tuple, doc="start = 'given': one [x, y] per robot")
-    record_every_s: float = _opt(0.5, check=_positive, doc="interval between recorded samples, s")
+    record_every_s: float = _opt(0.4, check=_positive, doc="interval between recorded samples, s (a multiple of dt_s)")
     loss_fraction: float = _opt(0.0, check=_probability, doc="fraction of robots that stop at a random time")
     collision_resolution_m: float | None = _opt(None, check=_positive,
                                                 doc="collision-map cell, m (default sensing radius / 4)")
@@ -334,10 +334,13 @@ def _check_swarm(s: Scenario, dom) -> None:
                             f"expected one per robot (swarm.robots = {sw.robots})")
     if sw.start != "given" and sw.start_positions_m:
         raise ScenarioError(f"swarm.start_positions_m: only used with swarm.start = 'given', not {sw.start!r}")
-    if sw.duration_s < sw.dt_s:
-        raise ScenarioError(f"swarm.duration_s = {sw.duration_s!r}: expected at least one step (swarm.dt_s = {sw.dt_s})")
-    if sw.record_every_s < sw.dt_s:
-        raise ScenarioError(f"swarm.record_every_s = {sw.record_every_s!r}: expected >= swarm.dt_s = {sw.dt_s}")
+    if sw.duration_s < sw.dt_s or sw.record_every_s < sw.dt_s:
+        key = "duration_s" if sw.duration_s < sw.dt_s else "record_every_s"
+        raise ScenarioError(f"swarm.{key} = {getattr(sw, key)!r}: expected at least one step (swarm.dt_s = {sw.dt_s})")
+    for key in ("record_every_s", "duration_s"):
+        steps = getattr(sw, key) / sw.dt_s
+        if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+            raise ScenarioError(f"swarm.{key} = {getattr(sw, key)!r}: expected a multiple of swarm.dt_s = {sw.dt_s}")
     lo, hi = s.mapping.delta_range
     if not 0.0 <= lo < hi <= 1.0:
         raise ScenarioError(f"mapping.delta_range = {list(s.mapping.delta_range)!r}: expected [lo, hi] with 0 <= lo < hi <= 1")
