@@ -6,6 +6,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import bench_field  # noqa: E402
 import bench_maps  # noqa: E402
 import bench_sim  # noqa: E402
 import reproduce_thesis  # noqa: E402
@@ -14,3 +15,4 @@ if __name__ == "__main__":
     bench_sim.main()
     bench_maps.main()
     reproduce_thesis.main()
+    bench_field.main()

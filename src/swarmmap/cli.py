@@ -202,6 +202,54 @@ def map_cmd(ctx: Ctx, run_dir: Path, method, out, force):
 
 
 @cli.command(context_settings=CONTEXT)
+@click.argument("scenario_file", metavar="SCENARIO|analyze")
+@click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="Run directory to write.")
+@click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
+@click.option("--solver", type=click.Choice(["cg", "gradient-descent"]), default=None,
+              help="Override the scenario's solver.")
+@click.pass_obj
+def field(ctx: Ctx, scenario_file: str, out: Path, force: bool, solver):
+    """Reconstruct a scalar field from a sensor network's accessible nodes (thesis chapter 8).
+
+    SCENARIO is a [field] scenario file or a built-in name (field-gaussian-chain,
+    field-gaussian-grid, field-salinity-grid). Writes field.npz (positions, accessible nodes,
+    true, estimated and baseline fields, the data), summary.json {n_nodes, accessible, rmse,
+    relative_error, baseline_relative_error, iterations, gramian_trace, bound_lower,
+    bound_upper}, figures/field.png (actual, estimated, error) and report.html.
+    `swarmmap field analyze --out DIR` draws the Gramian trace and its bounds against the sensor
+    ratio (Fig. 8.5) and the Laplacian energy against N (Fig. 8.6).
+
+    \b
+    Example:
+      swarmmap field field-gaussian-grid --out runs/field-grid
+      swarmmap field analyze --out runs/field-analysis
+    """
+    from dataclasses import replace
+
+    from .io.rundir import run_directory
+    from .pipeline import field_analysis, field_stage
+    from .progress import progress_reporter
+    from .scenario import FieldScenario, load_any_scenario
+
+    if scenario_file == "analyze":
+        with run_directory(out, force=force) as writer:
+            s = field_analysis(writer)
+        _echo(ctx, f"field analyze: bounds hold: {s['bounds_hold']}, grid energy smaller at every N: "
+                   f"{s['grid_energy_smaller']}; wrote {out}")
+        return
+    sc = load_any_scenario(scenario_file)
+    if not isinstance(sc, FieldScenario):
+        raise SwarmmapError(f"scenario {scenario_file!r} has no [field] table: run it with `swarmmap run`")
+    if solver:
+        sc = replace(sc, field=replace(sc.field, solver=solver))
+    with progress_reporter(quiet=ctx.quiet) as progress, run_directory(out, force=force) as writer:
+        s = field_stage(sc, writer, progress=progress)
+    _echo(ctx, f"field: {s['network']} of {s['n_nodes']} nodes, {s['accessible']} accessible: relative error "
+               f"{s['relative_error']:.4f} (baseline {s['baseline_relative_error']:.4f}), {s['iterations']} "
+               f"{sc.field.solver} iterations; wrote {out}")
+
+
+@cli.command(context_settings=CONTEXT)
 @click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False))
 @click.option("--start", nargs=2, type=float, required=True, help="Start point X Y in metres.")
 @click.option("--goal", nargs=2, type=float, required=True, help="Goal point X Y in metres.")
@@ -424,9 +472,9 @@ def scenario_check(ctx: Ctx, file: Path):
     Example:
       swarmmap scenario check examples/my_lab.toml
     """
-    from .scenario import load_scenario, scenario_to_toml
+    from .scenario import load_any_scenario, scenario_to_toml
 
-    s = load_scenario(file)
+    s = load_any_scenario(file)
     if not ctx.quiet:
         click.echo(f"# {file}: valid")
         click.echo(scenario_to_toml(s), nl=False)

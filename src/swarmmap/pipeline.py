@@ -198,3 +198,89 @@ def map_stage(log: PoseLog, scenario: Scenario, domain, writer: RunWriter, *, me
     writer.file("evidence.npz", lambda t: np.savez_compressed(t, **arrays))
     report("map", 1.0)
     return out
+
+
+def field_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> dict:
+    """Chapter 8 on a :class:`~swarmmap.scenario.FieldScenario`: simulate the network, reconstruct
+    the initial field, compare with the interpolation baseline, and the Gramian trace with its
+    bounds. Writes ``field.npz``, figures, ``summary.json`` and ``report.html``."""
+    from . import field as fd
+    from . import viz
+
+    report = progress or (lambda task, frac: None)
+    cfg = sc.field
+    toml_text = scenario_to_toml(sc)
+    writer.text("scenario.toml", toml_text)
+    net_seed, noise_seed = np.random.SeedSequence(sc.seed).spawn(2)
+    net = fd.build_network(cfg, rng=np.random.default_rng(net_seed))
+    acc = fd.accessible_nodes(net, list(cfg.accessible_nodes) if cfg.accessible == "list" else cfg.accessible,
+                              cfg.k, side=cfg.accessible_side)
+    x_true = fd.field_values(cfg, net.positions)
+    dyn = fd.Dynamics(net, acc, fd.Sampling.uniform(cfg.duration_s, cfg.rate_hz))
+    y_hat = dyn.simulate(x_true, process_std=cfg.process_std, measurement_std=cfg.measurement_std,
+                         rng=np.random.default_rng(noise_seed))
+    report("field", 0.2)
+    t0 = time.perf_counter()
+    rec = fd.reconstruct(dyn, y_hat, lam=cfg.regularization, solver=cfg.solver, tol=cfg.tol, max_iter=cfg.max_iter)
+    wall = time.perf_counter() - t0
+    report("field", 0.8)
+    base = fd.baseline_interpolation(net.positions, acc, y_hat[0])
+    spread = float(np.linalg.norm(x_true - x_true.mean())) or 1.0
+    summary = {
+        "swarmmap": __version__, "scenario": sc.name, "seed": sc.seed, "network": net.kind,
+        "n_nodes": net.n, "accessible": int(len(acc)),
+        "rmse": float(np.sqrt(np.mean((rec.x0 - x_true) ** 2))),
+        "relative_error": float(np.linalg.norm(rec.x0 - x_true)) / spread,
+        "baseline_relative_error": float(np.linalg.norm(base - x_true)) / spread,
+        "iterations": rec.iterations, "solver": cfg.solver, "final_residual": float(rec.residuals[-1]),
+        "objective_initial": rec.objective_initial, "objective_final": rec.objective_final,
+        "reconstruction_s": round(wall, 3),
+    }
+    if dyn.basis is not None:
+        lo, hi = fd.trace_bounds(dyn.basis.lam, len(acc), cfg.duration_s)
+        summary.update(gramian_trace=fd.gramian_trace(dyn.basis, acc, cfg.duration_s), bound_lower=lo, bound_upper=hi,
+                       laplacian_energy=fd.laplacian_energy(dyn.basis.lam))
+    writer.file("field.npz", lambda t: np.savez_compressed(t, positions=net.positions, accessible=acc, x_true=x_true,
+                                                           x_estimate=rec.x0, x_baseline=base, y_hat=y_hat))
+    axes = viz.plot_field_reconstruction(net.positions, x_true, rec.x0, acc, region=cfg.region)
+    writer.figure("field.png", axes[0].figure)
+    fig, ax = viz.new_figure(size_in=(5.5, 3.5))
+    viz.plot_residuals(rec.residuals, ax=ax, title=f"{cfg.solver}: relative residual")
+    writer.figure("residuals.png", fig)
+    report("field", 1.0)
+    finish_run(writer, summary, title=f"swarmmap field: {sc.name}", scenario_toml=toml_text)
+    return summary
+
+
+def field_analysis(writer: RunWriter, *, sizes=(100, 400), duration_s: float = 50.0,
+                   energy_sides=tuple(range(3, 21))) -> dict:
+    """Figs. 8.5-8.6: Gramian trace and bounds against the sensor ratio for chain and grid networks
+    of two sizes, and the first-order Laplacian energy against N."""
+    from . import field as fd
+    from . import viz
+
+    curves = {}
+    for n in sizes:
+        side = int(round(np.sqrt(n)))
+        for kind, make in (("chain", fd.chain_network), ("grid", fd.grid_network)):
+            basis = fd.spectral_basis(make(side))
+            rows = []
+            for k in sorted({max(1, int(round(f * side * side))) for f in np.linspace(0.05, 0.5, 10)}):
+                acc = np.arange(k)
+                lo, hi = fd.trace_bounds(basis.lam, k, duration_s)
+                rows.append([k / (side * side), fd.gramian_trace(basis, acc, duration_s), lo, hi])
+            curves[f"{kind}-{side * side}"] = np.array(rows)
+    energy = {kind: [[s * s, fd.laplacian_energy(fd.spectral_basis(make(s)).lam)] for s in energy_sides]
+              for kind, make in (("chain", fd.chain_network), ("grid", fd.grid_network))}
+    fig = viz.plot_gramian_curves(curves)
+    writer.figure("gramian_trace.png", fig)
+    fig, ax = viz.new_figure(size_in=(5.5, 3.8))
+    viz.plot_energy(energy, ax=ax)
+    writer.figure("laplacian_energy.png", fig)
+    summary = {"swarmmap": __version__, "duration_s": duration_s,
+               "gramian": {k: v.tolist() for k, v in curves.items()}, "energy": energy,
+               "bounds_hold": bool(all(np.all((c[:, 2] <= c[:, 1] + 1e-9) & (c[:, 1] <= c[:, 3] + 1e-9))
+                                       for c in curves.values())),
+               "grid_energy_smaller": bool(all(g[1] < c[1] for g, c in zip(energy["grid"], energy["chain"]) if g[0] > 1))}
+    finish_run(writer, summary, title="swarmmap field analysis (Figs. 8.5-8.6)")
+    return summary

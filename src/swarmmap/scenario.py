@@ -172,6 +172,78 @@ class Scenario:
     mapping: MappingConfig = _opt(MappingConfig)
 
 
+@dataclass(frozen=True)
+class FieldConfig:
+    """``[field]``: a sensor network, the field it samples, and the reconstruction (chapter 8)."""
+
+    network: Literal["grid", "chain", "random"] = _opt("grid", doc="grid (eq. 8.5) | chain (eq. 8.4) | random geometric")
+    side: int = _opt(10, check=_positive, doc="grid/chain: l, the lattice side (N = l^2 nodes)")
+    nodes: int = _opt(100, check=_positive, doc="random: number of nodes (uniform in the region)")
+    radius: float = _opt(0.2, check=_positive, doc="random: communication radius, in region units")
+    region: tuple[float, float, float, float] = _opt((0.0, 1.0, 0.0, 1.0), doc="[x_min, x_max, y_min, y_max]")
+    accessible: Literal["first-k", "side", "list"] = _opt("first-k", doc="how accessible nodes are chosen")
+    k: int = _opt(30, check=_positive, doc="number of accessible nodes")
+    accessible_side: Literal["bottom", "top", "left", "right"] = _opt("bottom", doc="accessible = 'side'")
+    accessible_nodes: tuple[int, ...] = _opt(tuple, doc="accessible = 'list': node indices")
+    source: Literal["gaussian", "csv"] = _opt("gaussian", doc="the field: Gaussian bumps or a gridded CSV")
+    bumps: tuple[tuple[float, float, float, float], ...] = _opt(
+        lambda: ((0.6, 0.6, 0.15, 1.0),), doc="[cx, cy, width, amplitude] per bump")
+    csv: str | None = _opt(None, doc="gridded field file (relative to the scenario's folder)")
+    columns: tuple[str, str, str] | None = _opt(None, doc="[x-column, y-column, value-column]")
+    missing: Literal["error", "nearest"] = _opt("error", doc="nodes on missing data: refuse | nearest valid cell")
+    duration_s: float = _opt(50.0, check=_positive, doc="observation horizon T, s")
+    rate_hz: float = _opt(10.0, check=_positive, doc="sampling rate of the accessible nodes, Hz")
+    measurement_std: float = _opt(0.0, check=_nonneg, doc="measurement noise std (field units)")
+    process_std: float = _opt(0.0, check=_nonneg, doc="process noise intensity of eq. 8.20")
+    regularization: float = _opt(1e-6, check=_nonneg, doc="lambda of eq. 8.8")
+    solver: Literal["cg", "gradient-descent"] = _opt("cg", doc="conjugate gradients | gradient descent (thesis)")
+    tol: float = _opt(1e-8, check=_positive, doc="relative residual at which the solver stops")
+    max_iter: int = _opt(5000, check=_positive, doc="solver iteration cap")
+
+
+@dataclass(frozen=True)
+class FieldScenario:
+    """A chapter-8 scenario: ``seed`` drives the noise and random networks."""
+
+    seed: int = _opt(0, check=_nonneg, doc="root seed")
+    name: str = _opt("field", doc="label")
+    description: str = _opt("", doc="free text")
+    field: FieldConfig = _opt(FieldConfig)
+
+
+def parse_field_scenario(data: dict, *, base_dir: Path | None = None) -> FieldScenario:
+    """Validate a ``[field]`` scenario dict and return the frozen :class:`FieldScenario`."""
+    sc = _build(FieldScenario, data)
+    f = sc.field
+    x0, x1, y0, y1 = f.region
+    if not (x1 > x0 and y1 > y0):
+        _fail("field.region", list(f.region), "[x_min, x_max, y_min, y_max] with x_max > x_min and y_max > y_min")
+    if f.source == "csv":
+        if f.csv is None or f.columns is None:
+            raise ScenarioError("field.csv: source = 'csv' needs field.csv and field.columns = [x, y, value]")
+        p = Path(f.csv).expanduser()
+        if not p.is_absolute():
+            p = (base_dir or Path.cwd()) / p
+        if not p.is_file():
+            _fail("field.csv", f.csv, f"an existing file (looked for {p})")
+        sc = replace(sc, field=replace(f, csv=str(p.resolve())))
+    if f.accessible == "list" and not f.accessible_nodes:
+        raise ScenarioError("field.accessible_nodes = []: expected node indices with accessible = 'list'")
+    n = f.nodes if f.network == "random" else f.side ** 2
+    if f.accessible != "list" and f.k > n:
+        _fail("field.k", f.k, f"at most the {n} nodes of the network")
+    return sc
+
+
+def load_any_scenario(name_or_path: str | Path) -> Scenario | FieldScenario:
+    """A swarm :class:`Scenario` or, for files with a ``[field]`` table, a :class:`FieldScenario`."""
+    text, base, label = _scenario_text(name_or_path)
+    data = _parse_toml(text, label)
+    if "field" in data:
+        return parse_field_scenario(data, base_dir=base)
+    return parse_scenario(data, base_dir=base)
+
+
 # ----------------------------------------------------------------------------------------------
 # Generic validation
 # ----------------------------------------------------------------------------------------------
@@ -370,26 +442,33 @@ def builtin_scenario_text(name: str) -> str:
     return entry.read_text()
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load a scenario from a TOML file, or a built-in scenario by name."""
+def _scenario_text(name_or_path: str | Path) -> tuple[str, Path | None, str]:
     p = Path(name_or_path)
     if p.suffix == ".toml" or p.exists():
         try:
-            text = p.read_text()
+            return p.read_text(), p.resolve().parent, str(p)
         except OSError as exc:
             raise ScenarioError(f"scenario file {str(p)!r}: cannot read it ({exc.strerror})") from None
-        base = p.resolve().parent
-    else:
-        text = builtin_scenario_text(str(name_or_path))
-        base = None
+    return builtin_scenario_text(str(name_or_path)), None, str(name_or_path)
+
+
+def _parse_toml(text: str, label: str) -> dict:
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario file {str(p)!r}: not valid TOML ({exc})") from None
+        raise ScenarioError(f"scenario file {label!r}: not valid TOML ({exc})") from None
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a swarm scenario from a TOML file, or a built-in scenario by name."""
+    text, base, label = _scenario_text(name_or_path)
+    data = _parse_toml(text, label)
+    if "field" in data:
+        raise ScenarioError(f"scenario {label!r} is a [field] scenario: run it with `swarmmap field`")
     return parse_scenario(data, base_dir=base)
 
 
-def scenario_to_dict(scenario: Scenario) -> dict:
+def scenario_to_dict(scenario: Scenario | FieldScenario) -> dict:
     """Plain dict of the fully resolved scenario (None values dropped, tuples as lists)."""
 
     def clean(v):
@@ -402,7 +481,7 @@ def scenario_to_dict(scenario: Scenario) -> dict:
     return clean(asdict(scenario))
 
 
-def scenario_to_toml(scenario: Scenario) -> str:
+def scenario_to_toml(scenario: Scenario | FieldScenario) -> str:
     """TOML text of the fully resolved scenario; :func:`parse_scenario` reads it back unchanged."""
     return tomli_w.dumps(scenario_to_dict(scenario))
 

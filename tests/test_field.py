@@ -1,0 +1,189 @@
+import json
+
+import numpy as np
+import pytest
+from scipy import integrate, linalg
+
+from swarmmap import field as fd
+from swarmmap.errors import ScenarioError
+from swarmmap.field import dynamics as dy
+from swarmmap.field import fields, network, observability as ob
+from swarmmap.field.reconstruct import gradient, objective
+
+
+@pytest.mark.parametrize("l", [3, 7, 10])
+def test_laplacian_spectra_match_closed_forms(l):
+    chain, grid = network.chain_network(l), network.grid_network(l)
+    np.testing.assert_allclose(np.linalg.eigvalsh(chain.laplacian.toarray()), network.path_eigenvalues(l * l), atol=1e-10)
+    np.testing.assert_allclose(np.linalg.eigvalsh(grid.laplacian.toarray()), network.grid_eigenvalues(l), atol=1e-10)
+    assert grid.laplacian.sum() == pytest.approx(0.0) and chain.laplacian.diagonal().max() == 2
+
+
+@pytest.mark.parametrize("make", [network.chain_network, network.grid_network])
+def test_dct_basis_diagonalises_the_laplacian(rng, make):
+    net = make(6)
+    b = dy.spectral_basis(net)
+    x = rng.normal(size=net.n)
+    np.testing.assert_allclose(b.from_spectral(b.lam * b.to_spectral(x)), net.laplacian @ x, atol=1e-12)
+    np.testing.assert_allclose(b.from_spectral(b.to_spectral(x)), x, atol=1e-12)
+
+
+def _random_net(rng, n=14):
+    while True:
+        try:
+            return network.random_network(rng.random((n, 2)), 0.45)
+        except ScenarioError:
+            continue
+
+
+def _quadrature_trace(net, acc, T):
+    L = net.laplacian.toarray()
+    C = np.zeros((len(acc), net.n))
+    C[np.arange(len(acc)), acc] = 1.0
+    val, _ = integrate.quad(lambda t: np.trace(C @ linalg.expm(-2 * L * t) @ C.T), 0, T, epsabs=1e-11, epsrel=1e-11, limit=200)
+    return val
+
+
+@pytest.mark.parametrize("which", ["chain", "grid", "random"])
+def test_gramian_trace_equals_quadrature(rng, which):
+    net = {"chain": lambda: network.chain_network(3), "grid": lambda: network.grid_network(3),
+           "random": lambda: _random_net(rng)}[which]()
+    acc = np.sort(rng.choice(net.n, 4, replace=False))
+    T = 5.0
+    assert ob.gramian_trace(dy.spectral_basis(net), acc, T) == pytest.approx(_quadrature_trace(net, acc, T), rel=1e-8)
+
+
+def test_bounds_sandwich_the_trace(rng):
+    for _ in range(40):
+        net = _random_net(rng, n=int(rng.integers(6, 25)))
+        k = int(rng.integers(1, net.n))
+        acc = np.sort(rng.choice(net.n, k, replace=False))
+        T = float(rng.uniform(1, 60))
+        b = dy.spectral_basis(net)
+        lo, hi = ob.trace_bounds(b.lam, k, T)
+        tr = ob.gramian_trace(b, acc, T)
+        assert lo - 1e-9 <= tr <= hi + 1e-9
+
+
+def test_large_n_upper_bounds_approach_theorem_8():
+    n, k, T = 2500, 20, 50.0
+    lo, hi = ob.trace_bounds(network.path_eigenvalues(n), k, T)
+    assert ob.chain_upper_large_n(n, k, T) == pytest.approx(hi, rel=0.02)
+    assert ob.laplacian_energy(network.path_eigenvalues(16)) > ob.laplacian_energy(network.grid_eigenvalues(4))
+
+
+@pytest.mark.parametrize("which", ["grid", "chain", "dense", "krylov"])
+def test_adjoint_gradient_matches_finite_differences(rng, which, monkeypatch):
+    if which in ("dense", "krylov"):
+        net = _random_net(rng, n=12)
+        if which == "krylov":
+            monkeypatch.setattr(dy, "DENSE_LIMIT", 0)
+    else:
+        net = {"grid": network.grid_network, "chain": network.chain_network}[which](4)
+    acc = np.arange(5)
+    dyn = dy.Dynamics(net, acc, dy.Sampling.uniform(3.0, 10.0))
+    assert (dyn.basis is None) == (which == "krylov")
+    x = rng.normal(size=net.n)
+    y = rng.normal(size=(len(dyn.s.times), len(acc)))
+    g = gradient(dyn, x, y, 1e-3)
+    h = 1e-6
+    fdiff = np.array([(objective(dyn, x + h * e, y, 1e-3) - objective(dyn, x - h * e, y, 1e-3)) / (2 * h)
+                      for e in np.eye(net.n)])
+    np.testing.assert_allclose(g, fdiff, rtol=1e-6, atol=1e-8)
+
+
+def test_krylov_and_spectral_forward_agree(rng, monkeypatch):
+    net = _random_net(rng, n=15)
+    acc = np.arange(4)
+    s = dy.Sampling.uniform(2.0, 10.0)
+    x = rng.normal(size=net.n)
+    a = dy.Dynamics(net, acc, s).forward(x)
+    monkeypatch.setattr(dy, "DENSE_LIMIT", 0)
+    b = dy.Dynamics(net, acc, s).forward(x)
+    np.testing.assert_allclose(a, b, atol=1e-10)
+
+
+def test_noise_free_reconstruction_is_accurate(rng):
+    net = network.grid_network(4)
+    acc = network.accessible_nodes(net, "side", 6, side="left")
+    dyn = dy.Dynamics(net, acc, dy.Sampling.uniform(20.0, 10.0))
+    x0 = rng.normal(size=net.n)
+    rec = fd.reconstruct(dyn, dyn.forward(x0), lam=1e-12, tol=1e-13, max_iter=500)
+    assert np.linalg.norm(rec.x0 - x0) / np.linalg.norm(x0) < 1e-4
+    gd = fd.reconstruct(dyn, dyn.forward(x0), lam=1e-12, solver="gradient-descent", tol=1e-6, max_iter=100)
+    assert gd.residuals[-1] < gd.residuals[0] and gd.objective_final < gd.objective_initial
+
+
+def test_process_noise_and_measurement_noise_are_seeded():
+    net = network.grid_network(5)
+    dyn = dy.Dynamics(net, np.arange(5), dy.Sampling.uniform(5.0, 10.0))
+    x0 = np.ones(net.n)
+    a = dyn.simulate(x0, process_std=0.1, measurement_std=0.01, rng=3)
+    b = dyn.simulate(x0, process_std=0.1, measurement_std=0.01, rng=3)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_allclose(dyn.simulate(x0), 1.0)  # the consensus value of a constant field
+
+
+def test_accessible_choices():
+    net = network.grid_network(5)
+    assert list(network.accessible_nodes(net, "first-k", 3)) == [0, 1, 2]
+    assert list(network.accessible_nodes(net, "side", 5, side="left")) == [0, 5, 10, 15, 20]
+    with pytest.raises(ScenarioError, match="field.accessible"):
+        network.accessible_nodes(net, [0, 0, 1], 0)
+
+
+def test_gridded_csv_with_missing_cells(tmp_path):
+    rows = ["x,y,v"] + [f"{x},{y},{x + 10 * y}" for x in range(5) for y in range(5) if (x, y) != (2, 2)]
+    (tmp_path / "f.csv").write_text("\n".join(rows) + "\n")
+    xs, ys, g = fields.read_gridded_csv(tmp_path / "f.csv", ["x", "y", "v"])
+    assert np.isnan(g[2, 2]) and g[1, 3] == 13.0
+    pts = np.array([[0.5, 0.5], [2.0, 2.2]])
+    with pytest.raises(ScenarioError, match="node 1"):
+        fields.sample_gridded(xs, ys, g, pts)
+    out = fields.sample_gridded(xs, ys, g, pts, missing="nearest")
+    assert out[0] == pytest.approx(5.5) and np.isfinite(out[1])
+    with pytest.raises(ScenarioError, match="field.columns"):
+        fields.read_gridded_csv(tmp_path / "f.csv", ["x", "y", "nope"])
+
+
+def test_woa13_salinity_region(shared_data):
+    path = shared_data / "env_fields" / "woa13_surface" / "woa13_surface_salinity_temperature.csv"
+    xs, ys, g = fields.read_gridded_csv(path, ["longitude_deg", "latitude_deg", "salinity_psu"])
+    net = network.grid_network(10, region=(-60, -30, 20, 40))
+    s = fields.sample_gridded(xs, ys, g, net.positions)
+    assert 34 < s.min() < s.max() < 38
+
+
+def test_thesis_reproduction_chain_vs_grid(tmp_path):
+    from swarmmap.cli import main
+
+    out = {}
+    for name in ("field-gaussian-chain", "field-gaussian-grid"):
+        assert main(["--quiet", "field", name, "--out", str(tmp_path / name)]) == 0
+        out[name] = json.loads((tmp_path / name / "summary.json").read_text())
+    chain, grid = out["field-gaussian-chain"], out["field-gaussian-grid"]
+    assert grid["relative_error"] < 0.2 * chain["relative_error"]
+    assert grid["relative_error"] < grid["baseline_relative_error"]
+    for s in (chain, grid):
+        assert s["n_nodes"] == 100 and s["accessible"] == 30
+        assert s["bound_lower"] <= s["gramian_trace"] <= s["bound_upper"]
+    assert (tmp_path / "field-gaussian-grid" / "figures" / "field.png").is_file()
+    assert main(["--quiet", "field", "analyze", "--out", str(tmp_path / "an")]) == 0
+    a = json.loads((tmp_path / "an" / "summary.json").read_text())
+    assert a["bounds_hold"] and a["grid_energy_smaller"]
+    assert main(["--quiet", "field", "demo", "--out", str(tmp_path / "x")]) == 2
+
+
+@pytest.mark.parametrize("text, key", [
+    ("[field]\nk = 500\n", "field.k"),
+    ("[field]\nsource = 'csv'\ncsv = 'nowhere.csv'\ncolumns = ['a', 'b', 'c']\n", "field.csv"),
+    ("[field]\nnetwork = 'ring'\n", "field.network"),
+    ("[field]\nregion = [1.0, 0.0, 0.0, 1.0]\n", "field.region"),
+    ("[field]\nbumps = [[0.5, 0.5, 0.1]]\n", "field.bumps[0]"),
+])
+def test_bad_field_scenarios(tmp_path, capsys, text, key):
+    from swarmmap.cli import main
+
+    (tmp_path / "f.toml").write_text(text)
+    assert main(["scenario", "check", str(tmp_path / "f.toml")]) == 2
+    assert key in capsys.readouterr().err
