@@ -30,6 +30,8 @@ figures: demo
 	mkdir -p docs/figures
 	cp runs/demo/figures/free_probability.png runs/demo/figures/barcode.png runs/demo/figures/agvd.png \
 	   runs/demo/figures/metric_map.png runs/demo/figures/trajectories.png docs/figures/
+	$(BIN)/swarmmap -q field field-gaussian-grid --out runs/field-grid --force
+	cp runs/field-grid/figures/field.png docs/figures/field_grid.png
 
 clean:
 	rm -rf $(VENV) runs build src/*.egg-info .pytest_cache

@@ -13,7 +13,7 @@ import numpy as np
 from scipy import fft, linalg
 from scipy.sparse.linalg import expm_multiply
 
-from .network import Network, grid_eigenvalues, path_eigenvalues
+from .network import Network, path_eigenvalues
 
 DENSE_LIMIT = 3000  # above this many nodes a general graph is propagated by Krylov expm_multiply
 
