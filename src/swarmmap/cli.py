@@ -250,6 +250,45 @@ def field(ctx: Ctx, scenario_file: str, out: Path, force: bool, solver):
 
 
 @cli.command(context_settings=CONTEXT)
+@click.argument("scenario_file", metavar="SCENARIO")
+@click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="Run directory to write.")
+@click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
+@click.option("--optimizer", type=click.Choice(["l-bfgs-b", "projected-gradient"]), default=None,
+              help="Override the scenario's optimiser.")
+@click.pass_obj
+def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
+    """Map a feature from robots' encounter times by inverting an ADR model (thesis chapter 3).
+
+    SCENARIO is a [pde] scenario file or a built-in name (adr-rectangle, adr-inclined-rectangle,
+    adr-triangle, adr-small-triangle, adr-center-square, adr-center-square-8, adr-corner-square,
+    adr-l-shape); its domain's obstacle is the feature. Writes K.npz, summary.json
+    {objective_initial, objective_final, iterations, pde_solves, iou, deployments_used},
+    figures (feature, K and error; objective; g against the integral of u) and report.html.
+
+    \b
+    Example:
+      swarmmap pde adr-rectangle --out runs/adr-rectangle
+    """
+    from dataclasses import replace
+
+    from .io.rundir import run_directory
+    from .pipeline import pde_stage
+    from .progress import progress_reporter
+    from .scenario import PdeScenario, load_any_scenario
+
+    sc = load_any_scenario(scenario_file)
+    if not isinstance(sc, PdeScenario):
+        raise SwarmmapError(f"scenario {scenario_file!r} has no [pde] table")
+    if optimizer:
+        sc = replace(sc, pde=replace(sc.pde, optimizer=optimizer))
+    with progress_reporter(quiet=ctx.quiet) as progress, run_directory(out, force=force) as writer:
+        s = pde_stage(sc, writer, progress=progress)
+    _echo(ctx, f"pde: {s['feature']}: IoU {s['iou']:.3f}, objective {s['objective_initial']:.4g} -> "
+               f"{s['objective_final']:.4g} in {s['iterations']} iterations ({s['pde_solves']} PDE solves), "
+               f"{s['deployments_used']}/{s['deployments']} deployments; wrote {out}")
+
+
+@cli.command(context_settings=CONTEXT)
 @click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False))
 @click.option("--start", nargs=2, type=float, required=True, help="Start point X Y in metres.")
 @click.option("--goal", nargs=2, type=float, required=True, help="Goal point X Y in metres.")

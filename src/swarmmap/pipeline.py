@@ -284,3 +284,64 @@ def field_analysis(writer: RunWriter, *, sizes=(100, 400), duration_s: float = 5
                "grid_energy_smaller": bool(all(g[1] < c[1] for g, c in zip(energy["grid"], energy["chain"]) if g[0] > 1))}
     finish_run(writer, summary, title="swarmmap field analysis (Figs. 8.5-8.6)")
     return summary
+
+
+def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> dict:
+    """Chapter 3 on a :class:`~swarmmap.scenario.PdeScenario`: simulate every deployment's robots
+    (microscopic model), invert the ADR model for K, score it against the feature. Writes ``K.npz``,
+    the figures, ``summary.json`` and ``report.html``."""
+    from . import viz
+    from .grid import GridGeometry
+    from .pde.invert import invert, iou
+    from .pde.micro import simulate_encounters
+    from .pde.model import ADRModel, Deployment, Grid2
+
+    report = progress or (lambda task, frac: None)
+    cfg = sc.pde
+    toml_text = scenario_to_toml(sc)
+    writer.text("scenario.toml", toml_text)
+    domain = build_domain(sc.domain)
+    size = domain.size_m[0]
+    micro = domain.rasterize(GridGeometry.covering((0, 0), (size, size), size / cfg.micro_grid))
+    truth = domain.rasterize(GridGeometry.covering((0, 0), (size, size), size / cfg.macro_grid))
+    rate = cfg.rate_per_s or 1.0 / cfg.micro_dt_s
+    deps = []
+    for i, (d, seed) in enumerate(zip(cfg.deployments, np.random.SeedSequence(sc.seed).spawn(len(cfg.deployments)))):
+        a = np.deg2rad(d.heading_deg)
+        vel = (cfg.speed_mps * float(np.cos(a)), cfg.speed_mps * float(np.sin(a)))
+        t, g, _ = simulate_encounters(micro, start_m=d.start_m, velocity_mps=vel, sigma0_m=cfg.sigma0_m,
+                                      robots=cfg.robots, diffusion=cfg.diffusion_m2_per_s, duration_s=cfg.duration_s,
+                                      dt_s=cfg.micro_dt_s, rate=rate, size_m=size, rng=np.random.default_rng(seed))
+        deps.append(Deployment(tuple(d.start_m), vel, cfg.sigma0_m, t, g))
+        report("deployments", (i + 1) / len(cfg.deployments))
+    model = ADRModel(Grid2(cfg.macro_grid, size), deps, diffusion=cfg.diffusion_m2_per_s, rate=rate,
+                     duration_s=cfg.duration_s)
+    t0 = time.perf_counter()
+    inv = invert(model, method=cfg.optimizer, reg=cfg.regularization, max_iter=cfg.max_iter,
+                 min_transitions=cfg.min_transitions, workers=cfg.workers)
+    wall = time.perf_counter() - t0
+    report("inversion", 1.0)
+    summary = {
+        "swarmmap": __version__, "scenario": sc.name, "seed": sc.seed, "feature": domain.name,
+        "objective_initial": float(inv.history[0]), "objective_final": float(inv.history[-1]),
+        "iterations": inv.iterations, "pde_solves": inv.pde_solves, "iou": iou(inv.K, truth),
+        "deployments_used": len(inv.used), "deployments": len(deps), "optimizer": cfg.optimizer,
+        "pde_steps": model.steps, "inversion_s": round(wall, 2),
+    }
+    writer.file("K.npz", lambda t: np.savez_compressed(t, K=inv.K, truth=truth, history=inv.history,
+                                                       used=np.array(inv.used), size_m=size))
+    starts = np.array([d.start_m for d in deps])
+    vels = np.array([d.velocity_mps for d in deps])
+    axes = viz.plot_feature_estimate(inv.K, truth, size, starts, vels * cfg.duration_s / 4, used=inv.used)
+    writer.figure("feature.png", axes[0].figure)
+    fig, ax = viz.new_figure(size_in=(5.5, 3.5))
+    viz.plot_residuals(inv.history / inv.history[0], ax=ax, title="objective / initial objective")
+    ax.set_ylabel("J / J0")
+    writer.figure("objective.png", fig)
+    i = inv.used[0]
+    G, _ = model.forward(inv.K.ravel(), i)
+    fig, ax = viz.new_figure(size_in=(5.5, 3.5))
+    viz.plot_active_fraction(model.times, G, deps[i].times, deps[i].g, ax=ax, title=f"deployment {i}")
+    writer.figure("active_fraction.png", fig)
+    finish_run(writer, summary, title=f"swarmmap pde: {sc.name}", scenario_toml=toml_text)
+    return summary

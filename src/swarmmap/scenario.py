@@ -17,6 +17,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
+import numpy as np
 import tomli_w
 
 from .errors import DomainError, ScenarioError
@@ -235,12 +236,77 @@ def parse_field_scenario(data: dict, *, base_dir: Path | None = None) -> FieldSc
     return sc
 
 
-def load_any_scenario(name_or_path: str | Path) -> Scenario | FieldScenario:
-    """A swarm :class:`Scenario` or, for files with a ``[field]`` table, a :class:`FieldScenario`."""
+@dataclass(frozen=True)
+class DeploymentConfig:
+    """One swarm deployment of chapter 3: a start point and a constant heading."""
+
+    start_m: tuple[float, float] = _opt(doc="swarm centre at t = 0, metres")
+    heading_deg: float = _opt(doc="constant heading, degrees from +x (counter-clockwise)")
+
+
+@dataclass(frozen=True)
+class PdeConfig:
+    """``[pde]``: mapping a feature from encounter times (thesis chapter 3, section 3.7 defaults)."""
+
+    robots: int = _opt(1000, check=_positive, doc="robots per deployment")
+    speed_mps: float = _opt(0.012, check=_positive, doc="swarm speed, m/s")
+    diffusion_m2_per_s: float = _opt(5e-4, check=_positive, doc="D of eq. 3.2-3.3, m^2/s")
+    duration_s: float = _opt(80.0, check=_positive, doc="T, s")
+    micro_dt_s: float = _opt(1.0, check=_positive, doc="time step of the microscopic model, s")
+    rate_per_s: float | None = _opt(None, check=_positive, doc="k of eq. 3.1 (default 1 / micro_dt_s)")
+    micro_grid: int = _opt(26, check=_positive, doc="cells per side of the robots' feature grid")
+    macro_grid: int = _opt(51, check=_positive, doc="cells per side of the PDE grid")
+    sigma0_m: float = _opt(0.05, check=_positive, doc="std of the initial Gaussian swarm, m")
+    deployments: tuple[DeploymentConfig, ...] = _opt(tuple, doc="the deployments")
+    regularization: float = _opt(1e-2, check=_nonneg, doc="lambda of eq. 3.10")
+    optimizer: Literal["l-bfgs-b", "projected-gradient"] = _opt("l-bfgs-b", doc="L-BFGS-B | projected gradient")
+    max_iter: int = _opt(200, check=_positive, doc="optimiser iteration cap")
+    min_transitions: float = _opt(0.02, check=_probability, doc="drop deployments where fewer robots stop")
+    workers: int = _opt(1, check=_positive, doc="processes solving deployments in parallel")
+
+
+@dataclass(frozen=True)
+class PdeScenario:
+    """A chapter-3 scenario: the domain's obstacles are the feature to map."""
+
+    seed: int = _opt(0, check=_nonneg, doc="root seed")
+    name: str = _opt("pde", doc="label")
+    description: str = _opt("", doc="free text")
+    domain: DomainConfig = _opt(DomainConfig)
+    pde: PdeConfig = _opt(PdeConfig)
+
+
+def parse_pde_scenario(data: dict, *, base_dir: Path | None = None) -> PdeScenario:
+    """Validate a ``[pde]`` scenario dict and return the frozen :class:`PdeScenario`."""
+    sc = _build(PdeScenario, data)
+    sc = replace(sc, domain=_check_domain(sc.domain, base_dir))
+    try:
+        dom = build_domain(sc.domain)
+    except DomainError as exc:
+        raise ScenarioError(f"domain: {exc}") from None
+    if abs(dom.size_m[0] - dom.size_m[1]) > 1e-9 or dom.origin_m != (0.0, 0.0):
+        raise ScenarioError(f"domain: size_m = {list(dom.size_m)}, origin {list(dom.origin_m)}: the PDE model needs a "
+                            "square domain with its lower-left corner at (0, 0)")
+    if not sc.pde.deployments:
+        raise ScenarioError("pde.deployments = []: expected at least one [[pde.deployments]] table")
+    for i, d in enumerate(sc.pde.deployments):
+        if not dom.contains(np.asarray(d.start_m)):
+            _fail(f"pde.deployments[{i}].start_m", list(d.start_m), "a point inside the domain")
+    steps = sc.pde.duration_s / sc.pde.micro_dt_s
+    if abs(steps - round(steps)) > 1e-6 * steps:
+        _fail("pde.duration_s", sc.pde.duration_s, f"a multiple of pde.micro_dt_s = {sc.pde.micro_dt_s}")
+    return sc
+
+
+def load_any_scenario(name_or_path: str | Path) -> Scenario | FieldScenario | PdeScenario:
+    """A swarm :class:`Scenario`, or a :class:`FieldScenario` / :class:`PdeScenario` for files with a
+    ``[field]`` / ``[pde]`` table."""
     text, base, label = _scenario_text(name_or_path)
     data = _parse_toml(text, label)
     if "field" in data:
         return parse_field_scenario(data, base_dir=base)
+    if "pde" in data:
+        return parse_pde_scenario(data, base_dir=base)
     return parse_scenario(data, base_dir=base)
 
 
@@ -463,12 +529,13 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load a swarm scenario from a TOML file, or a built-in scenario by name."""
     text, base, label = _scenario_text(name_or_path)
     data = _parse_toml(text, label)
-    if "field" in data:
-        raise ScenarioError(f"scenario {label!r} is a [field] scenario: run it with `swarmmap field`")
+    for table, cmd in (("field", "field"), ("pde", "pde")):
+        if table in data:
+            raise ScenarioError(f"scenario {label!r} is a [{table}] scenario: run it with `swarmmap {cmd}`")
     return parse_scenario(data, base_dir=base)
 
 
-def scenario_to_dict(scenario: Scenario | FieldScenario) -> dict:
+def scenario_to_dict(scenario) -> dict:
     """Plain dict of the fully resolved scenario (None values dropped, tuples as lists)."""
 
     def clean(v):
@@ -481,7 +548,7 @@ def scenario_to_dict(scenario: Scenario | FieldScenario) -> dict:
     return clean(asdict(scenario))
 
 
-def scenario_to_toml(scenario: Scenario | FieldScenario) -> str:
+def scenario_to_toml(scenario) -> str:
     """TOML text of the fully resolved scenario; :func:`parse_scenario` reads it back unchanged."""
     return tomli_w.dumps(scenario_to_dict(scenario))
 

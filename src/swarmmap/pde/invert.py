@@ -1,0 +1,124 @@
+"""Feature mapping by inversion (thesis section 3.6): min_K sum_i W_i J_i + lambda/2 ||K||^2, K in [K_min, K_max].
+
+L-BFGS-B (scipy.optimize, the default) or projected gradient descent with Armijo backtracking (the
+thesis's method), both with the exact discrete gradient of :class:`~swarmmap.pde.model.ADRModel`.
+The initial guess is K = 1 on the union of balls of radius delta = 3 sigma0 around the swarm-centre
+trajectories (section 3.6), K = 0 elsewhere.
+"""
+from __future__ import annotations
+
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from scipy import optimize
+
+from .model import ADRModel, Grid2
+
+
+@dataclass(frozen=True, eq=False)
+class Inversion:
+    """Estimated K (n, n), objective history (one value per iteration, the initial first), PDE solves."""
+
+    K: np.ndarray
+    history: np.ndarray
+    iterations: int
+    pde_solves: int
+    used: tuple[int, ...]
+
+
+def tube_initial_guess(grid: Grid2, model: ADRModel, used, *, delta_m: float) -> np.ndarray:
+    """K = 1 within ``delta_m`` of any swarm-centre trajectory x0 + v t, t in [0, T] (clipped to the domain)."""
+    c = grid.centres().reshape(-1, 2)
+    K = np.zeros(len(c))
+    for i in used:
+        d = model.deps[i]
+        a = np.asarray(d.start_m, float)
+        b = np.clip(a + np.asarray(d.velocity_mps) * model.T, 0.0, grid.size_m)
+        ab = b - a
+        t = np.clip(((c - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+        dist = np.linalg.norm(c - (a + t[:, None] * ab), axis=1)
+        K[dist <= delta_m] = 1.0
+    return K.reshape(grid.n, grid.n)
+
+
+def _one(args):
+    model, K, i, reg = args
+    return model.objective_and_gradient(K, use=[i], reg=0.0) + (model.solves,)
+
+
+def _evaluate(model: ADRModel, K, used, reg, pool):
+    if pool is None:
+        return model.objective_and_gradient(K, use=used, reg=reg)
+    parts = list(pool.map(_one, [(model, K, i, reg) for i in used]))
+    model.solves += 2 * len(parts)
+    J = sum(p[0] for p in parts) + 0.5 * reg * model.grid.h ** 2 * float(K.ravel() @ K.ravel())
+    g = sum(p[1] for p in parts) + reg * model.grid.h ** 2 * K.ravel()
+    return J, g
+
+
+def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"] = "l-bfgs-b", reg: float = 1e-6,
+           k_bounds=(0.0, 1.0), max_iter: int = 200, min_transitions: float = 0.02, delta_m: float | None = None,
+           K_init: np.ndarray | None = None, workers: int = 1, ftol: float = 1e-10) -> Inversion:
+    """Estimate K from the deployments' g_i (those where at least ``min_transitions`` of the robots
+    stopped are used). ``workers`` > 1 solves the deployments in a process pool."""
+    used = tuple(i for i, g in enumerate(model.g) if g is not None and 1.0 - g[-1] >= min_transitions)
+    if not used:
+        raise ValueError(f"no deployment has at least {min_transitions:.0%} transitions")
+    if K_init is None:
+        sigma = max(model.deps[i].sigma0_m for i in used)
+        K_init = tube_initial_guess(model.grid, model, used, delta_m=3 * sigma if delta_m is None else delta_m)
+    x0 = np.clip(np.asarray(K_init, float).ravel(), *k_bounds)
+    model.solves = 0
+    history: list[float] = []
+    pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
+    try:
+        last: dict = {}
+
+        def fun(x):
+            if last.get("x") is None or not np.array_equal(last["x"], x):
+                last["x"], last["val"] = x.copy(), _evaluate(model, x, used, reg, pool)
+            return last["val"]
+
+        if method == "l-bfgs-b":
+            J0, _ = fun(x0)
+            history.append(J0)
+            res = optimize.minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=[k_bounds] * x0.size,
+                                    callback=lambda xk: history.append(fun(xk)[0]),  # cached: no new solve
+                                    options={"maxiter": max_iter, "ftol": ftol, "gtol": 1e-12})
+            x = res.x
+        elif method == "projected-gradient":
+            x = x0
+            J, g = fun(x)
+            history.append(J)
+            step = 1.0
+            for _ in range(max_iter):
+                while True:  # Armijo backtracking on the projected step
+                    trial = np.clip(x - step * g, *k_bounds)
+                    Jt, gt = fun(trial)
+                    if Jt <= J - 1e-4 * float(g @ (x - trial)) or step < 1e-12:
+                        break
+                    step *= 0.5
+                if J - Jt <= ftol * max(abs(J), 1.0):
+                    x, J = trial, Jt
+                    history.append(J)
+                    break
+                x, J, g = trial, Jt, gt
+                history.append(J)
+                step *= 2.0
+        else:
+            raise ValueError(f"method = {method!r}: expected 'l-bfgs-b' or 'projected-gradient'")
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    return Inversion(K=x.reshape(model.grid.n, model.grid.n), history=np.array(history),
+                     iterations=len(history) - 1, pde_solves=model.solves, used=used)
+
+
+def iou(K: np.ndarray, truth: np.ndarray, *, threshold: float = 0.5) -> float:
+    """Intersection over union of K >= threshold with the true feature cells."""
+    a = np.asarray(K) >= threshold
+    b = np.asarray(truth, bool)
+    union = np.logical_or(a, b).sum()
+    return float(np.logical_and(a, b).sum() / union) if union else 1.0

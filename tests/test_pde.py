@@ -1,0 +1,137 @@
+import json
+
+import numpy as np
+import pytest
+from scipy.special import ndtr
+
+from swarmmap.pde import ADRModel, Deployment, Grid2, gaussian_initial, invert, iou, simulate_encounters, tube_initial_guess
+
+
+def _model(n, deps, *, T=20.0, D=5e-4, k=1.0, **kw):
+    return ADRModel(Grid2(n), deps, diffusion=D, rate=k, duration_s=T, **kw)
+
+
+@pytest.mark.parametrize("v", [(0.0, 0.0), (0.012, 0.0), (-0.01, 0.007), (0.05, -0.05)])
+def test_mass_is_conserved_without_reaction(v):
+    m = _model(31, [Deployment((0.2, 0.8), v, 0.05)], T=60.0)
+    G, states = m.forward(np.zeros((31, 31)), 0, keep=True)
+    np.testing.assert_allclose(G, 1.0, atol=1e-12)
+    assert states.min() >= -1e-15  # the step keeps masses non-negative
+
+
+def _exact_masses(n, centre, sigma):
+    e = np.arange(n + 1) / n
+    return np.outer(np.diff(ndtr((e - centre[1]) / sigma)), np.diff(ndtr((e - centre[0]) / sigma)))
+
+
+def test_converges_to_the_free_space_gaussian():
+    v, D, T, s0, x0 = (0.012, 0.006), 5e-4, 10.0, 0.05, (0.35, 0.4)
+    errors = []
+    for n in (25, 50, 100):
+        m = _model(n, [Deployment(x0, v, s0)], T=T, D=D)
+        G, states = m.forward(np.zeros((n, n)), 0, keep=True)
+        exact = _exact_masses(n, (x0[0] + v[0] * T, x0[1] + v[1] * T), np.sqrt(s0 ** 2 + 2 * D * T))
+        errors.append(np.abs(states[-1].reshape(n, n) - exact).sum())
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert errors[-1] < 0.02 and np.all(orders > 0.9), (errors, orders)
+
+
+def test_taylor_remainder_falls_at_rate_two(rng):
+    truth = np.zeros((21, 21))
+    truth[8:13, 8:13] = 1.0
+    deps = []
+    for start, vel in (((0.15, 0.5), (0.012, 0.0)), ((0.5, 0.15), (0.0, 0.012))):
+        d = Deployment(start, vel, 0.05)
+        m = _model(21, [d], T=40.0)
+        G, _ = m.forward(truth, 0)
+        deps.append(Deployment(start, vel, 0.05, m.times, G + 0.01 * np.sin(m.times)))
+    model = _model(21, deps, T=40.0)
+    K = rng.uniform(0.2, 0.8, (21, 21))
+    dK = rng.normal(size=(21, 21))
+    J, g = model.objective_and_gradient(K, reg=1e-3)
+    hs = np.array([1e-1, 1e-2, 1e-3])
+    rem = [abs(model.objective_and_gradient(K + h * dK, reg=1e-3)[0] - J - h * float(g @ dK.ravel())) for h in hs]
+    rates = np.log10(np.array(rem[:-1]) / np.array(rem[1:]))
+    assert np.all(np.abs(rates - 2.0) < 0.2), rates
+
+
+def test_micro_ensemble_matches_the_macro_density():
+    n_rob, T = 40_000, 20.0
+    start, v, s0 = (0.3, 0.45), (0.012, 0.004), 0.05
+    t, g, _, pos = simulate_encounters(np.zeros((10, 10), bool), start_m=start, velocity_mps=v, sigma0_m=s0,
+                                       robots=n_rob, diffusion=5e-4, duration_s=T, dt_s=0.05, rng=7, keep_positions=True)
+    assert g[-1] == 1.0
+    m = _model(50, [Deployment(start, v, s0)], T=T)
+    _, states = m.forward(np.zeros((50, 50)), 0, keep=True)
+    macro = states[-1].reshape(10, 5, 10, 5).sum(axis=(1, 3))  # 10 x 10 bins
+    hist = np.histogram2d(pos[:, 1], pos[:, 0], bins=10, range=[[0, 1], [0, 1]])[0] / n_rob
+    sd = np.sqrt(macro * (1 - macro) / n_rob)
+    assert np.all(np.abs(hist - macro) <= 4.5 * sd + 2e-3)
+    np.testing.assert_allclose(pos.mean(axis=0), np.array(start) + np.array(v) * T, atol=3e-3)
+
+
+def test_micro_robots_stop_at_the_feature():
+    feature = np.zeros((26, 26), bool)
+    feature[10:16, 12:16] = True
+    t, g, stopped = simulate_encounters(feature, start_m=(0.1, 0.5), velocity_mps=(0.012, 0.0), sigma0_m=0.05,
+                                        robots=500, diffusion=5e-4, duration_s=80.0, dt_s=1.0, rng=1)
+    assert g[0] == 1.0 and np.all(np.diff(g) <= 0) and g[-1] < 0.9
+    assert np.isclose(1 - g[-1], np.isfinite(stopped).mean())
+
+
+def test_tube_guess_and_iou():
+    d = [Deployment((0.1, 0.5), (0.01, 0.0), 0.05)]
+    m = _model(20, d, T=40.0)
+    K = tube_initial_guess(m.grid, m, [0], delta_m=0.15)
+    assert K[10, 2] == 1 and K[10, 11] == 1 and K[0, 0] == 0 and K[10, 18] == 0  # line from x = 0.1 to 0.5
+    assert iou(K, K) == 1.0 and iou(np.zeros_like(K), K) == 0.0
+
+
+def test_inversion_decreases_the_objective():
+    truth = np.zeros((21, 21))
+    truth[8:13, 9:14] = 1.0
+    deps = []
+    for start, vel in (((0.15, 0.5), (0.012, 0.0)), ((0.5, 0.15), (0.0, 0.012)), ((0.85, 0.5), (-0.012, 0.0))):
+        m = _model(21, [Deployment(start, vel, 0.05)], T=60.0)
+        G, _ = m.forward(truth, 0)
+        deps.append(Deployment(start, vel, 0.05, m.times, G))
+    model = _model(21, deps, T=60.0)
+    for method in ("l-bfgs-b", "projected-gradient"):
+        inv = invert(model, method=method, max_iter=30, reg=1e-3)
+        assert inv.history[-1] < 0.2 * inv.history[0] and inv.pde_solves > 0
+        assert 0.0 <= inv.K.min() and inv.K.max() <= 1.0
+
+
+SMALL = """seed = 2
+[domain]
+builtin = "center-square"
+[pde]
+robots = 300
+duration_s = 40.0
+micro_grid = 11
+macro_grid = 21
+max_iter = 10
+[[pde.deployments]]
+start_m = [0.15, 0.5]
+heading_deg = 0.0
+[[pde.deployments]]
+start_m = [0.5, 0.15]
+heading_deg = 90.0
+"""
+
+
+def test_cli_pde(tmp_path, capsys):
+    from swarmmap.cli import main
+
+    (tmp_path / "p.toml").write_text(SMALL)
+    assert main(["--quiet", "pde", str(tmp_path / "p.toml"), "--out", str(tmp_path / "run")]) == 0
+    s = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert {"objective_initial", "objective_final", "iterations", "pde_solves", "iou", "deployments_used"} <= set(s)
+    assert s["objective_final"] <= s["objective_initial"] and s["deployments_used"] <= 2
+    with np.load(tmp_path / "run" / "K.npz") as z:
+        assert z["K"].shape == (21, 21)
+    for f in ("feature", "objective", "active_fraction"):
+        assert (tmp_path / "run" / "figures" / f"{f}.png").is_file()
+    (tmp_path / "bad.toml").write_text(SMALL.replace("start_m = [0.15, 0.5]", "start_m = [1.5, 0.5]"))
+    assert main(["--quiet", "pde", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "x")]) == 2
+    assert "pde.deployments[0].start_m" in capsys.readouterr().err
