@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.special import ndtr
 
-from swarmmap.pde import ADRModel, Deployment, Grid2, gaussian_initial, invert, iou, simulate_encounters, tube_initial_guess
+from swarmmap.pde import ADRModel, Deployment, Grid2, invert, iou, simulate_encounters, tube_initial_guess
 
 
 def _model(n, deps, *, T=20.0, D=5e-4, k=1.0, **kw):
@@ -83,7 +83,8 @@ def test_tube_guess_and_iou():
     d = [Deployment((0.1, 0.5), (0.01, 0.0), 0.05)]
     m = _model(20, d, T=40.0)
     K = tube_initial_guess(m.grid, m, [0], delta_m=0.15)
-    assert K[10, 2] == 1 and K[10, 11] == 1 and K[0, 0] == 0 and K[10, 18] == 0  # line from x = 0.1 to 0.5
+    assert K[10, 11] == 1 and K[10, 2] == 0 and K[0, 0] == 0 and K[10, 18] == 0  # line x = 0.1 to 0.5, start excluded
+    assert tube_initial_guess(m.grid, m, [0], delta_m=0.15, exclude_starts=False)[10, 2] == 1
     assert iou(K, K) == 1.0 and iou(np.zeros_like(K), K) == 0.0
 
 

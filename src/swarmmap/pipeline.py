@@ -286,20 +286,14 @@ def field_analysis(writer: RunWriter, *, sizes=(100, 400), duration_s: float = 5
     return summary
 
 
-def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> dict:
-    """Chapter 3 on a :class:`~swarmmap.scenario.PdeScenario`: simulate every deployment's robots
-    (microscopic model), invert the ADR model for K, score it against the feature. Writes ``K.npz``,
-    the figures, ``summary.json`` and ``report.html``."""
-    from . import viz
+def _pde_model(sc, *, progress=None):
+    """The ADR model of a PdeScenario with every deployment's data simulated by the microscopic
+    model (one child seed per deployment), and the true feature on the macro grid."""
     from .grid import GridGeometry
-    from .pde.invert import invert, iou
     from .pde.micro import simulate_encounters
     from .pde.model import ADRModel, Deployment, Grid2
 
-    report = progress or (lambda task, frac: None)
     cfg = sc.pde
-    toml_text = scenario_to_toml(sc)
-    writer.text("scenario.toml", toml_text)
     domain = build_domain(sc.domain)
     size = domain.size_m[0]
     micro = domain.rasterize(GridGeometry.covering((0, 0), (size, size), size / cfg.micro_grid))
@@ -313,9 +307,28 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
                                       robots=cfg.robots, diffusion=cfg.diffusion_m2_per_s, duration_s=cfg.duration_s,
                                       dt_s=cfg.micro_dt_s, rate=rate, size_m=size, rng=np.random.default_rng(seed))
         deps.append(Deployment(tuple(d.start_m), vel, cfg.sigma0_m, t, g))
-        report("deployments", (i + 1) / len(cfg.deployments))
+        if progress is not None:
+            progress("deployments", (i + 1) / len(cfg.deployments))
     model = ADRModel(Grid2(cfg.macro_grid, size), deps, diffusion=cfg.diffusion_m2_per_s, rate=rate,
                      duration_s=cfg.duration_s)
+    return model, truth
+
+
+def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> dict:
+    """Chapter 3 on a :class:`~swarmmap.scenario.PdeScenario`: simulate every deployment's robots
+    (microscopic model), invert the ADR model for K, score it against the feature. Writes ``K.npz``,
+    the figures, ``summary.json`` and ``report.html``."""
+    from . import viz
+    from .pde.invert import invert, iou
+
+    report = progress or (lambda task, frac: None)
+    cfg = sc.pde
+    toml_text = scenario_to_toml(sc)
+    writer.text("scenario.toml", toml_text)
+    domain = build_domain(sc.domain)
+    size = domain.size_m[0]
+    model, truth = _pde_model(sc, progress=report)
+    deps = model.deps
     t0 = time.perf_counter()
     inv = invert(model, method=cfg.optimizer, reg=cfg.regularization, max_iter=cfg.max_iter,
                  min_transitions=cfg.min_transitions, workers=cfg.workers)

@@ -260,7 +260,7 @@ class PdeConfig:
     deployments: tuple[DeploymentConfig, ...] = _opt(tuple, doc="the deployments")
     regularization: float = _opt(1e-2, check=_nonneg, doc="lambda of eq. 3.10")
     optimizer: Literal["l-bfgs-b", "projected-gradient"] = _opt("l-bfgs-b", doc="L-BFGS-B | projected gradient")
-    max_iter: int = _opt(200, check=_positive, doc="optimiser iteration cap")
+    max_iter: int = _opt(400, check=_positive, doc="optimiser iteration cap")
     min_transitions: float = _opt(0.02, check=_probability, doc="drop deployments where fewer robots stop")
     workers: int = _opt(1, check=_positive, doc="processes solving deployments in parallel")
 
