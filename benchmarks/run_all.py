@@ -8,6 +8,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_field  # noqa: E402
 import bench_maps  # noqa: E402
+import bench_pde  # noqa: E402
 import bench_sim  # noqa: E402
 import reproduce_thesis  # noqa: E402
 
@@ -16,3 +17,4 @@ if __name__ == "__main__":
     bench_maps.main()
     reproduce_thesis.main()
     bench_field.main()
+    bench_pde.main()

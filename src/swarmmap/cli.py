@@ -45,14 +45,19 @@ def cli(click_ctx, quiet):
     click_ctx.obj = Ctx(quiet)
 
 
-def _run(ctx: Ctx, scenario, out: Path, force: bool, **stages) -> dict:
+def _in_run_dir(ctx: Ctx, out: Path, force: bool, stage) -> dict:
+    """Run ``stage(writer, progress=...)`` into a staged run directory; return its summary."""
     from .io.rundir import run_directory
-    from .pipeline import run_scenario
     from .progress import progress_reporter
 
     with progress_reporter(quiet=ctx.quiet) as progress, run_directory(out, force=force) as writer:
-        summary = run_scenario(scenario, writer, progress=progress, **stages)
-    return summary
+        return stage(writer, progress=progress)
+
+
+def _run(ctx: Ctx, scenario, out: Path, force: bool, **stages) -> dict:
+    from .pipeline import run_scenario
+
+    return _in_run_dir(ctx, out, force, lambda w, progress: run_scenario(scenario, w, progress=progress, **stages))
 
 
 def _sim_line(summary: dict) -> str:
@@ -226,14 +231,11 @@ def field(ctx: Ctx, scenario_file: str, out: Path, force: bool, solver):
     """
     from dataclasses import replace
 
-    from .io.rundir import run_directory
     from .pipeline import field_analysis, field_stage
-    from .progress import progress_reporter
     from .scenario import FieldScenario, load_any_scenario
 
     if scenario_file == "analyze":
-        with run_directory(out, force=force) as writer:
-            s = field_analysis(writer)
+        s = _in_run_dir(ctx, out, force, lambda w, progress: field_analysis(w))
         _echo(ctx, f"field analyze: bounds hold: {s['bounds_hold']}, grid energy smaller at every N: "
                    f"{s['grid_energy_smaller']}; wrote {out}")
         return
@@ -242,8 +244,7 @@ def field(ctx: Ctx, scenario_file: str, out: Path, force: bool, solver):
         raise SwarmmapError(f"scenario {scenario_file!r} has no [field] table: run it with `swarmmap run`")
     if solver:
         sc = replace(sc, field=replace(sc.field, solver=solver))
-    with progress_reporter(quiet=ctx.quiet) as progress, run_directory(out, force=force) as writer:
-        s = field_stage(sc, writer, progress=progress)
+    s = _in_run_dir(ctx, out, force, lambda w, progress: field_stage(sc, w, progress=progress))
     _echo(ctx, f"field: {s['network']} of {s['n_nodes']} nodes, {s['accessible']} accessible: relative error "
                f"{s['relative_error']:.4f} (baseline {s['baseline_relative_error']:.4f}), {s['iterations']} "
                f"{sc.field.solver} iterations; wrote {out}")
@@ -271,9 +272,7 @@ def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
     """
     from dataclasses import replace
 
-    from .io.rundir import run_directory
     from .pipeline import pde_stage
-    from .progress import progress_reporter
     from .scenario import PdeScenario, load_any_scenario
 
     sc = load_any_scenario(scenario_file)
@@ -281,8 +280,7 @@ def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
         raise SwarmmapError(f"scenario {scenario_file!r} has no [pde] table")
     if optimizer:
         sc = replace(sc, pde=replace(sc.pde, optimizer=optimizer))
-    with progress_reporter(quiet=ctx.quiet) as progress, run_directory(out, force=force) as writer:
-        s = pde_stage(sc, writer, progress=progress)
+    s = _in_run_dir(ctx, out, force, lambda w, progress: pde_stage(sc, w, progress=progress))
     _echo(ctx, f"pde: {s['feature']}: IoU {s['iou']:.3f}, objective {s['objective_initial']:.4g} -> "
                f"{s['objective_final']:.4g} in {s['iterations']} iterations ({s['pde_solves']} PDE solves), "
                f"{s['deployments_used']}/{s['deployments']} deployments; wrote {out}")
