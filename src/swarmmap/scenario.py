@@ -162,7 +162,7 @@ class MappingConfig:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A whole scenario. ``source`` is the file it came from (None for a dict or built-in)."""
+    """A swarm scenario (chapters 4-6): domain, swarm, localization and mapping."""
 
     seed: int = _opt(0, check=_nonneg, doc="root seed of every random stream")
     name: str = _opt("scenario", doc="label")
