@@ -92,8 +92,13 @@ def roadmap_graph(a: AGVD, *, prune_m: float = 0.1) -> nx.Graph:
             v = (y + dy, x + dx)
             if cell_graph.has_edge((y, x), v) and ((y + dy, x) in index or (y, x + dx) in index):
                 cell_graph.remove_edge((y, x), v)
-    centre = lambda n: g.to_world(n[0], n[1])  # noqa: E731
-    clear = lambda n: float(a.clearance_m[n])  # noqa: E731
+
+    def centre(n):
+        return g.to_world(n[0], n[1])
+
+    def clear(n):
+        return float(a.clearance_m[n])
+
     keep = {n for n in cell_graph.nodes if cell_graph.degree(n) != 2}
     for comp in nx.connected_components(cell_graph):  # pure cycles get one node
         if not keep & comp:
@@ -122,9 +127,7 @@ def roadmap_graph(a: AGVD, *, prune_m: float = 0.1) -> nx.Graph:
                 continue
             attrs = dict(length_m=length, min_clearance_m=float(min(clear(c) for c in chain)),
                          path=json.dumps(np.round(pts, 6).tolist()))
-            if road.has_edge(u, v) and road.edges[u, v]["length_m"] <= length:
-                continue
-            if v in road:
+            if not (road.has_edge(u, v) and road.edges[u, v]["length_m"] <= length):  # keep the shorter twin
                 road.add_edge(u, v, **attrs)
     _prune_spurs(road, prune_m)
     return road
