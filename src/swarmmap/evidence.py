@@ -275,14 +275,14 @@ def free_probability(log: PoseLog, grid: GridGeometry, *, score: Literal["sum", 
         (section 6.2.1), none (1) for ``sum``.
     window_sigma : cells within this many standard deviations of the mean are integrated.
     """
+    if score not in ("sum", "mean-above-rho"):
+        raise ValueError(f"score = {score!r}: expected 'sum' or 'mean-above-rho'")
     means = np.ascontiguousarray(log.means)
     covs = np.ascontiguousarray(log.covariances)
     ny, nx = grid.shape
     s = np.zeros((ny, nx))
     count = np.zeros((ny, nx), np.int64)
     mode = 0 if score == "sum" else 1
-    if score not in ("sum", "mean-above-rho"):
-        raise ValueError(f"score = {score!r}: expected 'sum' or 'mean-above-rho'")
     n = _accumulate(means, covs, grid.origin_m[0], grid.origin_m[1], grid.cell_m[0], grid.cell_m[1], nx, ny,
                     window_sigma, rho, mode, s, count, GL_X, GL_W, GL_N)
     if score == "sum":
