@@ -158,7 +158,7 @@ _N_SENSOR_NORMALS = {"odometry": 3, "odometry+boundary-fix": 5, "rssi": 0, "exac
 
 
 class _Scratch:
-    """Work arrays reused between steps (allocation-free stepping)."""
+    """Work arrays reused between steps (cell list, per-step motion outputs)."""
 
     def __init__(self, world: World, n: int):
         self.start = np.zeros(world.ncx * world.ncy + 1, np.int64)
@@ -182,8 +182,9 @@ def step(state: SwarmState, world: World, swarm: SwarmConfig, loc: LocalizationC
     g = world.collision.grid
     x0, _, y0, _ = world.domain.bounds_m
     kernels.build_cell_list(state.true_xy, x0, y0, world.cell_m, world.ncx, world.ncy, sc.start, sc.order, sc.spos)
+    cmap = world.collision
     waited = kernels.motion_step(
-        state.true_xy, state.heading, active, world.collision.clearance, world.collision.coarse_clearance, g.origin_m[0], g.origin_m[1],
+        state.true_xy, state.heading, active, cmap.clearance, cmap.coarse_clearance, g.origin_m[0], g.origin_m[1],
         g.cell_m[0], g.cell_m[1], swarm.speed_mps * dt, swarm.sensing_radius_m, swarm.avoidance == "reflect",
         swarm.max_retries, swarm.turn_probability, u[:n], u[n:2 * n], noise, u[2 * n:], sc.start, sc.order,
         sc.spos, x0, y0, world.cell_m, world.ncx, world.ncy, true_xy, heading, sc.dist, sc.dphi,
