@@ -34,7 +34,7 @@ def reproduction(names=SCENARIOS):
 def gradient_cost(name="adr-rectangle", reps=5):
     from swarmmap.pipeline import _pde_model
 
-    model, truth = _pde_model(load_any_scenario(name))
+    model, truth, _ = _pde_model(load_any_scenario(name))
     K = np.full(truth.shape, 0.5)
     t0 = time.perf_counter()
     for _ in range(reps):
@@ -52,7 +52,7 @@ def optimisers(name="adr-rectangle", max_iter=100):
     from swarmmap.pde.invert import invert
     from swarmmap.pipeline import _pde_model
 
-    model, _ = _pde_model(load_any_scenario(name))
+    model, _, _ = _pde_model(load_any_scenario(name))
     lb = invert(model, method="l-bfgs-b", max_iter=max_iter, reg=1e-2)
     pg = invert(model, method="projected-gradient", max_iter=max_iter, reg=1e-2)
     target = max(lb.history[-1], pg.history[-1])

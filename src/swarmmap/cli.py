@@ -60,6 +60,16 @@ def _run(ctx: Ctx, scenario, out: Path, force: bool, **stages) -> dict:
     return _in_run_dir(ctx, out, force, lambda w, progress: run_scenario(scenario, w, progress=progress, **stages))
 
 
+def _load_kind(scenario_file: str, cls, table: str):
+    """Load a scenario and refuse it unless it is a ``cls`` (one with a ``[table]`` table)."""
+    from .scenario import load_any_scenario
+
+    sc = load_any_scenario(scenario_file)
+    if not isinstance(sc, cls):
+        raise SwarmmapError(f"scenario {scenario_file!r} has no [{table}] table")
+    return sc
+
+
 def _sim_line(summary: dict) -> str:
     s = summary["simulation"]
     return (f"{s['robots']} robots, {s['duration_s']:g} s, {s['samples']} samples, mean error "
@@ -232,16 +242,14 @@ def field(ctx: Ctx, scenario_file: str, out: Path, force: bool, solver):
     from dataclasses import replace
 
     from .pipeline import field_analysis, field_stage
-    from .scenario import FieldScenario, load_any_scenario
+    from .scenario import FieldScenario
 
     if scenario_file == "analyze":
         s = _in_run_dir(ctx, out, force, lambda w, progress: field_analysis(w))
         _echo(ctx, f"field analyze: bounds hold: {s['bounds_hold']}, grid energy smaller at every N: "
                    f"{s['grid_energy_smaller']}; wrote {out}")
         return
-    sc = load_any_scenario(scenario_file)
-    if not isinstance(sc, FieldScenario):
-        raise SwarmmapError(f"scenario {scenario_file!r} has no [field] table: run it with `swarmmap run`")
+    sc = _load_kind(scenario_file, FieldScenario, "field")
     if solver:
         sc = replace(sc, field=replace(sc.field, solver=solver))
     s = _in_run_dir(ctx, out, force, lambda w, progress: field_stage(sc, w, progress=progress))
@@ -273,11 +281,9 @@ def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
     from dataclasses import replace
 
     from .pipeline import pde_stage
-    from .scenario import PdeScenario, load_any_scenario
+    from .scenario import PdeScenario
 
-    sc = load_any_scenario(scenario_file)
-    if not isinstance(sc, PdeScenario):
-        raise SwarmmapError(f"scenario {scenario_file!r} has no [pde] table")
+    sc = _load_kind(scenario_file, PdeScenario, "pde")
     if optimizer:
         sc = replace(sc, pde=replace(sc.pde, optimizer=optimizer))
     s = _in_run_dir(ctx, out, force, lambda w, progress: pde_stage(sc, w, progress=progress))
@@ -307,7 +313,7 @@ def plan(ctx: Ctx, run_dir: Path, start, goal):
     from . import roadmap, viz
     from .errors import RunDirError
     from .grid import GridGeometry
-    from .io.atomic import write_atomic, write_json
+    from .io.atomic import write_json, write_png
 
     for name in ("roadmap.graphml", "evidence.npz"):
         if not (run_dir / name).is_file():
@@ -327,8 +333,7 @@ def plan(ctx: Ctx, run_dir: Path, start, goal):
     vd = roadmap.AGVD(grid=grid, cells=cells, labels=labels, clearance_m=clearance)
     fig, ax = viz.new_figure()
     viz.plot_agvd(vd, graph, occupied, grid, ax=ax, route=route, title="route on the roadmap")
-    (run_dir / "figures").mkdir(exist_ok=True)
-    write_atomic(run_dir / "figures" / "route.png", lambda t: fig.savefig(t, format="png", dpi=120))
+    write_png(run_dir / "figures" / "route.png", fig)
     _echo(ctx, f"plan: {route['length_m']:.3f} m, minimum clearance {route['min_clearance_m']:.3f} m; "
                f"wrote {run_dir / 'route.geojson'}")
 
@@ -452,7 +457,7 @@ def domain_show(ctx: Ctx, source, out: Path, size_m, resolution_m, unknown, forc
     """
     from . import viz
     from .errors import RunDirError
-    from .io.atomic import write_atomic
+    from .io.atomic import write_png
 
     if out.suffix.lower() != ".png":
         raise RunDirError(f"--out {str(out)!r}: expected a .png file")
@@ -462,7 +467,7 @@ def domain_show(ctx: Ctx, source, out: Path, size_m, resolution_m, unknown, forc
     topo = d.topology()
     fig, ax = viz.new_figure()
     viz.plot_domain(d, ax=ax, title=f"{d.name}: b0={topo.components}, b1={topo.holes}")
-    write_atomic(out, lambda t: fig.savefig(t, format="png", dpi=120))
+    write_png(out, fig)
     xmin, xmax, ymin, ymax = d.bounds_m
     _echo(ctx, f"{d.name}: [{xmin:g}, {xmax:g}] x [{ymin:g}, {ymax:g}] m, components={topo.components}, "
                f"holes={topo.holes}; wrote {out}")

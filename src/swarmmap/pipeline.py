@@ -54,7 +54,7 @@ def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True
     if simulate:
         log, summary["simulation"] = simulate_stage(scenario, domain, writer, animate=animate, progress=progress)
         if map_:
-            summary.update(map_stage(log, scenario, domain, writer, progress=progress))
+            summary.update(map_stage(log, scenario, domain, writer, progress=progress, truth_topology=truth))
     summary["elapsed_s"] = round(time.perf_counter() - t0, 3)
     finish_run(writer, summary, title=f"swarmmap run: {scenario.name}", scenario_toml=toml_text)
     return summary
@@ -115,11 +115,12 @@ def finish_run(writer: RunWriter, summary: dict, *, title: str, scenario_toml: s
 
 
 def map_stage(log: PoseLog, scenario: Scenario, domain, writer: RunWriter, *, methods=None,
-              progress: ProgressFn | None = None) -> dict:
+              progress: ProgressFn | None = None, truth_topology=None) -> dict:
     """Evidence grid, persistence threshold, segmentation, roadmap and metric map of a PoseLog.
 
     Writes ``evidence.npz``, ``roadmap.graphml``, ``map.yaml`` + ``map.pgm`` and the figures;
-    returns the summary sections (evidence, topology, rips, segmentation, roadmap, metric, truth).
+    ``truth_topology`` is the domain's :meth:`~swarmmap.domain.Domain.topology` when already known.
+    Returns the summary sections (evidence, topology, rips, segmentation, roadmap, metric, truth).
     """
     import networkx as nx
 
@@ -149,7 +150,7 @@ def map_stage(log: PoseLog, scenario: Scenario, domain, writer: RunWriter, *, me
     seg = segment.segment_obstacles(ev.p_free, threshold)
     occupied = seg.labels > 0
     truth = domain.rasterize(grid)
-    true_topo = domain.topology()
+    true_topo = truth_topology or domain.topology()
     out["truth"] = {"betti0": true_topo.components, "betti1": true_topo.holes}
     report("map", 0.6)
     if "topological" in methods:
@@ -288,7 +289,7 @@ def field_analysis(writer: RunWriter, *, sizes=(100, 400), duration_s: float = 5
 
 def _pde_model(sc, *, progress=None):
     """The ADR model of a PdeScenario with every deployment's data simulated by the microscopic
-    model (one child seed per deployment), and the true feature on the macro grid."""
+    model (one child seed per deployment), the true feature on the macro grid, and the domain."""
     from .grid import GridGeometry
     from .pde.micro import simulate_encounters
     from .pde.model import ADRModel, Deployment, Grid2
@@ -311,7 +312,7 @@ def _pde_model(sc, *, progress=None):
             progress("deployments", (i + 1) / len(cfg.deployments))
     model = ADRModel(Grid2(cfg.macro_grid, size), deps, diffusion=cfg.diffusion_m2_per_s, rate=rate,
                      duration_s=cfg.duration_s)
-    return model, truth
+    return model, truth, domain
 
 
 def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> dict:
@@ -325,9 +326,8 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
     cfg = sc.pde
     toml_text = scenario_to_toml(sc)
     writer.text("scenario.toml", toml_text)
-    domain = build_domain(sc.domain)
+    model, truth, domain = _pde_model(sc, progress=report)
     size = domain.size_m[0]
-    model, truth = _pde_model(sc, progress=report)
     deps = model.deps
     t0 = time.perf_counter()
     inv = invert(model, method=cfg.optimizer, reg=cfg.regularization, max_iter=cfg.max_iter,

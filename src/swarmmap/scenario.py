@@ -292,9 +292,7 @@ def parse_pde_scenario(data: dict, *, base_dir: Path | None = None) -> PdeScenar
     for i, d in enumerate(sc.pde.deployments):
         if not dom.contains(np.asarray(d.start_m)):
             _fail(f"pde.deployments[{i}].start_m", list(d.start_m), "a point inside the domain")
-    steps = sc.pde.duration_s / sc.pde.micro_dt_s
-    if abs(steps - round(steps)) > 1e-6 * steps:
-        _fail("pde.duration_s", sc.pde.duration_s, f"a multiple of pde.micro_dt_s = {sc.pde.micro_dt_s}")
+    _check_multiple("pde.duration_s", sc.pde.duration_s, "pde.micro_dt_s", sc.pde.micro_dt_s)
     return sc
 
 
@@ -465,6 +463,13 @@ def parse_scenario(data: dict, *, base_dir: Path | None = None) -> Scenario:
     return scenario
 
 
+def _check_multiple(where: str, value: float, step_key: str, step: float) -> None:
+    """Refuse a duration that is not a whole number of time steps (no silent rounding)."""
+    steps = value / step
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        _fail(where, value, f"a multiple of {step_key} = {step}")
+
+
 def _check_swarm(s: Scenario, dom) -> None:
     sw = s.swarm
     if sw.start == "given" and len(sw.start_positions_m) != sw.robots:
@@ -476,9 +481,7 @@ def _check_swarm(s: Scenario, dom) -> None:
         key = "duration_s" if sw.duration_s < sw.dt_s else "record_every_s"
         raise ScenarioError(f"swarm.{key} = {getattr(sw, key)!r}: expected at least one step (swarm.dt_s = {sw.dt_s})")
     for key in ("record_every_s", "duration_s"):
-        steps = getattr(sw, key) / sw.dt_s
-        if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
-            raise ScenarioError(f"swarm.{key} = {getattr(sw, key)!r}: expected a multiple of swarm.dt_s = {sw.dt_s}")
+        _check_multiple(f"swarm.{key}", getattr(sw, key), "swarm.dt_s", sw.dt_s)
     lo, hi = s.mapping.delta_range
     if not 0.0 <= lo < hi <= 1.0:
         raise ScenarioError(f"mapping.delta_range = {list(s.mapping.delta_range)!r}: expected [lo, hi] with 0 <= lo < hi <= 1")

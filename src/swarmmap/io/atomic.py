@@ -39,6 +39,11 @@ def write_text(path: str | Path, text: str) -> Path:
     return write_atomic(path, lambda t: t.write_text(text, encoding="utf-8"))
 
 
+def write_png(path: str | Path, fig, *, dpi: int = 120) -> Path:
+    """Atomically save a matplotlib figure as PNG."""
+    return write_atomic(path, lambda t: fig.savefig(t, format="png", dpi=dpi))
+
+
 def _jsonable(obj):
     import numpy as np
 

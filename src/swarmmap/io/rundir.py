@@ -51,7 +51,7 @@ class RunWriter:
     def figure(self, rel: str, fig) -> Path:
         """Save a matplotlib figure as PNG under ``figures/`` and remember it for the report."""
         rel = rel if rel.startswith("figures/") else f"figures/{rel}"
-        p = atomic.write_atomic(self.path(rel), lambda t: fig.savefig(t, format="png", dpi=120))
+        p = atomic.write_png(self.path(rel), fig)
         if rel not in self.figures:
             self.figures.append(rel)
         return p

@@ -4,13 +4,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.patches import Circle, Polygon, Rectangle
 
-
-def _axes(ax):
-    if ax is None:
-        from . import new_figure
-
-        _, ax = new_figure()
-    return ax
+from . import ensure_axes
 
 
 def plot_domain(domain, *, ax=None, show_transmitters: bool = True, obstacle_color: str = "0.35",
@@ -19,7 +13,7 @@ def plot_domain(domain, *, ax=None, show_transmitters: bool = True, obstacle_col
 
     Returns the matplotlib axes. Coordinates are metres, equal aspect.
     """
-    ax = _axes(ax)
+    ax = ensure_axes(ax)
     xmin, xmax, ymin, ymax = domain.bounds_m
     if domain.bitmap is not None:
         grid, occ = domain.bitmap

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import ensure_axes
+
 
 def plot_field_reconstruction(positions, x_true, x_est, accessible, *, region=None, axes=None):
     """Three panels of filled contours over the nodes: actual, estimated, |error| (Figs. 8.2-8.4);
@@ -35,10 +37,7 @@ def plot_field_reconstruction(positions, x_true, x_est, accessible, *, region=No
 
 def plot_residuals(residuals, *, ax=None, title="relative residual"):
     """Relative residual against iteration (log scale)."""
-    if ax is None:
-        from . import new_figure
-
-        _, ax = new_figure(size_in=(5.5, 3.5))
+    ax = ensure_axes(ax, size_in=(5.5, 3.5))
     ax.semilogy(np.arange(len(residuals)), residuals)
     ax.set_xlabel("iteration")
     ax.set_ylabel("||A x - b|| / ||b||")
@@ -68,10 +67,7 @@ def plot_gramian_curves(curves: dict):
 
 def plot_energy(energy: dict, *, ax=None):
     """Fig. 8.6: first-order Laplacian energy (eq. 8.21) against N for chain and grid."""
-    if ax is None:
-        from . import new_figure
-
-        _, ax = new_figure(size_in=(5.5, 3.8))
+    ax = ensure_axes(ax, size_in=(5.5, 3.8))
     for name, rows in energy.items():
         r = np.array(rows)
         ax.semilogy(r[:, 0], r[:, 1], "-o", ms=3, label=name)

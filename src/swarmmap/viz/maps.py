@@ -5,11 +5,7 @@ import json
 
 import numpy as np
 
-from . import new_figure
-
-
-def _ax(ax, size_in=(5.0, 5.0)):
-    return ax if ax is not None else new_figure(size_in=size_in)[1]
+from . import ensure_axes
 
 
 def _frame(ax, grid, title):
@@ -23,7 +19,7 @@ def _frame(ax, grid, title):
 
 def plot_free_probability(p_free, grid, *, ax=None, title="p_f: probability that a cell is free"):
     """Filled contours of p_f over the grid (thesis Figs. 4.3, 5.5, 6.3)."""
-    ax = _ax(ax)
+    ax = ensure_axes(ax)
     cs = ax.contourf(grid.x_centres(), grid.y_centres(), p_free, levels=np.linspace(0, 1, 11), cmap="viridis")
     ax.figure.colorbar(cs, ax=ax, shrink=0.8, label="p_f")
     _frame(ax, grid, title)
@@ -32,7 +28,7 @@ def plot_free_probability(p_free, grid, *, ax=None, title="p_f: probability that
 
 def plot_barcode(persistence, *, ax=None, title="barcode", xlabel="delta = 1 - alpha"):
     """H0 and H1 bars; arrows (alive at the range end) end in an arrow head; delta_opt dashed (Figs. 5.6, 6.5)."""
-    ax = _ax(ax, size_in=(6.0, 4.0))
+    ax = ensure_axes(ax, size_in=(6.0, 4.0))
     lo, hi = persistence.range_
     y = 0
     ticks = []
@@ -63,7 +59,7 @@ def plot_segmentation(seg, grid, *, ax=None, title=None):
     """Each segmented obstacle in its own colour, boundaries in black (Fig. 5.7)."""
     from matplotlib.colors import ListedColormap
 
-    ax = _ax(ax)
+    ax = ensure_axes(ax)
     lab = np.where(seg.labels > 0, seg.labels, np.nan)
     n = max(seg.n, 1)
     cmap = ListedColormap([f"C{k % 10}" for k in range(n)])
@@ -76,7 +72,7 @@ def plot_segmentation(seg, grid, *, ax=None, title=None):
 
 def plot_agvd(agvd, graph, occupied, grid, *, ax=None, title=None, route=None):
     """Obstacles (grey), AGVD cells and the roadmap edges (black) (Fig. 5.8); optionally a route."""
-    ax = _ax(ax)
+    ax = ensure_axes(ax)
     ax.imshow(np.where(occupied, 0.45, 1.0), origin="lower", extent=grid.extent_m, cmap="gray", vmin=0, vmax=1,
               interpolation="nearest")
     for _, _, data in graph.edges(data=True):

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import ensure_axes
+
 
 def plot_feature_estimate(K, truth, size_m, starts, arrows, *, used=None, axes=None):
     """Three panels (Figs. 3.2-3.9): the true feature with the deployments (white arrows), K, |K - truth|."""
@@ -29,10 +31,7 @@ def plot_feature_estimate(K, truth, size_m, starts, arrows, *, used=None, axes=N
 
 def plot_active_fraction(pde_times, integral, data_times, g, *, ax=None, title=""):
     """Fig. 3.11: the fraction of active robots g_i(t) against the model's integral of u_i."""
-    if ax is None:
-        from . import new_figure
-
-        _, ax = new_figure(size_in=(5.5, 3.5))
+    ax = ensure_axes(ax, size_in=(5.5, 3.5))
     ax.plot(data_times, g, label="g(t), robots")
     ax.plot(pde_times, integral, "--", label="integral of u, ADR model")
     ax.set_xlabel("t (s)")

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import numpy as np
+
+from . import ensure_axes
 from matplotlib.patches import Ellipse
 
 from .domain import plot_domain
@@ -35,10 +37,7 @@ def plot_trajectories(log, domain, *, ax=None, robots: int = 4, nsigma: float = 
 
 def plot_error_growth(log, *, ax=None):
     """Mean position error and mean sigma (m) against time (s), with the mean NEES on a twin axis."""
-    if ax is None:
-        from . import new_figure
-
-        _, ax = new_figure(size_in=(6.0, 3.5))
+    ax = ensure_axes(ax, size_in=(6.0, 3.5))
     t = log["t"]
     ts, inv = np.unique(t, return_inverse=True)
     err = np.linalg.norm(log.errors(), axis=1)
