@@ -3,7 +3,8 @@
 * For every built-in ``adr-*`` scenario: IoU of K >= 0.5 with the true feature, the final
   objective as a fraction of the initial one, iterations and PDE solves (L-BFGS-B).
 * The cost of one gradient (objective + adjoint) in forward-solve units.
-* L-BFGS-B against projected gradient descent: PDE solves to reach the same objective.
+* L-BFGS-B against projected gradient descent: PDE solves to reach the same objectives
+  (10 %, 1 % and 0.5 % of the initial one).
 """
 from __future__ import annotations
 
@@ -18,16 +19,20 @@ from swarmmap.scenario import builtin_scenarios, load_any_scenario
 SCENARIOS = [n for n in builtin_scenarios() if n.startswith("adr-")]
 
 
-def reproduction(names=SCENARIOS):
+def reproduction(names=SCENARIOS, seeds=None):
+    """One pde_stage summary per scenario and seed (``seeds`` None: each scenario's own seed)."""
+    import dataclasses
     import tempfile
     from pathlib import Path
 
     rows = []
     for name in names:
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            s = pde_stage(load_any_scenario(name), RunWriter(Path(tmp)))
-            rows.append({**s, "wall_s": time.perf_counter() - t0})
+        base = load_any_scenario(name)
+        for seed in seeds or [base.seed]:
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                s = pde_stage(dataclasses.replace(base, seed=seed), RunWriter(Path(tmp)))
+                rows.append({**s, "wall_s": time.perf_counter() - t0})
     return rows
 
 
@@ -47,40 +52,65 @@ def gradient_cost(name="adr-rectangle", reps=5):
     return t_g / t_f, t_f
 
 
-def optimisers(name="adr-rectangle", max_iter=100):
-    """PDE solves each optimiser spends to reach the objective the worse of the two ends at."""
+TARGETS = (0.1, 0.01, 0.005)
+
+
+def optimisers(name="adr-triangle", max_iter=400):
+    """PDE solves each optimiser spends to bring J down to each fraction of J0 in ``TARGETS``
+    (None where it did not within ``max_iter`` iterations)."""
     from swarmmap.pde.invert import invert
     from swarmmap.pipeline import _pde_model
 
-    model, _, _ = _pde_model(load_any_scenario(name))
-    lb = invert(model, method="l-bfgs-b", max_iter=max_iter, reg=1e-2)
-    pg = invert(model, method="projected-gradient", max_iter=max_iter, reg=1e-2)
-    target = max(lb.history[-1], pg.history[-1])
+    sc = load_any_scenario(name)
+    model, _, _ = _pde_model(sc)
+    out = {}
+    for method in ("l-bfgs-b", "projected-gradient"):
+        inv = invert(model, method=method, max_iter=max_iter, reg=sc.pde.regularization)
+        rel = inv.history / inv.history[0]
+        reached = [np.flatnonzero(rel <= q) for q in TARGETS]
+        out[method] = {"solves_to": [int(inv.solves_history[k[0]]) if k.size else None for k in reached],
+                       "final": float(rel[-1]), "solves": inv.pde_solves}
+    return out
 
-    def solves_to(inv):
-        return int(inv.solves_history[np.flatnonzero(inv.history <= target * (1 + 1e-9))[0]])
 
-    return {"target": target, "lbfgs_solves": solves_to(lb), "pgd_solves": solves_to(pg),
-            "lbfgs_final": lb.history[-1], "pgd_final": pg.history[-1]}
+def main(argv=None):
+    import argparse
 
-
-def main():
     from rich.console import Console
     from rich.table import Table
 
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenarios", nargs="+", default=SCENARIOS, help="adr-* scenarios to reproduce")
+    ap.add_argument("--seeds", nargs="+", type=int, help="seeds to run each scenario with (default: its own)")
+    ap.add_argument("--no-cost", action="store_true", help="skip the gradient cost and the optimiser comparison")
+    args = ap.parse_args(argv)
     t = Table(title="chapter 3: feature maps by ADR inversion (L-BFGS-B)")
-    for col in ("scenario", "deployments used", "IoU", "J final / J initial", "iterations", "PDE solves", "wall (s)"):
+    for col in ("scenario", "seed", "deployments used", "IoU", "J final / J initial", "iterations", "PDE solves",
+                "wall (s)"):
         t.add_column(col, justify="right")
-    for r in reproduction():
-        t.add_row(r["scenario"], f"{r['deployments_used']}/{r['deployments']}", f"{r['iou']:.3f}",
+    rows = reproduction(args.scenarios, args.seeds)
+    for r in rows:
+        t.add_row(r["scenario"], str(r["seed"]), f"{r['deployments_used']}/{r['deployments']}", f"{r['iou']:.3f}",
                   f"{r['objective_final'] / r['objective_initial']:.4f}", str(r["iterations"]), str(r["pde_solves"]),
                   f"{r['wall_s']:.1f}")
     Console(width=150).print(t)
+    if args.seeds:
+        for name in args.scenarios:
+            v = np.array([r["iou"] for r in rows if r["scenario"] == name])
+            print(f"{name}: IoU min {v.min():.3f}, mean {v.mean():.3f}, max {v.max():.3f} over seeds {args.seeds}")
+    if args.no_cost:
+        return
     ratio, t_f = gradient_cost()
     print(f"one gradient = {ratio:.2f} forward solves (one forward solve on 51 x 51: {t_f * 1e3:.1f} ms); goal <= 3")
     o = optimisers()
-    print(f"to J = {o['target']:.4g}: L-BFGS-B {o['lbfgs_solves']} PDE solves, projected gradient {o['pgd_solves']} "
-          f"(after 100 iterations each: J = {o['lbfgs_final']:.4g} vs {o['pgd_final']:.4g}); goal: L-BFGS-B >= 5x fewer")
+    lb, pg = o["l-bfgs-b"], o["projected-gradient"]
+    print(f"adr-triangle, 400 iterations each: J / J0 = {lb['final']:.2e} after {lb['solves']} PDE solves (L-BFGS-B), "
+          f"{pg['final']:.2e} after {pg['solves']} (projected gradient)")
+    for q, a, b in zip(TARGETS, lb["solves_to"], pg["solves_to"]):
+        ratio = f"{b / a:.1f}x" if a and b else (f"> {pg['solves'] / a:.1f}x" if a else "n/a")
+        pgd = str(b) if b else f"not reached in {pg['solves']}"
+        print(f"  to J / J0 = {q:g}: L-BFGS-B {a} PDE solves, projected gradient {pgd}; "
+              f"ratio {ratio} (goal: L-BFGS-B >= 5x fewer)")
 
 
 if __name__ == "__main__":

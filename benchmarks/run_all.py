@@ -17,4 +17,4 @@ if __name__ == "__main__":
     bench_maps.main()
     reproduce_thesis.main()
     bench_field.main()
-    bench_pde.main()
+    bench_pde.main([])

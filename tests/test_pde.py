@@ -5,6 +5,7 @@ import pytest
 from scipy.special import ndtr
 
 from swarmmap.pde import ADRModel, Deployment, Grid2, invert, iou, simulate_encounters, tube_initial_guess
+from swarmmap.pde.invert import tube_end_time
 
 
 def _model(n, deps, *, T=20.0, D=5e-4, k=1.0, **kw):
@@ -79,6 +80,48 @@ def test_micro_robots_stop_at_the_feature():
     assert np.isclose(1 - g[-1], np.isfinite(stopped).mean())
 
 
+def test_robots_sense_the_exact_feature_or_within_range():
+    from swarmmap.pipeline import _feature_sensor
+    from swarmmap.scenario import PdeConfig, build_domain, load_any_scenario
+
+    domain = build_domain(load_any_scenario("adr-triangle").domain)  # vertices (0.3, 0.3), (0.7, 0.3), (0.5, 0.7)
+    p = np.array([[0.5, 0.31], [0.5, 0.29], [0.5, 0.27], [0.3005, 0.3005], [0.5, 0.69], [0.5, 0.715], [0.1, 0.1]])
+    exact = _feature_sensor(domain, PdeConfig(), 1.0)(p)
+    assert exact.tolist() == [True, False, False, True, True, False, False]
+    near = _feature_sensor(domain, PdeConfig(sensing_range_m=0.02), 1.0)(p)
+    assert near.tolist() == [True, True, False, True, True, True, False]
+    # the thesis's 26 x 26 raster: (0.5, 0.31) and (0.5, 0.29) fall in cells centred at (0.519, 0.327), inside,
+    # and (0.519, 0.288), outside
+    coarse = _feature_sensor(domain, PdeConfig(sensing="micro-grid"), 1.0)(p)
+    assert coarse[1] == False and coarse[0] == True  # noqa: E712
+
+
+def test_micro_accepts_a_sensing_function():
+    kw = dict(start_m=(0.1, 0.5), velocity_mps=(0.012, 0.0), sigma0_m=0.05, robots=400, diffusion=5e-4,
+              duration_s=80.0, dt_s=1.0, rng=2)
+    _, g, _ = simulate_encounters(lambda p: np.zeros(len(p), bool), **kw)
+    assert np.all(g == 1.0)
+    _, g, stopped = simulate_encounters(lambda p: np.ones(len(p), bool), **kw)
+    assert g[1] == 0.0 and np.all(stopped == 1.0)
+    _, g, stopped = simulate_encounters(lambda p: np.hypot(p[:, 0] - 0.5, p[:, 1] - 0.5) <= 0.1, **kw)
+    assert 1.0 < stopped.min() < 25.0 and g[-1] < 0.5  # the disc's edge is 0.3 m = 25 s ahead
+
+
+def test_tube_ends_when_the_losses_end():
+    d = [Deployment((0.1, 0.5), (0.01, 0.0), 0.05)]
+    m = _model(20, d, T=40.0)
+    times = m.times
+    # loses 40 % of the robots at a constant rate in [10, 20] s
+    g = np.where(times < 10.0, 1.0, np.where(times < 20.0, 1.0 - 0.04 * (times - 10.0), 0.6))
+    m.g[0] = g
+    assert abs(tube_end_time(m, 0, loss_quantile=0.99) - 19.9) < 2 * m.dt
+    assert abs(tube_end_time(m, 0, loss_quantile=0.5) - 15.0) < 2 * m.dt
+    assert tube_end_time(m, 0, loss_quantile=1.0) == 40.0
+    short = tube_initial_guess(m.grid, m, [0], delta_m=0.1, until_s={0: 20.0})  # x from 0.1 to 0.3 m
+    full = tube_initial_guess(m.grid, m, [0], delta_m=0.1)
+    assert short[10, 7] == 1 and short[10, 10] == 0 and full[10, 10] == 1
+
+
 def test_tube_guess_and_iou():
     d = [Deployment((0.1, 0.5), (0.01, 0.0), 0.05)]
     m = _model(20, d, T=40.0)
@@ -136,3 +179,8 @@ def test_cli_pde(tmp_path, capsys):
     (tmp_path / "bad.toml").write_text(SMALL.replace("start_m = [0.15, 0.5]", "start_m = [1.5, 0.5]"))
     assert main(["--quiet", "pde", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "x")]) == 2
     assert "pde.deployments[0].start_m" in capsys.readouterr().err
+    for line, key in (('sensing = "sonar"', "pde.sensing"), ("tube_loss_quantile = 1.5", "pde.tube_loss_quantile"),
+                      ("sensing_range_m = -0.01", "pde.sensing_range_m")):
+        (tmp_path / "bad.toml").write_text(SMALL.replace("max_iter = 10", "max_iter = 10\n" + line))
+        assert main(["scenario", "check", str(tmp_path / "bad.toml")]) == 2
+        assert key in capsys.readouterr().err

@@ -287,6 +287,25 @@ def field_analysis(writer: RunWriter, *, sizes=(100, 400), duration_s: float = 5
     return summary
 
 
+def _feature_sensor(domain, cfg, size: float):
+    """The robots' sensing test for the microscopic model: points (m, 2) -> bool, True where a robot
+    at that point senses the feature (inside it, or within ``sensing_range_m``)."""
+    from scipy import ndimage
+
+    from .grid import GridGeometry
+    from .pde.micro import raster_sensor
+
+    if cfg.sensing == "exact" and cfg.sensing_range_m == 0.0:
+        return lambda p: ~domain.is_free(p)
+    # a raster: the thesis's micro grid, or ~1 mm cells of a 1 m domain, where scipy's exact EDT gives the
+    # distance to the feature for every kind of domain (polygons, circles, bitmaps)
+    cells = cfg.micro_grid if cfg.sensing == "micro-grid" else 1024
+    feature = domain.rasterize(GridGeometry.covering((0, 0), (size, size), size / cells))
+    if cfg.sensing_range_m > 0.0:
+        feature = ndimage.distance_transform_edt(~feature, sampling=size / cells) <= cfg.sensing_range_m
+    return raster_sensor(feature, size)
+
+
 def _pde_model(sc, *, progress=None):
     """The ADR model of a PdeScenario with every deployment's data simulated by the microscopic
     model (one child seed per deployment), the true feature on the macro grid, and the domain."""
@@ -297,14 +316,14 @@ def _pde_model(sc, *, progress=None):
     cfg = sc.pde
     domain = build_domain(sc.domain)
     size = domain.size_m[0]
-    micro = domain.rasterize(GridGeometry.covering((0, 0), (size, size), size / cfg.micro_grid))
+    senses = _feature_sensor(domain, cfg, size)
     truth = domain.rasterize(GridGeometry.covering((0, 0), (size, size), size / cfg.macro_grid))
     rate = cfg.rate_per_s or 1.0 / cfg.micro_dt_s
     deps = []
     for i, (d, seed) in enumerate(zip(cfg.deployments, np.random.SeedSequence(sc.seed).spawn(len(cfg.deployments)))):
         a = np.deg2rad(d.heading_deg)
         vel = (cfg.speed_mps * float(np.cos(a)), cfg.speed_mps * float(np.sin(a)))
-        t, g, _ = simulate_encounters(micro, start_m=d.start_m, velocity_mps=vel, sigma0_m=cfg.sigma0_m,
+        t, g, _ = simulate_encounters(senses, start_m=d.start_m, velocity_mps=vel, sigma0_m=cfg.sigma0_m,
                                       robots=cfg.robots, diffusion=cfg.diffusion_m2_per_s, duration_s=cfg.duration_s,
                                       dt_s=cfg.micro_dt_s, rate=rate, size_m=size, rng=np.random.default_rng(seed))
         deps.append(Deployment(tuple(d.start_m), vel, cfg.sigma0_m, t, g))
@@ -331,7 +350,8 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
     deps = model.deps
     t0 = time.perf_counter()
     inv = invert(model, method=cfg.optimizer, reg=cfg.regularization, max_iter=cfg.max_iter,
-                 min_transitions=cfg.min_transitions, workers=cfg.workers)
+                 min_transitions=cfg.min_transitions, workers=cfg.workers,
+                 tube_loss_quantile=cfg.tube_loss_quantile)
     wall = time.perf_counter() - t0
     report("inversion", 1.0)
     summary = {

@@ -254,7 +254,10 @@ class PdeConfig:
     duration_s: float = _opt(80.0, check=_positive, doc="T, s")
     micro_dt_s: float = _opt(1.0, check=_positive, doc="time step of the microscopic model, s")
     rate_per_s: float | None = _opt(None, check=_positive, doc="k of eq. 3.1 (default 1 / micro_dt_s)")
-    micro_grid: int = _opt(26, check=_positive, doc="cells per side of the robots' feature grid")
+    micro_grid: int = _opt(26, check=_positive, doc="cells per side of the micro grid (sensing = 'micro-grid')")
+    sensing: Literal["exact", "micro-grid"] = _opt(
+        "exact", doc="robots sense the true feature | its rasterisation on the micro grid (the thesis's simulator)")
+    sensing_range_m: float = _opt(0.0, check=_nonneg, doc="robots stop within this distance of the feature, m")
     macro_grid: int = _opt(51, check=_positive, doc="cells per side of the PDE grid")
     sigma0_m: float = _opt(0.05, check=_positive, doc="std of the initial Gaussian swarm, m")
     deployments: tuple[DeploymentConfig, ...] = _opt(tuple, doc="the deployments")
@@ -262,6 +265,8 @@ class PdeConfig:
     optimizer: Literal["l-bfgs-b", "projected-gradient"] = _opt("l-bfgs-b", doc="L-BFGS-B | projected gradient")
     max_iter: int = _opt(400, check=_positive, doc="optimiser iteration cap")
     min_transitions: float = _opt(0.02, check=_probability, doc="drop deployments where fewer robots stop")
+    tube_loss_quantile: float = _opt(
+        0.99, check=_probability, doc="initial tubes end when this fraction of the losses happened (1: whole path)")
     workers: int = _opt(1, check=_positive, doc="processes solving deployments in parallel")
 
 

@@ -30,9 +30,10 @@ class Inversion:
     used: tuple[int, ...]
 
 
-def tube_initial_guess(grid: Grid2, model: ADRModel, used, *, delta_m: float, exclude_starts: bool = True
-                       ) -> np.ndarray:
-    """K = 1 within ``delta_m`` of any swarm-centre trajectory x0 + v t, t in [0, T] (clipped to the domain).
+def tube_initial_guess(grid: Grid2, model: ADRModel, used, *, delta_m: float, exclude_starts: bool = True,
+                       until_s=None) -> np.ndarray:
+    """K = 1 within ``delta_m`` of any swarm-centre trajectory x0 + v t, t in [0, T] (clipped to the
+    domain), or t in [0, ``until_s[i]``] for deployment i when ``until_s`` is given.
 
     With ``exclude_starts`` (the default) the balls of radius ``delta_m`` around the start points are
     left at 0: the thesis assumes every swarm starts away from the feature, and K = 1 there would
@@ -45,7 +46,8 @@ def tube_initial_guess(grid: Grid2, model: ADRModel, used, *, delta_m: float, ex
     for i in used:
         d = model.deps[i]
         a = np.asarray(d.start_m, float)
-        b = np.clip(a + np.asarray(d.velocity_mps) * model.T, 0.0, grid.size_m)
+        t_end = model.T if until_s is None else until_s[i]
+        b = np.clip(a + np.asarray(d.velocity_mps) * t_end, 0.0, grid.size_m)
         ab = b - a
         t = np.clip(((c - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
         dist = np.linalg.norm(c - (a + t[:, None] * ab), axis=1)
@@ -54,6 +56,22 @@ def tube_initial_guess(grid: Grid2, model: ADRModel, used, *, delta_m: float, ex
     if exclude_starts:
         K[starts] = 0.0
     return K.reshape(grid.n, grid.n)
+
+
+def tube_end_time(model: ADRModel, i: int, *, loss_quantile: float = 0.99) -> float:
+    """The time, s, by which deployment i had lost ``loss_quantile`` of all the robots it lost.
+
+    The thesis's tube follows the swarm centre for the whole of [0, T] (``loss_quantile`` = 1). Once a
+    swarm has passed the feature it loses no more robots, so the rest of its path is known to be free;
+    K = 1 there starts the optimiser next to a local minimum where the far ends of the tubes stay at
+    K = 1 and absorb the late robots a shrunken feature misses (measured on adr-inclined-rectangle,
+    seed 3: IoU 0.27 and J / J0 = 3.5 % with the full tube, 0.71 and 0.09 % with the tube ending at
+    99 % of the losses).
+    """
+    if loss_quantile >= 1.0:
+        return model.T
+    lost = 1.0 - model.g[i]
+    return float(model.times[min(np.searchsorted(lost, loss_quantile * lost[-1]), len(lost) - 1)])
 
 
 def _one(args):
@@ -73,15 +91,20 @@ def _evaluate(model: ADRModel, K, used, reg, pool):
 
 def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"] = "l-bfgs-b", reg: float = 1e-6,
            k_bounds=(0.0, 1.0), max_iter: int = 200, min_transitions: float = 0.02, delta_m: float | None = None,
-           K_init: np.ndarray | None = None, workers: int = 1, ftol: float = 1e-10) -> Inversion:
+           K_init: np.ndarray | None = None, workers: int = 1, ftol: float = 1e-10,
+           tube_loss_quantile: float = 0.99) -> Inversion:
     """Estimate K from the deployments' g_i (those where at least ``min_transitions`` of the robots
-    stopped are used). ``workers`` > 1 solves the deployments in a process pool."""
+    stopped are used). ``workers`` > 1 solves the deployments in a process pool. Without ``K_init``
+    the initial guess is :func:`tube_initial_guess` with each tube ending at :func:`tube_end_time`
+    for ``tube_loss_quantile``."""
     used = tuple(i for i, g in enumerate(model.g) if g is not None and 1.0 - g[-1] >= min_transitions)
     if not used:
         raise ValueError(f"no deployment has at least {min_transitions:.0%} transitions")
     if K_init is None:
         sigma = max(model.deps[i].sigma0_m for i in used)
-        K_init = tube_initial_guess(model.grid, model, used, delta_m=3 * sigma if delta_m is None else delta_m)
+        until = {i: tube_end_time(model, i, loss_quantile=tube_loss_quantile) for i in used}
+        K_init = tube_initial_guess(model.grid, model, used, delta_m=3 * sigma if delta_m is None else delta_m,
+                                    until_s=until)
     x0 = np.clip(np.asarray(K_init, float).ravel(), *k_bounds)
     model.solves = 0
     history: list[float] = []
