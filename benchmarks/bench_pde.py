@@ -19,8 +19,9 @@ from swarmmap.scenario import builtin_scenarios, load_any_scenario
 SCENARIOS = [n for n in builtin_scenarios() if n.startswith("adr-")]
 
 
-def reproduction(names=SCENARIOS, seeds=None):
-    """One pde_stage summary per scenario and seed (``seeds`` None: each scenario's own seed)."""
+def reproduction(names=SCENARIOS, seeds=None, optimizer=None):
+    """One pde_stage summary per scenario and seed (``seeds`` None: each scenario's own seed;
+    ``optimizer`` None: the scenario's own)."""
     import dataclasses
     import tempfile
     from pathlib import Path
@@ -28,6 +29,8 @@ def reproduction(names=SCENARIOS, seeds=None):
     rows = []
     for name in names:
         base = load_any_scenario(name)
+        if optimizer:
+            base = dataclasses.replace(base, pde=dataclasses.replace(base.pde, optimizer=optimizer))
         for seed in seeds or [base.seed]:
             with tempfile.TemporaryDirectory() as tmp:
                 t0 = time.perf_counter()
@@ -64,7 +67,7 @@ def optimisers(name="adr-triangle", max_iter=400):
     sc = load_any_scenario(name)
     model, _, _ = _pde_model(sc)
     out = {}
-    for method in ("l-bfgs-b", "projected-gradient"):
+    for method in ("l-bfgs-b", "projected-gradient", "hybrid"):
         inv = invert(model, method=method, max_iter=max_iter, reg=sc.pde.regularization)
         rel = inv.history / inv.history[0]
         reached = [np.flatnonzero(rel <= q) for q in TARGETS]
@@ -82,13 +85,15 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenarios", nargs="+", default=SCENARIOS, help="adr-* scenarios to reproduce")
     ap.add_argument("--seeds", nargs="+", type=int, help="seeds to run each scenario with (default: its own)")
+    ap.add_argument("--optimizer", choices=["l-bfgs-b", "projected-gradient", "hybrid"],
+                    help="override the scenarios' optimiser (default: theirs, L-BFGS-B)")
     ap.add_argument("--no-cost", action="store_true", help="skip the gradient cost and the optimiser comparison")
     args = ap.parse_args(argv)
-    t = Table(title="chapter 3: feature maps by ADR inversion (L-BFGS-B)")
+    t = Table(title=f"chapter 3: feature maps by ADR inversion ({args.optimizer or 'scenario optimiser'})")
     for col in ("scenario", "seed", "deployments used", "IoU", "J final / J initial", "iterations", "PDE solves",
                 "wall (s)"):
         t.add_column(col, justify="right")
-    rows = reproduction(args.scenarios, args.seeds)
+    rows = reproduction(args.scenarios, args.seeds, args.optimizer)
     for r in rows:
         t.add_row(r["scenario"], str(r["seed"]), f"{r['deployments_used']}/{r['deployments']}", f"{r['iou']:.3f}",
                   f"{r['objective_final'] / r['objective_initial']:.4f}", str(r["iterations"]), str(r["pde_solves"]),
@@ -103,14 +108,15 @@ def main(argv=None):
     ratio, t_f = gradient_cost()
     print(f"one gradient = {ratio:.2f} forward solves (one forward solve on 51 x 51: {t_f * 1e3:.1f} ms); goal <= 3")
     o = optimisers()
-    lb, pg = o["l-bfgs-b"], o["projected-gradient"]
-    print(f"adr-triangle, 400 iterations each: J / J0 = {lb['final']:.2e} after {lb['solves']} PDE solves (L-BFGS-B), "
-          f"{pg['final']:.2e} after {pg['solves']} (projected gradient)")
-    for q, a, b in zip(TARGETS, lb["solves_to"], pg["solves_to"]):
-        ratio = f"{b / a:.1f}x" if a and b else (f"> {pg['solves'] / a:.1f}x" if a else "n/a")
-        pgd = str(b) if b else f"not reached in {pg['solves']}"
-        print(f"  to J / J0 = {q:g}: L-BFGS-B {a} PDE solves, projected gradient {pgd}; "
-              f"ratio {ratio} (goal: L-BFGS-B >= 5x fewer)")
+    pg = o["projected-gradient"]
+    print("adr-triangle, 400 iterations each: J / J0 = "
+          + ", ".join(f"{o[m]['final']:.2e} after {o[m]['solves']} PDE solves ({m})" for m in o))
+    for m in ("l-bfgs-b", "hybrid"):
+        for q, a, b in zip(TARGETS, o[m]["solves_to"], pg["solves_to"]):
+            ratio = f"{b / a:.1f}x" if a and b else (f"> {pg['solves'] / a:.1f}x" if a else "n/a")
+            pgd = str(b) if b else f"not reached in {pg['solves']}"
+            print(f"  to J / J0 = {q:g}: {m} {a} PDE solves, projected gradient {pgd}; "
+                  f"{m} uses {ratio} fewer (goal: >= 5x)")
 
 
 if __name__ == "__main__":

@@ -140,10 +140,16 @@ def test_inversion_decreases_the_objective():
         G, _ = m.forward(truth, 0)
         deps.append(Deployment(start, vel, 0.05, m.times, G))
     model = _model(21, deps, T=60.0)
-    for method in ("l-bfgs-b", "projected-gradient"):
-        inv = invert(model, method=method, max_iter=30, reg=1e-3)
-        assert inv.history[-1] < 0.2 * inv.history[0] and inv.pde_solves > 0
+    runs = {}
+    for method in ("l-bfgs-b", "projected-gradient", "hybrid"):
+        inv = runs[method] = invert(model, method=method, max_iter=30, reg=1e-3)
+        assert inv.history[-1] < 0.2 * inv.history[0] and inv.pde_solves > 0 and inv.iterations <= 30
         assert 0.0 <= inv.K.min() and inv.K.max() <= 1.0
+    # the hybrid follows projected gradient up to its first backtracking (more than one evaluation, 2 x 3 solves)
+    pg, hy = runs["projected-gradient"], runs["hybrid"]
+    first = int(np.flatnonzero(np.diff(pg.solves_history) > 6)[0])
+    np.testing.assert_array_equal(hy.history[:first + 2], pg.history[:first + 2])
+    assert hy.history[-1] <= pg.history[first + 1]
 
 
 SMALL = """seed = 2

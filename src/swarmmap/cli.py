@@ -262,7 +262,7 @@ def field(ctx: Ctx, scenario_file: str, out: Path, force: bool, solver):
 @click.argument("scenario_file", metavar="SCENARIO")
 @click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="Run directory to write.")
 @click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
-@click.option("--optimizer", type=click.Choice(["l-bfgs-b", "projected-gradient"]), default=None,
+@click.option("--optimizer", type=click.Choice(["l-bfgs-b", "projected-gradient", "hybrid"]), default=None,
               help="Override the scenario's optimiser.")
 @click.pass_obj
 def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
