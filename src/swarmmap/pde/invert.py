@@ -150,8 +150,7 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient",
             history.append(J)
             spent.append(model.solves)
 
-        J0, _ = fun(x0)
-        record(J0)
+        record(fun(x0)[0])
         x = x0
         if method in ("projected-gradient", "hybrid"):
             x = _projected_gradient(fun, x, record, k_bounds=k_bounds, max_iter=max_iter, ftol=ftol,
