@@ -9,12 +9,13 @@
 from __future__ import annotations
 
 import time
+from typing import get_args
 
 import numpy as np
 
 from swarmmap.io.rundir import RunWriter
 from swarmmap.pipeline import pde_stage
-from swarmmap.scenario import builtin_scenarios, load_any_scenario
+from swarmmap.scenario import PdeOptimizer, builtin_scenarios, load_any_scenario
 
 SCENARIOS = [n for n in builtin_scenarios() if n.startswith("adr-")]
 
@@ -67,7 +68,7 @@ def optimisers(name="adr-triangle", max_iter=400):
     sc = load_any_scenario(name)
     model, _, _ = _pde_model(sc)
     out = {}
-    for method in ("l-bfgs-b", "projected-gradient", "hybrid"):
+    for method in get_args(PdeOptimizer):
         inv = invert(model, method=method, max_iter=max_iter, reg=sc.pde.regularization)
         rel = inv.history / inv.history[0]
         reached = [np.flatnonzero(rel <= q) for q in TARGETS]
@@ -85,7 +86,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenarios", nargs="+", default=SCENARIOS, help="adr-* scenarios to reproduce")
     ap.add_argument("--seeds", nargs="+", type=int, help="seeds to run each scenario with (default: its own)")
-    ap.add_argument("--optimizer", choices=["l-bfgs-b", "projected-gradient", "hybrid"],
+    ap.add_argument("--optimizer", choices=get_args(PdeOptimizer),
                     help="override the scenarios' optimiser (default: theirs, L-BFGS-B)")
     ap.add_argument("--no-cost", action="store_true", help="skip the gradient cost and the optimiser comparison")
     args = ap.parse_args(argv)

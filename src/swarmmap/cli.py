@@ -8,10 +8,12 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import get_args
 
 import click
 
 from .errors import DomainError, SwarmmapError
+from .scenario import PdeOptimizer
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 
@@ -262,7 +264,7 @@ def field(ctx: Ctx, scenario_file: str, out: Path, force: bool, solver):
 @click.argument("scenario_file", metavar="SCENARIO")
 @click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="Run directory to write.")
 @click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
-@click.option("--optimizer", type=click.Choice(["l-bfgs-b", "projected-gradient", "hybrid"]), default=None,
+@click.option("--optimizer", type=click.Choice(get_args(PdeOptimizer)), default=None,
               help="Override the scenario's optimiser.")
 @click.pass_obj
 def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
