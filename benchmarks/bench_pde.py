@@ -112,12 +112,11 @@ def main(argv=None):
     pg = o["projected-gradient"]
     print("adr-triangle, 400 iterations each: J / J0 = "
           + ", ".join(f"{o[m]['final']:.2e} after {o[m]['solves']} PDE solves ({m})" for m in o))
-    for m in ("l-bfgs-b", "hybrid"):
-        for q, a, b in zip(TARGETS, o[m]["solves_to"], pg["solves_to"]):
-            ratio = f"{b / a:.1f}x" if a and b else (f"> {pg['solves'] / a:.1f}x" if a else "n/a")
-            pgd = str(b) if b else f"not reached in {pg['solves']}"
-            print(f"  to J / J0 = {q:g}: {m} {a} PDE solves, projected gradient {pgd}; "
-                  f"{m} uses {ratio} fewer (goal: >= 5x)")
+    for q, a, b in zip(TARGETS, o["l-bfgs-b"]["solves_to"], pg["solves_to"]):
+        ratio = f"{b / a:.1f}x" if a and b else (f"> {pg['solves'] / a:.1f}x" if a else "n/a")
+        pgd = str(b) if b else f"not reached in {pg['solves']}"
+        print(f"  to J / J0 = {q:g}: L-BFGS-B {a} PDE solves, projected gradient {pgd}; "
+              f"L-BFGS-B uses {ratio} fewer (goal: >= 5x)")
 
 
 if __name__ == "__main__":

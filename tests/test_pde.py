@@ -131,7 +131,8 @@ def test_tube_guess_and_iou():
     assert iou(K, K) == 1.0 and iou(np.zeros_like(K), K) == 0.0
 
 
-def test_inversion_decreases_the_objective():
+def _square_data_model():
+    """Three deployments whose g is the macro model's own answer for a 5 x 5 cell square."""
     truth = np.zeros((21, 21))
     truth[8:13, 9:14] = 1.0
     deps = []
@@ -139,17 +140,27 @@ def test_inversion_decreases_the_objective():
         m = _model(21, [Deployment(start, vel, 0.05)], T=60.0)
         G, _ = m.forward(truth, 0)
         deps.append(Deployment(start, vel, 0.05, m.times, G))
-    model = _model(21, deps, T=60.0)
-    runs = {}
-    for method in ("l-bfgs-b", "projected-gradient", "hybrid"):
-        inv = runs[method] = invert(model, method=method, max_iter=30, reg=1e-3)
+    return _model(21, deps, T=60.0)
+
+
+def test_inversion_decreases_the_objective():
+    model = _square_data_model()
+    for method in ("l-bfgs-b", "projected-gradient"):
+        inv = invert(model, method=method, max_iter=30, reg=1e-3)
         assert inv.history[-1] < 0.2 * inv.history[0] and inv.pde_solves > 0 and inv.iterations <= 30
         assert 0.0 <= inv.K.min() and inv.K.max() <= 1.0
-    # the hybrid follows projected gradient up to its first backtracking (more than one evaluation, 2 x 3 solves)
-    pg, hy = runs["projected-gradient"], runs["hybrid"]
-    first = int(np.flatnonzero(np.diff(pg.solves_history) > 6)[0])
-    np.testing.assert_array_equal(hy.history[:first + 2], pg.history[:first + 2])
-    assert hy.history[-1] <= pg.history[first + 1]
+        assert np.all(np.diff(inv.history) <= 0.0)  # both are descent methods
+
+
+def test_lbfgs_first_step_sets_the_pace():
+    """The scaled first step is what makes L-BFGS-B fast here (measured: J / J0 = 0.0125 after 30
+    iterations and 264 PDE solves; 0.31 with lbfgs_first_step = 0.01; projected gradient 0.020, 378)."""
+    model = _square_data_model()
+    fast = invert(model, max_iter=30, reg=1e-3)
+    slow = invert(model, max_iter=30, reg=1e-3, lbfgs_first_step=0.01)
+    pg = invert(model, method="projected-gradient", max_iter=30, reg=1e-3)
+    assert fast.history[-1] < 0.02 * fast.history[0] < 0.1 * slow.history[-1]
+    assert fast.history[-1] < pg.history[-1] and fast.pde_solves < pg.pde_solves
 
 
 SMALL = """seed = 2

@@ -23,7 +23,7 @@ import tomli_w
 from .errors import DomainError, ScenarioError
 
 LocalizationModel = Literal["odometry", "odometry+boundary-fix", "rssi", "exact"]
-PdeOptimizer = Literal["l-bfgs-b", "projected-gradient", "hybrid"]
+PdeOptimizer = Literal["l-bfgs-b", "projected-gradient"]
 
 
 def _opt(default=MISSING, *, check=None, doc: str = ""):
@@ -263,8 +263,7 @@ class PdeConfig:
     sigma0_m: float = _opt(0.05, check=_positive, doc="std of the initial Gaussian swarm, m")
     deployments: tuple[DeploymentConfig, ...] = _opt(tuple, doc="the deployments")
     regularization: float = _opt(1e-2, check=_nonneg, doc="lambda of eq. 3.10")
-    optimizer: PdeOptimizer = _opt(
-        "l-bfgs-b", doc="L-BFGS-B | projected gradient | projected gradient, then L-BFGS-B")
+    optimizer: PdeOptimizer = _opt("l-bfgs-b", doc="L-BFGS-B (scipy) | projected gradient (the thesis's)")
     max_iter: int = _opt(400, check=_positive, doc="optimiser iteration cap")
     min_transitions: float = _opt(0.02, check=_probability, doc="drop deployments where fewer robots stop")
     tube_loss_quantile: float = _opt(

@@ -1,10 +1,7 @@
 """Feature mapping by inversion (thesis section 3.6): min_K sum_i W_i J_i + lambda/2 ||K||^2, K in [K_min, K_max].
 
-L-BFGS-B (scipy.optimize, the default), projected gradient descent with Armijo backtracking (the
-thesis's method), or a hybrid of the two, all with the exact discrete gradient of
-:class:`~swarmmap.pde.model.ADRModel`. The hybrid takes projected-gradient steps while the doubled
-step keeps being accepted (the early phase, where its large projected steps gain most), then
-hands over to L-BFGS-B (the later phase, where projected gradient crawls).
+L-BFGS-B (scipy.optimize, the default) or projected gradient descent with Armijo backtracking (the
+thesis's method), both with the exact discrete gradient of :class:`~swarmmap.pde.model.ADRModel`.
 The initial guess is K = 1 on the union of balls of radius delta = 3 sigma0 around the swarm-centre
 trajectories (section 3.6), K = 0 elsewhere.
 """
@@ -92,39 +89,38 @@ def _evaluate(model: ADRModel, K, used, reg, pool):
     return J, g
 
 
-def _projected_gradient(fun, x, record, *, k_bounds, max_iter: int, ftol: float, until_backtracking: bool):
-    """Projected gradient descent with Armijo backtracking, the step doubled after every iteration;
-    with ``until_backtracking`` it stops at the first iteration whose doubled step was too long."""
+def _projected_gradient(fun, x, record, *, k_bounds, max_iter: int, ftol: float):
+    """Projected gradient descent with Armijo backtracking, the step doubled after every iteration."""
     J, g = fun(x)
     step = 1.0
     for _ in range(max_iter):
-        tries = 0
         while True:  # Armijo backtracking on the projected step
             trial = np.clip(x - step * g, *k_bounds)
             Jt, gt = fun(trial)
-            tries += 1
             if Jt <= J - 1e-4 * float(g @ (x - trial)) or step < 1e-12:
                 break
             step *= 0.5
         stalled = J - Jt <= ftol * max(abs(J), 1.0)
         x, J, g = trial, Jt, gt
         record(J)
-        if stalled or (until_backtracking and tries > 1):
+        if stalled:
             break
         step *= 2.0
     return x
 
 
-def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient", "hybrid"] = "l-bfgs-b",
+def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"] = "l-bfgs-b",
            reg: float = 1e-6, k_bounds=(0.0, 1.0), max_iter: int = 200, min_transitions: float = 0.02,
            delta_m: float | None = None, K_init: np.ndarray | None = None, workers: int = 1,
-           ftol: float = 1e-10, tube_loss_quantile: float = 0.99) -> Inversion:
+           ftol: float = 1e-10, tube_loss_quantile: float = 0.99, lbfgs_first_step: float = 100.0) -> Inversion:
     """Estimate K from the deployments' g_i (those where at least ``min_transitions`` of the robots
-    stopped are used) with ``method`` (see the module docstring), ``max_iter`` iterations in all. ``workers`` > 1 solves the deployments in a process pool. Without ``K_init``
-    the initial guess is :func:`tube_initial_guess` with each tube ending at :func:`tube_end_time`
-    for ``tube_loss_quantile``."""
-    if method not in ("l-bfgs-b", "projected-gradient", "hybrid"):
-        raise ValueError(f"method = {method!r}: expected 'l-bfgs-b', 'projected-gradient' or 'hybrid'")
+    stopped are used) with ``method`` (see the module docstring) in at most ``max_iter`` iterations.
+    ``workers`` > 1 solves the deployments in a process pool. Without ``K_init`` the initial guess is
+    :func:`tube_initial_guess` with each tube ending at :func:`tube_end_time` for
+    ``tube_loss_quantile``. ``lbfgs_first_step`` is how far L-BFGS-B's first step would move the cell
+    of steepest gradient before projection onto the bounds (in units of K)."""
+    if method not in ("l-bfgs-b", "projected-gradient"):
+        raise ValueError(f"method = {method!r}: expected 'l-bfgs-b' or 'projected-gradient'")
     used = tuple(i for i, g in enumerate(model.g) if g is not None and 1.0 - g[-1] >= min_transitions)
     if not used:
         raise ValueError(f"no deployment has at least {min_transitions:.0%} transitions")
@@ -151,15 +147,23 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient",
             spent.append(model.solves)
 
         record(fun(x0)[0])
-        x = x0
-        if method in ("projected-gradient", "hybrid"):
-            x = _projected_gradient(fun, x, record, k_bounds=k_bounds, max_iter=max_iter, ftol=ftol,
-                                    until_backtracking=method == "hybrid")
-        left = max_iter - (len(history) - 1)
-        if method in ("l-bfgs-b", "hybrid") and left > 0:
-            x = optimize.minimize(fun, x, jac=True, method="L-BFGS-B", bounds=[k_bounds] * x0.size,
+        if method == "projected-gradient":
+            x = _projected_gradient(fun, x0, record, k_bounds=k_bounds, max_iter=max_iter, ftol=ftol)
+        else:
+            # scipy's L-BFGS-B starts a fully bounded problem with the unit step x - grad J, so J's
+            # units set how far the first iteration goes. Scaling J so that the first step moves the
+            # cell of steepest gradient by lbfgs_first_step (>> K_max - K_min) makes it a projected
+            # bang-bang step that the line search shortens: adr-triangle reached 1 % of J0 in 264 PDE
+            # solves instead of 2640 (benchmarks/bench_pde.py). scipy's ftol is relative once |J| > 1.
+            scale = lbfgs_first_step / max(float(np.abs(fun(x0)[1]).max()), 1e-300)
+
+            def scaled(x):
+                J, g = fun(x)
+                return scale * J, scale * g
+
+            x = optimize.minimize(scaled, x0, jac=True, method="L-BFGS-B", bounds=[k_bounds] * x0.size,
                                   callback=lambda xk: record(fun(xk)[0]),  # cached: no new solve
-                                  options={"maxiter": left, "ftol": ftol, "gtol": 1e-12}).x
+                                  options={"maxiter": max_iter, "ftol": ftol, "gtol": 1e-12}).x
     finally:
         if pool is not None:
             pool.shutdown()
