@@ -4,7 +4,8 @@
   objective as a fraction of the initial one, iterations and PDE solves (L-BFGS-B).
 * The cost of one gradient (objective + adjoint) in forward-solve units.
 * L-BFGS-B against projected gradient descent: PDE solves to reach the same objectives
-  (10 %, 1 % and 0.5 % of the initial one).
+  (10 %, 1 % and 0.5 % of the initial one), and what projected gradient would spend if its
+  rejected trial steps computed J alone.
 """
 from __future__ import annotations
 
@@ -74,6 +75,13 @@ def optimisers(name="adr-triangle", max_iter=400):
         reached = [np.flatnonzero(rel <= q) for q in TARGETS]
         out[method] = {"solves_to": [int(inv.solves_history[k[0]]) if k.size else None for k in reached],
                        "final": float(rel[-1]), "solves": inv.pde_solves}
+        if method == "projected-gradient":
+            # every trial step computes J and its gradient (2 solves per deployment); one that computed
+            # J alone where the step is rejected would save one solve per deployment per rejection
+            nd = len(inv.used)
+            trials = np.diff(inv.solves_history) // (2 * nd)
+            lean = inv.solves_history - np.concatenate([[0], np.cumsum(nd * (trials - 1))])
+            out["J-only trials"] = [int(lean[k[0]]) if k.size else None for k in reached]
     return out
 
 
@@ -111,12 +119,13 @@ def main(argv=None):
     o = optimisers()
     pg = o["projected-gradient"]
     print("adr-triangle, 400 iterations each: J / J0 = "
-          + ", ".join(f"{o[m]['final']:.2e} after {o[m]['solves']} PDE solves ({m})" for m in o))
-    for q, a, b in zip(TARGETS, o["l-bfgs-b"]["solves_to"], pg["solves_to"]):
+          + ", ".join(f"{o[m]['final']:.2e} after {o[m]['solves']} PDE solves ({m})" for m in get_args(PdeOptimizer)))
+    for q, a, b, c in zip(TARGETS, o["l-bfgs-b"]["solves_to"], pg["solves_to"], o["J-only trials"]):
         ratio = f"{b / a:.1f}x" if a and b else (f"> {pg['solves'] / a:.1f}x" if a else "n/a")
         pgd = str(b) if b else f"not reached in {pg['solves']}"
+        lean = f", {c / a:.1f}x against {c} with J-only trial steps" if a and c else ""
         print(f"  to J / J0 = {q:g}: L-BFGS-B {a} PDE solves, projected gradient {pgd}; "
-              f"L-BFGS-B uses {ratio} fewer (goal: >= 5x)")
+              f"L-BFGS-B uses {ratio} fewer{lean} (goal: >= 5x)")
 
 
 if __name__ == "__main__":
