@@ -99,13 +99,14 @@ def main(argv=None):
     ap.add_argument("--no-cost", action="store_true", help="skip the gradient cost and the optimiser comparison")
     args = ap.parse_args(argv)
     t = Table(title=f"chapter 3: feature maps by ADR inversion ({args.optimizer or 'scenario optimiser'})")
-    for col in ("scenario", "seed", "deployments used", "IoU", "J final / J initial", "iterations", "PDE solves",
-                "wall (s)"):
+    for col in ("scenario", "seed", "deployments used", "IoU", "J final / J initial", "J truth / J initial",
+                "iterations", "PDE solves", "wall (s)"):
         t.add_column(col, justify="right")
     rows = reproduction(args.scenarios, args.seeds, args.optimizer)
     for r in rows:
         t.add_row(r["scenario"], str(r["seed"]), f"{r['deployments_used']}/{r['deployments']}", f"{r['iou']:.3f}",
-                  f"{r['objective_final'] / r['objective_initial']:.4f}", str(r["iterations"]), str(r["pde_solves"]),
+                  f"{r['objective_final'] / r['objective_initial']:.4f}",
+                  f"{r['objective_truth'] / r['objective_initial']:.4f}", str(r["iterations"]), str(r["pde_solves"]),
                   f"{r['wall_s']:.1f}")
     Console(width=150).print(t)
     if args.seeds:

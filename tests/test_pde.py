@@ -189,6 +189,7 @@ def test_cli_pde(tmp_path, capsys):
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert {"objective_initial", "objective_final", "iterations", "pde_solves", "iou", "deployments_used"} <= set(s)
     assert s["objective_final"] <= s["objective_initial"] and s["deployments_used"] <= 2
+    assert 0.0 < s["objective_truth"] < s["objective_initial"]
     with np.load(tmp_path / "run" / "K.npz") as z:
         assert z["K"].shape == (21, 21)
     for f in ("feature", "objective", "active_fraction"):

@@ -273,7 +273,7 @@ def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
     SCENARIO is a [pde] scenario file or a built-in name (adr-rectangle, adr-inclined-rectangle,
     adr-triangle, adr-small-triangle, adr-center-square, adr-center-square-8, adr-corner-square,
     adr-l-shape); its domain's obstacle is the feature. Writes K.npz, summary.json
-    {objective_initial, objective_final, iterations, pde_solves, iou, deployments_used},
+    {objective_initial, objective_final, objective_truth, iterations, pde_solves, iou, deployments_used},
     figures (feature, K and error; objective; g against the integral of u) and report.html.
 
     \b
