@@ -159,7 +159,8 @@ def test_lbfgs_first_step_sets_the_pace():
     fast = invert(model, max_iter=30, reg=1e-3)
     slow = invert(model, max_iter=30, reg=1e-3, lbfgs_first_step=0.01)
     pg = invert(model, method="projected-gradient", max_iter=30, reg=1e-3)
-    assert fast.history[-1] < 0.02 * fast.history[0] < 0.1 * slow.history[-1]
+    assert fast.history[-1] < 0.02 * fast.history[0]
+    assert slow.history[-1] > 0.2 * slow.history[0]
     assert fast.history[-1] < pg.history[-1] and fast.pde_solves < pg.pde_solves
 
 
