@@ -1,7 +1,8 @@
 """Chapter 3: reproduction of Figs. 3.2-3.9 and the cost of the inversion.
 
 * For every built-in ``adr-*`` scenario: IoU of K >= 0.5 with the true feature, the final
-  objective as a fraction of the initial one, iterations and PDE solves (L-BFGS-B).
+  objective as a fraction of the initial one, which initial guess won, iterations and PDE solves.
+* The thesis's qualitative findings (section 3.7), checked on each seed's rows.
 * The cost of one gradient (objective + adjoint) in forward-solve units.
 * L-BFGS-B against projected gradient descent: PDE solves to reach the same objectives
   (10 %, 1 % and 0.5 % of the initial one), and what projected gradient would spend if its
@@ -16,14 +17,14 @@ import numpy as np
 
 from swarmmap.io.rundir import RunWriter
 from swarmmap.pipeline import pde_stage
-from swarmmap.scenario import PdeOptimizer, builtin_scenarios, load_any_scenario
+from swarmmap.scenario import PdeOptimizer, PdeStart, builtin_scenarios, load_any_scenario
 
 SCENARIOS = [n for n in builtin_scenarios() if n.startswith("adr-")]
 
 
-def reproduction(names=SCENARIOS, seeds=None, optimizer=None):
+def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None):
     """One pde_stage summary per scenario and seed (``seeds`` None: each scenario's own seed;
-    ``optimizer`` None: the scenario's own)."""
+    ``optimizer``, ``starts`` None: the scenario's own)."""
     import dataclasses
     import tempfile
     from pathlib import Path
@@ -33,12 +34,29 @@ def reproduction(names=SCENARIOS, seeds=None, optimizer=None):
         base = load_any_scenario(name)
         if optimizer:
             base = dataclasses.replace(base, pde=dataclasses.replace(base.pde, optimizer=optimizer))
+        if starts:
+            base = dataclasses.replace(base, pde=dataclasses.replace(base.pde, initial_guesses=tuple(starts)))
         for seed in seeds or [base.seed]:
             with tempfile.TemporaryDirectory() as tmp:
                 t0 = time.perf_counter()
                 s = pde_stage(dataclasses.replace(base, seed=seed), RunWriter(Path(tmp)))
                 rows.append({**s, "wall_s": time.perf_counter() - t0})
     return rows
+
+
+def findings(rows):
+    """The thesis's qualitative findings (section 3.7) on one seed's rows: {finding: holds}."""
+    score = {r["scenario"]: r["iou"] for r in rows}
+    out = {}
+    if {"adr-center-square", "adr-center-square-8"} <= set(score):
+        out["8 data sets map the centre square better than 4"] = score["adr-center-square-8"] > score["adr-center-square"]
+    if "adr-small-triangle" in score:
+        out["the small triangle is located (IoU >= 0.5)"] = score["adr-small-triangle"] >= 0.5
+    if "adr-l-shape" in score and len(score) > 1:
+        out["the L-shape is the poorest"] = score["adr-l-shape"] == min(score.values())
+    out["the final objective is at most 1 % of the initial one"] = all(
+        r["objective_final"] <= 0.01 * r["objective_initial"] for r in rows)
+    return out
 
 
 def gradient_cost(name="adr-rectangle", reps=5):
@@ -96,19 +114,27 @@ def main(argv=None):
     ap.add_argument("--seeds", nargs="+", type=int, help="seeds to run each scenario with (default: its own)")
     ap.add_argument("--optimizer", choices=get_args(PdeOptimizer),
                     help="override the scenarios' optimiser (default: theirs, L-BFGS-B)")
+    ap.add_argument("--starts", nargs="+", choices=get_args(PdeStart),
+                    help="override the scenarios' initial guesses (default: theirs, tube and empty)")
     ap.add_argument("--no-cost", action="store_true", help="skip the gradient cost and the optimiser comparison")
     args = ap.parse_args(argv)
     t = Table(title=f"chapter 3: feature maps by ADR inversion ({args.optimizer or 'scenario optimiser'})")
     for col in ("scenario", "seed", "deployments used", "IoU", "J final / J initial", "J truth / J initial",
-                "iterations", "PDE solves", "wall (s)"):
+                "start", "J tube / J empty", "iterations", "PDE solves", "wall (s)"):
         t.add_column(col, justify="right")
-    rows = reproduction(args.scenarios, args.seeds, args.optimizer)
+    rows = reproduction(args.scenarios, args.seeds, args.optimizer, args.starts)
     for r in rows:
+        by = r["objective_by_start"]
         t.add_row(r["scenario"], str(r["seed"]), f"{r['deployments_used']}/{r['deployments']}", f"{r['iou']:.3f}",
                   f"{r['objective_final'] / r['objective_initial']:.4f}",
-                  f"{r['objective_truth'] / r['objective_initial']:.4f}", str(r["iterations"]), str(r["pde_solves"]),
+                  f"{r['objective_truth'] / r['objective_initial']:.4f}", r["start"],
+                  f"{by['tube'] / by['empty']:.2f}" if {"tube", "empty"} <= set(by) else "-",
+                  str(r["iterations"]), str(r["pde_solves"]),
                   f"{r['wall_s']:.1f}")
     Console(width=150).print(t)
+    for seed in sorted({r["seed"] for r in rows}):
+        for finding, holds in findings([r for r in rows if r["seed"] == seed]).items():
+            print(f"seed {seed}: {finding}: {'holds' if holds else 'does NOT hold'}")
     if args.seeds:
         for name in args.scenarios:
             v = np.array([r["iou"] for r in rows if r["scenario"] == name])

@@ -164,6 +164,21 @@ def test_lbfgs_first_step_sets_the_pace():
     assert fast.history[-1] < pg.history[-1] and fast.pde_solves < pg.pde_solves
 
 
+def test_several_starts_keep_the_lowest_objective():
+    model = _square_data_model()
+    both = invert(model, max_iter=15, reg=1e-3, starts=("tube", "empty"))
+    single = {s: invert(model, max_iter=15, reg=1e-3, starts=(s,)) for s in ("tube", "empty")}
+    assert both.objective_by_start == {s: inv.history[-1] for s, inv in single.items()}
+    winner = min(single, key=lambda s: single[s].history[-1])
+    assert both.start == winner and np.array_equal(both.K, single[winner].K)
+    assert np.array_equal(both.history, single[winner].history)
+    assert both.pde_solves == sum(inv.pde_solves for inv in single.values())
+    again = invert(model, max_iter=15, reg=1e-3, starts=[both.K])  # an array start continues from it
+    assert again.start == "array 0" and again.history[0] == both.history[-1] >= again.history[-1]
+    with pytest.raises(ValueError, match="starts\\[1\\] = 'zero'"):
+        invert(model, starts=("tube", "zero"))
+
+
 SMALL = """seed = 2
 [domain]
 builtin = "center-square"
@@ -191,6 +206,8 @@ def test_cli_pde(tmp_path, capsys):
     assert {"objective_initial", "objective_final", "iterations", "pde_solves", "iou", "deployments_used"} <= set(s)
     assert s["objective_final"] <= s["objective_initial"] and s["deployments_used"] <= 2
     assert 0.0 < s["objective_truth"] < s["objective_initial"]
+    assert set(s["objective_by_start"]) == {"tube", "empty"}
+    assert s["objective_final"] == s["objective_by_start"][s["start"]] == min(s["objective_by_start"].values())
     with np.load(tmp_path / "run" / "K.npz") as z:
         assert z["K"].shape == (21, 21)
     for f in ("feature", "objective", "active_fraction"):
@@ -199,7 +216,8 @@ def test_cli_pde(tmp_path, capsys):
     assert main(["--quiet", "pde", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "x")]) == 2
     assert "pde.deployments[0].start_m" in capsys.readouterr().err
     for line, key in (('sensing = "sonar"', "pde.sensing"), ("tube_loss_quantile = 1.5", "pde.tube_loss_quantile"),
-                      ("sensing_range_m = -0.01", "pde.sensing_range_m")):
+                      ("sensing_range_m = -0.01", "pde.sensing_range_m"), ("initial_guesses = []", "pde.initial_guesses"),
+                      ('initial_guesses = ["zero"]', "pde.initial_guesses")):
         (tmp_path / "bad.toml").write_text(SMALL.replace("max_iter = 10", "max_iter = 10\n" + line))
         assert main(["scenario", "check", str(tmp_path / "bad.toml")]) == 2
         assert key in capsys.readouterr().err

@@ -273,8 +273,8 @@ def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
     SCENARIO is a [pde] scenario file or a built-in name (adr-rectangle, adr-inclined-rectangle,
     adr-triangle, adr-small-triangle, adr-center-square, adr-center-square-8, adr-corner-square,
     adr-l-shape); its domain's obstacle is the feature. Writes K.npz, summary.json
-    {objective_initial, objective_final, objective_truth, iterations, pde_solves, iou, deployments_used},
-    figures (feature, K and error; objective; g against the integral of u) and report.html.
+    {objective_initial, objective_final, objective_truth, iterations, pde_solves, iou, deployments_used,
+    start, objective_by_start}, figures (feature, K and error; objective; g against the integral of u) and report.html.
 
     \b
     Example:
@@ -290,7 +290,8 @@ def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
         sc = replace(sc, pde=replace(sc.pde, optimizer=optimizer))
     s = _in_run_dir(ctx, out, force, lambda w, progress: pde_stage(sc, w, progress=progress))
     _echo(ctx, f"pde: {s['feature']}: IoU {s['iou']:.3f}, objective {s['objective_initial']:.4g} -> "
-               f"{s['objective_final']:.4g} in {s['iterations']} iterations ({s['pde_solves']} PDE solves), "
+               f"{s['objective_final']:.4g} in {s['iterations']} iterations from the {s['start']} start "
+               f"({s['pde_solves']} PDE solves, all starts), "
                f"{s['deployments_used']}/{s['deployments']} deployments; wrote {out}")
 
 

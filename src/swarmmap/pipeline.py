@@ -351,7 +351,7 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
     t0 = time.perf_counter()
     inv = invert(model, method=cfg.optimizer, reg=cfg.regularization, max_iter=cfg.max_iter,
                  min_transitions=cfg.min_transitions, workers=cfg.workers,
-                 tube_loss_quantile=cfg.tube_loss_quantile)
+                 tube_loss_quantile=cfg.tube_loss_quantile, starts=cfg.initial_guesses)
     wall = time.perf_counter() - t0
     report("inversion", 1.0)
     summary = {
@@ -361,6 +361,7 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
         "objective_truth": float(model.objective_and_gradient(truth, use=inv.used, reg=cfg.regularization)[0]),
         "iterations": inv.iterations, "pde_solves": inv.pde_solves, "iou": iou(inv.K, truth),
         "deployments_used": len(inv.used), "deployments": len(deps), "optimizer": cfg.optimizer,
+        "start": inv.start, "objective_by_start": inv.objective_by_start,
         "pde_steps": model.steps, "inversion_s": round(wall, 2),
     }
     writer.file("K.npz", lambda t: np.savez_compressed(t, K=inv.K, truth=truth, history=inv.history,

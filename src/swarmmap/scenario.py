@@ -24,6 +24,7 @@ from .errors import DomainError, ScenarioError
 
 LocalizationModel = Literal["odometry", "odometry+boundary-fix", "rssi", "exact"]
 PdeOptimizer = Literal["l-bfgs-b", "projected-gradient"]
+PdeStart = Literal["tube", "empty"]
 
 
 def _opt(default=MISSING, *, check=None, doc: str = ""):
@@ -268,6 +269,9 @@ class PdeConfig:
     min_transitions: float = _opt(0.02, check=_probability, doc="drop deployments where fewer robots stop")
     tube_loss_quantile: float = _opt(
         0.99, check=_probability, doc="initial tubes end when this fraction of the losses happened (1: whole path)")
+    initial_guesses: tuple[PdeStart, ...] = _opt(
+        ("tube", "empty"), check=lambda v: None if v else "at least one of 'tube', 'empty'",
+        doc="the optimiser runs from each (tube of section 3.6 | K = 0) and keeps the lowest objective")
     workers: int = _opt(1, check=_positive, doc="processes solving deployments in parallel")
 
 

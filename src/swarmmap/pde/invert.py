@@ -3,12 +3,16 @@
 L-BFGS-B (scipy.optimize, the default) or projected gradient descent with Armijo backtracking (the
 thesis's method), both with the exact discrete gradient of :class:`~swarmmap.pde.model.ADRModel`.
 The initial guess is K = 1 on the union of balls of radius delta = 3 sigma0 around the swarm-centre
-trajectories (section 3.6), K = 0 elsewhere.
+trajectories (section 3.6), K = 0 elsewhere. The inversion can start from several guesses (the tube,
+the empty map K = 0, given arrays) and keep the answer of lowest objective: the tube's K = 1 survives
+where the robots' data cannot see it, and on the corner square it ends in a local minimum with 5x the
+objective of the one reached from the empty map (benchmarks/bench_pde.py).
 """
 from __future__ import annotations
 
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -20,7 +24,8 @@ from .model import ADRModel, Grid2
 @dataclass(frozen=True, eq=False)
 class Inversion:
     """Estimated K (n, n), objective history (one value per iteration, the initial first), the PDE
-    solves spent when each history value was reached, total PDE solves, deployments used."""
+    solves spent when each history value was reached, total PDE solves (all starts), deployments used, the
+    start the estimate came from and the final objective reached from each start."""
 
     K: np.ndarray
     history: np.ndarray
@@ -28,6 +33,8 @@ class Inversion:
     iterations: int
     pde_solves: int
     used: tuple[int, ...]
+    start: str = "tube"
+    objective_by_start: dict[str, float] = field(default_factory=dict)
 
 
 def tube_initial_guess(grid: Grid2, model: ADRModel, used, *, delta_m: float, exclude_starts: bool = True,
@@ -111,64 +118,85 @@ def _projected_gradient(fun, x, record, *, k_bounds, max_iter: int, ftol: float)
 
 def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"] = "l-bfgs-b",
            reg: float = 1e-6, k_bounds=(0.0, 1.0), max_iter: int = 200, min_transitions: float = 0.02,
-           delta_m: float | None = None, K_init: np.ndarray | None = None, workers: int = 1,
+           delta_m: float | None = None, starts: Sequence[str | np.ndarray] = ("tube",), workers: int = 1,
            ftol: float = 1e-10, tube_loss_quantile: float = 0.99, lbfgs_first_step: float = 100.0) -> Inversion:
     """Estimate K from the deployments' g_i (those where at least ``min_transitions`` of the robots
-    stopped are used) with ``method`` (see the module docstring) in at most ``max_iter`` iterations.
-    ``workers`` > 1 solves the deployments in a process pool. Without ``K_init`` the initial guess is
-    :func:`tube_initial_guess` with each tube ending at :func:`tube_end_time` for
-    ``tube_loss_quantile``. ``lbfgs_first_step`` is how far L-BFGS-B's first step would move the cell
-    of steepest gradient before projection onto the bounds (in units of K)."""
+    stopped are used) with ``method`` (see the module docstring) in at most ``max_iter`` iterations
+    from each of ``starts`` and keep the estimate of lowest objective. A start is ``"tube"``
+    (:func:`tube_initial_guess`, each tube ending at :func:`tube_end_time` for ``tube_loss_quantile``),
+    ``"empty"`` (K = 0) or an (n, n) array. ``workers`` > 1 solves the deployments in a process pool.
+    ``lbfgs_first_step`` is how far L-BFGS-B's first step would move the cell of steepest gradient
+    before projection onto the bounds (in units of K)."""
     if method not in ("l-bfgs-b", "projected-gradient"):
         raise ValueError(f"method = {method!r}: expected 'l-bfgs-b' or 'projected-gradient'")
     used = tuple(i for i, g in enumerate(model.g) if g is not None and 1.0 - g[-1] >= min_transitions)
     if not used:
         raise ValueError(f"no deployment has at least {min_transitions:.0%} transitions")
-    if K_init is None:
-        sigma = max(model.deps[i].sigma0_m for i in used)
-        until = {i: tube_end_time(model, i, loss_quantile=tube_loss_quantile) for i in used}
-        K_init = tube_initial_guess(model.grid, model, used, delta_m=3 * sigma if delta_m is None else delta_m,
-                                    until_s=until)
-    x0 = np.clip(np.asarray(K_init, float).ravel(), *k_bounds)
+    guesses = {}
+    for j, start in enumerate(starts):
+        if isinstance(start, str) and start == "tube":
+            sigma = max(model.deps[i].sigma0_m for i in used)
+            until = {i: tube_end_time(model, i, loss_quantile=tube_loss_quantile) for i in used}
+            guesses[start] = tube_initial_guess(model.grid, model, used, until_s=until,
+                                                delta_m=3 * sigma if delta_m is None else delta_m)
+        elif isinstance(start, str) and start == "empty":
+            guesses[start] = np.zeros((model.grid.n, model.grid.n))
+        elif isinstance(start, str):
+            raise ValueError(f"starts[{j}] = {start!r}: expected 'tube', 'empty' or an array")
+        else:
+            guesses[f"array {j}"] = np.asarray(start, float)
+    if not guesses:
+        raise ValueError("starts is empty: expected at least one initial guess")
     model.solves = 0
-    history: list[float] = []
-    spent: list[int] = []
     pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
     try:
-        last: dict = {}
-
-        def fun(x):
-            if last.get("x") is None or not np.array_equal(last["x"], x):
-                last["x"], last["val"] = x.copy(), _evaluate(model, x, used, reg, pool)
-            return last["val"]
-
-        def record(J):
-            history.append(J)
-            spent.append(model.solves)
-
-        record(fun(x0)[0])
-        if method == "projected-gradient":
-            x = _projected_gradient(fun, x0, record, k_bounds=k_bounds, max_iter=max_iter, ftol=ftol)
-        else:
-            # scipy's L-BFGS-B starts a fully bounded problem with the unit step x - grad J, so J's
-            # units set how far the first iteration goes. Scaling J so that the first step moves the
-            # cell of steepest gradient by lbfgs_first_step (>> K_max - K_min) makes it a projected
-            # bang-bang step that the line search shortens: adr-triangle reached 1 % of J0 in 264 PDE
-            # solves instead of 2640 (benchmarks/bench_pde.py). scipy's ftol is relative once |J| > 1.
-            scale = lbfgs_first_step / max(float(np.abs(fun(x0)[1]).max()), 1e-300)
-
-            def scaled(x):
-                J, g = fun(x)
-                return scale * J, scale * g
-
-            x = optimize.minimize(scaled, x0, jac=True, method="L-BFGS-B", bounds=[k_bounds] * x0.size,
-                                  callback=lambda xk: record(fun(xk)[0]),  # cached: no new solve
-                                  options={"maxiter": max_iter, "ftol": ftol, "gtol": 1e-12}).x
+        runs = {name: _minimise(model, np.clip(K0.ravel(), *k_bounds), used, reg, pool, method=method,
+                                k_bounds=k_bounds, max_iter=max_iter, ftol=ftol, lbfgs_first_step=lbfgs_first_step)
+                for name, K0 in guesses.items()}
     finally:
         if pool is not None:
             pool.shutdown()
+    best = min(runs, key=lambda name: runs[name][1][-1])
+    x, history, spent = runs[best]
     return Inversion(K=x.reshape(model.grid.n, model.grid.n), history=np.array(history),
-                     solves_history=np.array(spent), iterations=len(history) - 1, pde_solves=model.solves, used=used)
+                     solves_history=np.array(spent), iterations=len(history) - 1, pde_solves=model.solves, used=used,
+                     start=best, objective_by_start={name: float(r[1][-1]) for name, r in runs.items()})
+
+
+def _minimise(model, x0, used, reg, pool, *, method, k_bounds, max_iter, ftol, lbfgs_first_step):
+    """One run of ``method`` from x0: (x, objective history, PDE solves spent at each history value)."""
+    history: list[float] = []
+    spent: list[int] = []
+    last: dict = {}
+    base = model.solves
+
+    def fun(x):
+        if last.get("x") is None or not np.array_equal(last["x"], x):
+            last["x"], last["val"] = x.copy(), _evaluate(model, x, used, reg, pool)
+        return last["val"]
+
+    def record(J):
+        history.append(J)
+        spent.append(model.solves - base)
+
+    record(fun(x0)[0])
+    if method == "projected-gradient":
+        return _projected_gradient(fun, x0, record, k_bounds=k_bounds, max_iter=max_iter, ftol=ftol), history, spent
+    # scipy's L-BFGS-B starts a fully bounded problem with the unit step x - grad J, so J's
+    # units set how far the first iteration goes. Scaling J so that the first step moves the
+    # cell of steepest gradient by lbfgs_first_step (>> K_max - K_min) makes it a projected
+    # bang-bang step that the line search shortens: adr-triangle reached 1 % of J0 in 264 PDE
+    # solves instead of 2640 (benchmarks/bench_pde.py). scipy's ftol is relative once |J| > 1.
+    scale = lbfgs_first_step / max(float(np.abs(fun(x0)[1]).max()), 1e-300)
+
+    def scaled(x):
+        J, g = fun(x)
+        return scale * J, scale * g
+
+    x = optimize.minimize(scaled, x0, jac=True, method="L-BFGS-B", bounds=[k_bounds] * x0.size,
+                          callback=lambda xk: record(fun(xk)[0]),  # cached: no new solve
+                          options={"maxiter": max_iter, "ftol": ftol, "gtol": 1e-12}).x
+    return x, history, spent
 
 
 def iou(K: np.ndarray, truth: np.ndarray, *, threshold: float = 0.5) -> float:
