@@ -5,8 +5,8 @@ thesis's method), both with the exact discrete gradient of :class:`~swarmmap.pde
 The initial guess is K = 1 on the union of balls of radius delta = 3 sigma0 around the swarm-centre
 trajectories (section 3.6), K = 0 elsewhere. The inversion can start from several guesses (the tube,
 the empty map K = 0, given arrays) and keep the answer of lowest objective: the tube's K = 1 survives
-where the robots' data cannot see it, and on the corner square it ends in a local minimum with 5x the
-objective of the one reached from the empty map (benchmarks/bench_pde.py).
+where the robots' data cannot see it, and on the corner square it ends in a local minimum with 2.5-5.1x
+the objective of the one reached from the empty map (seeds 1-5, benchmarks/bench_pde.py).
 """
 from __future__ import annotations
 
@@ -134,17 +134,17 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
         raise ValueError(f"no deployment has at least {min_transitions:.0%} transitions")
     guesses = {}
     for j, start in enumerate(starts):
-        if isinstance(start, str) and start == "tube":
+        if not isinstance(start, str):
+            guesses[f"array {j}"] = np.asarray(start, float)
+        elif start == "tube":
             sigma = max(model.deps[i].sigma0_m for i in used)
             until = {i: tube_end_time(model, i, loss_quantile=tube_loss_quantile) for i in used}
             guesses[start] = tube_initial_guess(model.grid, model, used, until_s=until,
                                                 delta_m=3 * sigma if delta_m is None else delta_m)
-        elif isinstance(start, str) and start == "empty":
+        elif start == "empty":
             guesses[start] = np.zeros((model.grid.n, model.grid.n))
-        elif isinstance(start, str):
-            raise ValueError(f"starts[{j}] = {start!r}: expected 'tube', 'empty' or an array")
         else:
-            guesses[f"array {j}"] = np.asarray(start, float)
+            raise ValueError(f"starts[{j}] = {start!r}: expected 'tube', 'empty' or an array")
     if not guesses:
         raise ValueError("starts is empty: expected at least one initial guess")
     model.solves = 0
