@@ -128,7 +128,7 @@ def main(argv=None):
         t.add_row(r["scenario"], str(r["seed"]), f"{r['deployments_used']}/{r['deployments']}", f"{r['iou']:.3f}",
                   f"{r['objective_final'] / r['objective_initial']:.4f}",
                   f"{r['objective_truth'] / r['objective_initial']:.4f}", r["start"],
-                  f"{by['tube'] / by['empty']:.2f}" if {"tube", "empty"} <= set(by) else "-",
+                  f"{by['tube'] / by['empty']:.3g}" if {"tube", "empty"} <= set(by) else "-",
                   str(r["iterations"]), str(r["pde_solves"]),
                   f"{r['wall_s']:.1f}")
     Console(width=150).print(t)
