@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from concurrent.futures import ProcessPoolExecutor
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -33,8 +33,8 @@ class Inversion:
     iterations: int
     pde_solves: int
     used: tuple[int, ...]
-    start: str = "tube"
-    objective_by_start: dict[str, float] = field(default_factory=dict)
+    start: str
+    objective_by_start: dict[str, float]
 
 
 def tube_initial_guess(grid: Grid2, model: ADRModel, used, *, delta_m: float, exclude_starts: bool = True,
