@@ -1,8 +1,9 @@
 """Chapter 3: reproduction of Figs. 3.2-3.9 and the cost of the inversion.
 
-* For every built-in ``adr-*`` scenario: IoU of K >= 0.5 with the true feature, the final
+* For every built-in ``adr-*`` scenario: IoU with the true feature of K >= 0.5 and of the indicator
+  map (K >= the best-fitting level, :func:`~swarmmap.pde.invert.indicator_map`), the final
   objective as a fraction of the initial one, which initial guess won, iterations and PDE solves.
-* The thesis's qualitative findings (section 3.7), checked on each seed's rows.
+* The thesis's qualitative findings (section 3.7), checked on each seed's rows, for both IoUs.
 * The cost of one gradient (objective + adjoint) in forward-solve units.
 * L-BFGS-B against projected gradient descent: PDE solves to reach the same objectives
   (10 %, 1 % and 0.5 % of the initial one), and what projected gradient would spend if its
@@ -22,9 +23,10 @@ from swarmmap.scenario import PdeOptimizer, PdeStart, builtin_scenarios, load_an
 SCENARIOS = [n for n in builtin_scenarios() if n.startswith("adr-")]
 
 
-def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None):
+def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None, keep=None):
     """One pde_stage summary per scenario and seed (``seeds`` None: each scenario's own seed;
-    ``optimizer``, ``starts`` None: the scenario's own)."""
+    ``optimizer``, ``starts`` None: the scenario's own); with ``keep`` (a folder) the run folders are
+    kept there as NAME-seedN."""
     import dataclasses
     import tempfile
     from pathlib import Path
@@ -39,14 +41,15 @@ def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None):
         for seed in seeds or [base.seed]:
             with tempfile.TemporaryDirectory() as tmp:
                 t0 = time.perf_counter()
-                s = pde_stage(dataclasses.replace(base, seed=seed), RunWriter(Path(tmp)))
+                run = Path(keep) / f"{name}-seed{seed}" if keep else Path(tmp)
+                s = pde_stage(dataclasses.replace(base, seed=seed), RunWriter(run))
                 rows.append({**s, "wall_s": time.perf_counter() - t0})
     return rows
 
 
-def findings(rows):
-    """The thesis's qualitative findings (section 3.7) on one seed's rows: {finding: holds}."""
-    score = {r["scenario"]: r["iou"] for r in rows}
+def findings(rows, key="iou"):
+    """The thesis's qualitative findings (section 3.7) on one seed's rows, IoU from ``key``: {finding: holds}."""
+    score = {r["scenario"]: r[key] for r in rows}
     out = {}
     if {"adr-center-square", "adr-center-square-8"} <= set(score):
         out["8 data sets map the centre square better than 4"] = score["adr-center-square-8"] > score["adr-center-square"]
@@ -116,29 +119,34 @@ def main(argv=None):
                     help="override the scenarios' optimiser (default: theirs, L-BFGS-B)")
     ap.add_argument("--starts", nargs="+", choices=get_args(PdeStart),
                     help="override the scenarios' initial guesses (default: theirs, tube and empty)")
+    ap.add_argument("--keep", metavar="DIR", help="keep each run's folder (K.npz, figures) under DIR")
     ap.add_argument("--no-cost", action="store_true", help="skip the gradient cost and the optimiser comparison")
     args = ap.parse_args(argv)
     t = Table(title=f"chapter 3: feature maps by ADR inversion ({args.optimizer or 'scenario optimiser'})")
-    for col in ("scenario", "seed", "deployments used", "IoU", "J final / J initial", "J truth / J initial",
+    for col in ("scenario", "seed", "deployments used", "IoU K>=0.5", "IoU indic.", "level",
+                "J final / J initial", "J truth / J initial",
                 "start", "J tube / J empty", "iterations", "PDE solves", "wall (s)"):
         t.add_column(col, justify="right")
-    rows = reproduction(args.scenarios, args.seeds, args.optimizer, args.starts)
+    rows = reproduction(args.scenarios, args.seeds, args.optimizer, args.starts, args.keep)
     for r in rows:
         by = r["objective_by_start"]
         t.add_row(r["scenario"], str(r["seed"]), f"{r['deployments_used']}/{r['deployments']}", f"{r['iou']:.3f}",
+                  f"{r['indicator_iou']:.3f}", f"{r['indicator_threshold']:.2f}",
                   f"{r['objective_final'] / r['objective_initial']:.4f}",
                   f"{r['objective_truth'] / r['objective_initial']:.4f}", r["start"],
                   f"{by['tube'] / by['empty']:.3g}" if {"tube", "empty"} <= set(by) else "-",
                   str(r["iterations"]), str(r["pde_solves"]),
                   f"{r['wall_s']:.1f}")
-    Console(width=150).print(t)
-    for seed in sorted({r["seed"] for r in rows}):
-        for finding, holds in findings([r for r in rows if r["seed"] == seed]).items():
-            print(f"seed {seed}: {finding}: {'holds' if holds else 'does NOT hold'}")
-    if args.seeds:
-        for name in args.scenarios:
-            v = np.array([r["iou"] for r in rows if r["scenario"] == name])
-            print(f"{name}: IoU min {v.min():.3f}, mean {v.mean():.3f}, max {v.max():.3f} over seeds {args.seeds}")
+    Console(width=170).print(t)
+    for key, label in (("iou", "K >= 0.5"), ("indicator_iou", "indicator")):
+        for seed in sorted({r["seed"] for r in rows}):
+            for finding, holds in findings([r for r in rows if r["seed"] == seed], key).items():
+                print(f"seed {seed}, IoU of {label}: {finding}: {'holds' if holds else 'does NOT hold'}")
+        if args.seeds:
+            for name in args.scenarios:
+                v = np.array([r[key] for r in rows if r["scenario"] == name])
+                print(f"{name}: IoU of {label} min {v.min():.3f}, mean {v.mean():.3f}, max {v.max():.3f} "
+                      f"over seeds {args.seeds}")
     if args.no_cost:
         return
     ratio, t_f = gradient_cost()

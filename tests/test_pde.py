@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 from scipy.special import ndtr
 
-from swarmmap.pde import ADRModel, Deployment, Grid2, invert, iou, simulate_encounters, tube_initial_guess
-from swarmmap.pde.invert import tube_end_time
+from swarmmap.pde import (ADRModel, Deployment, Grid2, indicator_map, invert, iou, simulate_encounters,
+                          tube_initial_guess)
+from swarmmap.pde.invert import INDICATOR_LEVELS, tube_end_time
 
 
 def _model(n, deps, *, T=20.0, D=5e-4, k=1.0, **kw):
@@ -179,6 +180,21 @@ def test_several_starts_keep_the_lowest_objective():
         invert(model, starts=("tube", "zero"))
 
 
+def test_indicator_map_picks_the_level_that_fits_the_data():
+    model = _square_data_model()
+    truth = np.zeros((21, 21))
+    truth[8:13, 9:14] = 1.0
+    assert model.objective(truth, reg=1e-3) == model.objective_and_gradient(truth, reg=1e-3)[0]
+    # a soft patch below 0.5 everywhere in the right place, with a fainter halo: the 0.5 threshold finds nothing
+    soft = 0.4 * truth
+    soft[7, 9:14] = soft[13, 9:14] = 0.1
+    ind = indicator_map(model, soft, [0, 1, 2], reg=0.0)
+    assert iou(soft, truth) == 0.0 and np.array_equal(ind.K, truth)
+    assert 0.1 < ind.threshold <= 0.4 and ind.objective < 1e-20  # the data are the square's own
+    assert ind.objective == min(ind.objective_by_threshold.values())
+    assert ind.objective_by_threshold[0.1] > 1e-6 and ind.objective_by_threshold[0.45] > 1e-3  # halo; nothing
+
+
 SMALL = """seed = 2
 [domain]
 builtin = "center-square"
@@ -208,8 +224,11 @@ def test_cli_pde(tmp_path, capsys):
     assert 0.0 < s["objective_truth"] < s["objective_initial"]
     assert set(s["objective_by_start"]) == {"tube", "empty"}
     assert s["objective_final"] == s["objective_by_start"][s["start"]] == min(s["objective_by_start"].values())
+    assert s["indicator_threshold"] in INDICATOR_LEVELS and s["indicator_objective"] > 0.0
     with np.load(tmp_path / "run" / "K.npz") as z:
-        assert z["K"].shape == (21, 21)
+        assert z["K"].shape == z["indicator"].shape == (21, 21)
+        assert np.array_equal(z["indicator"], z["K"] >= s["indicator_threshold"])
+        assert s["indicator_iou"] == iou(z["indicator"], z["truth"])
     for f in ("feature", "objective", "active_fraction"):
         assert (tmp_path / "run" / "figures" / f"{f}.png").is_file()
     (tmp_path / "bad.toml").write_text(SMALL.replace("start_m = [0.15, 0.5]", "start_m = [1.5, 0.5]"))

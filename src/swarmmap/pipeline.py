@@ -339,7 +339,7 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
     (microscopic model), invert the ADR model for K, score it against the feature. Writes ``K.npz``,
     the figures, ``summary.json`` and ``report.html``."""
     from . import viz
-    from .pde.invert import invert, iou
+    from .pde.invert import indicator_map, invert, iou
 
     report = progress or (lambda task, frac: None)
     cfg = sc.pde
@@ -352,6 +352,7 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
     inv = invert(model, method=cfg.optimizer, reg=cfg.regularization, max_iter=cfg.max_iter,
                  min_transitions=cfg.min_transitions, workers=cfg.workers,
                  tube_loss_quantile=cfg.tube_loss_quantile, starts=cfg.initial_guesses)
+    ind = indicator_map(model, inv.K, inv.used, reg=cfg.regularization)
     wall = time.perf_counter() - t0
     report("inversion", 1.0)
     summary = {
@@ -362,13 +363,16 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
         "iterations": inv.iterations, "pde_solves": inv.pde_solves, "iou": iou(inv.K, truth),
         "deployments_used": len(inv.used), "deployments": len(deps), "optimizer": cfg.optimizer,
         "start": inv.start, "objective_by_start": inv.objective_by_start,
+        # the feature as an indicator: K >= the level whose indicator map fits the data best
+        "indicator_threshold": ind.threshold, "indicator_objective": ind.objective, "indicator_iou": iou(ind.K, truth),
         "pde_steps": model.steps, "inversion_s": round(wall, 2),
     }
-    writer.file("K.npz", lambda t: np.savez_compressed(t, K=inv.K, truth=truth, history=inv.history,
+    writer.file("K.npz", lambda t: np.savez_compressed(t, K=inv.K, indicator=ind.K, truth=truth, history=inv.history,
                                                        used=np.array(inv.used), size_m=size))
     starts = np.array([d.start_m for d in deps])
     vels = np.array([d.velocity_mps for d in deps])
-    axes = viz.plot_feature_estimate(inv.K, truth, size, starts, vels * cfg.duration_s / 4, used=inv.used)
+    axes = viz.plot_feature_estimate(inv.K, truth, size, starts, vels * cfg.duration_s / 4, used=inv.used,
+                                     indicator=ind.K, threshold=ind.threshold)
     writer.figure("feature.png", axes[0].figure)
     fig, ax = viz.new_figure(size_in=(5.5, 3.5))
     viz.plot_residuals(inv.history / inv.history[0], ax=ax, title="objective / initial objective")

@@ -199,6 +199,36 @@ def _minimise(model, x0, used, reg, pool, *, method, k_bounds, max_iter, ftol, l
     return x, history, spent
 
 
+@dataclass(frozen=True, eq=False)
+class Indicator:
+    """The indicator map chosen from a relaxed estimate: cells (n, n) where K >= ``threshold``, its
+    objective, and the objective of the indicator at every threshold tried."""
+
+    K: np.ndarray
+    threshold: float
+    objective: float
+    objective_by_threshold: dict[float, float]
+
+
+INDICATOR_LEVELS = tuple(round(0.05 * j, 2) for j in range(1, 20))
+
+
+def indicator_map(model: ADRModel, K: np.ndarray, used, *, reg: float,
+                  levels: Sequence[float] = INDICATOR_LEVELS) -> Indicator:
+    """The level set {K >= tau} of a relaxed estimate K, for the tau in ``levels`` whose indicator
+    has the lowest objective J (eq. 3.10) on the deployments ``used``.
+
+    The thesis's K is an indicator, K(x) in {0, 1} (section 3.4); the inversion relaxes it to
+    [K_min, K_max]. Where the swarms reach a feature widely spread, the data fix how many robots it
+    absorbs but hardly how sharp it is, so the relaxed optimum can be a soft patch in the right
+    place with K below 0.5 everywhere, which the fixed threshold 0.5 misses entirely. Choosing the
+    level by the data instead costs one forward solve per deployment and level.
+    """
+    by = {float(t): model.objective((K >= t).astype(float), use=used, reg=reg) for t in levels}
+    tau = min(by, key=by.get)
+    return Indicator(K=np.asarray(K) >= tau, threshold=tau, objective=by[tau], objective_by_threshold=by)
+
+
 def iou(K: np.ndarray, truth: np.ndarray, *, threshold: float = 0.5) -> float:
     """Intersection over union of K >= threshold with the true feature cells."""
     a = np.asarray(K) >= threshold

@@ -135,6 +135,15 @@ class ADRModel:
                 states[n + 1] = m
         return G, states
 
+    def objective(self, K: np.ndarray, *, weights=None, reg: float = 0.0, use=None) -> float:
+        """J (eq. 3.10, discretised) alone: one forward solve per deployment, no adjoint."""
+        K = np.asarray(K, float).reshape(-1)
+        J = 0.5 * reg * self.grid.h ** 2 * float(K @ K)
+        for i in range(len(self.deps)) if use is None else use:
+            r = self.forward(K, i)[0] - self.g[i]
+            J += 0.5 * (1.0 if weights is None else weights[i]) * self.dt * float(r @ r)
+        return J
+
     def objective_and_gradient(self, K: np.ndarray, *, weights=None, reg: float = 0.0, use=None):
         """J (eq. 3.10, discretised) and its exact gradient with respect to the cell values of K."""
         K = np.asarray(K, float).reshape(-1)
