@@ -25,13 +25,15 @@ test-all: $(VENV)/.installed
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/run_all.py
 
-# the README's figures: the demo's, copied into docs/figures
+# the README's figures: the demo's, a field and a chapter-3 map, copied into docs/figures
 figures: demo
 	mkdir -p docs/figures
 	cp runs/demo/figures/free_probability.png runs/demo/figures/barcode.png runs/demo/figures/agvd.png \
 	   runs/demo/figures/metric_map.png runs/demo/figures/trajectories.png docs/figures/
 	$(BIN)/swarmmap -q field field-gaussian-grid --out runs/field-grid --force
 	cp runs/field-grid/figures/field.png docs/figures/field_grid.png
+	$(BIN)/swarmmap -q pde adr-corner-square --out runs/adr-corner-square --force
+	cp runs/adr-corner-square/figures/feature.png docs/figures/pde_corner_square.png
 
 clean:
 	rm -rf $(VENV) runs build src/*.egg-info .pytest_cache

@@ -3,5 +3,5 @@ from .invert import Indicator, Inversion, indicator_map, invert, iou, tube_initi
 from .micro import simulate_encounters
 from .model import ADRModel, Deployment, Grid2, gaussian_initial, stable_dt, step_matrix
 
-__all__ = ["ADRModel", "Deployment", "Grid2", "Indicator", "Inversion", "indicator_map", "invert", "iou", "tube_initial_guess",
-           "simulate_encounters", "gaussian_initial", "stable_dt", "step_matrix"]
+__all__ = ["ADRModel", "Deployment", "Grid2", "Indicator", "Inversion", "indicator_map", "invert", "iou",
+           "tube_initial_guess", "simulate_encounters", "gaussian_initial", "stable_dt", "step_matrix"]

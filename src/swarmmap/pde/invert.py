@@ -7,6 +7,7 @@ trajectories (section 3.6), K = 0 elsewhere. The inversion can start from severa
 the empty map K = 0, given arrays) and keep the answer of lowest objective: the tube's K = 1 survives
 where the robots' data cannot see it, and on the corner square it ends in a local minimum with 2.5-5.1x
 the objective of the one reached from the empty map (seeds 1-5, benchmarks/bench_pde.py).
+:func:`indicator_map` turns the relaxed estimate into the indicator map the thesis's K stands for.
 """
 from __future__ import annotations
 
@@ -222,7 +223,9 @@ def indicator_map(model: ADRModel, K: np.ndarray, used, *, reg: float,
     [K_min, K_max]. Where the swarms reach a feature widely spread, the data fix how many robots it
     absorbs but hardly how sharp it is, so the relaxed optimum can be a soft patch in the right
     place with K below 0.5 everywhere, which the fixed threshold 0.5 misses entirely. Choosing the
-    level by the data instead costs one forward solve per deployment and level.
+    level by the data instead costs one forward solve per deployment and level (measured on
+    adr-corner-square, seeds 1-5: IoU 0.270, 0.757, 0.686, 0.000, 0.245 for K >= 0.5, 0.715, 0.861,
+    0.739, 0.696, 0.725 for the indicator; benchmarks/bench_pde.py).
     """
     by = {float(t): model.objective((K >= t).astype(float), use=used, reg=reg) for t in levels}
     tau = min(by, key=by.get)
