@@ -223,13 +223,21 @@ def indicator_map(model: ADRModel, K: np.ndarray, used, *, reg: float,
     [K_min, K_max]. Where the swarms reach a feature widely spread, the data fix how many robots it
     absorbs but hardly how sharp it is, so the relaxed optimum can be a soft patch in the right
     place with K below 0.5 everywhere, which the fixed threshold 0.5 misses entirely. Choosing the
-    level by the data instead costs one forward solve per deployment and level (measured on
+    level by the data instead costs one forward solve per deployment and distinct map (measured on
     adr-corner-square, seeds 1-5: IoU 0.270, 0.757, 0.686, 0.000, 0.245 for K >= 0.5, 0.715, 0.861,
     0.739, 0.696, 0.725 for the indicator; benchmarks/bench_pde.py).
     """
-    by = {float(t): model.objective((K >= t).astype(float), use=used, reg=reg) for t in levels}
+    K = np.asarray(K)
+    solved: dict[bytes, float] = {}  # levels above max K (and between close values) give the same map
+    by = {}
+    for t in levels:
+        B = K >= t
+        key = np.packbits(B).tobytes()
+        if key not in solved:
+            solved[key] = model.objective(B.astype(float), use=used, reg=reg)
+        by[float(t)] = solved[key]
     tau = min(by, key=by.get)
-    return Indicator(K=np.asarray(K) >= tau, threshold=tau, objective=by[tau], objective_by_threshold=by)
+    return Indicator(K=K >= tau, threshold=tau, objective=by[tau], objective_by_threshold=by)
 
 
 def iou(K: np.ndarray, truth: np.ndarray, *, threshold: float = 0.5) -> float:
