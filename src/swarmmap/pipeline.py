@@ -359,7 +359,7 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
         "swarmmap": __version__, "scenario": sc.name, "seed": sc.seed, "feature": domain.name,
         "objective_initial": float(inv.history[0]), "objective_final": float(inv.history[-1]),
         # the misfit of the right answer: a final objective below it means the data do not single out the feature
-        "objective_truth": float(model.objective_and_gradient(truth, use=inv.used, reg=cfg.regularization)[0]),
+        "objective_truth": model.objective(truth, use=inv.used, reg=cfg.regularization),
         "iterations": inv.iterations, "pde_solves": inv.pde_solves, "iou": iou(inv.K, truth),
         "deployments_used": len(inv.used), "deployments": len(deps), "optimizer": cfg.optimizer,
         "start": inv.start, "objective_by_start": inv.objective_by_start,
