@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.special import ndtr
 
-from swarmmap.pde import (ADRModel, Deployment, Grid2, indicator_map, invert, iou, simulate_encounters,
-                          tube_initial_guess)
+from swarmmap.pde import (ADRModel, Deployment, Grid2, indicator_map, invert, iou, noise_objective,
+                          simulate_encounters, tube_initial_guess)
 from swarmmap.pde.invert import INDICATOR_LEVELS, tube_end_time
 
 
@@ -132,7 +132,7 @@ def test_tube_guess_and_iou():
     assert iou(K, K) == 1.0 and iou(np.zeros_like(K), K) == 0.0
 
 
-def _square_data_model():
+def _square_data_model(robots=None):
     """Three deployments whose g is the macro model's own answer for a 5 x 5 cell square."""
     truth = np.zeros((21, 21))
     truth[8:13, 9:14] = 1.0
@@ -140,7 +140,7 @@ def _square_data_model():
     for start, vel in (((0.15, 0.5), (0.012, 0.0)), ((0.5, 0.15), (0.0, 0.012)), ((0.85, 0.5), (-0.012, 0.0))):
         m = _model(21, [Deployment(start, vel, 0.05)], T=60.0)
         G, _ = m.forward(truth, 0)
-        deps.append(Deployment(start, vel, 0.05, m.times, G))
+        deps.append(Deployment(start, vel, 0.05, m.times, G, robots=robots))
     return _model(21, deps, T=60.0)
 
 
@@ -178,6 +178,39 @@ def test_several_starts_keep_the_lowest_objective():
     assert again.start == "array 0" and again.history[0] == both.history[-1] >= again.history[-1]
     with pytest.raises(ValueError, match="starts\\[1\\] = 'zero'"):
         invert(model, starts=("tube", "zero"))
+
+
+def test_noise_objective_is_the_expected_misfit_of_the_exact_model():
+    """Robots stopping independently with survival p(t) (the macro model's answer): the misfit J of
+    the exact p on their g averages delta^2 (closed form: the time integral of p (1 - p) / N / 2)."""
+    model = _square_data_model(robots=400)
+    p = model.g[0]
+    assert noise_objective(model, [0]) == pytest.approx(0.5 * model.dt * np.sum(p * (1 - p)) / 400, rel=1e-12)
+    rng = np.random.default_rng(7)
+    u = rng.random((300, 400))  # 300 data sets of 400 robots: robot j stops when p falls below u_j
+    stop = np.searchsorted(-p, -u)  # first step with p < u (p is non-increasing)
+    g = (stop[:, :, None] > np.arange(p.size)).mean(axis=1)
+    misfit = 0.5 * model.dt * np.sum((g - p) ** 2, axis=1)
+    assert misfit.mean() == pytest.approx(noise_objective(model, [0]), rel=0.1)
+    with pytest.raises(ValueError, match="deployment 0: robots is None"):
+        noise_objective(_square_data_model(), [0])
+
+
+@pytest.mark.parametrize("method", ["l-bfgs-b", "projected-gradient"])
+def test_discrepancy_stops_at_the_noise_level(method):
+    model = _square_data_model(robots=100)  # delta^2 = 0.164; J <= 2 delta^2 after 14 (L-BFGS-B), 6 iterations
+    noise = noise_objective(model, range(3))
+    full = invert(model, method=method, max_iter=30, reg=1e-3, starts=("tube",))
+    stopped = invert(model, method=method, max_iter=30, reg=1e-3, starts=("tube", "empty"), discrepancy=2.0)
+    n = len(stopped.history)
+    assert stopped.noise_objective == noise and full.noise_objective is None
+    assert stopped.history[-1] <= 2.0 * noise < stopped.history[-2] and n < len(full.history)
+    np.testing.assert_array_equal(stopped.history, full.history[:n])  # the same run, cut short
+    assert stopped.start == "tube" and set(stopped.objective_by_start) == {"tube"}  # the empty start is not run
+    assert model.objective(stopped.K, reg=1e-3) == pytest.approx(stopped.history[-1], rel=1e-12)
+    unreachable = invert(model, method=method, max_iter=5, reg=1e-3, starts=("tube", "empty"), discrepancy=1e-9)
+    assert set(unreachable.objective_by_start) == {"tube", "empty"}  # neither gets there: the lowest is kept
+    assert unreachable.history[-1] == min(unreachable.objective_by_start.values())
 
 
 def test_indicator_map_picks_the_level_that_fits_the_data():
@@ -222,7 +255,9 @@ def test_cli_pde(tmp_path, capsys):
     assert {"objective_initial", "objective_final", "iterations", "pde_solves", "iou", "deployments_used"} <= set(s)
     assert s["objective_final"] <= s["objective_initial"] and s["deployments_used"] <= 2
     assert 0.0 < s["objective_truth"] < s["objective_initial"]
-    assert set(s["objective_by_start"]) == {"tube", "empty"}
+    # the tube run reaches the noise level (then the empty start is not run) or both run
+    reached = s["objective_by_start"]["tube"] <= s["discrepancy"] * s["objective_noise"]
+    assert set(s["objective_by_start"]) == ({"tube"} if reached else {"tube", "empty"})
     assert s["objective_final"] == s["objective_by_start"][s["start"]] == min(s["objective_by_start"].values())
     assert s["indicator_threshold"] in INDICATOR_LEVELS and s["indicator_objective"] > 0.0
     with np.load(tmp_path / "run" / "K.npz") as z:
@@ -235,7 +270,8 @@ def test_cli_pde(tmp_path, capsys):
     assert main(["--quiet", "pde", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "x")]) == 2
     assert "pde.deployments[0].start_m" in capsys.readouterr().err
     for line, key in (('sensing = "sonar"', "pde.sensing"), ("tube_loss_quantile = 1.5", "pde.tube_loss_quantile"),
-                      ("sensing_range_m = -0.01", "pde.sensing_range_m"), ("initial_guesses = []", "pde.initial_guesses"),
+                      ("sensing_range_m = -0.01", "pde.sensing_range_m"),
+                      ("discrepancy = -1.0", "pde.discrepancy"), ("initial_guesses = []", "pde.initial_guesses"),
                       ('initial_guesses = ["zero"]', "pde.initial_guesses")):
         (tmp_path / "bad.toml").write_text(SMALL.replace("max_iter = 10", "max_iter = 10\n" + line))
         assert main(["scenario", "check", str(tmp_path / "bad.toml")]) == 2

@@ -326,7 +326,7 @@ def _pde_model(sc, *, progress=None):
         t, g, _ = simulate_encounters(senses, start_m=d.start_m, velocity_mps=vel, sigma0_m=cfg.sigma0_m,
                                       robots=cfg.robots, diffusion=cfg.diffusion_m2_per_s, duration_s=cfg.duration_s,
                                       dt_s=cfg.micro_dt_s, rate=rate, size_m=size, rng=np.random.default_rng(seed))
-        deps.append(Deployment(tuple(d.start_m), vel, cfg.sigma0_m, t, g))
+        deps.append(Deployment(tuple(d.start_m), vel, cfg.sigma0_m, t, g, robots=cfg.robots))
         if progress is not None:
             progress("deployments", (i + 1) / len(cfg.deployments))
     model = ADRModel(Grid2(cfg.macro_grid, size), deps, diffusion=cfg.diffusion_m2_per_s, rate=rate,
@@ -339,7 +339,7 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
     (microscopic model), invert the ADR model for K, score it against the feature. Writes ``K.npz``,
     the figures, ``summary.json`` and ``report.html``."""
     from . import viz
-    from .pde.invert import indicator_map, invert, iou
+    from .pde.invert import indicator_map, invert, iou, noise_objective
 
     report = progress or (lambda task, frac: None)
     cfg = sc.pde
@@ -351,7 +351,8 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
     t0 = time.perf_counter()
     inv = invert(model, method=cfg.optimizer, reg=cfg.regularization, max_iter=cfg.max_iter,
                  min_transitions=cfg.min_transitions, workers=cfg.workers,
-                 tube_loss_quantile=cfg.tube_loss_quantile, starts=cfg.initial_guesses)
+                 tube_loss_quantile=cfg.tube_loss_quantile, starts=cfg.initial_guesses,
+                 discrepancy=cfg.discrepancy or None)
     ind = indicator_map(model, inv.K, inv.used, reg=cfg.regularization)
     wall = time.perf_counter() - t0
     report("inversion", 1.0)
@@ -360,6 +361,8 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
         "objective_initial": float(inv.history[0]), "objective_final": float(inv.history[-1]),
         # the misfit of the right answer: a final objective below it means the data do not single out the feature
         "objective_truth": model.objective(truth, use=inv.used, reg=cfg.regularization),
+        # what fitting the robots' binomial noise exactly would leave; the run stops at discrepancy x this
+        "objective_noise": noise_objective(model, inv.used), "discrepancy": cfg.discrepancy,
         "iterations": inv.iterations, "pde_solves": inv.pde_solves, "iou": iou(inv.K, truth),
         "deployments_used": len(inv.used), "deployments": len(deps), "optimizer": cfg.optimizer,
         "start": inv.start, "objective_by_start": inv.objective_by_start,

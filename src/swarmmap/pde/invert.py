@@ -7,6 +7,8 @@ trajectories (section 3.6), K = 0 elsewhere. The inversion can start from severa
 the empty map K = 0, given arrays) and keep the answer of lowest objective: the tube's K = 1 survives
 where the robots' data cannot see it, and on the corner square it ends in a local minimum with 2.5-5.1x
 the objective of the one reached from the empty map (seeds 1-5, benchmarks/bench_pde.py).
+With ``discrepancy`` the optimiser stops once the data are fitted to their noise level
+(:func:`noise_objective`, Morozov's discrepancy principle) instead of fitting the noise too.
 :func:`indicator_map` turns the relaxed estimate into the indicator map the thesis's K stands for.
 """
 from __future__ import annotations
@@ -26,7 +28,8 @@ from .model import ADRModel, Grid2
 class Inversion:
     """Estimated K (n, n), objective history (one value per iteration, the initial first), the PDE
     solves spent when each history value was reached, total PDE solves (all starts), deployments used, the
-    start the estimate came from and the final objective reached from each start."""
+    start the estimate came from, the final objective reached from each start run, and the noise level
+    the run stopped at (:func:`noise_objective`; None without ``discrepancy``)."""
 
     K: np.ndarray
     history: np.ndarray
@@ -36,6 +39,7 @@ class Inversion:
     used: tuple[int, ...]
     start: str
     objective_by_start: dict[str, float]
+    noise_objective: float | None = None
 
 
 def tube_initial_guess(grid: Grid2, model: ADRModel, used, *, delta_m: float, exclude_starts: bool = True,
@@ -82,6 +86,25 @@ def tube_end_time(model: ADRModel, i: int, *, loss_quantile: float = 0.99) -> fl
     return float(model.times[min(np.searchsorted(lost, loss_quantile * lost[-1]), len(lost) - 1)])
 
 
+def noise_objective(model: ADRModel, used) -> float:
+    """The objective the exact model would leave on noisy data, delta^2 = sum_i 1/2 int_0^T
+    g_i (1 - g_i) / N_i dt over the deployments ``used`` (time integral as in J).
+
+    Each of deployment i's N_i robots is still active at time t independently with probability
+    p_i(t), so g_i(t) is a binomial fraction with variance p_i (1 - p_i) / N_i, and the expected
+    squared L2(0, T) misfit of the true p_i is the time integral of that variance; g_i stands in for
+    p_i. Measured on adr-center-square-8, seeds 1-5: J_i(true feature) / delta_i^2 averages 0.94
+    over the 40 deployments (0.10-3.21), so the macroscopic model's own error is below the noise.
+    """
+    total = 0.0
+    for i in used:
+        n = model.deps[i].robots
+        if n is None:
+            raise ValueError(f"deployment {i}: robots is None: the noise level needs the number of robots behind g")
+        total += 0.5 * model.dt * float(np.sum(model.g[i] * (1.0 - model.g[i]))) / n
+    return total
+
+
 def _one(args):
     model, K, i, reg = args
     return model.objective_and_gradient(K, use=[i], reg=0.0) + (model.solves,)
@@ -97,11 +120,13 @@ def _evaluate(model: ADRModel, K, used, reg, pool):
     return J, g
 
 
-def _projected_gradient(fun, x, record, *, k_bounds, max_iter: int, ftol: float):
+def _projected_gradient(fun, x, record, *, k_bounds, max_iter: int, ftol: float, stop_below: float):
     """Projected gradient descent with Armijo backtracking, the step doubled after every iteration."""
     J, g = fun(x)
     step = 1.0
     for _ in range(max_iter):
+        if J <= stop_below:
+            break
         while True:  # Armijo backtracking on the projected step
             trial = np.clip(x - step * g, *k_bounds)
             Jt, gt = fun(trial)
@@ -120,10 +145,18 @@ def _projected_gradient(fun, x, record, *, k_bounds, max_iter: int, ftol: float)
 def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"] = "l-bfgs-b",
            reg: float = 1e-6, k_bounds=(0.0, 1.0), max_iter: int = 200, min_transitions: float = 0.02,
            delta_m: float | None = None, starts: Sequence[str | np.ndarray] = ("tube",), workers: int = 1,
-           ftol: float = 1e-10, tube_loss_quantile: float = 0.99, lbfgs_first_step: float = 100.0) -> Inversion:
+           ftol: float = 1e-10, tube_loss_quantile: float = 0.99, lbfgs_first_step: float = 100.0,
+           discrepancy: float | None = None) -> Inversion:
     """Estimate K from the deployments' g_i (those where at least ``min_transitions`` of the robots
     stopped are used) with ``method`` (see the module docstring) in at most ``max_iter`` iterations
-    from each of ``starts`` and keep the estimate of lowest objective. A start is ``"tube"``
+    from each of ``starts`` and keep the estimate of lowest objective.
+
+    With ``discrepancy`` = tau, each run stops at its first iterate with J <= tau delta^2
+    (:func:`noise_objective`; Morozov's discrepancy principle: closer fits fit the robots' noise, and
+    the minimiser drifts away from the feature — adr-center-square-8, seeds 1-3 from the tube:
+    indicator IoU 1.00, 0.97, 0.97 when stopped at delta^2 against 0.83, 0.84, 0.91 at
+    convergence, J ~ 0.2 delta^2), and the starts are tried in order: the first that gets there
+    is kept and the later ones are not run. A start is ``"tube"``
     (:func:`tube_initial_guess`, each tube ending at :func:`tube_end_time` for ``tube_loss_quantile``),
     ``"empty"`` (K = 0) or an (n, n) array. ``workers`` > 1 solves the deployments in a process pool.
     ``lbfgs_first_step`` is how far L-BFGS-B's first step would move the cell of steepest gradient
@@ -148,12 +181,18 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
             raise ValueError(f"starts[{j}] = {start!r}: expected 'tube', 'empty' or an array")
     if not guesses:
         raise ValueError("starts is empty: expected at least one initial guess")
+    noise = None if discrepancy is None else noise_objective(model, used)
+    stop_below = -np.inf if noise is None else discrepancy * noise
     model.solves = 0
     pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
+    runs = {}
     try:
-        runs = {name: _minimise(model, np.clip(K0.ravel(), *k_bounds), used, reg, pool, method=method,
-                                k_bounds=k_bounds, max_iter=max_iter, ftol=ftol, lbfgs_first_step=lbfgs_first_step)
-                for name, K0 in guesses.items()}
+        for name, K0 in guesses.items():
+            runs[name] = _minimise(model, np.clip(K0.ravel(), *k_bounds), used, reg, pool, method=method,
+                                   k_bounds=k_bounds, max_iter=max_iter, ftol=ftol, lbfgs_first_step=lbfgs_first_step,
+                                   stop_below=stop_below)
+            if runs[name][1][-1] <= stop_below:
+                break
     finally:
         if pool is not None:
             pool.shutdown()
@@ -161,11 +200,13 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
     x, history, spent = runs[best]
     return Inversion(K=x.reshape(model.grid.n, model.grid.n), history=np.array(history),
                      solves_history=np.array(spent), iterations=len(history) - 1, pde_solves=model.solves, used=used,
-                     start=best, objective_by_start={name: float(r[1][-1]) for name, r in runs.items()})
+                     start=best, objective_by_start={name: float(r[1][-1]) for name, r in runs.items()},
+                     noise_objective=noise)
 
 
-def _minimise(model, x0, used, reg, pool, *, method, k_bounds, max_iter, ftol, lbfgs_first_step):
-    """One run of ``method`` from x0: (x, objective history, PDE solves spent at each history value)."""
+def _minimise(model, x0, used, reg, pool, *, method, k_bounds, max_iter, ftol, lbfgs_first_step, stop_below):
+    """One run of ``method`` from x0, stopped at the first iterate with J <= ``stop_below``:
+    (x, objective history, PDE solves spent at each history value)."""
     history: list[float] = []
     spent: list[int] = []
     last: dict = {}
@@ -182,7 +223,10 @@ def _minimise(model, x0, used, reg, pool, *, method, k_bounds, max_iter, ftol, l
 
     record(fun(x0)[0])
     if method == "projected-gradient":
-        return _projected_gradient(fun, x0, record, k_bounds=k_bounds, max_iter=max_iter, ftol=ftol), history, spent
+        return (_projected_gradient(fun, x0, record, k_bounds=k_bounds, max_iter=max_iter, ftol=ftol,
+                                    stop_below=stop_below), history, spent)
+    if history[0] <= stop_below:
+        return x0, history, spent
     # scipy's L-BFGS-B starts a fully bounded problem with the unit step x - grad J, so J's
     # units set how far the first iteration goes. Scaling J so that the first step moves the
     # cell of steepest gradient by lbfgs_first_step (>> K_max - K_min) makes it a projected
@@ -194,10 +238,17 @@ def _minimise(model, x0, used, reg, pool, *, method, k_bounds, max_iter, ftol, l
         J, g = fun(x)
         return scale * J, scale * g
 
-    x = optimize.minimize(scaled, x0, jac=True, method="L-BFGS-B", bounds=[k_bounds] * x0.size,
-                          callback=lambda xk: record(fun(xk)[0]),  # cached: no new solve
+    stopped = {}
+
+    def callback(intermediate_result):
+        record(fun(intermediate_result.x)[0])  # cached: no new solve
+        if history[-1] <= stop_below:
+            stopped["x"] = intermediate_result.x.copy()
+            raise StopIteration
+
+    x = optimize.minimize(scaled, x0, jac=True, method="L-BFGS-B", bounds=[k_bounds] * x0.size, callback=callback,
                           options={"maxiter": max_iter, "ftol": ftol, "gtol": 1e-12}).x
-    return x, history, spent
+    return stopped.get("x", x), history, spent
 
 
 @dataclass(frozen=True, eq=False)

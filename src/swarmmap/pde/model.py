@@ -91,13 +91,15 @@ def gaussian_initial(grid: Grid2, centre, sigma: float) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Deployment:
-    """One swarm deployment: start (m), constant velocity (m/s), spread sigma0 (m), data g(t) on ``times``."""
+    """One swarm deployment: start (m), constant velocity (m/s), spread sigma0 (m), data g(t) on
+    ``times`` (s), and the number of robots g is a fraction of (for the data's noise level)."""
 
     start_m: tuple[float, float]
     velocity_mps: tuple[float, float]
     sigma0_m: float
     times: np.ndarray | None = None
     g: np.ndarray | None = None
+    robots: int | None = None
 
 
 class ADRModel:
