@@ -2,7 +2,8 @@
 
 * For every built-in ``adr-*`` scenario: IoU with the true feature of K >= 0.5 and of the indicator
   map (K >= the best-fitting level, :func:`~swarmmap.pde.invert.indicator_map`), the final
-  objective as a fraction of the initial one, which initial guess won, iterations and PDE solves.
+  objective as a fraction of the initial one and of the data's noise level
+  (:func:`~swarmmap.pde.invert.noise_objective`), which initial guess won, iterations and PDE solves.
 * The thesis's qualitative findings (section 3.7), checked on each seed's rows, for both IoUs.
 * The cost of one gradient (objective + adjoint) in forward-solve units.
 * L-BFGS-B against projected gradient descent: PDE solves to reach the same objectives
@@ -124,7 +125,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     t = Table(title=f"chapter 3: feature maps by ADR inversion ({args.optimizer or 'scenario optimiser'})")
     for col in ("scenario", "seed", "deployments used", "IoU K>=0.5", "IoU indic.", "level",
-                "J final / J initial", "J truth / J initial",
+                "J final / J initial", "J truth / J initial", "J final / noise",
                 "start", "J tube / J empty", "iterations", "PDE solves", "wall (s)"):
         t.add_column(col, justify="right")
     rows = reproduction(args.scenarios, args.seeds, args.optimizer, args.starts, args.keep)
@@ -133,7 +134,8 @@ def main(argv=None):
         t.add_row(r["scenario"], str(r["seed"]), f"{r['deployments_used']}/{r['deployments']}", f"{r['iou']:.3f}",
                   f"{r['indicator_iou']:.3f}", f"{r['indicator_threshold']:.2f}",
                   f"{r['objective_final'] / r['objective_initial']:.4f}",
-                  f"{r['objective_truth'] / r['objective_initial']:.4f}", r["start"],
+                  f"{r['objective_truth'] / r['objective_initial']:.4f}",
+                  f"{r['objective_final'] / r['objective_noise']:.2f}", r["start"],
                   f"{by['tube'] / by['empty']:.3g}" if {"tube", "empty"} <= set(by) else "-",
                   str(r["iterations"]), str(r["pde_solves"]),
                   f"{r['wall_s']:.1f}")

@@ -208,9 +208,12 @@ def test_discrepancy_stops_at_the_noise_level(method):
     np.testing.assert_array_equal(stopped.history, full.history[:n])  # the same run, cut short
     assert stopped.start == "tube" and set(stopped.objective_by_start) == {"tube"}  # the empty start is not run
     assert model.objective(stopped.K, reg=1e-3) == pytest.approx(stopped.history[-1], rel=1e-12)
-    unreachable = invert(model, method=method, max_iter=5, reg=1e-3, starts=("tube", "empty"), discrepancy=1e-9)
-    assert set(unreachable.objective_by_start) == {"tube", "empty"}  # neither gets there: the lowest is kept
-    assert unreachable.history[-1] == min(unreachable.objective_by_start.values())
+    # the tube cannot get to 4 delta^2 in 3 iterations: the empty start then runs to convergence
+    late = invert(model, method=method, max_iter=3, reg=1e-3, starts=("tube", "empty"), discrepancy=4.0)
+    empty = invert(model, method=method, max_iter=3, reg=1e-3, starts=("empty",))
+    assert late.objective_by_start["tube"] > 4.0 * noise and len(empty.history) == 4
+    assert late.objective_by_start["empty"] == empty.history[-1]
+    assert late.history[-1] == min(late.objective_by_start.values())
 
 
 def test_indicator_map_picks_the_level_that_fits_the_data():

@@ -151,12 +151,14 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
     stopped are used) with ``method`` (see the module docstring) in at most ``max_iter`` iterations
     from each of ``starts`` and keep the estimate of lowest objective.
 
-    With ``discrepancy`` = tau, each run stops at its first iterate with J <= tau delta^2
-    (:func:`noise_objective`; Morozov's discrepancy principle: closer fits fit the robots' noise, and
-    the minimiser drifts away from the feature — adr-center-square-8, seeds 1-3 from the tube:
-    indicator IoU 1.00, 0.97, 0.97 when stopped at delta^2 against 0.83, 0.84, 0.91 at
-    convergence, J ~ 0.2 delta^2), and the starts are tried in order: the first that gets there
-    is kept and the later ones are not run. A start is ``"tube"``
+    With ``discrepancy`` = tau, the starts are tried in order, each stopped at its first iterate with
+    J <= tau delta^2 (:func:`noise_objective`; Morozov's discrepancy principle: a closer fit fits the
+    robots' noise, and the minimiser drifts off the feature), and the first to get there is kept;
+    the later ones are not run. On adr-center-square-8, seeds 1-5 (benchmarks/bench_pde.py), the
+    tube reaches delta^2 in 4-7 iterations with indicator IoU 0.967-1.000, against 0.711-0.913 at
+    convergence (J about 0.2 delta^2). Where the first start cannot get there, the model's own error
+    exceeds the noise (adr-corner-square, seed 1: J of the true feature is 8.9 delta^2) and the
+    principle gives no level to stop at, so the later starts run to convergence. A start is ``"tube"``
     (:func:`tube_initial_guess`, each tube ending at :func:`tube_end_time` for ``tube_loss_quantile``),
     ``"empty"`` (K = 0) or an (n, n) array. ``workers`` > 1 solves the deployments in a process pool.
     ``lbfgs_first_step`` is how far L-BFGS-B's first step would move the cell of steepest gradient
@@ -193,6 +195,7 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
                                    stop_below=stop_below)
             if runs[name][1][-1] <= stop_below:
                 break
+            stop_below = -np.inf  # the noise level was out of reach: the later starts run to convergence
     finally:
         if pool is not None:
             pool.shutdown()
