@@ -273,9 +273,10 @@ def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
     SCENARIO is a [pde] scenario file or a built-in name (adr-rectangle, adr-inclined-rectangle,
     adr-triangle, adr-small-triangle, adr-center-square, adr-center-square-8, adr-corner-square,
     adr-l-shape); its domain's obstacle is the feature. Writes K.npz (K and the indicator map), summary.json
-    {objective_initial, objective_final, objective_truth, iterations, pde_solves, iou, deployments_used,
-    start, objective_by_start, indicator_threshold, indicator_objective, indicator_iou}, figures (feature,
-    K and error; objective; g against the integral of u) and report.html.
+    {objective_initial, objective_final, objective_truth, objective_noise, discrepancy, iterations,
+    pde_solves, iou, deployments_used, start, objective_by_start, indicator_threshold,
+    indicator_objective, indicator_iou}, figures (feature, K and error; objective; g against the
+    integral of u) and report.html.
 
     \b
     Example:
@@ -292,7 +293,8 @@ def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
     s = _in_run_dir(ctx, out, force, lambda w, progress: pde_stage(sc, w, progress=progress))
     _echo(ctx, f"pde: {s['feature']}: IoU {s['iou']:.3f} (K >= 0.5), {s['indicator_iou']:.3f} (K >= "
                f"{s['indicator_threshold']:.2f}, the best-fitting level), objective {s['objective_initial']:.4g} -> "
-               f"{s['objective_final']:.4g} in {s['iterations']} iterations from the {s['start']} start "
+               f"{s['objective_final']:.4g} (noise level {s['objective_noise']:.4g}) in {s['iterations']} "
+               f"iterations from the {s['start']} start "
                f"({s['pde_solves']} PDE solves, all starts), "
                f"{s['deployments_used']}/{s['deployments']} deployments; wrote {out}")
 

@@ -267,7 +267,7 @@ class PdeConfig:
     optimizer: PdeOptimizer = _opt("l-bfgs-b", doc="L-BFGS-B (scipy) | projected gradient (the thesis's)")
     max_iter: int = _opt(400, check=_positive, doc="optimiser iteration cap")
     discrepancy: float = _opt(
-        1.0, check=_nonneg, doc="stop once J <= this x the data's noise level (Morozov's principle; 0: to convergence)")
+        0.3, check=_nonneg, doc="stop once J <= this x the data's noise level (Morozov's principle; 0: to convergence)")
     min_transitions: float = _opt(0.02, check=_probability, doc="drop deployments where fewer robots stop")
     tube_loss_quantile: float = _opt(
         0.99, check=_probability, doc="initial tubes end when this fraction of the losses happened (1: whole path)")
