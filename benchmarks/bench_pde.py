@@ -24,10 +24,10 @@ from swarmmap.scenario import PdeOptimizer, PdeStart, builtin_scenarios, load_an
 SCENARIOS = [n for n in builtin_scenarios() if n.startswith("adr-")]
 
 
-def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None, keep=None):
+def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None, keep=None, discrepancy=None):
     """One pde_stage summary per scenario and seed (``seeds`` None: each scenario's own seed;
-    ``optimizer``, ``starts`` None: the scenario's own); with ``keep`` (a folder) the run folders are
-    kept there as NAME-seedN."""
+    ``optimizer``, ``starts``, ``discrepancy`` None: the scenario's own); with ``keep`` (a folder) the
+    run folders are kept there as NAME-seedN."""
     import dataclasses
     import tempfile
     from pathlib import Path
@@ -39,6 +39,8 @@ def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None, keep=
             base = dataclasses.replace(base, pde=dataclasses.replace(base.pde, optimizer=optimizer))
         if starts:
             base = dataclasses.replace(base, pde=dataclasses.replace(base.pde, initial_guesses=tuple(starts)))
+        if discrepancy is not None:
+            base = dataclasses.replace(base, pde=dataclasses.replace(base.pde, discrepancy=discrepancy))
         for seed in seeds or [base.seed]:
             with tempfile.TemporaryDirectory() as tmp:
                 t0 = time.perf_counter()
@@ -120,6 +122,8 @@ def main(argv=None):
                     help="override the scenarios' optimiser (default: theirs, L-BFGS-B)")
     ap.add_argument("--starts", nargs="+", choices=get_args(PdeStart),
                     help="override the scenarios' initial guesses (default: theirs, tube and empty)")
+    ap.add_argument("--discrepancy", type=float, metavar="TAU",
+                    help="override the scenarios' discrepancy stop (default: theirs, 0 = run to convergence)")
     ap.add_argument("--keep", metavar="DIR", help="keep each run's folder (K.npz, figures) under DIR")
     ap.add_argument("--no-cost", action="store_true", help="skip the gradient cost and the optimiser comparison")
     args = ap.parse_args(argv)
@@ -128,7 +132,7 @@ def main(argv=None):
                 "J final / J initial", "J truth / J initial", "J final / noise",
                 "start", "J tube / J empty", "iterations", "PDE solves", "wall (s)"):
         t.add_column(col, justify="right")
-    rows = reproduction(args.scenarios, args.seeds, args.optimizer, args.starts, args.keep)
+    rows = reproduction(args.scenarios, args.seeds, args.optimizer, args.starts, args.keep, args.discrepancy)
     for r in rows:
         by = r["objective_by_start"]
         t.add_row(r["scenario"], str(r["seed"]), f"{r['deployments_used']}/{r['deployments']}", f"{r['iou']:.3f}",

@@ -267,14 +267,15 @@ class PdeConfig:
     optimizer: PdeOptimizer = _opt("l-bfgs-b", doc="L-BFGS-B (scipy) | projected gradient (the thesis's)")
     max_iter: int = _opt(400, check=_positive, doc="optimiser iteration cap")
     discrepancy: float = _opt(
-        0.3, check=_nonneg, doc="stop once J <= this x the data's noise level (Morozov's principle; 0: to convergence)")
+        0.0, check=_nonneg, doc="stop once J <= this x the data's noise level (a discrepancy principle; 0: run to "
+        "convergence)")
     min_transitions: float = _opt(0.02, check=_probability, doc="drop deployments where fewer robots stop")
     tube_loss_quantile: float = _opt(
         0.99, check=_probability, doc="initial tubes end when this fraction of the losses happened (1: whole path)")
     initial_guesses: tuple[PdeStart, ...] = _opt(
         ("tube", "empty"), check=lambda v: None if v else "at least one of 'tube', 'empty'",
-        doc="the optimiser runs from each (tube of section 3.6 | K = 0) in turn; the first to reach the noise level "
-            "wins, else the lowest objective")
+        doc="the optimiser runs from each (tube of section 3.6 | K = 0) in turn and keeps the lowest objective (with "
+            "discrepancy: the first to reach the noise level)")
     workers: int = _opt(1, check=_positive, doc="processes solving deployments in parallel")
 
 

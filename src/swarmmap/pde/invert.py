@@ -152,17 +152,21 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
     from each of ``starts`` and keep the estimate of lowest objective.
 
     With ``discrepancy`` = tau, the starts are tried in order, each stopped at its first iterate with
-    J <= tau delta^2 (:func:`noise_objective`; Morozov's discrepancy principle: a closer fit fits the
-    robots' noise, and the minimiser drifts off the feature), and the first to get there is kept;
-    the later ones are not run. On adr-center-square-8, seeds 1-5 (benchmarks/bench_pde.py), the
-    tube reaches delta^2 in 4-7 iterations with indicator IoU 0.967-1.000, against 0.711-0.913 at
-    convergence (J about 0.2 delta^2). Where the first start cannot get there, the model's own error
-    exceeds the noise (adr-corner-square, seed 1: J of the true feature is 8.9 delta^2) and the
-    principle gives no level to stop at, so the later starts run to convergence. A start is ``"tube"``
-    (:func:`tube_initial_guess`, each tube ending at :func:`tube_end_time` for ``tube_loss_quantile``),
-    ``"empty"`` (K = 0) or an (n, n) array. ``workers`` > 1 solves the deployments in a process pool.
-    ``lbfgs_first_step`` is how far L-BFGS-B's first step would move the cell of steepest gradient
-    before projection onto the bounds (in units of K)."""
+    J <= tau delta^2 (:func:`noise_objective`; a discrepancy principle: a closer fit fits the robots'
+    noise), and the first to get there is kept; the later ones are not run. Where the first start
+    cannot get there, the model's own error exceeds the noise (adr-corner-square, seed 1: J of the
+    true feature is 8.9 delta^2) and there is no level to stop at, so the later starts run to
+    convergence. Measured over seeds 1-5 (benchmarks/bench_pde.py --discrepancy TAU): tau = 1
+    (Morozov's choice) maps the 8-deployment centre square almost exactly (indicator IoU 0.967-1.000
+    against 0.711-0.913 at convergence) but stops the large features before they sharpen
+    (adr-rectangle 0.591-0.638 against 0.761-0.869); tau = 0.3 keeps the rectangle (0.747-0.865)
+    and still lifts the centre square (0.795-0.983) but leaves the small triangle soft (K >= 0.5
+    at most 0.214 against 0.524-0.710), so the scenarios run to convergence by default.
+
+    A start is ``"tube"`` (:func:`tube_initial_guess`, each tube ending at :func:`tube_end_time` for
+    ``tube_loss_quantile``), ``"empty"`` (K = 0) or an (n, n) array. ``workers`` > 1 solves the
+    deployments in a process pool. ``lbfgs_first_step`` is how far L-BFGS-B's first step would move
+    the cell of steepest gradient before projection onto the bounds (in units of K)."""
     if method not in ("l-bfgs-b", "projected-gradient"):
         raise ValueError(f"method = {method!r}: expected 'l-bfgs-b' or 'projected-gradient'")
     used = tuple(i for i, g in enumerate(model.g) if g is not None and 1.0 - g[-1] >= min_transitions)
