@@ -240,6 +240,7 @@ duration_s = 40.0
 micro_grid = 11
 macro_grid = 21
 max_iter = 10
+discrepancy = 1.0
 [[pde.deployments]]
 start_m = [0.15, 0.5]
 heading_deg = 0.0
