@@ -277,6 +277,6 @@ def test_cli_pde(tmp_path, capsys):
                       ("sensing_range_m = -0.01", "pde.sensing_range_m"),
                       ("discrepancy = -1.0", "pde.discrepancy"), ("initial_guesses = []", "pde.initial_guesses"),
                       ('initial_guesses = ["zero"]', "pde.initial_guesses")):
-        (tmp_path / "bad.toml").write_text(SMALL.replace("max_iter = 10", "max_iter = 10\n" + line))
+        (tmp_path / "bad.toml").write_text(SMALL.replace("discrepancy = 1.0", line))
         assert main(["scenario", "check", str(tmp_path / "bad.toml")]) == 2
         assert key in capsys.readouterr().err
