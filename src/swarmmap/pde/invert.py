@@ -7,8 +7,8 @@ trajectories (section 3.6), K = 0 elsewhere. The inversion can start from severa
 the empty map K = 0, given arrays) and keep the answer of lowest objective: the tube's K = 1 survives
 where the robots' data cannot see it, and on the corner square it ends in a local minimum with 2.5-5.1x
 the objective of the one reached from the empty map (seeds 1-5, benchmarks/bench_pde.py).
-With ``discrepancy`` the optimiser stops once the data are fitted to their noise level
-(:func:`noise_objective`, Morozov's discrepancy principle) instead of fitting the noise too.
+With ``discrepancy`` the optimiser stops once J falls to a multiple of the data's noise level
+(:func:`noise_objective`; a discrepancy principle) instead of fitting the noise too.
 :func:`indicator_map` turns the relaxed estimate into the indicator map the thesis's K stands for.
 """
 from __future__ import annotations
