@@ -24,30 +24,37 @@ from swarmmap.scenario import PdeOptimizer, PdeStart, builtin_scenarios, load_an
 SCENARIOS = [n for n in builtin_scenarios() if n.startswith("adr-")]
 
 
-def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None, keep=None, discrepancy=None):
-    """One pde_stage summary per scenario and seed (``seeds`` None: each scenario's own seed;
-    ``optimizer``, ``starts``, ``discrepancy`` None: the scenario's own); with ``keep`` (a folder) the
-    run folders are kept there as NAME-seedN."""
-    import dataclasses
+def _one_run(job):
+    """pde_stage's summary (plus its wall time, s) for one (scenario, seed, keep folder or None)."""
     import tempfile
     from pathlib import Path
 
-    rows = []
+    sc, keep = job
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        s = pde_stage(sc, RunWriter(Path(keep) / f"{sc.name}-seed{sc.seed}" if keep else Path(tmp)))
+        return {**s, "wall_s": time.perf_counter() - t0}
+
+
+def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None, keep=None, discrepancy=None, jobs=1):
+    """One pde_stage summary per scenario and seed (``seeds`` None: each scenario's own seed;
+    ``optimizer``, ``starts``, ``discrepancy`` None: the scenario's own), ``jobs`` runs at a time in
+    a process pool; with ``keep`` (a folder) the run folders are kept there as NAME-seedN."""
+    import dataclasses
+    from concurrent.futures import ProcessPoolExecutor
+
+    runs = []
+    override = {"optimizer": optimizer or None, "initial_guesses": tuple(starts) if starts else None,
+                "discrepancy": discrepancy}
+    override = {k: v for k, v in override.items() if v is not None}
     for name in names:
         base = load_any_scenario(name)
-        if optimizer:
-            base = dataclasses.replace(base, pde=dataclasses.replace(base.pde, optimizer=optimizer))
-        if starts:
-            base = dataclasses.replace(base, pde=dataclasses.replace(base.pde, initial_guesses=tuple(starts)))
-        if discrepancy is not None:
-            base = dataclasses.replace(base, pde=dataclasses.replace(base.pde, discrepancy=discrepancy))
-        for seed in seeds or [base.seed]:
-            with tempfile.TemporaryDirectory() as tmp:
-                t0 = time.perf_counter()
-                run = Path(keep) / f"{name}-seed{seed}" if keep else Path(tmp)
-                s = pde_stage(dataclasses.replace(base, seed=seed), RunWriter(run))
-                rows.append({**s, "wall_s": time.perf_counter() - t0})
-    return rows
+        base = dataclasses.replace(base, pde=dataclasses.replace(base.pde, **override))
+        runs += [(dataclasses.replace(base, seed=seed), keep) for seed in seeds or [base.seed]]
+    if jobs <= 1:
+        return [_one_run(r) for r in runs]
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        return list(pool.map(_one_run, runs))
 
 
 def findings(rows, key="iou"):
@@ -124,6 +131,7 @@ def main(argv=None):
                     help="override the scenarios' initial guesses (default: theirs, tube and empty)")
     ap.add_argument("--discrepancy", type=float, metavar="TAU",
                     help="override the scenarios' discrepancy stop (default: theirs, 0 = run to convergence)")
+    ap.add_argument("--jobs", type=int, default=1, help="runs at a time (processes; default 1)")
     ap.add_argument("--keep", metavar="DIR", help="keep each run's folder (K.npz, figures) under DIR")
     ap.add_argument("--no-cost", action="store_true", help="skip the gradient cost and the optimiser comparison")
     args = ap.parse_args(argv)
@@ -132,7 +140,8 @@ def main(argv=None):
                 "J final / J initial", "J truth / J initial", "J final / noise",
                 "start", "J tube / J empty", "iterations", "PDE solves", "wall (s)"):
         t.add_column(col, justify="right")
-    rows = reproduction(args.scenarios, args.seeds, args.optimizer, args.starts, args.keep, args.discrepancy)
+    rows = reproduction(args.scenarios, args.seeds, args.optimizer, args.starts, args.keep, args.discrepancy,
+                        args.jobs)
     for r in rows:
         by = r["objective_by_start"]
         t.add_row(r["scenario"], str(r["seed"]), f"{r['deployments_used']}/{r['deployments']}", f"{r['iou']:.3f}",
