@@ -245,17 +245,14 @@ def _minimise(model, x0, used, reg, pool, *, method, k_bounds, max_iter, ftol, l
         J, g = fun(x)
         return scale * J, scale * g
 
-    stopped = {}
-
     def callback(intermediate_result):
         record(fun(intermediate_result.x)[0])  # cached: no new solve
         if history[-1] <= stop_below:
-            stopped["x"] = intermediate_result.x.copy()
-            raise StopIteration
+            raise StopIteration  # scipy then returns this iterate
 
     x = optimize.minimize(scaled, x0, jac=True, method="L-BFGS-B", bounds=[k_bounds] * x0.size, callback=callback,
                           options={"maxiter": max_iter, "ftol": ftol, "gtol": 1e-12}).x
-    return stopped.get("x", x), history, spent
+    return x, history, spent
 
 
 @dataclass(frozen=True, eq=False)
