@@ -1,7 +1,8 @@
 """Chapter 3: reproduction of Figs. 3.2-3.9 and the cost of the inversion.
 
 * For every built-in ``adr-*`` scenario: IoU with the true feature of K >= 0.5 and of the indicator
-  map (K >= the best-fitting level, :func:`~swarmmap.pde.invert.indicator_map`), the final
+  map (the shortest-boundary level set of K or an iterate that fits the data to the noise,
+  :func:`~swarmmap.pde.invert.indicator_map`; column "level": the level and K or the iterate), the final
   objective as a fraction of the initial one and of the data's noise level
   (:func:`~swarmmap.pde.invert.noise_objective`), which initial guess won, iterations and PDE solves.
 * The thesis's qualitative findings (section 3.7), checked on each seed's rows, for both IoUs.
@@ -145,7 +146,9 @@ def main(argv=None):
     for r in rows:
         by = r["objective_by_start"]
         t.add_row(r["scenario"], str(r["seed"]), f"{r['deployments_used']}/{r['deployments']}", f"{r['iou']:.3f}",
-                  f"{r['indicator_iou']:.3f}", f"{r['indicator_threshold']:.2f}",
+                  f"{r['indicator_iou']:.3f}",
+                  f"{r['indicator_threshold']:.2f} " + ("K" if r["indicator_source"] == "final" else
+                                                        f"it {r['indicator_source']}"),
                   f"{r['objective_final'] / r['objective_initial']:.4f}",
                   f"{r['objective_truth'] / r['objective_initial']:.4f}",
                   f"{r['objective_final'] / r['objective_noise']:.2f}", r["start"],

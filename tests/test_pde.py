@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.special import ndtr
 
-from swarmmap.pde import (ADRModel, Deployment, Grid2, indicator_map, invert, iou, noise_objective,
+from swarmmap.pde import (ADRModel, Deployment, Grid2, indicator_map, invert, iou, noise_objective, perimeter,
                           simulate_encounters, tube_initial_guess)
 from swarmmap.pde.invert import INDICATOR_LEVELS, tube_end_time
 
@@ -231,6 +231,44 @@ def test_indicator_map_picks_the_level_that_fits_the_data():
     assert ind.objective_by_threshold[0.1] > 1e-6 and ind.objective_by_threshold[0.45] > 1e-3  # halo; nothing
 
 
+@pytest.mark.parametrize("angle_deg", [0.0, 30.0, 45.0])
+def test_perimeter_matches_the_closed_form(angle_deg):
+    """Crofton's estimate: a square of side 0.4 m and a disc of radius 0.2 m within 6 % at any angle."""
+    n, h = 200, 1.0 / 200
+    c = (np.arange(n) + 0.5) * h - 0.5
+    x, y = np.meshgrid(c, c)
+    a = np.deg2rad(angle_deg)
+    u, v = x * np.cos(a) + y * np.sin(a), -x * np.sin(a) + y * np.cos(a)
+    assert perimeter((np.abs(u) <= 0.2) & (np.abs(v) <= 0.2), h=h) == pytest.approx(1.6, rel=0.06)
+    assert perimeter(x ** 2 + y ** 2 <= 0.04, h=h) == pytest.approx(0.4 * np.pi, rel=0.06)
+    assert perimeter(np.ones((n, n), bool), h=h) == perimeter(np.zeros((n, n), bool), h=h) == 0.0  # walls
+
+
+def test_indicator_map_keeps_the_shortest_boundary_that_fits_the_noise():
+    model = _square_data_model()  # noise-free data of the 5 x 5 square
+    truth = np.zeros((21, 21))
+    truth[8:13, 9:14] = 1.0
+    far = truth.copy()
+    far[0:2, 0:2] = 1.0  # a corner few robots reach: J near the square's, a longer boundary
+    cut = truth.copy()
+    cut[8, 9:14] = 0.0  # shorter, but misses one row's worth of robots
+    J_cut = model.objective(cut, reg=0.0)
+    ind = indicator_map(model, far, [0, 1, 2], reg=0.0, candidates=np.stack([cut, 0.6 * truth]),
+                        noise=J_cut / 2)  # the bound, 1.5 x noise, is below J_cut
+    assert model.objective(far, reg=0.0) < 0.01 * J_cut and perimeter(cut, h=model.grid.h) < ind.perimeter_m
+    assert np.array_equal(ind.K, truth) and ind.source == 1 and ind.threshold <= 0.6
+    assert ind.objective == pytest.approx(model.objective(truth, reg=0.0), abs=1e-15)
+    assert ind.perimeter_m == perimeter(truth, h=model.grid.h)
+    # a tolerance that admits the cut square keeps it
+    assert np.array_equal(indicator_map(model, far, [0, 1, 2], reg=0.0, candidates=cut[None], noise=J_cut / 2,
+                                        tolerance=2.01).K, cut)
+    # nothing fits: the level set of the estimate with the lowest J, as without noise
+    none = indicator_map(model, 0.5 * cut, [0, 1, 2], reg=0.0, candidates=np.stack([far]), noise=1e-30)
+    plain = indicator_map(model, 0.5 * cut, [0, 1, 2], reg=0.0)
+    assert none.source is None and np.array_equal(none.K, plain.K) and np.array_equal(plain.K, cut)
+    assert none.objective == plain.objective == min(plain.objective_by_threshold.values())
+
+
 SMALL = """seed = 2
 [domain]
 builtin = "center-square"
@@ -266,7 +304,9 @@ def test_cli_pde(tmp_path, capsys):
     assert s["indicator_threshold"] in INDICATOR_LEVELS and s["indicator_objective"] > 0.0
     with np.load(tmp_path / "run" / "K.npz") as z:
         assert z["K"].shape == z["indicator"].shape == (21, 21)
-        assert np.array_equal(z["indicator"], z["K"] >= s["indicator_threshold"])
+        if s["indicator_source"] == "final":
+            assert np.array_equal(z["indicator"], z["K"] >= s["indicator_threshold"])
+        assert s["indicator_perimeter_m"] == perimeter(z["indicator"], h=1.0 / 21)
         assert s["indicator_iou"] == iou(z["indicator"], z["truth"])
     for f in ("feature", "objective", "active_fraction"):
         assert (tmp_path / "run" / "figures" / f"{f}.png").is_file()

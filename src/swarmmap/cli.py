@@ -275,7 +275,7 @@ def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
     adr-l-shape); its domain's obstacle is the feature. Writes K.npz (K and the indicator map), summary.json
     {objective_initial, objective_final, objective_truth, objective_noise, discrepancy, iterations,
     pde_solves, iou, deployments_used, start, objective_by_start, indicator_threshold,
-    indicator_objective, indicator_iou}, figures (feature, K and error; objective; g against the
+    indicator_source, indicator_objective, indicator_perimeter_m, indicator_iou}, figures (feature, K and error; objective; g against the
     integral of u) and report.html.
 
     \b
@@ -291,8 +291,9 @@ def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
     if optimizer:
         sc = replace(sc, pde=replace(sc.pde, optimizer=optimizer))
     s = _in_run_dir(ctx, out, force, lambda w, progress: pde_stage(sc, w, progress=progress))
-    _echo(ctx, f"pde: {s['feature']}: IoU {s['iou']:.3f} (K >= 0.5), {s['indicator_iou']:.3f} (K >= "
-               f"{s['indicator_threshold']:.2f}, the best-fitting level), objective {s['objective_initial']:.4g} -> "
+    source = "K" if s["indicator_source"] == "final" else f"iterate {s['indicator_source']}"
+    _echo(ctx, f"pde: {s['feature']}: IoU {s['iou']:.3f} (K >= 0.5), {s['indicator_iou']:.3f} (indicator map: "
+               f"{source} >= {s['indicator_threshold']:.2f}), objective {s['objective_initial']:.4g} -> "
                f"{s['objective_final']:.4g} (noise level {s['objective_noise']:.4g}) in {s['iterations']} "
                f"iterations from the {s['start']} start "
                f"({s['pde_solves']} PDE solves, all starts), "

@@ -353,7 +353,9 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
                  min_transitions=cfg.min_transitions, workers=cfg.workers,
                  tube_loss_quantile=cfg.tube_loss_quantile, starts=cfg.initial_guesses,
                  discrepancy=cfg.discrepancy or None)
-    ind = indicator_map(model, inv.K, inv.used, reg=cfg.regularization)
+    noise = noise_objective(model, inv.used)
+    ind = indicator_map(model, inv.K, inv.used, reg=cfg.regularization, candidates=inv.iterates,
+                        noise=noise if cfg.indicator_tolerance else None, tolerance=cfg.indicator_tolerance)
     wall = time.perf_counter() - t0
     report("inversion", 1.0)
     summary = {
@@ -362,12 +364,15 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
         # the misfit of the right answer: a final objective below it means the data do not single out the feature
         "objective_truth": model.objective(truth, use=inv.used, reg=cfg.regularization),
         # what fitting the robots' binomial noise exactly would leave; the run stops at discrepancy x this
-        "objective_noise": noise_objective(model, inv.used), "discrepancy": cfg.discrepancy,
+        "objective_noise": noise, "discrepancy": cfg.discrepancy,
         "iterations": inv.iterations, "pde_solves": inv.pde_solves, "iou": iou(inv.K, truth),
         "deployments_used": len(inv.used), "deployments": len(deps), "optimizer": cfg.optimizer,
         "start": inv.start, "objective_by_start": inv.objective_by_start,
-        # the feature as an indicator: K >= the level whose indicator map fits the data best
-        "indicator_threshold": ind.threshold, "indicator_objective": ind.objective, "indicator_iou": iou(ind.K, truth),
+        # the feature as an indicator: the shortest-boundary level set (of K or an iterate) that fits the data to
+        # indicator_tolerance x its noise; without one, the level set of K that fits best
+        "indicator_threshold": ind.threshold, "indicator_source": "final" if ind.source is None else ind.source,
+        "indicator_objective": ind.objective, "indicator_perimeter_m": ind.perimeter_m,
+        "indicator_iou": iou(ind.K, truth),
         "pde_steps": model.steps, "inversion_s": round(wall, 2),
     }
     writer.file("K.npz", lambda t: np.savez_compressed(t, K=inv.K, indicator=ind.K, truth=truth, history=inv.history,
@@ -375,7 +380,7 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
     starts = np.array([d.start_m for d in deps])
     vels = np.array([d.velocity_mps for d in deps])
     axes = viz.plot_feature_estimate(inv.K, truth, size, starts, vels * cfg.duration_s / 4, used=inv.used,
-                                     indicator=ind.K, threshold=ind.threshold)
+                                     indicator=ind.K, threshold=ind.threshold if ind.source is None else None)
     writer.figure("feature.png", axes[0].figure)
     fig, ax = viz.new_figure(size_in=(5.5, 3.5))
     viz.plot_residuals(inv.history / inv.history[0], ax=ax, title="objective / initial objective")

@@ -269,6 +269,9 @@ class PdeConfig:
     discrepancy: float = _opt(
         0.0, check=_nonneg, doc="stop once J <= this x the data's noise level (a discrepancy principle; 0: run to "
         "convergence)")
+    indicator_tolerance: float = _opt(
+        1.5, check=_nonneg, doc="the indicator map is the shortest-boundary level set, of the estimate or an iterate, "
+        "with J <= this x the noise level (0: the level set of the estimate with the lowest J)")
     min_transitions: float = _opt(0.02, check=_probability, doc="drop deployments where fewer robots stop")
     tube_loss_quantile: float = _opt(
         0.99, check=_probability, doc="initial tubes end when this fraction of the losses happened (1: whole path)")

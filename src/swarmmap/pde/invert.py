@@ -29,7 +29,9 @@ class Inversion:
     """Estimated K (n, n), objective history (one value per iteration, the initial first), the PDE
     solves spent when each history value was reached, total PDE solves (all starts), deployments used, the
     start the estimate came from, the final objective reached from each start run, and the noise level
-    the run stopped at (:func:`noise_objective`; None without ``discrepancy``)."""
+    the run stopped at (:func:`noise_objective`; None without ``discrepancy``), and the iterate behind
+    every history value of every start run, in the order run (m, n, n), the candidates of
+    :func:`indicator_map`."""
 
     K: np.ndarray
     history: np.ndarray
@@ -40,6 +42,7 @@ class Inversion:
     start: str
     objective_by_start: dict[str, float]
     noise_objective: float | None = None
+    iterates: np.ndarray | None = None
 
 
 def tube_initial_guess(grid: Grid2, model: ADRModel, used, *, delta_m: float, exclude_starts: bool = True,
@@ -135,7 +138,7 @@ def _projected_gradient(fun, x, record, *, k_bounds, max_iter: int, ftol: float,
             step *= 0.5
         stalled = J - Jt <= ftol * max(abs(J), 1.0)
         x, J, g = trial, Jt, gt
-        record(J)
+        record(x, J)
         if stalled:
             break
         step *= 2.0
@@ -204,18 +207,19 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
         if pool is not None:
             pool.shutdown()
     best = min(runs, key=lambda name: runs[name][1][-1])
-    x, history, spent = runs[best]
+    x, history, spent, _ = runs[best]
     return Inversion(K=x.reshape(model.grid.n, model.grid.n), history=np.array(history),
                      solves_history=np.array(spent), iterations=len(history) - 1, pde_solves=model.solves, used=used,
                      start=best, objective_by_start={name: float(r[1][-1]) for name, r in runs.items()},
-                     noise_objective=noise)
+                     noise_objective=noise, iterates=np.concatenate([r[3] for r in runs.values()]))
 
 
 def _minimise(model, x0, used, reg, pool, *, method, k_bounds, max_iter, ftol, lbfgs_first_step, stop_below):
     """One run of ``method`` from x0, stopped at the first iterate with J <= ``stop_below``:
-    (x, objective history, PDE solves spent at each history value)."""
+    (x, objective history, PDE solves spent at each history value, the iterates (m, n, n), float32)."""
     history: list[float] = []
     spent: list[int] = []
+    iterates: list[np.ndarray] = []
     last: dict = {}
     base = model.solves
 
@@ -224,16 +228,20 @@ def _minimise(model, x0, used, reg, pool, *, method, k_bounds, max_iter, ftol, l
             last["x"], last["val"] = x.copy(), _evaluate(model, x, used, reg, pool)
         return last["val"]
 
-    def record(J):
+    def record(x, J):
         history.append(J)
         spent.append(model.solves - base)
+        iterates.append(x.reshape(model.grid.n, model.grid.n).astype(np.float32))
 
-    record(fun(x0)[0])
+    def result(x):
+        return x, history, spent, np.stack(iterates)
+
+    record(x0, fun(x0)[0])
     if method == "projected-gradient":
-        return (_projected_gradient(fun, x0, record, k_bounds=k_bounds, max_iter=max_iter, ftol=ftol,
-                                    stop_below=stop_below), history, spent)
+        return result(_projected_gradient(fun, x0, record, k_bounds=k_bounds, max_iter=max_iter, ftol=ftol,
+                                          stop_below=stop_below))
     if history[0] <= stop_below:
-        return x0, history, spent
+        return result(x0)
     # scipy's L-BFGS-B starts a fully bounded problem with the unit step x - grad J, so J's
     # units set how far the first iteration goes. Scaling J so that the first step moves the
     # cell of steepest gradient by lbfgs_first_step (>> K_max - K_min) makes it a projected
@@ -246,53 +254,118 @@ def _minimise(model, x0, used, reg, pool, *, method, k_bounds, max_iter, ftol, l
         return scale * J, scale * g
 
     def callback(intermediate_result):
-        record(fun(intermediate_result.x)[0])  # cached: no new solve
+        record(intermediate_result.x, fun(intermediate_result.x)[0])  # cached: no new solve
         if history[-1] <= stop_below:
             raise StopIteration  # scipy then returns this iterate
 
     x = optimize.minimize(scaled, x0, jac=True, method="L-BFGS-B", bounds=[k_bounds] * x0.size, callback=callback,
                           options={"maxiter": max_iter, "ftol": ftol, "gtol": 1e-12}).x
-    return x, history, spent
+    return result(x)
 
 
 @dataclass(frozen=True, eq=False)
 class Indicator:
-    """The indicator map chosen from a relaxed estimate: cells (n, n) where K >= ``threshold``, its
-    objective, and the objective of the indicator at every threshold tried."""
+    """The indicator map chosen from a relaxed estimate: cells (n, n) where the candidate ``source``
+    (None: the final estimate; j: row j of the candidates) is >= ``threshold``, its objective and
+    boundary length (m), and the objective of the final estimate's level set at every threshold tried."""
 
     K: np.ndarray
     threshold: float
     objective: float
     objective_by_threshold: dict[float, float]
+    perimeter_m: float
+    source: int | None = None
 
 
 INDICATOR_LEVELS = tuple(round(0.05 * j, 2) for j in range(1, 20))
 
 
-def indicator_map(model: ADRModel, K: np.ndarray, used, *, reg: float,
-                  levels: Sequence[float] = INDICATOR_LEVELS) -> Indicator:
-    """The level set {K >= tau} of a relaxed estimate K, for the tau in ``levels`` whose indicator
-    has the lowest objective J (eq. 3.10) on the deployments ``used``.
+def perimeter(B: np.ndarray, *, h: float) -> float:
+    """The length, m, of the boundary between the True and False cells of B (cell size ``h``, m),
+    by the Cauchy-Crofton formula over the four grid directions (0, 45, 90, 135 degrees):
+    pi / 8 h (N_0 + N_90 + (N_45 + N_135) / sqrt 2), N_d the neighbour pairs along direction d that
+    differ. The domain's walls are not boundary. Counting axis edges alone would make a diagonal edge
+    sqrt 2 longer than an axis-parallel one and favour axis-aligned maps; this estimate is within
+    about 5 % of the true length for any orientation. (scikit-image's perimeter_crofton computes the
+    same; four lines here spare the dependency.)"""
+    B = np.asarray(B, bool)
+    axis = (B[1:] != B[:-1]).sum() + (B[:, 1:] != B[:, :-1]).sum()
+    diagonal = (B[1:, 1:] != B[:-1, :-1]).sum() + (B[1:, :-1] != B[:-1, 1:]).sum()
+    return float(np.pi / 8 * h * (axis + diagonal / np.sqrt(2)))
+
+
+def indicator_map(model: ADRModel, K: np.ndarray, used, *, reg: float, levels: Sequence[float] = INDICATOR_LEVELS,
+                  candidates: np.ndarray | None = None, noise: float | None = None,
+                  tolerance: float = 1.5) -> Indicator:
+    """The indicator map of the feature: a level set {K >= tau}, tau in ``levels``, chosen by the data.
+
+    Without ``noise``: the level set of the final estimate K with the lowest objective J (eq. 3.10)
+    on the deployments ``used``. With ``noise`` = delta^2 (:func:`noise_objective`): of the level sets
+    of K and of every candidate (m, n, n) (the optimiser's iterates, :attr:`Inversion.iterates`),
+    those with J <= ``tolerance`` delta^2 fit the data to its noise, and the one with the shortest
+    boundary (:func:`perimeter`; the lowest J among equals) is kept; if none does, the level set of K
+    with the lowest J.
 
     The thesis's K is an indicator, K(x) in {0, 1} (section 3.4); the inversion relaxes it to
     [K_min, K_max]. Where the swarms reach a feature widely spread, the data fix how many robots it
     absorbs but hardly how sharp it is, so the relaxed optimum can be a soft patch in the right
-    place with K below 0.5 everywhere, which the fixed threshold 0.5 misses entirely. Choosing the
-    level by the data instead costs one forward solve per deployment and distinct map (measured on
-    adr-corner-square, seeds 1-5: IoU 0.270, 0.757, 0.686, 0.000, 0.245 for K >= 0.5, 0.715, 0.861,
-    0.739, 0.696, 0.725 for the indicator; benchmarks/bench_pde.py).
+    place with K below 0.5 everywhere, which the fixed threshold 0.5 misses entirely. And binary
+    maps fit the noise too: on adr-center-square (seed 5) level sets of the iterates reach J = 0.28
+    delta^2 (the true square: 1.09 delta^2) with IoU 0.78, while the 153 of them within delta^2 range
+    over IoU 0.68-0.94; the data alone cannot choose among those, and the shortest boundary (the
+    perimeter prior of shape reconstruction) picks the compact map a feature is. Each distinct map
+    costs one forward solve per deployment, and the candidates are tried shortest boundary first,
+    each given up once its partial J exceeds the bound, so most cost one or two solves.
     """
     K = np.asarray(K)
+    h = model.grid.h
+    reg_term = 0.5 * reg * h ** 2
+
+    def J_within(B, bound):
+        """J of the indicator B, or inf once a partial sum exceeds ``bound``."""
+        J = reg_term * float(B.sum())
+        for i in used:
+            J += model.objective(B, use=[i])
+            if J > bound:
+                return np.inf
+        return J
+
     solved: dict[bytes, float] = {}  # levels above max K (and between close values) give the same map
     by = {}
     for t in levels:
         B = K >= t
         key = np.packbits(B).tobytes()
         if key not in solved:
-            solved[key] = model.objective(B.astype(float), use=used, reg=reg)
+            solved[key] = J_within(B, np.inf)
         by[float(t)] = solved[key]
     tau = min(by, key=by.get)
-    return Indicator(K=K >= tau, threshold=tau, objective=by[tau], objective_by_threshold=by)
+    fallback = Indicator(K=K >= tau, threshold=tau, objective=by[tau], objective_by_threshold=by,
+                         perimeter_m=perimeter(K >= tau, h=h))
+    if noise is None:
+        return fallback
+    bound = tolerance * noise
+    maps: dict[bytes, tuple] = {}  # distinct map -> (boundary length, source, level)
+    stack = [K] if candidates is None else [K, *np.asarray(candidates)]
+    for j, C in enumerate(stack):
+        for t in levels:
+            B = C >= t
+            key = np.packbits(B).tobytes()
+            if key not in maps and B.any():
+                maps[key] = (perimeter(B, h=h), None if j == 0 else j - 1, float(t))
+    by_length: dict[float, list] = {}  # equal lengths up to round-off
+    for key, (length, j, t) in maps.items():
+        by_length.setdefault(round(length, 9), []).append((key, length, j, t))
+    for rounded in sorted(by_length):
+        admissible = []
+        for key, length, j, t in by_length[rounded]:
+            B = (K if j is None else candidates[j]) >= t
+            J = solved[key] if key in solved else J_within(B, bound)
+            if J <= bound:
+                admissible.append((J, length, j, t, B))
+        if admissible:
+            J, length, j, t, B = min(admissible, key=lambda a: a[0])
+            return Indicator(K=B, threshold=t, objective=J, objective_by_threshold=by, perimeter_m=length, source=j)
+    return fallback
 
 
 def iou(K: np.ndarray, truth: np.ndarray, *, threshold: float = 0.5) -> float:

@@ -8,7 +8,8 @@ from . import ensure_axes
 
 def plot_feature_estimate(K, truth, size_m, starts, arrows, *, used=None, indicator=None, threshold=None, axes=None):
     """Three panels (Figs. 3.2-3.9): the true feature with the deployments (white arrows), K, |K - truth|;
-    with ``indicator`` (bool, the estimate K >= ``threshold``) its outline in red on the K panel."""
+    with ``indicator`` (bool: K >= ``threshold``, or a map from elsewhere when ``threshold`` is None) its
+    outline in red on the K panel."""
     from matplotlib.figure import Figure
 
     if axes is None:
@@ -26,7 +27,8 @@ def plot_feature_estimate(K, truth, size_m, starts, arrows, *, used=None, indica
     if indicator is not None and np.any(indicator):
         c = (np.arange(K.shape[0]) + 0.5) * size_m / K.shape[0]
         axes[1].contour(c, c, np.asarray(indicator, float), levels=[0.5], colors="r", linewidths=1.2)
-        axes[1].set_title(f"estimated K, K >= {threshold:.2f} outlined" if threshold is not None else "estimated K")
+        axes[1].set_title(f"estimated K, K >= {threshold:.2f} outlined" if threshold is not None
+                          else "estimated K, indicator map outlined")
     for k, (s, a) in enumerate(zip(starts, arrows)):
         color = "w" if used is None or k in used else "0.5"
         axes[0].annotate("", xy=(s[0] + a[0], s[1] + a[1]), xytext=(s[0], s[1]),
