@@ -6,6 +6,7 @@
   objective as a fraction of the initial one and of the data's noise level
   (:func:`~swarmmap.pde.invert.noise_objective`), which initial guess won, iterations and PDE solves.
 * The thesis's qualitative findings (section 3.7), checked on each seed's rows, for both IoUs.
+* ``--candidates SCENARIO SEED``: every candidate indicator map of one run, its fit and IoU.
 * The cost of one gradient (objective + adjoint) in forward-solve units.
 * L-BFGS-B against projected gradient descent: PDE solves to reach the same objectives
   (10 %, 1 % and 0.5 % of the initial one), and what projected gradient would spend if its
@@ -37,16 +38,17 @@ def _one_run(job):
         return {**s, "wall_s": time.perf_counter() - t0}
 
 
-def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None, keep=None, discrepancy=None, jobs=1):
+def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None, keep=None, discrepancy=None, jobs=1,
+                 indicator_tolerance=None):
     """One pde_stage summary per scenario and seed (``seeds`` None: each scenario's own seed;
-    ``optimizer``, ``starts``, ``discrepancy`` None: the scenario's own), ``jobs`` runs at a time in
+    ``optimizer``, ``starts``, ``discrepancy``, ``indicator_tolerance`` None: the scenario's own), ``jobs`` runs at a time in
     a process pool; with ``keep`` (a folder) the run folders are kept there as NAME-seedN."""
     import dataclasses
     from concurrent.futures import ProcessPoolExecutor
 
     runs = []
     override = {"optimizer": optimizer or None, "initial_guesses": tuple(starts) if starts else None,
-                "discrepancy": discrepancy}
+                "discrepancy": discrepancy, "indicator_tolerance": indicator_tolerance}
     override = {k: v for k, v in override.items() if v is not None}
     for name in names:
         base = load_any_scenario(name)
@@ -71,6 +73,30 @@ def findings(rows, key="iou"):
     out["the final objective is at most 1 % of the initial one"] = all(
         r["objective_final"] <= 0.01 * r["objective_initial"] for r in rows)
     return out
+
+
+def candidate_fit(name, seed):
+    """Why the indicator map needs a prior: every distinct level set of the final K and of the iterates
+    (:func:`~swarmmap.pde.invert.candidate_maps`) of one scenario's inversion at ``seed``, with its J
+    (as a multiple of the noise level delta^2) and IoU, and the map :func:`indicator_map` keeps."""
+    import dataclasses
+
+    from swarmmap.pde.invert import candidate_maps, indicator_map, iou, noise_objective
+    from swarmmap.pipeline import _pde_inversion, _pde_model
+
+    sc = dataclasses.replace(load_any_scenario(name), seed=seed)
+    cfg = sc.pde
+    model, truth, _ = _pde_model(sc)
+    inv = _pde_inversion(model, cfg)
+    noise = noise_objective(model, inv.used)
+    fits = []
+    for length, j, t in candidate_maps(inv.K, inv.iterates, h=model.grid.h).values():
+        B = (inv.K if j is None else inv.iterates[j]) >= t
+        fits.append((model.objective(B, use=inv.used, reg=cfg.regularization) / noise, iou(B, truth), length))
+    ind = indicator_map(model, inv.K, inv.used, reg=cfg.regularization, candidates=inv.iterates, noise=noise,
+                        tolerance=cfg.indicator_tolerance)
+    return {"fits": np.array(fits), "truth": model.objective(truth, use=inv.used, reg=cfg.regularization) / noise,
+            "kept_iou": iou(ind.K, truth), "kept_fit": ind.objective / noise, "tolerance": cfg.indicator_tolerance}
 
 
 def gradient_cost(name="adr-rectangle", reps=5):
@@ -132,17 +158,36 @@ def main(argv=None):
                     help="override the scenarios' initial guesses (default: theirs, tube and empty)")
     ap.add_argument("--discrepancy", type=float, metavar="TAU",
                     help="override the scenarios' discrepancy stop (default: theirs, 0 = run to convergence)")
+    ap.add_argument("--indicator-tolerance", type=float, metavar="TOL",
+                    help="override the scenarios' indicator tolerance (default: theirs, 1.5; 0 = the lowest-J level of K)")
     ap.add_argument("--jobs", type=int, default=1, help="runs at a time (processes; default 1)")
     ap.add_argument("--keep", metavar="DIR", help="keep each run's folder (K.npz, figures) under DIR")
     ap.add_argument("--no-cost", action="store_true", help="skip the gradient cost and the optimiser comparison")
+    ap.add_argument("--candidates", nargs=2, metavar=("SCENARIO", "SEED"),
+                    help="only: every candidate indicator map of one run, its fit and IoU (candidate_fit)")
     args = ap.parse_args(argv)
+    if args.candidates:
+        c = candidate_fit(args.candidates[0], int(args.candidates[1]))
+        f, tol = c["fits"], c["tolerance"]
+        low = f[np.argmin(f[:, 0])]
+        fit = f[f[:, 0] <= tol]
+        print(f"{args.candidates[0]}, seed {args.candidates[1]}: {len(f)} distinct level sets of K and the iterates; "
+              f"the true feature J = {c['truth']:.2f} delta^2")
+        print(f"  lowest J: {low[0]:.2f} delta^2, IoU {low[1]:.3f}")
+        for cap in (1.0, tol):
+            fit = f[f[:, 0] <= cap]
+            if len(fit):
+                print(f"  J <= {cap:g} delta^2: {len(fit)} maps, IoU {fit[:, 1].min():.3f}-{fit[:, 1].max():.3f}")
+        print(f"  kept (shortest boundary within {tol:g} delta^2): J = {c['kept_fit']:.2f} delta^2, "
+              f"IoU {c['kept_iou']:.3f}")
+        return
     t = Table(title=f"chapter 3: feature maps by ADR inversion ({args.optimizer or 'scenario optimiser'})")
     for col in ("scenario", "seed", "deployments used", "IoU K>=0.5", "IoU indic.", "level",
-                "J final / J initial", "J truth / J initial", "J final / noise",
+                "J final / J initial", "J truth / J initial", "J final / noise", "J truth / noise",
                 "start", "J tube / J empty", "iterations", "PDE solves", "wall (s)"):
         t.add_column(col, justify="right")
     rows = reproduction(args.scenarios, args.seeds, args.optimizer, args.starts, args.keep, args.discrepancy,
-                        args.jobs)
+                        args.jobs, args.indicator_tolerance)
     for r in rows:
         by = r["objective_by_start"]
         t.add_row(r["scenario"], str(r["seed"]), f"{r['deployments_used']}/{r['deployments']}", f"{r['iou']:.3f}",
@@ -151,7 +196,8 @@ def main(argv=None):
                                                         f"it {r['indicator_source']}"),
                   f"{r['objective_final'] / r['objective_initial']:.4f}",
                   f"{r['objective_truth'] / r['objective_initial']:.4f}",
-                  f"{r['objective_final'] / r['objective_noise']:.2f}", r["start"],
+                  f"{r['objective_final'] / r['objective_noise']:.2f}",
+                  f"{r['objective_truth'] / r['objective_noise']:.2f}", r["start"],
                   f"{by['tube'] / by['empty']:.3g}" if {"tube", "empty"} <= set(by) else "-",
                   str(r["iterations"]), str(r["pde_solves"]),
                   f"{r['wall_s']:.1f}")

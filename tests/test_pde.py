@@ -315,7 +315,8 @@ def test_cli_pde(tmp_path, capsys):
     assert "pde.deployments[0].start_m" in capsys.readouterr().err
     for line, key in (('sensing = "sonar"', "pde.sensing"), ("tube_loss_quantile = 1.5", "pde.tube_loss_quantile"),
                       ("sensing_range_m = -0.01", "pde.sensing_range_m"),
-                      ("discrepancy = -1.0", "pde.discrepancy"), ("initial_guesses = []", "pde.initial_guesses"),
+                      ("discrepancy = -1.0", "pde.discrepancy"), ("indicator_tolerance = -1.0", "pde.indicator_tolerance"),
+                      ("initial_guesses = []", "pde.initial_guesses"),
                       ('initial_guesses = ["zero"]', "pde.initial_guesses")):
         (tmp_path / "bad.toml").write_text(SMALL.replace("discrepancy = 1.0", line))
         assert main(["scenario", "check", str(tmp_path / "bad.toml")]) == 2

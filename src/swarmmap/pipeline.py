@@ -334,12 +334,21 @@ def _pde_model(sc, *, progress=None):
     return model, truth, domain
 
 
+def _pde_inversion(model, cfg):
+    """:func:`~swarmmap.pde.invert.invert` with the options of a :class:`~swarmmap.scenario.PdeConfig`."""
+    from .pde.invert import invert
+
+    return invert(model, method=cfg.optimizer, reg=cfg.regularization, max_iter=cfg.max_iter,
+                  min_transitions=cfg.min_transitions, workers=cfg.workers, tube_loss_quantile=cfg.tube_loss_quantile,
+                  starts=cfg.initial_guesses, discrepancy=cfg.discrepancy or None)
+
+
 def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> dict:
     """Chapter 3 on a :class:`~swarmmap.scenario.PdeScenario`: simulate every deployment's robots
     (microscopic model), invert the ADR model for K, score it against the feature. Writes ``K.npz``,
     the figures, ``summary.json`` and ``report.html``."""
     from . import viz
-    from .pde.invert import indicator_map, invert, iou, noise_objective
+    from .pde.invert import indicator_map, iou, noise_objective
 
     report = progress or (lambda task, frac: None)
     cfg = sc.pde
@@ -349,10 +358,7 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
     size = domain.size_m[0]
     deps = model.deps
     t0 = time.perf_counter()
-    inv = invert(model, method=cfg.optimizer, reg=cfg.regularization, max_iter=cfg.max_iter,
-                 min_transitions=cfg.min_transitions, workers=cfg.workers,
-                 tube_loss_quantile=cfg.tube_loss_quantile, starts=cfg.initial_guesses,
-                 discrepancy=cfg.discrepancy or None)
+    inv = _pde_inversion(model, cfg)
     noise = noise_objective(model, inv.used)
     ind = indicator_map(model, inv.K, inv.used, reg=cfg.regularization, candidates=inv.iterates,
                         noise=noise if cfg.indicator_tolerance else None, tolerance=cfg.indicator_tolerance)

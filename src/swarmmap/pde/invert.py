@@ -294,6 +294,22 @@ def perimeter(B: np.ndarray, *, h: float) -> float:
     return float(np.pi / 8 * h * (axis + diagonal / np.sqrt(2)))
 
 
+def candidate_maps(K: np.ndarray, candidates: np.ndarray | None = None, *, h: float,
+                   levels: Sequence[float] = INDICATOR_LEVELS) -> dict[bytes, tuple[float, int | None, float]]:
+    """The distinct non-empty level sets {C >= tau}, tau in ``levels``, of K and of every candidate
+    (m, n, n): ``numpy.packbits`` of the map -> (its :func:`perimeter`, m, for cell size ``h``;
+    None for K or the candidate's index; the first tau that gives it)."""
+    maps: dict[bytes, tuple[float, int | None, float]] = {}
+    stack = [np.asarray(K)] if candidates is None else [np.asarray(K), *np.asarray(candidates)]
+    for j, C in enumerate(stack):
+        for t in levels:
+            B = C >= t
+            key = np.packbits(B).tobytes()
+            if key not in maps and B.any():
+                maps[key] = (perimeter(B, h=h), None if j == 0 else j - 1, float(t))
+    return maps
+
+
 def indicator_map(model: ADRModel, K: np.ndarray, used, *, reg: float, levels: Sequence[float] = INDICATOR_LEVELS,
                   candidates: np.ndarray | None = None, noise: float | None = None,
                   tolerance: float = 1.5) -> Indicator:
@@ -344,16 +360,8 @@ def indicator_map(model: ADRModel, K: np.ndarray, used, *, reg: float, levels: S
     if noise is None:
         return fallback
     bound = tolerance * noise
-    maps: dict[bytes, tuple] = {}  # distinct map -> (boundary length, source, level)
-    stack = [K] if candidates is None else [K, *np.asarray(candidates)]
-    for j, C in enumerate(stack):
-        for t in levels:
-            B = C >= t
-            key = np.packbits(B).tobytes()
-            if key not in maps and B.any():
-                maps[key] = (perimeter(B, h=h), None if j == 0 else j - 1, float(t))
     by_length: dict[float, list] = {}  # equal lengths up to round-off
-    for key, (length, j, t) in maps.items():
+    for key, (length, j, t) in candidate_maps(K, candidates, levels=levels, h=h).items():
         by_length.setdefault(round(length, 9), []).append((key, length, j, t))
     for rounded in sorted(by_length):
         admissible = []
