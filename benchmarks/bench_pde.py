@@ -93,9 +93,12 @@ def candidate_fit(name, seed):
     for length, j, t in candidate_maps(inv.K, inv.iterates, h=model.grid.h).values():
         B = (inv.K if j is None else inv.iterates[j]) >= t
         fits.append((model.objective(B, use=inv.used, reg=cfg.regularization) / noise, iou(B, truth), length))
+    solves, t0 = model.solves, time.perf_counter()
     ind = indicator_map(model, inv.K, inv.used, reg=cfg.regularization, candidates=inv.iterates, noise=noise,
                         tolerance=cfg.indicator_tolerance)
-    return {"fits": np.array(fits), "truth": model.objective(truth, use=inv.used, reg=cfg.regularization) / noise,
+    cost = {"indicator_s": time.perf_counter() - t0, "indicator_solves": model.solves - solves,
+            "inversion_solves": inv.pde_solves}
+    return {**cost, "fits": np.array(fits), "truth": model.objective(truth, use=inv.used, reg=cfg.regularization) / noise,
             "kept_iou": iou(ind.K, truth), "kept_fit": ind.objective / noise, "tolerance": cfg.indicator_tolerance}
 
 
@@ -179,7 +182,8 @@ def main(argv=None):
             if len(fit):
                 print(f"  J <= {cap:g} delta^2: {len(fit)} maps, IoU {fit[:, 1].min():.3f}-{fit[:, 1].max():.3f}")
         print(f"  kept (shortest boundary within {tol:g} delta^2): J = {c['kept_fit']:.2f} delta^2, "
-              f"IoU {c['kept_iou']:.3f}")
+              f"IoU {c['kept_iou']:.3f}; choosing it took {c['indicator_s']:.1f} s, {c['indicator_solves']} PDE solves "
+              f"(the inversion: {c['inversion_solves']})")
         return
     t = Table(title=f"chapter 3: feature maps by ADR inversion ({args.optimizer or 'scenario optimiser'})")
     for col in ("scenario", "seed", "deployments used", "IoU K>=0.5", "IoU indic.", "level",
