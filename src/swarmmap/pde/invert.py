@@ -285,8 +285,9 @@ def perimeter(B: np.ndarray, *, h: float) -> float:
     by the Cauchy-Crofton formula over the four grid directions (0, 45, 90, 135 degrees):
     pi / 8 h (N_0 + N_90 + (N_45 + N_135) / sqrt 2), N_d the neighbour pairs along direction d that
     differ. The domain's walls are not boundary. Counting axis edges alone would make a diagonal edge
-    sqrt 2 longer than an axis-parallel one and favour axis-aligned maps; this estimate is within
-    about 5 % of the true length for any orientation. (scikit-image's perimeter_crofton computes the
+    sqrt 2 longer than an axis-parallel one and favour axis-aligned maps; this estimate errs by
+    -5.4 % to +2.2 % on a square at 0-45 degrees and by 0.2 % on a disc (400 x 400 cells; tested
+    to 6 %). (scikit-image's perimeter_crofton computes the
     same; four lines here spare the dependency.)"""
     B = np.asarray(B, bool)
     axis = (B[1:] != B[:-1]).sum() + (B[:, 1:] != B[:, :-1]).sum()
@@ -326,12 +327,13 @@ def indicator_map(model: ADRModel, K: np.ndarray, used, *, reg: float, levels: S
     [K_min, K_max]. Where the swarms reach a feature widely spread, the data fix how many robots it
     absorbs but hardly how sharp it is, so the relaxed optimum can be a soft patch in the right
     place with K below 0.5 everywhere, which the fixed threshold 0.5 misses entirely. And binary
-    maps fit the noise too: on adr-center-square (seed 5) level sets of the iterates reach J = 0.28
-    delta^2 (the true square: 1.09 delta^2) with IoU 0.78, while the 153 of them within delta^2 range
-    over IoU 0.68-0.94; the data alone cannot choose among those, and the shortest boundary (the
-    perimeter prior of shape reconstruction) picks the compact map a feature is. Each distinct map
-    costs one forward solve per deployment, and the candidates are tried shortest boundary first,
-    each given up once its partial J exceeds the bound, so most cost one or two solves.
+    maps fit the noise too: on adr-center-square (seed 5) the 1387 distinct level sets of K and the
+    iterates get down to J = 0.28 delta^2 (the true square: 1.09 delta^2) with IoU 0.78, and the 156
+    within 1.5 delta^2 range over IoU 0.66-0.94; the data alone cannot choose among those, and the
+    shortest boundary (the perimeter prior of shape reconstruction) keeps the compact one, IoU 0.93
+    (``benchmarks/bench_pde.py --candidates adr-center-square 5``). Each map costs one forward solve
+    per deployment; the candidates are tried shortest boundary first, each given up once its partial
+    J exceeds the bound: 726 PDE solves (16.8 s) there, against the inversion's 6720.
     """
     K = np.asarray(K)
     h = model.grid.h
