@@ -275,8 +275,8 @@ def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
     adr-l-shape); its domain's obstacle is the feature. Writes K.npz (K and the indicator map), summary.json
     {objective_initial, objective_final, objective_truth, objective_noise, discrepancy, iterations,
     pde_solves, iou, deployments_used, start, objective_by_start, indicator_threshold,
-    indicator_source, indicator_objective, indicator_perimeter_m, indicator_iou}, figures (feature, K and error; objective; g against the
-    integral of u) and report.html.
+    indicator_source, indicator_objective, indicator_perimeter_m, indicator_iou}, figures (feature,
+    K and error; objective; g against the integral of u) and report.html.
 
     \b
     Example:
