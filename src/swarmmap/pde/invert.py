@@ -9,7 +9,9 @@ where the robots' data cannot see it, and on the corner square it ends in a loca
 the objective of the one reached from the empty map (seeds 1-5, benchmarks/bench_pde.py).
 With ``discrepancy`` the optimiser stops once J falls to a multiple of the data's noise level
 (:func:`noise_objective`; a discrepancy principle) instead of fitting the noise too.
-:func:`indicator_map` turns the relaxed estimate into the indicator map the thesis's K stands for.
+:func:`indicator_map` turns the relaxed estimate into the indicator map the thesis's K stands for: of
+the level sets of the estimate and of the iterates that fit the data to its noise, the one with the
+shortest boundary (:func:`perimeter`).
 """
 from __future__ import annotations
 
