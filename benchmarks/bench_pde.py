@@ -81,8 +81,8 @@ def candidate_fit(name, seed):
     (as a multiple of the noise level delta^2) and IoU, and the map :func:`indicator_map` keeps."""
     import dataclasses
 
-    from swarmmap.pde.invert import candidate_maps, indicator_map, iou, noise_objective
-    from swarmmap.pipeline import _pde_inversion, _pde_model
+    from swarmmap.pde.invert import candidate_maps, iou, noise_objective
+    from swarmmap.pipeline import _pde_indicator, _pde_inversion, _pde_model
 
     sc = dataclasses.replace(load_any_scenario(name), seed=seed)
     cfg = sc.pde
@@ -94,8 +94,7 @@ def candidate_fit(name, seed):
         B = (inv.K if j is None else inv.iterates[j]) >= t
         fits.append((model.objective(B, use=inv.used, reg=cfg.regularization) / noise, iou(B, truth), length))
     solves, t0 = model.solves, time.perf_counter()
-    ind = indicator_map(model, inv.K, inv.used, reg=cfg.regularization, candidates=inv.iterates, noise=noise,
-                        tolerance=cfg.indicator_tolerance)
+    ind = _pde_indicator(model, inv, cfg, noise)
     cost = {"indicator_s": time.perf_counter() - t0, "indicator_solves": model.solves - solves,
             "inversion_solves": inv.pde_solves}
     return {**cost, "fits": np.array(fits), "truth": model.objective(truth, use=inv.used, reg=cfg.regularization) / noise,

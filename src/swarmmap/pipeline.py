@@ -343,12 +343,21 @@ def _pde_inversion(model, cfg):
                   starts=cfg.initial_guesses, discrepancy=cfg.discrepancy or None)
 
 
+def _pde_indicator(model, inv, cfg, noise: float):
+    """:func:`~swarmmap.pde.invert.indicator_map` of an inversion with a PdeConfig's options
+    (``noise``: delta^2 of the deployments used)."""
+    from .pde.invert import indicator_map
+
+    return indicator_map(model, inv.K, inv.used, reg=cfg.regularization, candidates=inv.iterates,
+                         noise=noise if cfg.indicator_tolerance else None, tolerance=cfg.indicator_tolerance)
+
+
 def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> dict:
     """Chapter 3 on a :class:`~swarmmap.scenario.PdeScenario`: simulate every deployment's robots
     (microscopic model), invert the ADR model for K, score it against the feature. Writes ``K.npz``,
     the figures, ``summary.json`` and ``report.html``."""
     from . import viz
-    from .pde.invert import indicator_map, iou, noise_objective
+    from .pde.invert import iou, noise_objective
 
     report = progress or (lambda task, frac: None)
     cfg = sc.pde
@@ -360,8 +369,7 @@ def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> d
     t0 = time.perf_counter()
     inv = _pde_inversion(model, cfg)
     noise = noise_objective(model, inv.used)
-    ind = indicator_map(model, inv.K, inv.used, reg=cfg.regularization, candidates=inv.iterates,
-                        noise=noise if cfg.indicator_tolerance else None, tolerance=cfg.indicator_tolerance)
+    ind = _pde_indicator(model, inv, cfg, noise)
     wall = time.perf_counter() - t0
     report("inversion", 1.0)
     summary = {
