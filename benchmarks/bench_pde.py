@@ -21,7 +21,7 @@ import numpy as np
 
 from swarmmap.io.rundir import RunWriter
 from swarmmap.pipeline import pde_stage
-from swarmmap.scenario import PdeOptimizer, PdeStart, builtin_scenarios, load_any_scenario
+from swarmmap.scenario import PdeOptimizer, PdePerimeter, PdeStart, builtin_scenarios, load_any_scenario
 
 SCENARIOS = [n for n in builtin_scenarios() if n.startswith("adr-")]
 
@@ -39,16 +39,17 @@ def _one_run(job):
 
 
 def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None, keep=None, discrepancy=None, jobs=1,
-                 indicator_tolerance=None):
+                 indicator_tolerance=None, indicator_perimeter=None):
     """One pde_stage summary per scenario and seed (``seeds`` None: each scenario's own seed;
-    ``optimizer``, ``starts``, ``discrepancy``, ``indicator_tolerance`` None: the scenario's own), ``jobs`` runs at a time in
+    ``optimizer``, ``starts``, ``discrepancy``, ``indicator_*`` None: the scenario's own), ``jobs`` runs at a time in
     a process pool; with ``keep`` (a folder) the run folders are kept there as NAME-seedN."""
     import dataclasses
     from concurrent.futures import ProcessPoolExecutor
 
     runs = []
     override = {"optimizer": optimizer or None, "initial_guesses": tuple(starts) if starts else None,
-                "discrepancy": discrepancy, "indicator_tolerance": indicator_tolerance}
+                "discrepancy": discrepancy, "indicator_tolerance": indicator_tolerance,
+                "indicator_perimeter": indicator_perimeter}
     override = {k: v for k, v in override.items() if v is not None}
     for name in names:
         base = load_any_scenario(name)
@@ -90,7 +91,7 @@ def candidate_fit(name, seed):
     inv = _pde_inversion(model, cfg)
     noise = noise_objective(model, inv.used)
     fits = []
-    for length, j, t in candidate_maps(inv.K, inv.iterates, h=model.grid.h).values():
+    for length, j, t in candidate_maps(inv.K, inv.iterates, h=model.grid.h, metric=cfg.indicator_perimeter).values():
         B = (inv.K if j is None else inv.iterates[j]) >= t
         fits.append((model.objective(B, use=inv.used, reg=cfg.regularization) / noise, iou(B, truth), length))
     solves, t0 = model.solves, time.perf_counter()
@@ -162,6 +163,8 @@ def main(argv=None):
                     help="override the scenarios' discrepancy stop (default: theirs, 0 = run to convergence)")
     ap.add_argument("--indicator-tolerance", type=float, metavar="TOL",
                     help="override the scenarios' indicator tolerance (default: theirs, 1.5; 0 = the lowest-J level of K)")
+    ap.add_argument("--indicator-perimeter", choices=get_args(PdePerimeter),
+                    help="override the scenarios' boundary length for the indicator (default: theirs, axis)")
     ap.add_argument("--jobs", type=int, default=1, help="runs at a time (processes; default 1)")
     ap.add_argument("--keep", metavar="DIR", help="keep each run's folder (K.npz, figures) under DIR")
     ap.add_argument("--no-cost", action="store_true", help="skip the gradient cost and the optimiser comparison")
@@ -190,7 +193,7 @@ def main(argv=None):
                 "start", "J tube / J empty", "iterations", "PDE solves", "wall (s)"):
         t.add_column(col, justify="right")
     rows = reproduction(args.scenarios, args.seeds, args.optimizer, args.starts, args.keep, args.discrepancy,
-                        args.jobs, args.indicator_tolerance)
+                        args.jobs, args.indicator_tolerance, args.indicator_perimeter)
     for r in rows:
         by = r["objective_by_start"]
         t.add_row(r["scenario"], str(r["seed"]), f"{r['deployments_used']}/{r['deployments']}", f"{r['iou']:.3f}",

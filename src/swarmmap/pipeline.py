@@ -349,7 +349,8 @@ def _pde_indicator(model, inv, cfg, noise: float):
     from .pde.invert import indicator_map
 
     return indicator_map(model, inv.K, inv.used, reg=cfg.regularization, candidates=inv.iterates,
-                         noise=noise if cfg.indicator_tolerance else None, tolerance=cfg.indicator_tolerance)
+                         noise=noise if cfg.indicator_tolerance else None, tolerance=cfg.indicator_tolerance,
+                         metric=cfg.indicator_perimeter)
 
 
 def pde_stage(sc, writer: RunWriter, *, progress: ProgressFn | None = None) -> dict:

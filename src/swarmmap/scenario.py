@@ -25,6 +25,7 @@ from .errors import DomainError, ScenarioError
 LocalizationModel = Literal["odometry", "odometry+boundary-fix", "rssi", "exact"]
 PdeOptimizer = Literal["l-bfgs-b", "projected-gradient"]
 PdeStart = Literal["tube", "empty"]
+PdePerimeter = Literal["axis", "crofton"]
 
 
 def _opt(default=MISSING, *, check=None, doc: str = ""):
@@ -272,6 +273,9 @@ class PdeConfig:
     indicator_tolerance: float = _opt(
         1.5, check=_nonneg, doc="the indicator map is the shortest-boundary level set, of the estimate or an iterate, "
         "with J <= this x the noise level (0: the level set of the estimate with the lowest J)")
+    indicator_perimeter: PdePerimeter = _opt(
+        "axis", doc="boundary length of the indicator's prior: cell edges (L1; corners cost nothing) | Cauchy-Crofton "
+        "(rounds corners)")
     min_transitions: float = _opt(0.02, check=_probability, doc="drop deployments where fewer robots stop")
     tube_loss_quantile: float = _opt(
         0.99, check=_probability, doc="initial tubes end when this fraction of the losses happened (1: whole path)")

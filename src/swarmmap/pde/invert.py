@@ -282,26 +282,35 @@ class Indicator:
 INDICATOR_LEVELS = tuple(round(0.05 * j, 2) for j in range(1, 20))
 
 
-def perimeter(B: np.ndarray, *, h: float) -> float:
-    """The length, m, of the boundary between the True and False cells of B (cell size ``h``, m),
-    by the Cauchy-Crofton formula over the four grid directions (0, 45, 90, 135 degrees):
-    pi / 8 h (N_0 + N_90 + (N_45 + N_135) / sqrt 2), N_d the neighbour pairs along direction d that
-    differ. The domain's walls are not boundary. Counting axis edges alone would make a diagonal edge
-    sqrt 2 longer than an axis-parallel one and favour axis-aligned maps; this estimate errs by
-    -5.4 % to +2.2 % on a square at 0-45 degrees and by 0.2 % on a disc (400 x 400 cells; tested
-    to 6 %). (scikit-image's perimeter_crofton computes the
-    same; four lines here spare the dependency.)"""
+PerimeterMetric = Literal["axis", "crofton"]
+
+
+def perimeter(B: np.ndarray, *, h: float, metric: PerimeterMetric = "axis") -> float:
+    """The length, m, of the boundary between the True and False cells of B (cell size ``h``, m).
+    The domain's walls are not boundary.
+
+    ``metric="axis"``: the cell edges, h (N_0 + N_90), N_d the neighbour pairs along direction d that
+    differ: the L1 (anisotropic total-variation) length, exact for axis-parallel edges and sqrt 2 too
+    long on a diagonal. Every monotone staircase between two corners has the same length, so the
+    corners of a map cost nothing either way. ``metric="crofton"``: the Cauchy-Crofton formula over
+    the four grid directions, pi / 8 h (N_0 + N_90 + (N_45 + N_135) / sqrt 2), which errs by -5.4 % to
+    +2.2 % on a square at 0-45 degrees and by 0.2 % on a disc (400 x 400 cells; tested to 6 %) and
+    so rounds corners off. (scikit-image's perimeter_crofton computes the same; a few lines here
+    spare the dependency.)"""
     B = np.asarray(B, bool)
     axis = (B[1:] != B[:-1]).sum() + (B[:, 1:] != B[:, :-1]).sum()
+    if metric == "axis":
+        return float(h * axis)
     diagonal = (B[1:, 1:] != B[:-1, :-1]).sum() + (B[1:, :-1] != B[:-1, 1:]).sum()
     return float(np.pi / 8 * h * (axis + diagonal / np.sqrt(2)))
 
 
 def candidate_maps(K: np.ndarray, candidates: np.ndarray | None = None, *, h: float,
-                   levels: Sequence[float] = INDICATOR_LEVELS) -> dict[bytes, tuple[float, int | None, float]]:
+                   levels: Sequence[float] = INDICATOR_LEVELS,
+                   metric: PerimeterMetric = "axis") -> dict[bytes, tuple[float, int | None, float]]:
     """The distinct non-empty level sets {C >= tau}, tau in ``levels``, of K and of every candidate
-    (m, n, n): ``numpy.packbits`` of the map -> (its :func:`perimeter`, m, for cell size ``h``;
-    None for K or the candidate's index; the first tau that gives it)."""
+    (m, n, n): ``numpy.packbits`` of the map -> (its :func:`perimeter`, m, for cell size ``h`` and
+    ``metric``; None for K or the candidate's index; the first tau that gives it)."""
     maps: dict[bytes, tuple[float, int | None, float]] = {}
     stack = [np.asarray(K)] if candidates is None else [np.asarray(K), *np.asarray(candidates)]
     for j, C in enumerate(stack):
@@ -309,21 +318,21 @@ def candidate_maps(K: np.ndarray, candidates: np.ndarray | None = None, *, h: fl
             B = C >= t
             key = np.packbits(B).tobytes()
             if key not in maps and B.any():
-                maps[key] = (perimeter(B, h=h), None if j == 0 else j - 1, float(t))
+                maps[key] = (perimeter(B, h=h, metric=metric), None if j == 0 else j - 1, float(t))
     return maps
 
 
 def indicator_map(model: ADRModel, K: np.ndarray, used, *, reg: float, levels: Sequence[float] = INDICATOR_LEVELS,
                   candidates: np.ndarray | None = None, noise: float | None = None,
-                  tolerance: float = 1.5) -> Indicator:
+                  tolerance: float = 1.5, metric: PerimeterMetric = "axis") -> Indicator:
     """The indicator map of the feature: a level set {K >= tau}, tau in ``levels``, chosen by the data.
 
     Without ``noise``: the level set of the final estimate K with the lowest objective J (eq. 3.10)
     on the deployments ``used``. With ``noise`` = delta^2 (:func:`noise_objective`): of the level sets
     of K and of every candidate (m, n, n) (the optimiser's iterates, :attr:`Inversion.iterates`),
     those with J <= ``tolerance`` delta^2 fit the data to its noise, and the one with the shortest
-    boundary (:func:`perimeter`; the lowest J among equals) is kept; if none does, the level set of K
-    with the lowest J.
+    boundary (:func:`perimeter` by ``metric``; the lowest J among equals) is kept; if none does, the
+    level set of K with the lowest J.
 
     The thesis's K is an indicator, K(x) in {0, 1} (section 3.4); the inversion relaxes it to
     [K_min, K_max]. Where the swarms reach a feature widely spread, the data fix how many robots it
@@ -360,22 +369,23 @@ def indicator_map(model: ADRModel, K: np.ndarray, used, *, reg: float, levels: S
         by[float(t)] = solved[key]
     tau = min(by, key=by.get)
     fallback = Indicator(K=K >= tau, threshold=tau, objective=by[tau], objective_by_threshold=by,
-                         perimeter_m=perimeter(K >= tau, h=h))
+                         perimeter_m=perimeter(K >= tau, h=h, metric=metric))
     if noise is None:
         return fallback
     bound = tolerance * noise
     by_length: dict[float, list] = {}  # equal lengths up to round-off
-    for key, (length, j, t) in candidate_maps(K, candidates, levels=levels, h=h).items():
+    for key, (length, j, t) in candidate_maps(K, candidates, levels=levels, h=h, metric=metric).items():
         by_length.setdefault(round(length, 9), []).append((key, length, j, t))
     for rounded in sorted(by_length):
-        admissible = []
+        best = None  # (J, length, j, t, B) of the best fit of this length so far
         for key, length, j, t in by_length[rounded]:
             B = (K if j is None else candidates[j]) >= t
-            J = solved[key] if key in solved else J_within(B, bound)
-            if J <= bound:
-                admissible.append((J, length, j, t, B))
-        if admissible:
-            J, length, j, t, B = min(admissible, key=lambda a: a[0])
+            cap = bound if best is None else best[0]
+            J = solved[key] if key in solved else J_within(B, cap)
+            if J <= cap and (best is None or J < best[0]):
+                best = (J, length, j, t, B)
+        if best is not None:
+            J, length, j, t, B = best
             return Indicator(K=B, threshold=t, objective=J, objective_by_threshold=by, perimeter_m=length, source=j)
     return fallback
 
