@@ -79,7 +79,8 @@ def findings(rows, key="iou"):
 def candidate_fit(name, seed):
     """Why the indicator map needs a prior: every distinct level set of the final K and of the iterates
     (:func:`~swarmmap.pde.invert.candidate_maps`) of one scenario's inversion at ``seed``, with its J
-    (as a multiple of the noise level delta^2) and IoU, and the map :func:`indicator_map` keeps."""
+    (as a multiple of the noise level delta^2) and IoU, and the map
+    :func:`indicator_map` keeps by each metric with its cost."""
     import dataclasses
 
     from swarmmap.pde.invert import candidate_maps, iou, noise_objective
@@ -91,15 +92,17 @@ def candidate_fit(name, seed):
     inv = _pde_inversion(model, cfg)
     noise = noise_objective(model, inv.used)
     fits = []
-    for length, j, t in candidate_maps(inv.K, inv.iterates, h=model.grid.h, metric=cfg.indicator_perimeter).values():
+    for _, j, t in candidate_maps(inv.K, inv.iterates, h=model.grid.h).values():
         B = (inv.K if j is None else inv.iterates[j]) >= t
-        fits.append((model.objective(B, use=inv.used, reg=cfg.regularization) / noise, iou(B, truth), length))
-    solves, t0 = model.solves, time.perf_counter()
-    ind = _pde_indicator(model, inv, cfg, noise)
-    cost = {"indicator_s": time.perf_counter() - t0, "indicator_solves": model.solves - solves,
-            "inversion_solves": inv.pde_solves}
-    return {**cost, "fits": np.array(fits), "truth": model.objective(truth, use=inv.used, reg=cfg.regularization) / noise,
-            "kept_iou": iou(ind.K, truth), "kept_fit": ind.objective / noise, "tolerance": cfg.indicator_tolerance}
+        fits.append((model.objective(B, use=inv.used, reg=cfg.regularization) / noise, iou(B, truth)))
+    kept = {}
+    for metric in get_args(PdePerimeter):
+        solves, t0 = model.solves, time.perf_counter()
+        ind = _pde_indicator(model, inv, dataclasses.replace(cfg, indicator_perimeter=metric), noise)
+        kept[metric] = {"s": time.perf_counter() - t0, "solves": model.solves - solves, "iou": iou(ind.K, truth),
+                        "fit": ind.objective / noise}
+    return {"fits": np.array(fits), "truth": model.objective(truth, use=inv.used, reg=cfg.regularization) / noise,
+            "kept": kept, "inversion_solves": inv.pde_solves, "tolerance": cfg.indicator_tolerance}
 
 
 def gradient_cost(name="adr-rectangle", reps=5):
@@ -175,7 +178,6 @@ def main(argv=None):
         c = candidate_fit(args.candidates[0], int(args.candidates[1]))
         f, tol = c["fits"], c["tolerance"]
         low = f[np.argmin(f[:, 0])]
-        fit = f[f[:, 0] <= tol]
         print(f"{args.candidates[0]}, seed {args.candidates[1]}: {len(f)} distinct level sets of K and the iterates; "
               f"the true feature J = {c['truth']:.2f} delta^2")
         print(f"  lowest J: {low[0]:.2f} delta^2, IoU {low[1]:.3f}")
@@ -183,9 +185,10 @@ def main(argv=None):
             fit = f[f[:, 0] <= cap]
             if len(fit):
                 print(f"  J <= {cap:g} delta^2: {len(fit)} maps, IoU {fit[:, 1].min():.3f}-{fit[:, 1].max():.3f}")
-        print(f"  kept (shortest boundary within {tol:g} delta^2): J = {c['kept_fit']:.2f} delta^2, "
-              f"IoU {c['kept_iou']:.3f}; choosing it took {c['indicator_s']:.1f} s, {c['indicator_solves']} PDE solves "
-              f"(the inversion: {c['inversion_solves']})")
+        for metric, k in c["kept"].items():
+            print(f"  kept (shortest boundary by {metric} within {tol:g} delta^2): J = {k['fit']:.2f} delta^2, "
+                  f"IoU {k['iou']:.3f}; choosing it took {k['s']:.1f} s, {k['solves']} PDE solves "
+                  f"(the inversion: {c['inversion_solves']})")
         return
     t = Table(title=f"chapter 3: feature maps by ADR inversion ({args.optimizer or 'scenario optimiser'})")
     for col in ("scenario", "seed", "deployments used", "IoU K>=0.5", "IoU indic.", "level",

@@ -233,15 +233,23 @@ def test_indicator_map_picks_the_level_that_fits_the_data():
 
 @pytest.mark.parametrize("angle_deg", [0.0, 30.0, 45.0])
 def test_perimeter_matches_the_closed_form(angle_deg):
-    """Crofton's estimate: a square of side 0.4 m and a disc of radius 0.2 m within 6 % at any angle."""
+    """A square of side 0.4 m turned by angle_deg and a disc of radius 0.2 m: cell edges give the L1
+    length, twice the width plus the height of the cells' bounding box (convex shapes); Crofton's
+    estimate is the true length within 6 % at any angle."""
     n, h = 200, 1.0 / 200
     c = (np.arange(n) + 0.5) * h - 0.5
     x, y = np.meshgrid(c, c)
     a = np.deg2rad(angle_deg)
     u, v = x * np.cos(a) + y * np.sin(a), -x * np.sin(a) + y * np.cos(a)
-    assert perimeter((np.abs(u) <= 0.2) & (np.abs(v) <= 0.2), h=h) == pytest.approx(1.6, rel=0.06)
-    assert perimeter(x ** 2 + y ** 2 <= 0.04, h=h) == pytest.approx(0.4 * np.pi, rel=0.06)
-    assert perimeter(np.ones((n, n), bool), h=h) == perimeter(np.zeros((n, n), bool), h=h) == 0.0  # walls
+    square, disc = (np.abs(u) <= 0.2) & (np.abs(v) <= 0.2), x ** 2 + y ** 2 <= 0.04
+    for shape, l1 in ((square, 1.6 * (np.cos(a) + np.sin(a))), (disc, 1.6)):
+        rows, cols = np.flatnonzero(shape.any(axis=1)), np.flatnonzero(shape.any(axis=0))
+        box = 2 * h * (rows[-1] - rows[0] + 1 + cols[-1] - cols[0] + 1)  # of the cells
+        assert perimeter(shape, h=h) == pytest.approx(box, abs=1e-9) == pytest.approx(l1, abs=8 * h)
+    assert perimeter(square, h=h, metric="crofton") == pytest.approx(1.6, rel=0.06)
+    assert perimeter(disc, h=h, metric="crofton") == pytest.approx(0.4 * np.pi, rel=0.06)
+    for metric in ("axis", "crofton"):  # the walls are not boundary
+        assert perimeter(np.ones((n, n), bool), h=h, metric=metric) == perimeter(np.zeros((n, n), bool), h=h) == 0.0
 
 
 def test_indicator_map_keeps_the_shortest_boundary_that_fits_the_noise():
@@ -267,6 +275,25 @@ def test_indicator_map_keeps_the_shortest_boundary_that_fits_the_noise():
     plain = indicator_map(model, 0.5 * cut, [0, 1, 2], reg=0.0)
     assert none.source is None and np.array_equal(none.K, plain.K) and np.array_equal(plain.K, cut)
     assert none.objective == plain.objective == min(plain.objective_by_threshold.values())
+
+
+def test_indicator_map_leaves_the_corners_to_the_data_by_cell_edges():
+    """Cutting a corner cell off the square leaves its cell-edge length as it is, so the data keep
+    the corner; Crofton's length is shorter without it, and a tolerance that admits the cut keeps it."""
+    model = _square_data_model()  # noise-free data of the 5 x 5 square
+    truth = np.zeros((21, 21))
+    truth[8:13, 9:14] = 1.0
+    corner = truth.copy()
+    corner[8, 9] = 0.0
+    h = model.grid.h
+    assert perimeter(corner, h=h) == perimeter(truth, h=h)
+    assert perimeter(corner, h=h, metric="crofton") < perimeter(truth, h=h, metric="crofton")
+    noise = model.objective(corner, reg=0.0)  # the bound, 1.5 x noise, admits both
+    candidates = np.stack([corner, truth])
+    axis = indicator_map(model, 0.2 * truth, [0, 1, 2], reg=0.0, candidates=candidates, noise=noise)
+    crofton = indicator_map(model, 0.2 * truth, [0, 1, 2], reg=0.0, candidates=candidates, noise=noise,
+                            metric="crofton")
+    assert np.array_equal(axis.K, truth) and np.array_equal(crofton.K, corner)
 
 
 SMALL = """seed = 2
@@ -316,6 +343,7 @@ def test_cli_pde(tmp_path, capsys):
     for line, key in (('sensing = "sonar"', "pde.sensing"), ("tube_loss_quantile = 1.5", "pde.tube_loss_quantile"),
                       ("sensing_range_m = -0.01", "pde.sensing_range_m"),
                       ("discrepancy = -1.0", "pde.discrepancy"), ("indicator_tolerance = -1.0", "pde.indicator_tolerance"),
+                      ('indicator_perimeter = "euclid"', "pde.indicator_perimeter"),
                       ("initial_guesses = []", "pde.initial_guesses"),
                       ('initial_guesses = ["zero"]', "pde.initial_guesses")):
         (tmp_path / "bad.toml").write_text(SMALL.replace("discrepancy = 1.0", line))
