@@ -71,6 +71,9 @@ def findings(rows, key="iou"):
         out["the small triangle is located (IoU >= 0.5)"] = score["adr-small-triangle"] >= 0.5
     if "adr-l-shape" in score and len(score) > 1:
         out["the L-shape is the poorest"] = score["adr-l-shape"] == min(score.values())
+        shaped = [v for k, v in score.items() if k != "adr-small-triangle"]  # the thesis only locates it
+        if len(shaped) > 1:
+            out["the L-shape is the poorest but for the small triangle"] = score["adr-l-shape"] == min(shaped)
     out["the final objective is at most 1 % of the initial one"] = all(
         r["objective_final"] <= 0.01 * r["objective_initial"] for r in rows)
     return out

@@ -344,7 +344,11 @@ def indicator_map(model: ADRModel, K: np.ndarray, used, *, reg: float, levels: S
     shortest boundary (the perimeter prior of shape reconstruction) keeps the compact one, IoU 0.93
     (``benchmarks/bench_pde.py --candidates adr-center-square 5``). Each map costs one forward solve
     per deployment; the candidates are tried shortest boundary first, each given up once its partial
-    J exceeds the bound: 726 PDE solves (16.8 s) there, against the inversion's 6720.
+    J exceeds the bound (or the best J of its length): 674 PDE solves (10.7 s) there, against the
+    inversion's 6720. By cell edges (``metric="axis"``) a cut corner is no shorter, so the data
+    decide the corners: over seeds 1-5 the 8-deployment centre square comes out at IoU 0.975-0.992,
+    against 0.792-0.959 by Crofton's length, which rounds them off (``bench_pde.py --seeds 1 2 3 4 5
+    [--indicator-perimeter crofton]``).
     """
     K = np.asarray(K)
     h = model.grid.h
