@@ -95,7 +95,7 @@ def candidate_fit(name, seed):
     inv = _pde_inversion(model, cfg)
     noise = noise_objective(model, inv.used)
     fits = []
-    for _, j, t in candidate_maps(inv.K, inv.iterates, h=model.grid.h).values():
+    for _, j, t in candidate_maps(inv.K, inv.iterates, h=model.h).values():
         B = (inv.K if j is None else inv.iterates[j]) >= t
         fits.append((model.objective(B, use=inv.used, reg=cfg.regularization) / noise, iou(B, truth)))
     kept = {}

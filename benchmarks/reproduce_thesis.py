@@ -34,7 +34,7 @@ def chapter5(seeds=SEEDS):
     swarm = SwarmConfig(robots=50, duration_s=160.0)
     for name in ("one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles"):
         d = dm.builtin(name)
-        truth = d.topology().holes
+        truth = d.topology().betti1
         hits, deltas = 0, []
         for seed in seeds:
             log, _ = simulate(d, swarm, LocalizationConfig(model="odometry"), rng=np.random.default_rng(seed))
@@ -56,7 +56,7 @@ def chapter6(seeds=SEEDS):
             log, _ = simulate(d, swarm, LocalizationConfig(model="rssi"), rng=np.random.default_rng(seed))
             pers, mae = _map(log, d, "mean-above-rho")
             maes.append(mae)
-            correct += pers.betti(1) == d.topology().holes
+            correct += pers.betti(1) == d.topology().betti1
         rows.append({"domain": name, "mae_mean": float(np.mean(maes)), "mae_max": float(np.max(maes)),
                      "correct_b1": correct, "runs": len(seeds)})
     return rows

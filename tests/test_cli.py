@@ -82,12 +82,12 @@ def test_demo_end_to_end(tmp_path, capsys):
 
 
 def test_failed_run_leaves_nothing(tmp_path, monkeypatch):
-    from swarmmap import pipeline
+    from swarmmap.io import report
 
     def boom(*a, **k):
         raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr(pipeline, "render_report", boom)
+    monkeypatch.setattr(report, "render_report", boom)
     out = tmp_path / "run"
     assert main(["--quiet", "demo", "--out", str(out)]) == 1
     assert list(tmp_path.iterdir()) == []
@@ -104,7 +104,7 @@ def test_domain_show(tmp_path, capsys):
     png = tmp_path / "d.png"
     assert main(["domain", "show", "three-obstacles", "--out", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "holes=3" in capsys.readouterr().out
+    assert "betti1=3" in capsys.readouterr().out
     assert main(["domain", "show", "nowhere", "--out", str(tmp_path / "e.png")]) == 2
     assert not (tmp_path / "e.png").exists()
 

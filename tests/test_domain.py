@@ -11,16 +11,16 @@ def test_builtin_topology(name):
     spec = dm.BUILTINS[name]
     d = spec.make()
     topo = d.topology()
-    assert (topo.components, topo.holes) == (spec.betti0, spec.betti1)
+    assert (topo.betti0, topo.betti1) == (spec.betti0, spec.betti1)
     # also on a coarse grid: gaps of two sensing diameters (>= 0.24 m) survive 0.02 m cells
     if d.size_m[0] == 2.0 and name != "five-small-squares":
         coarse = d.topology(GridGeometry.covering(d.origin_m, d.size_m, 0.02))
-        assert (coarse.components, coarse.holes) == (spec.betti0, spec.betti1)
+        assert (coarse.betti0, coarse.betti1) == (spec.betti0, spec.betti1)
 
 
 def test_two_obstacles_is_the_demo_domain():
     t = dm.builtin("two-obstacles").topology()
-    assert (t.components, t.holes) == (1, 2)
+    assert (t.betti0, t.betti1) == (1, 2)
 
 
 @pytest.mark.parametrize("name", ["one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles"])
@@ -63,7 +63,7 @@ def test_circle_and_polygon_from_shapes():
     d = dm.from_shapes((4, 3), obstacles=[[[1, 1], [2, 1], [2, 2]]], circles=[[3, 1.5, 0.5]], origin_m=(10, 20))
     assert d.bounds_m == (10, 14, 20, 23)
     assert not d.is_free([13.0, 21.5]) and d.is_free([13.0, 22.2]) and not d.is_free([11.9, 21.1])
-    assert d.topology().holes == 2
+    assert d.topology().betti1 == 2
 
 
 def test_holes_touching_diagonally_and_walls():
@@ -72,9 +72,9 @@ def test_holes_touching_diagonally_and_walls():
     occ[6, 6] = True
     occ[0, 4] = True  # touches the wall: not a hole
     t = dm.topology_of_occupancy(occ)
-    assert (t.components, t.holes) == (1, 2)
+    assert (t.betti0, t.betti1) == (1, 2)
     occ[:, 4] = True  # a wall splitting the free space
-    assert dm.topology_of_occupancy(occ).components == 2
+    assert dm.topology_of_occupancy(occ).betti0 == 2
 
 
 @pytest.mark.parametrize("bad, match", [

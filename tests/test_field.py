@@ -5,7 +5,7 @@ import pytest
 from scipy import integrate, linalg
 
 from swarmmap import field as fd
-from swarmmap.errors import ScenarioError
+from swarmmap.errors import ParameterError
 from swarmmap.field import dynamics as dy
 from swarmmap.field import fields, network, observability as ob
 from swarmmap.field.reconstruct import gradient, objective
@@ -32,7 +32,7 @@ def _random_net(rng, n=14):
     while True:
         try:
             return network.random_network(rng.random((n, 2)), 0.45)
-        except ScenarioError:
+        except ParameterError:
             continue
 
 
@@ -108,9 +108,9 @@ def test_noise_free_reconstruction_is_accurate(rng):
     acc = network.accessible_nodes(net, "side", 6, side="left")
     dyn = dy.Dynamics(net, acc, dy.Sampling.uniform(20.0, 10.0))
     x0 = rng.normal(size=net.n)
-    rec = fd.reconstruct(dyn, dyn.forward(x0), lam=1e-12, tol=1e-13, max_iter=500)
+    rec = fd.reconstruct(dyn, dyn.forward(x0), regularization=1e-12, tol=1e-13, max_iter=500)
     assert np.linalg.norm(rec.x0 - x0) / np.linalg.norm(x0) < 1e-4
-    gd = fd.reconstruct(dyn, dyn.forward(x0), lam=1e-12, solver="gradient-descent", tol=1e-6, max_iter=100)
+    gd = fd.reconstruct(dyn, dyn.forward(x0), regularization=1e-12, solver="gradient-descent", tol=1e-6, max_iter=100)
     assert gd.residuals[-1] < gd.residuals[0] and gd.objective_final < gd.objective_initial
 
 
@@ -128,7 +128,7 @@ def test_accessible_choices():
     net = network.grid_network(5)
     assert list(network.accessible_nodes(net, "first-k", 3)) == [0, 1, 2]
     assert list(network.accessible_nodes(net, "side", 5, side="left")) == [0, 5, 10, 15, 20]
-    with pytest.raises(ScenarioError, match="field.accessible"):
+    with pytest.raises(ParameterError, match="spec"):
         network.accessible_nodes(net, [0, 0, 1], 0)
 
 
@@ -138,11 +138,11 @@ def test_gridded_csv_with_missing_cells(tmp_path):
     xs, ys, g = fields.read_gridded_csv(tmp_path / "f.csv", ["x", "y", "v"])
     assert np.isnan(g[2, 2]) and g[1, 3] == 13.0
     pts = np.array([[0.5, 0.5], [2.0, 2.2]])
-    with pytest.raises(ScenarioError, match="node 1"):
+    with pytest.raises(ParameterError, match="node 1"):
         fields.sample_gridded(xs, ys, g, pts)
     out = fields.sample_gridded(xs, ys, g, pts, missing="nearest")
     assert out[0] == pytest.approx(5.5) and np.isfinite(out[1])
-    with pytest.raises(ScenarioError, match="field.columns"):
+    with pytest.raises(ParameterError, match="columns"):
         fields.read_gridded_csv(tmp_path / "f.csv", ["x", "y", "nope"])
 
 

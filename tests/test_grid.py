@@ -12,7 +12,7 @@ def grid():
 
 def test_extent_and_centres(grid):
     assert grid.size_m == (3.0, 1.0)
-    assert grid.extent_m == (-1.0, 2.0, 2.0, 3.0)
+    assert grid.bounds_m == (-1.0, 2.0, 2.0, 3.0)
     c = grid.centres()
     assert c.shape == (4, 6, 2)
     np.testing.assert_allclose(c[0, 0], [-0.75, 2.125])

@@ -37,7 +37,7 @@ def test_shared_ros_maps(shared_data, rel, shape, origin, free_th):
     assert m.grid.cell_m == (0.05, 0.05)
     assert m.grid.origin_m == origin
     ny, nx = shape
-    assert m.grid.extent_m == pytest.approx((origin[0], origin[0] + nx * 0.05, origin[1], origin[1] + ny * 0.05))
+    assert m.grid.bounds_m == pytest.approx((origin[0], origin[0] + nx * 0.05, origin[1], origin[1] + ny * 0.05))
     raw = _read_pgm(m.image_path).astype(float)
     p = (255.0 - raw) / 255.0
     n_occ, n_free = int((p > 0.65).sum()), int((p < free_th).sum())
@@ -47,7 +47,7 @@ def test_shared_ros_maps(shared_data, rel, shape, origin, free_th):
     # the top image row is the far edge
     np.testing.assert_array_equal(m.occupancy[::-1] == rosmap.OCCUPIED, p > 0.65)
     dom = rosmap.read_ros_map_domain(path)
-    assert dom.bounds_m == pytest.approx(m.grid.extent_m)
+    assert dom.bounds_m == pytest.approx(m.grid.bounds_m)
     assert dom.bitmap[1].sum() == raw.size - n_free  # unknown counts as obstacle by default
     free_dom = rosmap.read_ros_map_domain(path, unknown="free")
     assert free_dom.bitmap[1].sum() == n_occ
@@ -112,7 +112,7 @@ def test_stage_bitmap(shared_data):
     assert d.size_m == (16.0, 16.0)
     occ = d.bitmap[1]
     assert 0.01 < occ.mean() < 0.5  # thin walls
-    assert d.topology().components >= 1
+    assert d.topology().betti0 >= 1
 
 
 def test_unreadable_image(tmp_path):

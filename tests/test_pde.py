@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 from scipy.special import ndtr
 
-from swarmmap.pde import (ADRModel, Deployment, Grid2, indicator_map, invert, iou, noise_objective, perimeter,
-                          simulate_encounters, tube_initial_guess)
+from swarmmap.pde import (ADRModel, Deployment, indicator_map, invert, iou, noise_objective, perimeter,
+                          simulate_encounters, square_grid, tube_initial_guess)
 from swarmmap.pde.invert import INDICATOR_LEVELS, tube_end_time
 
 
 def _model(n, deps, *, T=20.0, D=5e-4, k=1.0, **kw):
-    return ADRModel(Grid2(n), deps, diffusion=D, rate=k, duration_s=T, **kw)
+    return ADRModel(square_grid(n), deps, diffusion_m2_per_s=D, rate_per_s=k, duration_s=T, **kw)
 
 
 @pytest.mark.parametrize("v", [(0.0, 0.0), (0.012, 0.0), (-0.01, 0.007), (0.05, -0.05)])
@@ -50,9 +50,9 @@ def test_taylor_remainder_falls_at_rate_two(rng):
     model = _model(21, deps, T=40.0)
     K = rng.uniform(0.2, 0.8, (21, 21))
     dK = rng.normal(size=(21, 21))
-    J, g = model.objective_and_gradient(K, reg=1e-3)
+    J, g = model.objective_and_gradient(K, regularization=1e-3)
     hs = np.array([1e-1, 1e-2, 1e-3])
-    rem = [abs(model.objective_and_gradient(K + h * dK, reg=1e-3)[0] - J - h * float(g @ dK.ravel())) for h in hs]
+    rem = [abs(model.objective_and_gradient(K + h * dK, regularization=1e-3)[0] - J - h * float(g @ dK.ravel())) for h in hs]
     rates = np.log10(np.array(rem[:-1]) / np.array(rem[1:]))
     assert np.all(np.abs(rates - 2.0) < 0.2), rates
 
@@ -61,7 +61,7 @@ def test_micro_ensemble_matches_the_macro_density():
     n_rob, T = 40_000, 20.0
     start, v, s0 = (0.3, 0.45), (0.012, 0.004), 0.05
     t, g, _, pos = simulate_encounters(np.zeros((10, 10), bool), start_m=start, velocity_mps=v, sigma0_m=s0,
-                                       robots=n_rob, diffusion=5e-4, duration_s=T, dt_s=0.05, rng=7, keep_positions=True)
+                                       robots=n_rob, diffusion_m2_per_s=5e-4, duration_s=T, dt_s=0.05, rng=7, keep_positions=True)
     assert g[-1] == 1.0
     m = _model(50, [Deployment(start, v, s0)], T=T)
     _, states = m.forward(np.zeros((50, 50)), 0, keep=True)
@@ -76,29 +76,31 @@ def test_micro_robots_stop_at_the_feature():
     feature = np.zeros((26, 26), bool)
     feature[10:16, 12:16] = True
     t, g, stopped = simulate_encounters(feature, start_m=(0.1, 0.5), velocity_mps=(0.012, 0.0), sigma0_m=0.05,
-                                        robots=500, diffusion=5e-4, duration_s=80.0, dt_s=1.0, rng=1)
+                                        robots=500, diffusion_m2_per_s=5e-4, duration_s=80.0, dt_s=1.0, rng=1)
     assert g[0] == 1.0 and np.all(np.diff(g) <= 0) and g[-1] < 0.9
     assert np.isclose(1 - g[-1], np.isfinite(stopped).mean())
 
 
 def test_robots_sense_the_exact_feature_or_within_range():
-    from swarmmap.pipeline import _feature_sensor
-    from swarmmap.scenario import PdeConfig, build_domain, load_any_scenario
+    from swarmmap.io.domains import build_domain
+    from swarmmap.pde.config import PdeConfig
+    from swarmmap.pde.experiment import feature_sensor
+    from swarmmap.scenario import load_any_scenario
 
     domain = build_domain(load_any_scenario("adr-triangle").domain)  # vertices (0.3, 0.3), (0.7, 0.3), (0.5, 0.7)
     p = np.array([[0.5, 0.31], [0.5, 0.29], [0.5, 0.27], [0.3005, 0.3005], [0.5, 0.69], [0.5, 0.715], [0.1, 0.1]])
-    exact = _feature_sensor(domain, PdeConfig(), 1.0)(p)
+    exact = feature_sensor(domain, PdeConfig())(p)
     assert exact.tolist() == [True, False, False, True, True, False, False]
-    near = _feature_sensor(domain, PdeConfig(sensing_range_m=0.02), 1.0)(p)
+    near = feature_sensor(domain, PdeConfig(sensing_range_m=0.02))(p)
     assert near.tolist() == [True, True, False, True, True, True, False]
     # the thesis's 26 x 26 raster: (0.5, 0.31) and (0.5, 0.29) fall in cells centred at (0.519, 0.327), inside,
     # and (0.519, 0.288), outside
-    coarse = _feature_sensor(domain, PdeConfig(sensing="micro-grid"), 1.0)(p)
+    coarse = feature_sensor(domain, PdeConfig(sensing="micro-grid"))(p)
     assert coarse[1] == False and coarse[0] == True  # noqa: E712
 
 
 def test_micro_accepts_a_sensing_function():
-    kw = dict(start_m=(0.1, 0.5), velocity_mps=(0.012, 0.0), sigma0_m=0.05, robots=400, diffusion=5e-4,
+    kw = dict(start_m=(0.1, 0.5), velocity_mps=(0.012, 0.0), sigma0_m=0.05, robots=400, diffusion_m2_per_s=5e-4,
               duration_s=80.0, dt_s=1.0, rng=2)
     _, g, _ = simulate_encounters(lambda p: np.zeros(len(p), bool), **kw)
     assert np.all(g == 1.0)
@@ -147,7 +149,7 @@ def _square_data_model(robots=None):
 def test_inversion_decreases_the_objective():
     model = _square_data_model()
     for method in ("l-bfgs-b", "projected-gradient"):
-        inv = invert(model, method=method, max_iter=30, reg=1e-3)
+        inv = invert(model, method=method, max_iter=30, regularization=1e-3)
         assert inv.history[-1] < 0.2 * inv.history[0] and inv.pde_solves > 0 and inv.iterations <= 30
         assert 0.0 <= inv.K.min() and inv.K.max() <= 1.0
         assert np.all(np.diff(inv.history) <= 0.0)  # both are descent methods
@@ -157,9 +159,9 @@ def test_lbfgs_first_step_sets_the_pace():
     """The scaled first step is what makes L-BFGS-B fast here (measured: J / J0 = 0.0125 after 30
     iterations and 264 PDE solves; 0.31 with lbfgs_first_step = 0.01; projected gradient 0.020, 378)."""
     model = _square_data_model()
-    fast = invert(model, max_iter=30, reg=1e-3)
-    slow = invert(model, max_iter=30, reg=1e-3, lbfgs_first_step=0.01)
-    pg = invert(model, method="projected-gradient", max_iter=30, reg=1e-3)
+    fast = invert(model, max_iter=30, regularization=1e-3)
+    slow = invert(model, max_iter=30, regularization=1e-3, lbfgs_first_step=0.01)
+    pg = invert(model, method="projected-gradient", max_iter=30, regularization=1e-3)
     assert fast.history[-1] < 0.02 * fast.history[0]
     assert slow.history[-1] > 0.2 * slow.history[0]
     assert fast.history[-1] < pg.history[-1] and fast.pde_solves < pg.pde_solves
@@ -167,14 +169,14 @@ def test_lbfgs_first_step_sets_the_pace():
 
 def test_several_starts_keep_the_lowest_objective():
     model = _square_data_model()
-    both = invert(model, max_iter=15, reg=1e-3, starts=("tube", "empty"))
-    single = {s: invert(model, max_iter=15, reg=1e-3, starts=(s,)) for s in ("tube", "empty")}
+    both = invert(model, max_iter=15, regularization=1e-3, starts=("tube", "empty"))
+    single = {s: invert(model, max_iter=15, regularization=1e-3, starts=(s,)) for s in ("tube", "empty")}
     assert both.objective_by_start == {s: inv.history[-1] for s, inv in single.items()}
     winner = min(single, key=lambda s: single[s].history[-1])
     assert both.start == winner and np.array_equal(both.K, single[winner].K)
     assert np.array_equal(both.history, single[winner].history)
     assert both.pde_solves == sum(inv.pde_solves for inv in single.values())
-    again = invert(model, max_iter=15, reg=1e-3, starts=[both.K])  # an array start continues from it
+    again = invert(model, max_iter=15, regularization=1e-3, starts=[both.K])  # an array start continues from it
     assert again.start == "array 0" and again.history[0] == both.history[-1] >= again.history[-1]
     with pytest.raises(ValueError, match="starts\\[1\\] = 'zero'"):
         invert(model, starts=("tube", "zero"))
@@ -200,17 +202,17 @@ def test_noise_objective_is_the_expected_misfit_of_the_exact_model():
 def test_discrepancy_stops_at_the_noise_level(method):
     model = _square_data_model(robots=100)  # delta^2 = 0.164; J <= 2 delta^2 after 14 (L-BFGS-B), 6 iterations
     noise = noise_objective(model, range(3))
-    full = invert(model, method=method, max_iter=30, reg=1e-3, starts=("tube",))
-    stopped = invert(model, method=method, max_iter=30, reg=1e-3, starts=("tube", "empty"), discrepancy=2.0)
+    full = invert(model, method=method, max_iter=30, regularization=1e-3, starts=("tube",))
+    stopped = invert(model, method=method, max_iter=30, regularization=1e-3, starts=("tube", "empty"), discrepancy=2.0)
     n = len(stopped.history)
     assert stopped.noise_objective == noise and full.noise_objective is None
     assert stopped.history[-1] <= 2.0 * noise < stopped.history[-2] and n < len(full.history)
     np.testing.assert_array_equal(stopped.history, full.history[:n])  # the same run, cut short
     assert stopped.start == "tube" and set(stopped.objective_by_start) == {"tube"}  # the empty start is not run
-    assert model.objective(stopped.K, reg=1e-3) == pytest.approx(stopped.history[-1], rel=1e-12)
+    assert model.objective(stopped.K, regularization=1e-3) == pytest.approx(stopped.history[-1], rel=1e-12)
     # the tube cannot get to 4 delta^2 in 3 iterations: the empty start then runs to convergence
-    late = invert(model, method=method, max_iter=3, reg=1e-3, starts=("tube", "empty"), discrepancy=4.0)
-    empty = invert(model, method=method, max_iter=3, reg=1e-3, starts=("empty",))
+    late = invert(model, method=method, max_iter=3, regularization=1e-3, starts=("tube", "empty"), discrepancy=4.0)
+    empty = invert(model, method=method, max_iter=3, regularization=1e-3, starts=("empty",))
     assert late.objective_by_start["tube"] > 4.0 * noise and len(empty.history) == 4
     assert late.objective_by_start["empty"] == empty.history[-1]
     assert late.history[-1] == min(late.objective_by_start.values())
@@ -220,11 +222,11 @@ def test_indicator_map_picks_the_level_that_fits_the_data():
     model = _square_data_model()
     truth = np.zeros((21, 21))
     truth[8:13, 9:14] = 1.0
-    assert model.objective(truth, reg=1e-3) == model.objective_and_gradient(truth, reg=1e-3)[0]
+    assert model.objective(truth, regularization=1e-3) == model.objective_and_gradient(truth, regularization=1e-3)[0]
     # a soft patch below 0.5 everywhere in the right place, with a fainter halo: the 0.5 threshold finds nothing
     soft = 0.4 * truth
     soft[7, 9:14] = soft[13, 9:14] = 0.1
-    ind = indicator_map(model, soft, [0, 1, 2], reg=0.0)
+    ind = indicator_map(model, soft, [0, 1, 2], regularization=0.0)
     assert iou(soft, truth) == 0.0 and np.array_equal(ind.K, truth)
     assert 0.1 < ind.threshold <= 0.4 and ind.objective < 1e-20  # the data are the square's own
     assert ind.objective == min(ind.objective_by_threshold.values())
@@ -260,19 +262,19 @@ def test_indicator_map_keeps_the_shortest_boundary_that_fits_the_noise():
     far[0:2, 0:2] = 1.0  # a corner few robots reach: J near the square's, a longer boundary
     cut = truth.copy()
     cut[8, 9:14] = 0.0  # shorter, but misses one row's worth of robots
-    J_cut = model.objective(cut, reg=0.0)
-    ind = indicator_map(model, far, [0, 1, 2], reg=0.0, candidates=np.stack([cut, 0.6 * truth]),
+    J_cut = model.objective(cut, regularization=0.0)
+    ind = indicator_map(model, far, [0, 1, 2], regularization=0.0, candidates=np.stack([cut, 0.6 * truth]),
                         noise=J_cut / 2)  # the bound, 1.5 x noise, is below J_cut
-    assert model.objective(far, reg=0.0) < 0.01 * J_cut and perimeter(cut, h=model.grid.h) < ind.perimeter_m
+    assert model.objective(far, regularization=0.0) < 0.01 * J_cut and perimeter(cut, h=model.h) < ind.perimeter_m
     assert np.array_equal(ind.K, truth) and ind.source == 1 and ind.threshold <= 0.6
-    assert ind.objective == pytest.approx(model.objective(truth, reg=0.0), abs=1e-15)
-    assert ind.perimeter_m == perimeter(truth, h=model.grid.h)
+    assert ind.objective == pytest.approx(model.objective(truth, regularization=0.0), abs=1e-15)
+    assert ind.perimeter_m == perimeter(truth, h=model.h)
     # a tolerance that admits the cut square keeps it
-    assert np.array_equal(indicator_map(model, far, [0, 1, 2], reg=0.0, candidates=cut[None], noise=J_cut / 2,
+    assert np.array_equal(indicator_map(model, far, [0, 1, 2], regularization=0.0, candidates=cut[None], noise=J_cut / 2,
                                         tolerance=2.01).K, cut)
     # nothing fits: the level set of the estimate with the lowest J, as without noise
-    none = indicator_map(model, 0.5 * cut, [0, 1, 2], reg=0.0, candidates=np.stack([far]), noise=1e-30)
-    plain = indicator_map(model, 0.5 * cut, [0, 1, 2], reg=0.0)
+    none = indicator_map(model, 0.5 * cut, [0, 1, 2], regularization=0.0, candidates=np.stack([far]), noise=1e-30)
+    plain = indicator_map(model, 0.5 * cut, [0, 1, 2], regularization=0.0)
     assert none.source is None and np.array_equal(none.K, plain.K) and np.array_equal(plain.K, cut)
     assert none.objective == plain.objective == min(plain.objective_by_threshold.values())
 
@@ -285,13 +287,13 @@ def test_indicator_map_leaves_the_corners_to_the_data_by_cell_edges():
     truth[8:13, 9:14] = 1.0
     corner = truth.copy()
     corner[8, 9] = 0.0
-    h = model.grid.h
+    h = model.h
     assert perimeter(corner, h=h) == perimeter(truth, h=h)
     assert perimeter(corner, h=h, metric="crofton") < perimeter(truth, h=h, metric="crofton")
-    noise = model.objective(corner, reg=0.0)  # the bound, 1.5 x noise, admits both
+    noise = model.objective(corner, regularization=0.0)  # the bound, 1.5 x noise, admits both
     candidates = np.stack([corner, truth])
-    axis = indicator_map(model, 0.2 * truth, [0, 1, 2], reg=0.0, candidates=candidates, noise=noise)
-    crofton = indicator_map(model, 0.2 * truth, [0, 1, 2], reg=0.0, candidates=candidates, noise=noise,
+    axis = indicator_map(model, 0.2 * truth, [0, 1, 2], regularization=0.0, candidates=candidates, noise=noise)
+    crofton = indicator_map(model, 0.2 * truth, [0, 1, 2], regularization=0.0, candidates=candidates, noise=noise,
                             metric="crofton")
     assert np.array_equal(axis.K, truth) and np.array_equal(crofton.K, corner)
 

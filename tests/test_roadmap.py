@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from swarmmap import roadmap, segment
-from swarmmap.errors import SwarmmapError
+from swarmmap.errors import ParameterError
 from swarmmap.grid import GridGeometry
 
 
@@ -13,7 +13,7 @@ def _sources_distances(grid, square):
     """Exact distances from every cell centre to each wall and to the square (slow reference)."""
     c = grid.centres()
     x, y = c[..., 0], c[..., 1]
-    xmin, xmax, ymin, ymax = grid.extent_m
+    xmin, xmax, ymin, ymax = grid.bounds_m
     d = [x - xmin, xmax - x, y - ymin, ymax - y]
     if square is not None:
         x0, x1, y0, y1 = square
@@ -87,7 +87,7 @@ def test_routes_never_cross_an_obstacle(rng, demo_map):
         assert free[iy, ix].all()
         assert r["length_m"] >= np.linalg.norm(t - s) - 1e-9 and r["min_clearance_m"] >= 0
         done += 1
-    with pytest.raises(SwarmmapError, match="--start"):
+    with pytest.raises(ParameterError, match="start"):
         roadmap.plan_route(g, free, a.clearance_m, grid, (0.6, 1.0), (0.1, 0.1))
 
 

@@ -5,8 +5,7 @@ from scipy import stats
 from swarmmap import domain as dm
 from swarmmap.errors import LogFormatError, ScenarioError
 from swarmmap.poselog import PoseLog, read_parquet, write_parquet
-from swarmmap.scenario import LocalizationConfig, SwarmConfig
-from swarmmap.sim import World, init_state, simulate, sort_by_cell, step
+from swarmmap.sim import LocalizationConfig, SwarmConfig, World, init_state, simulate, sort_by_cell, step
 
 
 def _run_steps(domain, swarm, loc, seed, check):
@@ -52,10 +51,10 @@ def test_same_seed_gives_identical_parquet(tmp_path):
     for model in ("odometry", "rssi"):
         paths = []
         for k in range(2):
-            log, _ = simulate(d, swarm, LocalizationConfig(model=model), rng=np.random.default_rng(42))
+            log = simulate(d, swarm, LocalizationConfig(model=model), rng=np.random.default_rng(42)).log
             paths.append(write_parquet(tmp_path / f"{model}{k}.parquet", log))
         assert paths[0].read_bytes() == paths[1].read_bytes()
-        other, _ = simulate(d, swarm, LocalizationConfig(model=model), rng=np.random.default_rng(43))
+        other = simulate(d, swarm, LocalizationConfig(model=model), rng=np.random.default_rng(43)).log
         assert not np.array_equal(other["x"], log["x"])
         back = read_parquet(paths[0])
         np.testing.assert_array_equal(back["cxy"], log["cxy"])
@@ -63,7 +62,8 @@ def test_same_seed_gives_identical_parquet(tmp_path):
 
 def test_robot_loss_stops_recording():
     swarm = SwarmConfig(robots=40, duration_s=30.0, loss_fraction=0.5)
-    log, state = simulate(dm.builtin("empty"), swarm, LocalizationConfig(), rng=5)
+    sim = simulate(dm.builtin("empty"), swarm, LocalizationConfig(), rng=5)
+    log, state = sim.log, sim.final_state
     last_t = np.array([log["t"][log["robot"] == r].max() for r in range(40)])
     assert np.sum(last_t < 30.0) == 20
     assert np.isinf(state.lost_at_s).sum() == 20
@@ -78,7 +78,7 @@ def runs():
     out = {}
     for model in ("odometry", "odometry+boundary-fix", "rssi", "exact"):
         swarm = SwarmConfig(robots=300, duration_s=120.0, record_every_s=10.0, start="uniform")
-        out[model] = simulate(NEES_DOMAIN, swarm, LocalizationConfig(model=model), rng=2026)[0]
+        out[model] = simulate(NEES_DOMAIN, swarm, LocalizationConfig(model=model), rng=2026).log
     return out
 
 

@@ -4,6 +4,7 @@ Exit codes: 0 success; 2 bad input (one line on stderr, nothing written); 1 inte
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sys
@@ -12,8 +13,9 @@ from typing import get_args
 
 import click
 
-from .errors import DomainError, SwarmmapError
-from .scenario import PdeOptimizer
+from .errors import ParameterError, RunDirError, SwarmmapError
+from .mapping import MAP_METHODS
+from .pde.config import PdeOptimizer
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 
@@ -26,6 +28,33 @@ class Ctx:
 def _echo(ctx: Ctx, msg: str) -> None:
     if not ctx.quiet:
         click.echo(msg)
+
+
+def _set_quiet(click_ctx, _param, value):
+    if value:
+        click_ctx.find_object(Ctx).quiet = True
+
+
+def quiet_option(f):
+    """``-q/--quiet`` on a subcommand: the same as before the subcommand's name."""
+    return click.option("-q", "--quiet", is_flag=True, expose_value=False, callback=_set_quiet,
+                        help="Print nothing but errors; no progress bars.")(f)
+
+
+def _command(group, *args, **kwargs):
+    """``group.command`` with the shared context settings and ``-q/--quiet``."""
+    def wrap(f):
+        return group.command(*args, context_settings=CONTEXT, **kwargs)(quiet_option(f))
+    return wrap
+
+
+@contextlib.contextmanager
+def _flags(names: dict[str, str]):
+    """Name the library's :class:`ParameterError` by the command-line flag it came from."""
+    try:
+        yield
+    except ParameterError as exc:
+        raise exc.renamed(names) from None
 
 
 @click.group(context_settings=CONTEXT)
@@ -47,12 +76,22 @@ def cli(click_ctx, quiet):
     click_ctx.obj = Ctx(quiet)
 
 
-def _in_run_dir(ctx: Ctx, out: Path, force: bool, stage) -> dict:
+def _check_out(out: Path, force: bool) -> None:
+    from .io.rundir import check_out_dir
+
+    try:
+        check_out_dir(out, force=force)
+    except ParameterError as exc:
+        raise RunDirError(exc.message("--out") + " (use --force to replace it)") from None
+
+
+def _in_run_dir(ctx: Ctx, out: Path, force: bool, stage, *, keep: Path | None = None) -> dict:
     """Run ``stage(writer, progress=...)`` into a staged run directory; return its summary."""
     from .io.rundir import run_directory
     from .progress import progress_reporter
 
-    with progress_reporter(quiet=ctx.quiet) as progress, run_directory(out, force=force) as writer:
+    _check_out(out, force)
+    with progress_reporter(quiet=ctx.quiet) as progress, run_directory(out, force=force, keep=keep) as writer:
         return stage(writer, progress=progress)
 
 
@@ -78,7 +117,7 @@ def _sim_line(summary: dict) -> str:
             f"{s['mean_error_m']:.3f} m, mean NEES {s['mean_nees']:.2f}, final sigma {s['final_mean_sigma_m']:.3f} m")
 
 
-@cli.command(context_settings=CONTEXT)
+@_command(cli)
 @click.option("--out", "out", type=click.Path(path_type=Path), default=Path("runs/demo"), show_default=True,
               help="Run directory to write.")
 @click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
@@ -121,14 +160,14 @@ def _methods(value: str | None):
     if value is None:
         return None
     items = tuple(v.strip() for v in value.split(",") if v.strip())
-    bad = [v for v in items if v not in ("topological", "metric", "rips")]
+    bad = [v for v in items if v not in MAP_METHODS]
     if bad or not items:
-        raise click.BadParameter(f"{value!r}: expected a comma-separated list of topological, metric, rips",
+        raise click.BadParameter(f"{value!r}: expected a comma-separated list of {', '.join(MAP_METHODS)}",
                                  param_hint="--method")
     return items
 
 
-@cli.command(context_settings=CONTEXT)
+@_command(cli)
 @click.argument("scenario_file", metavar="SCENARIO")
 @click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="Run directory to write.")
 @click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
@@ -167,7 +206,7 @@ def _seed(seed: int) -> int:
     return seed
 
 
-@cli.command("map", context_settings=CONTEXT)
+@_command(cli, "map")
 @click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False))
 @click.option("--method", "method", default=None, help="Maps to make: topological,metric,rips (default: the scenario's).")
 @click.option("--out", "out", type=click.Path(path_type=Path), default=None,
@@ -186,39 +225,21 @@ def map_cmd(ctx: Ctx, run_dir: Path, method, out, force):
     """
     from dataclasses import replace
 
-    from .errors import RunDirError
-    from .io.rundir import run_directory
-    from .pipeline import finish_run, map_stage
-    from .poselog import read_parquet
-    from .progress import progress_reporter
-    from .scenario import build_domain, load_scenario, scenario_to_toml
+    from .io.rundir import read_scenario
+    from .pipeline import remap_run
 
-    for name in ("scenario.toml", "poses.parquet"):
-        if not (run_dir / name).is_file():
-            raise RunDirError(f"RUN_DIR {str(run_dir)!r}: {name} is missing (make one with `swarmmap simulate`)")
-    scenario = load_scenario(run_dir / "scenario.toml")
+    scenario = read_scenario(run_dir)
     methods = _methods(method)
     if methods:
         scenario = replace(scenario, mapping=replace(scenario.mapping, methods=methods))
-    log = read_parquet(run_dir / "poses.parquet")
-    domain = build_domain(scenario.domain)
-    summary_path = run_dir / "summary.json"
-    summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
-    for key in ("evidence", "topology", "segmentation", "roadmap", "metric", "rips", "truth"):
-        summary.pop(key, None)
     target = out or run_dir
-    with progress_reporter(quiet=ctx.quiet) as progress, \
-            run_directory(target, force=force or out is None, keep=None if out else run_dir) as writer:
-        summary.update(map_stage(log, scenario, domain, writer, progress=progress))
-        toml_text = scenario_to_toml(scenario)
-        writer.text("scenario.toml", toml_text)
-        if out is not None:
-            writer.file("poses.parquet", lambda t: t.write_bytes((run_dir / "poses.parquet").read_bytes()))
-        finish_run(writer, summary, title=f"swarmmap run: {scenario.name}", scenario_toml=toml_text)
+    summary = _in_run_dir(ctx, target, force or out is None,
+                          lambda w, progress: remap_run(run_dir, scenario, w, progress=progress),
+                          keep=None if out else run_dir)
     _echo(ctx, f"map: {_map_line(summary)}; wrote {target}")
 
 
-@cli.command(context_settings=CONTEXT)
+@_command(cli)
 @click.argument("scenario_file", metavar="SCENARIO|analyze")
 @click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="Run directory to write.")
 @click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
@@ -243,24 +264,24 @@ def field(ctx: Ctx, scenario_file: str, out: Path, force: bool, solver):
     """
     from dataclasses import replace
 
-    from .pipeline import field_analysis, field_stage
+    from .pipeline import field_analysis_run, field_run
     from .scenario import FieldScenario
 
     if scenario_file == "analyze":
-        s = _in_run_dir(ctx, out, force, lambda w, progress: field_analysis(w))
+        s = _in_run_dir(ctx, out, force, lambda w, progress: field_analysis_run(w))
         _echo(ctx, f"field analyze: bounds hold: {s['bounds_hold']}, grid energy smaller at every N: "
                    f"{s['grid_energy_smaller']}; wrote {out}")
         return
     sc = _load_kind(scenario_file, FieldScenario, "field")
     if solver:
         sc = replace(sc, field=replace(sc.field, solver=solver))
-    s = _in_run_dir(ctx, out, force, lambda w, progress: field_stage(sc, w, progress=progress))
+    s = _in_run_dir(ctx, out, force, lambda w, progress: field_run(sc, w, progress=progress))
     _echo(ctx, f"field: {s['network']} of {s['n_nodes']} nodes, {s['accessible']} accessible: relative error "
                f"{s['relative_error']:.4f} (baseline {s['baseline_relative_error']:.4f}), {s['iterations']} "
                f"{sc.field.solver} iterations; wrote {out}")
 
 
-@cli.command(context_settings=CONTEXT)
+@_command(cli)
 @click.argument("scenario_file", metavar="SCENARIO")
 @click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="Run directory to write.")
 @click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
@@ -284,13 +305,13 @@ def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
     """
     from dataclasses import replace
 
-    from .pipeline import pde_stage
+    from .pipeline import pde_run
     from .scenario import PdeScenario
 
     sc = _load_kind(scenario_file, PdeScenario, "pde")
     if optimizer:
         sc = replace(sc, pde=replace(sc.pde, optimizer=optimizer))
-    s = _in_run_dir(ctx, out, force, lambda w, progress: pde_stage(sc, w, progress=progress))
+    s = _in_run_dir(ctx, out, force, lambda w, progress: pde_run(sc, w, progress=progress))
     source = "K" if s["indicator_source"] == "final" else f"iterate {s['indicator_source']}"
     _echo(ctx, f"pde: {s['feature']}: IoU {s['iou']:.3f} (K >= 0.5), {s['indicator_iou']:.3f} (indicator map: "
                f"{source} >= {s['indicator_threshold']:.2f}), objective {s['objective_initial']:.4g} -> "
@@ -300,7 +321,7 @@ def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
                f"{s['deployments_used']}/{s['deployments']} deployments; wrote {out}")
 
 
-@cli.command(context_settings=CONTEXT)
+@_command(cli)
 @click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False))
 @click.option("--start", nargs=2, type=float, required=True, help="Start point X Y in metres.")
 @click.option("--goal", nargs=2, type=float, required=True, help="Goal point X Y in metres.")
@@ -315,38 +336,20 @@ def plan(ctx: Ctx, run_dir: Path, start, goal):
     Example:
       swarmmap plan runs/demo --start 0.2 0.2 --goal 1.8 1.8
     """
-    import networkx as nx
-    import numpy as np
-
     from . import roadmap, viz
-    from .errors import RunDirError
-    from .grid import GridGeometry
-    from .io.atomic import write_json, write_png
+    from .io import rundir
+    from .io.atomic import write_png
 
-    for name in ("roadmap.graphml", "evidence.npz"):
-        if not (run_dir / name).is_file():
-            raise RunDirError(f"RUN_DIR {str(run_dir)!r}: {name} is missing (run `swarmmap map` with topological first)")
-    graph = nx.read_graphml(run_dir / "roadmap.graphml")
-    with np.load(run_dir / "evidence.npz") as z:
-        if "agvd" not in z.files:
-            raise RunDirError(f"RUN_DIR {str(run_dir)!r}: its last map has no roadmap "
-                              "(run `swarmmap map RUN_DIR --method topological`)")
-        occupied = z["occupied"]
-        clearance = z["clearance_m"]
-        grid = GridGeometry(origin_m=tuple(z["origin_m"]), cell_m=tuple(z["cell_m"]), shape=occupied.shape)
-        cells = z["agvd"]
-        labels = z["labels"]
-    route = roadmap.plan_route(graph, ~occupied, clearance, grid, start, goal)
-    write_json(run_dir / "route.geojson", roadmap.route_geojson(route))
-    vd = roadmap.AGVD(grid=grid, cells=cells, labels=labels, clearance_m=clearance)
-    fig, ax = viz.new_figure()
-    viz.plot_agvd(vd, graph, occupied, grid, ax=ax, route=route, title="route on the roadmap")
-    write_png(run_dir / "figures" / "route.png", fig)
+    saved = rundir.read_maps(run_dir, need_roadmap=True)
+    with _flags({"start": "--start", "goal": "--goal"}):
+        route = roadmap.plan_route(saved.roadmap, ~saved.occupied, saved.clearance_m, saved.grid, start, goal)
+    rundir.write_route(run_dir, roadmap.route_geojson(route))
+    write_png(run_dir / "figures" / "route.png", viz.route_figure(saved, route))
     _echo(ctx, f"plan: {route['length_m']:.3f} m, minimum clearance {route['min_clearance_m']:.3f} m; "
-               f"wrote {run_dir / 'route.geojson'}")
+               f"wrote {run_dir / rundir.ROUTE}")
 
 
-@cli.command(context_settings=CONTEXT)
+@_command(cli)
 @click.argument("scenario_file", metavar="SCENARIO")
 @click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="Run directory to write.")
 @click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
@@ -376,7 +379,7 @@ def simulate(ctx: Ctx, scenario_file: str, out: Path, force: bool, animate: bool
     _echo(ctx, f"simulate: {_sim_line(summary)}; wrote {out}")
 
 
-@cli.command(context_settings=CONTEXT)
+@_command(cli)
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
 @click.pass_obj
 def domains(ctx: Ctx, as_json: bool):
@@ -421,27 +424,7 @@ def domain():
     """
 
 
-def _load_domain(source: str, size_m, resolution_m, unknown):
-    from . import domain as dm
-    from .io import images, rosmap
-    from .scenario import build_domain, load_scenario
-
-    p = Path(source)
-    if source in dm.BUILTINS:
-        return dm.builtin(source)
-    if not p.exists():
-        raise DomainError(f"domain {source!r}: neither a built-in name ({', '.join(dm.BUILTINS)}) nor a file")
-    suffix = p.suffix.lower()
-    if suffix == ".toml":
-        return build_domain(load_scenario(p).domain)
-    if suffix in (".yaml", ".yml"):
-        return rosmap.read_ros_map_domain(p, unknown=unknown)
-    if size_m is None and resolution_m is None:
-        raise DomainError(f"image {p.name}: give --size-m W H or --resolution-m R")
-    return images.read_image_domain(p, size_m=size_m, resolution_m=resolution_m)
-
-
-@domain.command("show", context_settings=CONTEXT)
+@_command(domain, "show")
 @click.argument("source", metavar="NAME|FILE")
 @click.option("--out", "out", type=click.Path(path_type=Path, dir_okay=False), required=True,
               help="PNG file to write.")
@@ -464,21 +447,20 @@ def domain_show(ctx: Ctx, source, out: Path, size_m, resolution_m, unknown, forc
       swarmmap domain show cave.png --size-m 16 16 --out cave-domain.png
     """
     from . import viz
-    from .errors import RunDirError
     from .io.atomic import write_png
+    from .io.domains import load_domain
 
     if out.suffix.lower() != ".png":
         raise RunDirError(f"--out {str(out)!r}: expected a .png file")
     if out.exists() and not force:
         raise RunDirError(f"--out {str(out)!r}: file exists (use --force to overwrite)")
-    d = _load_domain(source, size_m, resolution_m, unknown)
+    with _flags({"size_m": "--size-m", "resolution_m": "--resolution-m"}):
+        d = load_domain(source, size_m=size_m, resolution_m=resolution_m, unknown=unknown)
     topo = d.topology()
-    fig, ax = viz.new_figure()
-    viz.plot_domain(d, ax=ax, title=f"{d.name}: b0={topo.components}, b1={topo.holes}")
-    write_png(out, fig)
+    write_png(out, viz.domain_figure(d, title=f"{d.name}: b0={topo.betti0}, b1={topo.betti1}"))
     xmin, xmax, ymin, ymax = d.bounds_m
-    _echo(ctx, f"{d.name}: [{xmin:g}, {xmax:g}] x [{ymin:g}, {ymax:g}] m, components={topo.components}, "
-               f"holes={topo.holes}; wrote {out}")
+    _echo(ctx, f"{d.name}: [{xmin:g}, {xmax:g}] x [{ymin:g}, {ymax:g}] m, betti0={topo.betti0}, "
+               f"betti1={topo.betti1}; wrote {out}")
 
 
 @cli.group(context_settings=CONTEXT)
@@ -492,7 +474,7 @@ def scenario():
     """
 
 
-@scenario.command("show", context_settings=CONTEXT)
+@_command(scenario, "show")
 @click.argument("name", required=False)
 def scenario_show(name):
     """Print built-in scenario NAME as TOML (without NAME: list the built-in scenarios).
@@ -510,7 +492,7 @@ def scenario_show(name):
     click.echo(builtin_scenario_text(name), nl=False)
 
 
-@scenario.command("check", context_settings=CONTEXT)
+@_command(scenario, "check")
 @click.argument("file", type=click.Path(path_type=Path))
 @click.pass_obj
 def scenario_check(ctx: Ctx, file: Path):
@@ -522,16 +504,21 @@ def scenario_check(ctx: Ctx, file: Path):
     Example:
       swarmmap scenario check examples/my_lab.toml
     """
-    from .scenario import load_any_scenario, scenario_to_toml
+    from .scenario import Scenario, check_run_fits, load_any_scenario, scenario_to_toml
 
     s = load_any_scenario(file)
+    estimate = check_run_fits(s) if isinstance(s, Scenario) else None
     if not ctx.quiet:
         click.echo(f"# {file}: valid")
+        if estimate is not None:
+            click.echo(f"# a run takes {estimate['steps']} steps and records at most {estimate['samples']} samples, "
+                       f"about {estimate['peak_bytes'] / 2**20:.0f} MiB at its peak")
         click.echo(scenario_to_toml(s), nl=False)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the CLI and map errors to exit codes (0 ok, 2 bad input, 1 internal failure)."""
+    os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files; a notebook user of the library keeps its own
     try:
         cli.main(args=argv, prog_name="swarmmap", standalone_mode=False)
     except click.exceptions.Exit as exc:

@@ -16,7 +16,7 @@ from typing import Callable
 import numpy as np
 from scipy import ndimage
 
-from .errors import DomainError
+from .errors import DomainError, ParameterError
 from .grid import GridGeometry
 
 
@@ -38,14 +38,15 @@ class Transmitter:
 
 @dataclass(frozen=True)
 class Topology:
-    """True topology of the free space: components (β0) and holes (β1, obstacles off the boundary)."""
+    """True topology of the free space: ``betti0`` its components, ``betti1`` its holes (obstacles
+    off the boundary), from a rasterisation with cells of ``resolution_m``."""
 
-    components: int
-    holes: int
+    betti0: int
+    betti1: int
     resolution_m: float
 
     def to_dict(self) -> dict:
-        return {"betti0": self.components, "betti1": self.holes, "resolution_m": self.resolution_m}
+        return {"betti0": self.betti0, "betti1": self.betti1, "resolution_m": self.resolution_m}
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,6 +88,24 @@ class Domain:
     def with_transmitters(self, transmitters) -> "Domain":
         """A copy of the domain carrying ``transmitters`` instead of its own."""
         return replace(self, transmitters=tuple(transmitters))
+
+    def check_transmitters(self) -> None:
+        """Refuse transmitter layouts RSSI localization cannot observe (thesis Lemma 1 / Theorem 6):
+        fewer than two, one inside the rectangle, or two whose line crosses it.
+
+        Raises :class:`~swarmmap.errors.ParameterError` naming ``transmitters``.
+        """
+        tx = self.transmitters
+        if len(tx) < 2:
+            raise ParameterError("transmitters", None, f"{len(tx)} given; expected at least two for RSSI localization")
+        for k, t in enumerate(tx):
+            if self.contains(np.asarray(t.position_m)):
+                raise ParameterError(f"transmitters[{k}].position_m", list(t.position_m),
+                                     f"a point outside the domain {list(self.bounds_m)}")
+        if len(tx) == 2 and segment_hits_rectangle(tx[0].position_m, tx[1].position_m, self.bounds_m, infinite=True):
+            raise ParameterError("transmitters", [list(t.position_m) for t in tx],
+                                 "two transmitters whose line misses the domain (on the line RSSI localization is "
+                                 "unobservable, thesis Lemma 1)")
 
     def contains(self, points_m) -> np.ndarray:
         """True where points (..., 2) lie in the closed rectangle."""
@@ -147,7 +166,7 @@ def topology_of_occupancy(occupied: np.ndarray, *, resolution_m: float = float("
     labels, n_obst = ndimage.label(padded, structure=ndimage.generate_binary_structure(2, 2))
     border = labels[0, 0]  # the padding ring is one component containing every wall-touching obstacle
     holes = n_obst - (1 if border else 0)
-    return Topology(components=int(n_free), holes=int(holes), resolution_m=float(resolution_m))
+    return Topology(betti0=int(n_free), betti1=int(holes), resolution_m=float(resolution_m))
 
 
 def points_in_polygon(points_m, vertices_m) -> np.ndarray:

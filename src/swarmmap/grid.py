@@ -61,16 +61,11 @@ class GridGeometry:
         return (self.shape[1] * self.cell_m[0], self.shape[0] * self.cell_m[1])
 
     @property
-    def extent_m(self) -> tuple[float, float, float, float]:
+    def bounds_m(self) -> tuple[float, float, float, float]:
         """(xmin, xmax, ymin, ymax) in metres, matplotlib ``extent`` order."""
         x0, y0 = self.origin_m
         w, h = self.size_m
         return (x0, x0 + w, y0, y0 + h)
-
-    @property
-    def cell_area_m2(self) -> float:
-        """Area of one cell, m²."""
-        return self.cell_m[0] * self.cell_m[1]
 
     def x_centres(self) -> np.ndarray:
         """Cell-centre x coordinates, shape (nx,), metres."""
@@ -123,7 +118,7 @@ class GridGeometry:
             raise ValueError(f"outside = {outside!r}: expected 'raise' or 'mask'")
         if not np.all(inside):
             bad = p[~inside].reshape(-1, 2)[0]
-            xmin, xmax, ymin, ymax = self.extent_m
+            xmin, xmax, ymin, ymax = self.bounds_m
             raise DomainError(
                 f"point ({bad[0]:g}, {bad[1]:g}) m is outside the grid "
                 f"[{xmin:g}, {xmax:g}] x [{ymin:g}, {ymax:g}] m"

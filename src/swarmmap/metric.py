@@ -5,13 +5,6 @@ import math
 
 import numpy as np
 
-from .grid import GridGeometry
-
-
-def classify(p_free: np.ndarray, threshold: float) -> np.ndarray:
-    """Occupied cells (bool (ny, nx)): p_f < threshold (alpha_opt of 5.4.1 or gamma_cls of 6.2.2)."""
-    return np.asarray(p_free) < threshold
-
 
 def misclassification(occupied: np.ndarray, truth: np.ndarray) -> float:
     """The thesis's map error: the fraction of cells whose free/occupied class is wrong."""
@@ -38,7 +31,3 @@ def occupancy_for_ros(occupied: np.ndarray, *, observed: np.ndarray | None = Non
         occ[~observed] = -1
     return occ
 
-
-def truth_grid(domain, grid: GridGeometry) -> np.ndarray:
-    """The domain's rasterised occupancy on ``grid`` (cell centres)."""
-    return domain.rasterize(grid)

@@ -17,7 +17,7 @@ import networkx as nx
 import numpy as np
 from scipy import ndimage
 
-from .errors import SwarmmapError
+from .errors import ParameterError, SwarmmapError
 from .grid import GridGeometry
 
 
@@ -161,12 +161,13 @@ def plan_route(road: nx.Graph, free: np.ndarray, clearance_m: np.ndarray, grid: 
     a straight free segment from start to goal is taken as is.
     Returns {"points": (k, 2) m, "length_m", "min_clearance_m"}.
 
-    Raises :class:`SwarmmapError` if start/goal is not free or cannot see the roadmap.
+    Raises :class:`~swarmmap.errors.ParameterError` naming ``start`` or ``goal`` if it is not free or cannot
+    see the roadmap, :class:`~swarmmap.errors.SwarmmapError` if no route joins them.
     """
     for name, p in (("start", start), ("goal", goal)):
         iy, ix, inside = grid.to_index(np.asarray(p, float), outside="mask")
         if not (inside and free[iy, ix]):
-            raise SwarmmapError(f"--{name} {p[0]:g} {p[1]:g}: expected a free point of the map")
+            raise ParameterError(name, [float(p[0]), float(p[1])], "a free point of the map")
     if _segment_free(free, grid, start, goal):
         pts = np.array([start, goal], float)
         return _route_stats(pts, clearance_m, grid)
@@ -181,7 +182,7 @@ def plan_route(road: nx.Graph, free: np.ndarray, clearance_m: np.ndarray, grid: 
                 if len(links) == attach_candidates:
                     break
         if not links:
-            raise SwarmmapError(f"--{name} {p[0]:g} {p[1]:g}: no roadmap node is visible through free space")
+            raise ParameterError(name, [float(p[0]), float(p[1])], "a point that sees a roadmap node through free space")
         for k in links:
             g.add_edge(f"__{name}", nodes[k], length_m=float(np.linalg.norm(xy[k] - np.asarray(p))),
                        path=json.dumps([list(map(float, p)), xy[k].tolist()]))

@@ -1,12 +1,12 @@
-"""Scalar fields sampled at the node positions: Gaussian bumps, callables, gridded CSV data."""
+"""Scalar fields sampled at the node positions: Gaussian bumps and gridded CSV data."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable, Literal
+from typing import Literal
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import ParameterError
 
 
 def gaussian_bumps(positions: np.ndarray, bumps) -> np.ndarray:
@@ -18,12 +18,6 @@ def gaussian_bumps(positions: np.ndarray, bumps) -> np.ndarray:
     return out
 
 
-def from_callable(positions: np.ndarray, f: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
-    """f(x, y) evaluated at the nodes."""
-    p = np.asarray(positions, float)
-    return np.asarray(f(p[:, 0], p[:, 1]), dtype=float).reshape(len(p))
-
-
 def read_gridded_csv(path: str | Path, columns) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A regular grid from a CSV with x, y and value columns: (xs, ys, values (ny, nx) with NaN where
     a cell is absent or its value is empty)."""
@@ -33,11 +27,11 @@ def read_gridded_csv(path: str | Path, columns) -> tuple[np.ndarray, np.ndarray,
     try:
         table = pacsv.read_csv(path)
     except (OSError, ValueError) as exc:
-        raise ScenarioError(f"field.csv = {str(path)!r}: cannot read it as CSV ({exc})") from None
+        raise ParameterError("path", str(path), f"a readable CSV file ({exc})") from None
     for c in columns:
         if c not in table.column_names:
-            raise ScenarioError(f"field.columns: {c!r} is not a column of {path.name}; expected one of "
-                                f"{', '.join(table.column_names)}")
+            raise ParameterError("columns", list(columns), f"columns of {path.name}; {c!r} is not one of "
+                                 f"{', '.join(table.column_names)}")
     x, y, v = (table.column(c).to_numpy(zero_copy_only=False).astype(float) for c in columns)
     xs, ix = np.unique(x, return_inverse=True)
     ys, iy = np.unique(y, return_inverse=True)
@@ -62,9 +56,9 @@ def sample_gridded(xs, ys, values, positions, *, missing: Literal["error", "near
     if bad.any():
         if missing == "error":
             k = int(np.flatnonzero(bad)[0])
-            raise ScenarioError(
-                f"field.region: node {k} at ({p[k, 0]:g}, {p[k, 1]:g}) falls on missing data (land or an empty "
-                f"value); {int(bad.sum())} nodes in all. Choose a region over data or set field.missing = 'nearest'")
+            raise ParameterError("positions", None, f"node {k} at ({p[k, 0]:g}, {p[k, 1]:g}) falls on missing data "
+                                 f"(land or an empty value), {int(bad.sum())} nodes in all; expected every node over "
+                                 "data, or missing = 'nearest'")
         yy, xx = np.meshgrid(ys, xs, indexing="ij")
         ok = np.isfinite(values)
         tree = cKDTree(np.column_stack([xx[ok], yy[ok]]))

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
-from ..errors import ScenarioError
+from ..errors import ParameterError
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,8 +76,8 @@ def random_network(positions, radius: float) -> Network:
     lap = _laplacian(len(pos), pairs)
     n_comp, _ = csgraph.connected_components(lap, directed=False)
     if n_comp > 1:
-        raise ScenarioError(f"field.radius = {radius!r}: the communication graph has {n_comp} components; "
-                            "expected a connected network (raise the radius)")
+        raise ParameterError("radius", radius, f"a radius that connects the network (the communication graph has "
+                             f"{n_comp} components)")
     return Network(pos, lap, "random", 0)
 
 
@@ -87,10 +87,10 @@ def accessible_nodes(net: Network, spec: Literal["first-k", "side"] | list[int],
     if isinstance(spec, (list, tuple, np.ndarray)):
         idx = np.asarray(spec, dtype=np.int64)
         if idx.size == 0 or idx.min() < 0 or idx.max() >= net.n or len(np.unique(idx)) != idx.size:
-            raise ScenarioError(f"field.accessible = {list(spec)[:8]!r}: expected distinct node indices in 0..{net.n - 1}")
+            raise ParameterError("spec", list(spec), f"distinct node indices in 0..{net.n - 1}")
         return np.sort(idx)
     if not 1 <= k <= net.n:
-        raise ScenarioError(f"field.k = {k!r}: expected 1 <= k <= {net.n} nodes")
+        raise ParameterError("k", k, f"1 <= k <= {net.n} nodes")
     if spec == "first-k":
         return np.arange(k)
     axis, sign = {"bottom": (1, 1), "top": (1, -1), "left": (0, 1), "right": (0, -1)}[side]

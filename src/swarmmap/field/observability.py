@@ -2,8 +2,8 @@
 
 The finite-horizon Gramian W(0, T) = int_0^T e^{-L t} C^T C e^{-L t} dt (eq. 8.12) in the eigenbasis
 L = V Lambda V^T: Trace W = sum_{i accessible} sum_j V_ij^2 c_j with c_j = int_0^T e^{-2 lambda_j t} dt
-(exact, including lambda = 0 where python-control's gram refuses). Bounds 8.13, the large-N forms
-8.18 (chain) and 8.19 (grid), and the first-order Laplacian energy 8.21.
+(exact, including lambda = 0 where python-control's gram refuses). Bounds 8.13, the large-N form
+8.18 (chain), and the first-order Laplacian energy 8.21.
 """
 from __future__ import annotations
 
@@ -44,13 +44,6 @@ def chain_upper_large_n(n: int, k: int, duration_s: float) -> float:
     """Eq. 8.18: T + N^2 / (2 pi^2) sum_{i=1}^{k-1} (1 - exp(-2 pi^2 i^2 T / N^2)) / i^2."""
     i = np.arange(1, k)
     return float(duration_s + n ** 2 / (2 * np.pi ** 2) * np.sum(-np.expm1(-2 * np.pi ** 2 * i ** 2 * duration_s / n ** 2) / i ** 2))
-
-
-def grid_upper_large_n(n: int, k: int, duration_s: float) -> float:
-    """Eq. 8.19, with the exponent read as -2 pi^2 i^2 T / N (the printed form has a typo):
-    T + N / (2 pi^2) sum_{i=1}^{k-1} (1 - exp(-2 pi^2 i^2 T / N)) / i^2."""
-    i = np.arange(1, k)
-    return float(duration_s + n / (2 * np.pi ** 2) * np.sum(-np.expm1(-2 * np.pi ** 2 * i ** 2 * duration_s / n) / i ** 2))
 
 
 def laplacian_energy(lam: np.ndarray) -> float:

@@ -1,6 +1,6 @@
 """Reconstruction of the initial field x0 from the accessible nodes' data (thesis section 8.5).
 
-J(x0) = 1/2 sum_k w_k ||Psi(t_k) x0 - y_hat_k||^2 + lambda/2 ||x0||^2 (eq. 8.8, the time integral
+J(x0) = 1/2 sum_k w_k ||Psi(t_k) x0 - y_hat_k||^2 + lambda/2 ||x0||^2 (eq. 8.8, lambda = ``regularization``, the time integral
 by the trapezoid rule on the samples). Its gradient (eqs. 8.9-8.11) is sum_k w_k Psi_k^T (Psi_k x0 -
 y_hat_k) + lambda x0, evaluated by the adjoint of :class:`~swarmmap.field.dynamics.Dynamics`.
 Solvers: gradient descent with the step 1 / (sum w + lambda) (the thesis's method; ||Psi_k|| <= 1
@@ -29,18 +29,18 @@ class Reconstruction:
     objective_final: float
 
 
-def objective(dyn: Dynamics, x0: np.ndarray, y_hat: np.ndarray, lam: float) -> float:
+def objective(dyn: Dynamics, x0: np.ndarray, y_hat: np.ndarray, regularization: float) -> float:
     """J(x0) of eq. 8.8."""
     r = dyn.forward(x0) - y_hat
-    return 0.5 * float(np.sum(dyn.s.weights[:, None] * r * r)) + 0.5 * lam * float(x0 @ x0)
+    return 0.5 * float(np.sum(dyn.s.weights[:, None] * r * r)) + 0.5 * regularization * float(x0 @ x0)
 
 
-def gradient(dyn: Dynamics, x0: np.ndarray, y_hat: np.ndarray, lam: float) -> np.ndarray:
+def gradient(dyn: Dynamics, x0: np.ndarray, y_hat: np.ndarray, regularization: float) -> np.ndarray:
     """dJ/dx0 by the adjoint (eqs. 8.9-8.11)."""
-    return dyn.adjoint(dyn.forward(x0) - y_hat) + lam * x0
+    return dyn.adjoint(dyn.forward(x0) - y_hat) + regularization * x0
 
 
-def reconstruct(dyn: Dynamics, y_hat: np.ndarray, *, lam: float = 1e-6,
+def reconstruct(dyn: Dynamics, y_hat: np.ndarray, *, regularization: float = 1e-6,
                 solver: Literal["cg", "gradient-descent"] = "cg", tol: float = 1e-8, max_iter: int = 5000,
                 x_init: np.ndarray | None = None) -> Reconstruction:
     """Minimise J (eq. 8.8) from ``x_init`` (zeros by default) until the relative residual <= ``tol``."""
@@ -50,9 +50,9 @@ def reconstruct(dyn: Dynamics, y_hat: np.ndarray, *, lam: float = 1e-6,
     nb = float(np.linalg.norm(b)) or 1.0
 
     def apply(v):
-        return dyn.adjoint(dyn.forward(v)) + lam * v
+        return dyn.adjoint(dyn.forward(v)) + regularization * v
 
-    j0 = objective(dyn, x, y_hat, lam)
+    j0 = objective(dyn, x, y_hat, regularization)
     res = [float(np.linalg.norm(apply(x) - b)) / nb]
     if solver == "cg":
         def cb(xk):
@@ -61,7 +61,7 @@ def reconstruct(dyn: Dynamics, y_hat: np.ndarray, *, lam: float = 1e-6,
         op = LinearOperator((n, n), matvec=apply, dtype=float)
         x, _ = cg(op, b, x0=x, rtol=tol, atol=0.0, maxiter=max_iter, callback=cb)
     elif solver == "gradient-descent":
-        step = 1.0 / (float(dyn.s.weights.sum()) + lam)
+        step = 1.0 / (float(dyn.s.weights.sum()) + regularization)
         for _ in range(max_iter):
             g = apply(x) - b
             res.append(float(np.linalg.norm(g)) / nb)
@@ -71,7 +71,7 @@ def reconstruct(dyn: Dynamics, y_hat: np.ndarray, *, lam: float = 1e-6,
     else:
         raise ValueError(f"solver = {solver!r}: expected 'cg' or 'gradient-descent'")
     return Reconstruction(x0=x, iterations=len(res) - 1, residuals=np.array(res),
-                          objective_initial=j0, objective_final=objective(dyn, x, y_hat, lam))
+                          objective_initial=j0, objective_final=objective(dyn, x, y_hat, regularization))
 
 
 def baseline_interpolation(positions: np.ndarray, accessible: np.ndarray, y0: np.ndarray) -> np.ndarray:

@@ -1,27 +1,48 @@
-"""Run directories: every computing command's output folder.
+"""Run directories: every computing command's output folder, and the one owner of its layout.
 
 A run is staged in a hidden sibling folder and moved into place only when it completes, so a
 failed run never leaves a half-written directory, and a re-run with ``force`` replaces the old one
-in one step. Inside, every file is written atomically (:mod:`swarmmap.io.atomic`).
+in one step. Inside, every file is written atomically (:mod:`swarmmap.io.atomic`). The staging
+folder's name carries the process id, so the next run removes what a killed one left.
+
+Every artefact has a ``write_*`` / ``read_*`` pair here (the file names and npz keys are
+decided nowhere else); ``docs/outputs.md`` documents them.
 """
 from __future__ import annotations
 
 import contextlib
+import json
+import os
+import re
 import shutil
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import RunDirError
+import numpy as np
+
+from ..errors import ParameterError, RunDirError
 from . import atomic
+
+SCENARIO = "scenario.toml"
+SUMMARY = "summary.json"
+REPORT = "report.html"
+POSES = "poses.parquet"
+EVIDENCE = "evidence.npz"
+ROADMAP = "roadmap.graphml"
+ROS_MAP = "map.yaml"
+ROUTE = "route.geojson"
+FEATURE = "K.npz"
+FIELD = "field.npz"
 
 
 def check_out_dir(out: str | Path, *, force: bool) -> Path:
     """Refuse ``out`` if it is a file, or a non-empty folder and ``force`` is False."""
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise RunDirError(f"--out {str(out)!r}: exists and is not a directory")
+        raise ParameterError("out", str(out), "a directory (it exists and is not one)")
     if out.is_dir() and any(out.iterdir()) and not force:
-        raise RunDirError(f"--out {str(out)!r}: directory is not empty (use --force to replace it)")
+        raise ParameterError("out", str(out), "an empty or new directory (use force to replace it)")
     return out
 
 
@@ -52,9 +73,45 @@ class RunWriter:
         """Save a matplotlib figure as PNG under ``figures/`` and remember it for the report."""
         rel = rel if rel.startswith("figures/") else f"figures/{rel}"
         p = atomic.write_png(self.path(rel), fig)
+        self._remember(rel)
+        return p
+
+    def animation(self, rel: str, anim, *, fps: int = 8, dpi: int = 60) -> Path:
+        """Save a matplotlib animation as a GIF under ``figures/`` (Pillow)."""
+        from matplotlib.animation import PillowWriter
+
+        rel = rel if rel.startswith("figures/") else f"figures/{rel}"
+        p = self.file(rel, lambda t: anim.save(t, writer=PillowWriter(fps=fps), dpi=dpi))
+        self._remember(rel)
+        return p
+
+    def _remember(self, rel: str) -> None:
         if rel not in self.figures:
             self.figures.append(rel)
-        return p
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_staging(out: Path) -> list[Path]:
+    """Delete the staging (and half-replaced ``.old``) folders of ``out`` whose process is dead."""
+    pattern = re.compile(rf"^\.{re.escape(out.name)}\.(\d+)\.[^/]*\.(staging|old)$")
+    removed = []
+    if not out.parent.is_dir():
+        return removed
+    for p in out.parent.iterdir():
+        m = pattern.match(p.name)
+        if m and p.is_dir() and int(m.group(1)) != os.getpid() and not _alive(int(m.group(1))):
+            shutil.rmtree(p, ignore_errors=True)
+            removed.append(p)
+    return removed
 
 
 @contextlib.contextmanager
@@ -67,7 +124,8 @@ def run_directory(out: str | Path, *, force: bool = False, keep: str | Path | No
     """
     out = check_out_dir(out, force=force).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".staging", dir=out.parent))
+    remove_stale_staging(out)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.{os.getpid()}.", suffix=".staging", dir=out.parent))
     try:
         if keep is not None:
             shutil.copytree(keep, stage, dirs_exist_ok=True)
@@ -78,8 +136,156 @@ def run_directory(out: str | Path, *, force: bool = False, keep: str | Path | No
     stage.chmod(0o755)  # mkdtemp makes it private
     old = None
     if out.exists():
-        old = out.with_name(f".{out.name}.{stage.name}.old")
+        old = stage.with_name(stage.name[: -len(".staging")] + ".old")
         out.rename(old)
     stage.rename(out)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def _need(run_dir: Path, name: str, hint: str) -> Path:
+    p = Path(run_dir) / name
+    if not p.is_file():
+        raise RunDirError(f"run directory {str(run_dir)!r}: {name} is missing ({hint})")
+    return p
+
+
+# ---- summary, report, scenario -------------------------------------------------------------------
+
+def finish_run(writer: RunWriter, summary: dict, *, title: str, scenario_toml: str | None = None) -> None:
+    """Write ``summary.json`` and ``report.html`` (which shows every figure written so far)."""
+    from .report import render_report
+
+    writer.json(SUMMARY, summary)
+    writer.text(REPORT, render_report(summary, writer.figures, title=title, scenario_toml=scenario_toml))
+
+
+def read_summary(run_dir: str | Path) -> dict:
+    """``summary.json`` of a run, or {} when it has none."""
+    p = Path(run_dir) / SUMMARY
+    return json.loads(p.read_text()) if p.is_file() else {}
+
+
+def write_scenario(writer: RunWriter, scenario) -> str:
+    """``scenario.toml``: the fully resolved scenario; returns its text."""
+    from ..scenario import scenario_to_toml
+
+    text = scenario_to_toml(scenario)
+    writer.text(SCENARIO, text)
+    return text
+
+
+def read_scenario(run_dir: str | Path):
+    """The swarm scenario of a run (``scenario.toml``)."""
+    from ..scenario import load_scenario
+
+    return load_scenario(_need(run_dir, SCENARIO, "make one with `swarmmap simulate`"))
+
+
+# ---- poses ---------------------------------------------------------------------------------------
+
+def write_poses(writer: RunWriter, log) -> Path:
+    """``poses.parquet``: the PoseLog."""
+    from ..poselog import write_parquet
+
+    return write_parquet(writer.path(POSES), log)
+
+
+def read_poses(run_dir: str | Path):
+    """The validated PoseLog of a run."""
+    from ..poselog import read_parquet
+
+    return read_parquet(_need(run_dir, POSES, "make one with `swarmmap simulate`"))
+
+
+# ---- maps ----------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class SavedMaps:
+    """The maps of a run as :func:`read_maps` reads them: the grid, p_f, the obstacle cells and,
+    when the run made the topological map, the AGVD (cells, nearest-source labels, clearance in m)
+    and the roadmap graph."""
+
+    grid: object
+    p_free: np.ndarray
+    occupied: np.ndarray
+    labels: np.ndarray | None = None
+    agvd_cells: np.ndarray | None = None
+    clearance_m: np.ndarray | None = None
+    roadmap: object | None = None
+
+
+def write_maps(writer: RunWriter, maps) -> None:
+    """``evidence.npz`` (p_free, score, count, occupied, the grid, and with a roadmap the AGVD cells,
+    obstacle labels and clearance), ``roadmap.graphml`` and ``map.yaml`` + ``map.pgm`` of a
+    :class:`~swarmmap.mapping.MapResult`."""
+    import networkx as nx
+
+    from .. import metric
+    from .rosmap import write_ros_map
+
+    grid, ev = maps.grid, maps.evidence
+    arrays = {"p_free": ev.p_free, "score": ev.score, "count": ev.count, "occupied": maps.occupied,
+              "origin_m": np.array(grid.origin_m), "cell_m": np.array(grid.cell_m)}
+    if maps.roadmap is not None:
+        arrays.update(agvd=maps.agvd.cells, labels=maps.segmentation.labels, clearance_m=maps.agvd.clearance_m)
+        writer.file(ROADMAP, lambda t: nx.write_graphml(maps.roadmap, t))
+    if maps.metric is not None:
+        write_ros_map(writer.path(ROS_MAP), grid, metric.occupancy_for_ros(maps.occupied))
+    writer.file(EVIDENCE, lambda t: np.savez_compressed(t, **arrays))
+
+
+def read_maps(run_dir: str | Path, *, need_roadmap: bool = False) -> SavedMaps:
+    """The maps :func:`write_maps` wrote; ``need_roadmap`` refuses a run whose last map had none."""
+    import networkx as nx
+
+    from ..grid import GridGeometry
+
+    hint = "run `swarmmap map RUN_DIR --method topological` first"
+    with np.load(_need(run_dir, EVIDENCE, hint)) as z:
+        occupied = z["occupied"]
+        grid = GridGeometry(origin_m=tuple(z["origin_m"]), cell_m=tuple(z["cell_m"]), shape=occupied.shape)
+        has = "agvd" in z.files
+        extra = {"labels": z["labels"], "agvd_cells": z["agvd"], "clearance_m": z["clearance_m"]} if has else {}
+        p_free = z["p_free"]
+    if need_roadmap and not has:
+        raise RunDirError(f"run directory {str(run_dir)!r}: its last map has no roadmap ({hint})")
+    graph = nx.read_graphml(_need(run_dir, ROADMAP, hint)) if has else None
+    return SavedMaps(grid=grid, p_free=p_free, occupied=occupied, roadmap=graph, **extra)
+
+
+def write_route(writer_or_dir, route_geojson: dict) -> Path:
+    """``route.geojson`` of ``swarmmap plan`` (written atomically into a finished run)."""
+    root = writer_or_dir.root if isinstance(writer_or_dir, RunWriter) else Path(writer_or_dir)
+    return atomic.write_json(root / ROUTE, route_geojson)
+
+
+# ---- chapter 3 and chapter 8 ---------------------------------------------------------------------
+
+def write_feature(writer: RunWriter, result) -> None:
+    """``K.npz`` of a :class:`~swarmmap.pde.experiment.FeatureMap`: K, the indicator map, the true
+    feature, the objective history, the deployments used and the domain's side (m)."""
+    inv = result.inversion
+    writer.file(FEATURE, lambda t: np.savez_compressed(
+        t, K=inv.K, indicator=result.indicator.K, truth=result.truth, history=inv.history,
+        used=np.array(inv.used), size_m=result.size_m))
+
+
+def read_feature(run_dir: str | Path) -> dict[str, np.ndarray]:
+    """The arrays of ``K.npz`` by name."""
+    with np.load(_need(run_dir, FEATURE, "run `swarmmap pde` first")) as z:
+        return {k: z[k] for k in z.files}
+
+
+def write_field(writer: RunWriter, result) -> None:
+    """``field.npz`` of a :class:`~swarmmap.field.experiment.FieldEstimate`: node positions,
+    accessible nodes, true, estimated and baseline fields, and the sampled data."""
+    writer.file(FIELD, lambda t: np.savez_compressed(
+        t, positions=result.network.positions, accessible=result.accessible, x_true=result.x_true,
+        x_estimate=result.reconstruction.x0, x_baseline=result.baseline, y_hat=result.y_hat))
+
+
+def read_field(run_dir: str | Path) -> dict[str, np.ndarray]:
+    """The arrays of ``field.npz`` by name."""
+    with np.load(_need(run_dir, FIELD, "run `swarmmap field` first")) as z:
+        return {k: z[k] for k in z.files}

@@ -1,7 +1,8 @@
 """Feature mapping by inversion of an advection-diffusion-reaction swarm model (thesis chapter 3)."""
 from .invert import Indicator, Inversion, indicator_map, invert, iou, noise_objective, perimeter, tube_initial_guess
 from .micro import simulate_encounters
-from .model import ADRModel, Deployment, Grid2, gaussian_initial, stable_dt, step_matrix
+from .model import ADRModel, Deployment, gaussian_initial, square_grid, stable_dt, step_matrix
 
-__all__ = ["ADRModel", "Deployment", "Grid2", "Indicator", "Inversion", "indicator_map", "invert", "iou",
-           "noise_objective", "perimeter", "tube_initial_guess", "simulate_encounters", "gaussian_initial", "stable_dt", "step_matrix"]
+__all__ = ["ADRModel", "Deployment", "square_grid", "Indicator", "Inversion", "indicator_map", "invert", "iou",
+           "noise_objective", "perimeter", "tube_initial_guess", "simulate_encounters", "gaussian_initial",
+           "stable_dt", "step_matrix"]

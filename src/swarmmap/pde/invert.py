@@ -23,7 +23,8 @@ from typing import Literal
 import numpy as np
 from scipy import optimize
 
-from .model import ADRModel, Grid2
+from ..grid import GridGeometry
+from .model import ADRModel
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,7 +48,7 @@ class Inversion:
     iterates: np.ndarray | None = None
 
 
-def tube_initial_guess(grid: Grid2, model: ADRModel, used, *, delta_m: float, exclude_starts: bool = True,
+def tube_initial_guess(grid: GridGeometry, model: ADRModel, used, *, delta_m: float, exclude_starts: bool = True,
                        until_s=None) -> np.ndarray:
     """K = 1 within ``delta_m`` of any swarm-centre trajectory x0 + v t, t in [0, T] (clipped to the
     domain), or t in [0, ``until_s[i]``] for deployment i when ``until_s`` is given.
@@ -64,7 +65,7 @@ def tube_initial_guess(grid: Grid2, model: ADRModel, used, *, delta_m: float, ex
         d = model.deps[i]
         a = np.asarray(d.start_m, float)
         t_end = model.T if until_s is None else until_s[i]
-        b = np.clip(a + np.asarray(d.velocity_mps) * t_end, 0.0, grid.size_m)
+        b = np.clip(a + np.asarray(d.velocity_mps) * t_end, 0.0, model.size_m)
         ab = b - a
         t = np.clip(((c - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
         dist = np.linalg.norm(c - (a + t[:, None] * ab), axis=1)
@@ -72,7 +73,7 @@ def tube_initial_guess(grid: Grid2, model: ADRModel, used, *, delta_m: float, ex
         starts |= np.linalg.norm(c - a, axis=1) <= delta_m
     if exclude_starts:
         K[starts] = 0.0
-    return K.reshape(grid.n, grid.n)
+    return K.reshape(grid.shape)
 
 
 def tube_end_time(model: ADRModel, i: int, *, loss_quantile: float = 0.99) -> float:
@@ -111,17 +112,17 @@ def noise_objective(model: ADRModel, used) -> float:
 
 
 def _one(args):
-    model, K, i, reg = args
-    return model.objective_and_gradient(K, use=[i], reg=0.0) + (model.solves,)
+    model, K, i = args
+    return model.objective_and_gradient(K, use=[i], regularization=0.0)
 
 
-def _evaluate(model: ADRModel, K, used, reg, pool):
+def _evaluate(model: ADRModel, K, used, regularization, pool):
     if pool is None:
-        return model.objective_and_gradient(K, use=used, reg=reg)
-    parts = list(pool.map(_one, [(model, K, i, reg) for i in used]))
+        return model.objective_and_gradient(K, use=used, regularization=regularization)
+    parts = list(pool.map(_one, [(model, K, i) for i in used]))
     model.solves += 2 * len(parts)
-    J = sum(p[0] for p in parts) + 0.5 * reg * model.grid.h ** 2 * float(K.ravel() @ K.ravel())
-    g = sum(p[1] for p in parts) + reg * model.grid.h ** 2 * K.ravel()
+    J = sum(p[0] for p in parts) + 0.5 * regularization * model.h ** 2 * float(K.ravel() @ K.ravel())
+    g = sum(p[1] for p in parts) + regularization * model.h ** 2 * K.ravel()
     return J, g
 
 
@@ -148,7 +149,7 @@ def _projected_gradient(fun, x, record, *, k_bounds, max_iter: int, ftol: float,
 
 
 def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"] = "l-bfgs-b",
-           reg: float = 1e-6, k_bounds=(0.0, 1.0), max_iter: int = 200, min_transitions: float = 0.02,
+           regularization: float = 1e-6, k_bounds=(0.0, 1.0), max_iter: int = 200, min_transitions: float = 0.02,
            delta_m: float | None = None, starts: Sequence[str | np.ndarray] = ("tube",), workers: int = 1,
            ftol: float = 1e-10, tube_loss_quantile: float = 0.99, lbfgs_first_step: float = 100.0,
            discrepancy: float | None = None) -> Inversion:
@@ -187,19 +188,19 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
             guesses[start] = tube_initial_guess(model.grid, model, used, until_s=until,
                                                 delta_m=3 * sigma if delta_m is None else delta_m)
         elif start == "empty":
-            guesses[start] = np.zeros((model.grid.n, model.grid.n))
+            guesses[start] = np.zeros((model.n, model.n))
         else:
             raise ValueError(f"starts[{j}] = {start!r}: expected 'tube', 'empty' or an array")
     if not guesses:
         raise ValueError("starts is empty: expected at least one initial guess")
     noise = None if discrepancy is None else noise_objective(model, used)
     stop_below = -np.inf if noise is None else discrepancy * noise
-    model.solves = 0
+    solves_before = model.solves  # the model's counter is the caller's: count this call's solves from it
     pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
     runs = {}
     try:
         for name, K0 in guesses.items():
-            runs[name] = _minimise(model, np.clip(K0.ravel(), *k_bounds), used, reg, pool, method=method,
+            runs[name] = _minimise(model, np.clip(K0.ravel(), *k_bounds), used, regularization, pool, method=method,
                                    k_bounds=k_bounds, max_iter=max_iter, ftol=ftol, lbfgs_first_step=lbfgs_first_step,
                                    stop_below=stop_below)
             if runs[name][1][-1] <= stop_below:
@@ -210,13 +211,13 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
             pool.shutdown()
     best = min(runs, key=lambda name: runs[name][1][-1])
     x, history, spent, _ = runs[best]
-    return Inversion(K=x.reshape(model.grid.n, model.grid.n), history=np.array(history),
-                     solves_history=np.array(spent), iterations=len(history) - 1, pde_solves=model.solves, used=used,
+    return Inversion(K=x.reshape(model.n, model.n), history=np.array(history),
+                     solves_history=np.array(spent), iterations=len(history) - 1, pde_solves=model.solves - solves_before, used=used,
                      start=best, objective_by_start={name: float(r[1][-1]) for name, r in runs.items()},
                      noise_objective=noise, iterates=np.concatenate([r[3] for r in runs.values()]))
 
 
-def _minimise(model, x0, used, reg, pool, *, method, k_bounds, max_iter, ftol, lbfgs_first_step, stop_below):
+def _minimise(model, x0, used, regularization, pool, *, method, k_bounds, max_iter, ftol, lbfgs_first_step, stop_below):
     """One run of ``method`` from x0, stopped at the first iterate with J <= ``stop_below``:
     (x, objective history, PDE solves spent at each history value, the iterates (m, n, n), float32)."""
     history: list[float] = []
@@ -227,13 +228,13 @@ def _minimise(model, x0, used, reg, pool, *, method, k_bounds, max_iter, ftol, l
 
     def fun(x):
         if last.get("x") is None or not np.array_equal(last["x"], x):
-            last["x"], last["val"] = x.copy(), _evaluate(model, x, used, reg, pool)
+            last["x"], last["val"] = x.copy(), _evaluate(model, x, used, regularization, pool)
         return last["val"]
 
     def record(x, J):
         history.append(J)
         spent.append(model.solves - base)
-        iterates.append(x.reshape(model.grid.n, model.grid.n).astype(np.float32))
+        iterates.append(x.reshape(model.n, model.n).astype(np.float32))
 
     def result(x):
         return x, history, spent, np.stack(iterates)
@@ -322,7 +323,7 @@ def candidate_maps(K: np.ndarray, candidates: np.ndarray | None = None, *, h: fl
     return maps
 
 
-def indicator_map(model: ADRModel, K: np.ndarray, used, *, reg: float, levels: Sequence[float] = INDICATOR_LEVELS,
+def indicator_map(model: ADRModel, K: np.ndarray, used, *, regularization: float, levels: Sequence[float] = INDICATOR_LEVELS,
                   candidates: np.ndarray | None = None, noise: float | None = None,
                   tolerance: float = 1.5, metric: PerimeterMetric = "axis") -> Indicator:
     """The indicator map of the feature: a level set {K >= tau}, tau in ``levels``, chosen by the data.
@@ -351,8 +352,8 @@ def indicator_map(model: ADRModel, K: np.ndarray, used, *, reg: float, levels: S
     [--indicator-perimeter crofton]``).
     """
     K = np.asarray(K)
-    h = model.grid.h
-    reg_term = 0.5 * reg * h ** 2
+    h = model.h
+    reg_term = 0.5 * regularization * h ** 2
 
     def J_within(B, bound):
         """J of the indicator B, or inf once a partial sum exceeds ``bound``."""

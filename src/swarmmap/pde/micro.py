@@ -31,15 +31,15 @@ def raster_sensor(feature: np.ndarray, size_m: float) -> Callable[[np.ndarray], 
 
 
 def simulate_encounters(feature: np.ndarray | Callable[[np.ndarray], np.ndarray], *, start_m, velocity_mps,
-                        sigma0_m: float, robots: int, diffusion: float, duration_s: float, dt_s: float,
-                        rate: float | None = None, size_m: float = 1.0,
+                        sigma0_m: float, robots: int, diffusion_m2_per_s: float, duration_s: float, dt_s: float,
+                        rate_per_s: float | None = None, size_m: float = 1.0,
                         rng: np.random.Generator | int | None = None, keep_positions: bool = False):
     """Simulate one deployment. ``feature`` is the robots' sensing test, points (m, 2) in metres ->
     bool (m,), or a bool raster for :func:`raster_sensor`. Returns (times (steps+1,), g (steps+1,),
     passive_times (robots,), and, with ``keep_positions``, the final positions of the active robots)."""
     rng = np.random.default_rng(rng)
     senses = feature if callable(feature) else raster_sensor(feature, size_m)
-    k = (1.0 / dt_s) if rate is None else rate
+    k = (1.0 / dt_s) if rate_per_s is None else rate_per_s
     p_stop = min(1.0, k * dt_s)
     steps = int(round(duration_s / dt_s))
     pos = _reflect(np.asarray(start_m, float) + sigma0_m * rng.standard_normal((robots, 2)), size_m)
@@ -48,7 +48,7 @@ def simulate_encounters(feature: np.ndarray | Callable[[np.ndarray], np.ndarray]
     g = np.empty(steps + 1)
     g[0] = 1.0
     v = np.asarray(velocity_mps, float)
-    sd = np.sqrt(2.0 * diffusion * dt_s)
+    sd = np.sqrt(2.0 * diffusion_m2_per_s * dt_s)
     for s in range(1, steps + 1):
         idx = np.flatnonzero(active)
         p = pos[idx] + v * dt_s + sd * rng.standard_normal((idx.size, 2))

@@ -14,7 +14,7 @@ that |v| h / 2 exceeds D, the scheme's diffusion is the numerical one alone).
 The objective (eq. 3.10, time integrals by the rectangle rule on the steps) and its exact
 gradient: with m^{n+1} = E(K) A m^n, E = diag(exp(-k K dt)), and residuals r^n = 1.m^n - g^n,
 the adjoint is lambda^N = w r^N 1, lambda^n = w r^n 1 + A^T E lambda^{n+1}, and
-dJ/dK = -k dt sum_{n>=1} lambda^n * m^n + lambda_reg * h^2 K  (hand-derived from the Lagrangian of
+dJ/dK = -k dt sum_{n>=1} lambda^n * m^n + lambda h^2 K  (hand-derived from the Lagrangian of
 the discrete scheme; the thesis's continuous adjoint is A.8-A.9, gradient B.4).
 """
 from __future__ import annotations
@@ -24,36 +24,37 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-
-@dataclass(frozen=True, eq=False)
-class Grid2:
-    """n x n cells over [0, size]^2, metres; cell (iy, ix), row 0 at the lowest y."""
-
-    n: int
-    size_m: float = 1.0
-
-    @property
-    def h(self) -> float:
-        return self.size_m / self.n
-
-    def centres(self) -> np.ndarray:
-        c = (np.arange(self.n) + 0.5) * self.h
-        xx, yy = np.meshgrid(c, c)
-        return np.stack([xx, yy], axis=-1)
+from ..errors import ParameterError
+from ..grid import GridGeometry
 
 
-def stable_dt(grid: Grid2, diffusion: float, velocity, *, cfl: float = 0.9) -> float:
-    """The largest step keeping the explicit scheme positive, times ``cfl``."""
-    h = grid.h
-    vx, vy = abs(velocity[0]), abs(velocity[1])
-    return cfl / (4.0 * diffusion / h ** 2 + (vx + vy) / h)
+def square_grid(n: int, size_m: float = 1.0) -> GridGeometry:
+    """The PDE's grid: n x n square cells over [0, size_m]^2 (cell (iy, ix), row 0 at the lowest y)."""
+    return GridGeometry(origin_m=(0.0, 0.0), cell_m=(size_m / n, size_m / n), shape=(n, n))
 
 
-def step_matrix(grid: Grid2, diffusion: float, velocity, dt: float, *, correct_numerical_diffusion: bool = True
-                ) -> sp.csr_matrix:
+def _square(grid: GridGeometry) -> tuple[int, float]:
+    """(n, h) of a square grid of square cells at the origin; refuses any other."""
+    (ny, nx), (dx, dy) = grid.shape, grid.cell_m
+    if ny != nx or abs(dx - dy) > 1e-12 * dx or grid.origin_m != (0.0, 0.0):
+        raise ParameterError("grid", grid, "n x n square cells with the origin at (0, 0) (pde.model.square_grid)")
+    return nx, dx
+
+
+def stable_dt(grid: GridGeometry, diffusion_m2_per_s: float, velocity_mps, *, cfl: float = 0.9) -> float:
+    """The largest step, s, keeping the explicit scheme positive, times ``cfl``."""
+    _, h = _square(grid)
+    vx, vy = abs(velocity_mps[0]), abs(velocity_mps[1])
+    return cfl / (4.0 * diffusion_m2_per_s / h ** 2 + (vx + vy) / h)
+
+
+def step_matrix(grid: GridGeometry, diffusion_m2_per_s: float, velocity_mps, dt_s: float, *,
+                correct_numerical_diffusion: bool = True) -> sp.csr_matrix:
     """The sparse advection-diffusion step A (cells flattened row-major), no-flux boundaries."""
-    n, h = grid.n, grid.h
-    vx, vy = float(velocity[0]), float(velocity[1])
+    n, h = _square(grid)
+    dt = dt_s
+    diffusion = diffusion_m2_per_s
+    vx, vy = float(velocity_mps[0]), float(velocity_mps[1])
     idx = np.arange(n * n).reshape(n, n)
     rows, cols, vals = [], [], []
 
@@ -78,13 +79,14 @@ def step_matrix(grid: Grid2, diffusion: float, velocity, dt: float, *, correct_n
     return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n * n, n * n))
 
 
-def gaussian_initial(grid: Grid2, centre, sigma: float) -> np.ndarray:
+def gaussian_initial(grid: GridGeometry, centre_m, sigma_m: float) -> np.ndarray:
     """Cell masses (n, n) of a Gaussian swarm of total mass 1 (eq. 3.5), exact cell integrals, renormalised."""
     from scipy.special import ndtr
 
-    e = np.arange(grid.n + 1) * grid.h
-    px = np.diff(ndtr((e - centre[0]) / sigma))
-    py = np.diff(ndtr((e - centre[1]) / sigma))
+    n, h = _square(grid)
+    e = np.arange(n + 1) * h
+    px = np.diff(ndtr((e - centre_m[0]) / sigma_m))
+    py = np.diff(ndtr((e - centre_m[1]) / sigma_m))
     m = np.outer(py, px)
     return m / m.sum()
 
@@ -105,15 +107,17 @@ class Deployment:
 class ADRModel:
     """Forward and adjoint solves of eq. 3.3 for a set of deployments on one grid."""
 
-    def __init__(self, grid: Grid2, deployments: list[Deployment], *, diffusion: float, rate: float,
-                 duration_s: float, cfl: float = 0.9, correct_numerical_diffusion: bool = True):
-        self.grid, self.deps, self.D, self.k, self.T = grid, deployments, diffusion, rate, duration_s
+    def __init__(self, grid: GridGeometry, deployments: list[Deployment], *, diffusion_m2_per_s: float,
+                 rate_per_s: float, duration_s: float, cfl: float = 0.9, correct_numerical_diffusion: bool = True):
+        self.n, self.h = _square(grid)
+        self.size_m = self.n * self.h
+        self.grid, self.deps, self.D, self.k, self.T = grid, deployments, diffusion_m2_per_s, rate_per_s, duration_s
         vmax = max((max(abs(d.velocity_mps[0]), abs(d.velocity_mps[1])) for d in deployments), default=0.0)
-        dt = stable_dt(grid, diffusion, (vmax, vmax), cfl=cfl)
+        dt = stable_dt(grid, diffusion_m2_per_s, (vmax, vmax), cfl=cfl)
         self.steps = int(np.ceil(duration_s / dt))
         self.dt = duration_s / self.steps
         self.times = np.arange(self.steps + 1) * self.dt
-        self.A = [step_matrix(grid, diffusion, d.velocity_mps, self.dt,
+        self.A = [step_matrix(grid, diffusion_m2_per_s, d.velocity_mps, self.dt,
                               correct_numerical_diffusion=correct_numerical_diffusion) for d in deployments]
         self.m0 = [gaussian_initial(grid, d.start_m, d.sigma0_m).ravel() for d in deployments]
         self.g = [np.interp(self.times, d.times, d.g) if d.g is not None else None for d in deployments]
@@ -137,23 +141,23 @@ class ADRModel:
                 states[n + 1] = m
         return G, states
 
-    def objective(self, K: np.ndarray, *, weights=None, reg: float = 0.0, use=None) -> float:
+    def objective(self, K: np.ndarray, *, weights=None, regularization: float = 0.0, use=None) -> float:
         """J (eq. 3.10, discretised) alone: one forward solve per deployment, no adjoint."""
         K = np.asarray(K, float).reshape(-1)
-        J = 0.5 * reg * self.grid.h ** 2 * float(K @ K)
+        J = 0.5 * regularization * self.h ** 2 * float(K @ K)
         for i in range(len(self.deps)) if use is None else use:
             r = self.forward(K, i)[0] - self.g[i]
             J += 0.5 * (1.0 if weights is None else weights[i]) * self.dt * float(r @ r)
         return J
 
-    def objective_and_gradient(self, K: np.ndarray, *, weights=None, reg: float = 0.0, use=None):
+    def objective_and_gradient(self, K: np.ndarray, *, weights=None, regularization: float = 0.0, use=None):
         """J (eq. 3.10, discretised) and its exact gradient with respect to the cell values of K."""
         K = np.asarray(K, float).reshape(-1)
         use = range(len(self.deps)) if use is None else use
         w_t = np.full(self.steps + 1, self.dt)
         E = np.exp(-self.k * K * self.dt)
-        J = 0.5 * reg * self.grid.h ** 2 * float(K @ K)
-        grad = reg * self.grid.h ** 2 * K
+        J = 0.5 * regularization * self.h ** 2 * float(K @ K)
+        grad = regularization * self.h ** 2 * K
         for i in use:
             wi = 1.0 if weights is None else weights[i]
             G, states = self.forward(K, i, keep=True)

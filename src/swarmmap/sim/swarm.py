@@ -16,15 +16,17 @@ the positions at the start of the step for every robot (order-independent).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy import ndimage
 
-from ..domain import Domain, segment_hits_rectangle
-from ..errors import ScenarioError
+from ..domain import Domain
+from ..errors import ParameterError
 from ..poselog import PoseLog
-from ..scenario import LocalizationConfig, SwarmConfig
 from . import kernels
+from .config import LocalizationConfig, SwarmConfig
 from .world import CollisionMap
 
 
@@ -79,22 +81,18 @@ class World:
         return cls(domain, cmap, cell, max(1, int(math.ceil(w / cell))), max(1, int(math.ceil(h / cell))))
 
 
-def check_transmitters(domain: Domain) -> None:
-    """Refuse RSSI layouts the estimator cannot observe (thesis Lemma 1 / Theorem 6)."""
-    tx = domain.transmitters
-    if len(tx) < 2:
-        raise ScenarioError(f"domain.transmitters: {len(tx)} given; expected at least two for localization.model = 'rssi'")
-    for k, t in enumerate(tx):
-        if domain.contains(np.asarray(t.position_m)):
-            raise ScenarioError(
-                f"domain.transmitters[{k}].position_m = {list(t.position_m)}: expected a point outside the domain "
-                f"{list(domain.bounds_m)}"
-            )
-    if len(tx) == 2 and segment_hits_rectangle(tx[0].position_m, tx[1].position_m, domain.bounds_m, infinite=True):
-        raise ScenarioError(
-            f"domain.transmitters = {[list(t.position_m) for t in tx]}: the line through the two transmitters "
-            "crosses the domain, where RSSI localization is unobservable (thesis Lemma 1); expected it to miss"
-        )
+def _outer_wall_distance(world: World) -> np.ndarray | None:
+    """Distance, m, from each collision-map cell to the nearest blocked cell joined to the map's
+    edge (the outer walls of a floor plan, however thick), or None when no blocked cell touches
+    the edge (then the rectangle's sides are the walls)."""
+    blocked = np.pad(world.collision.blocked != 0, 1, constant_values=True)
+    labels, _ = ndimage.label(blocked, structure=np.ones((3, 3), bool))
+    outer = labels == labels[0, 0]
+    outer[0, :] = outer[-1, :] = outer[:, 0] = outer[:, -1] = False
+    if not outer.any():
+        return None
+    g = world.collision.grid
+    return ndimage.distance_transform_edt(~outer, sampling=(g.cell_m[1], g.cell_m[0]))[1:-1, 1:-1]
 
 
 def _start_positions(world: World, swarm: SwarmConfig, rng: np.random.Generator) -> np.ndarray:
@@ -105,15 +103,19 @@ def _start_positions(world: World, swarm: SwarmConfig, rng: np.random.Generator)
         ok = world.collision.is_free(p)
         if not ok.all():
             k = int(np.flatnonzero(~ok)[0])
-            raise ScenarioError(f"swarm.start_positions_m[{k}] = {p[k].tolist()}: expected a free point in the domain")
+            raise ParameterError(f"swarm.start_positions_m[{k}]", p[k].tolist(), "a free point in the domain")
         return p
     band = swarm.start_band_m
+    walls = _outer_wall_distance(world) if swarm.start == "boundary" else None
     out = np.empty((0, 2))
     for _ in range(200):
         m = 4 * n + 64
         pts = np.column_stack([rng.uniform(xmin, xmax, m), rng.uniform(ymin, ymax, m)])
         if swarm.start == "boundary":
             d = np.minimum.reduce([pts[:, 0] - xmin, xmax - pts[:, 0], pts[:, 1] - ymin, ymax - pts[:, 1]])
+            if walls is not None:
+                iy, ix, _ = world.collision.grid.to_index(pts, outside="mask")
+                d = np.minimum(d, walls[iy, ix])
             pts = pts[d <= band]
         elif swarm.start == "wall":
             axis, lo = {"left": (0, True), "right": (0, False), "bottom": (1, True), "top": (1, False)}[swarm.start_wall]
@@ -123,8 +125,8 @@ def _start_positions(world: World, swarm: SwarmConfig, rng: np.random.Generator)
         out = np.vstack([out, pts])
         if len(out) >= n:
             return out[:n]
-    raise ScenarioError(f"swarm.start = {swarm.start!r}: found only {len(out)} free start points for {n} robots "
-                        f"(widen swarm.start_band_m = {band})")
+    raise ParameterError("swarm.start", swarm.start, f"a placement with room for {n} robots: found only {len(out)} "
+                         f"free start points (widen swarm.start_band_m = {band})")
 
 
 def init_state(world: World, swarm: SwarmConfig, loc: LocalizationConfig, rng: np.random.Generator) -> SwarmState:
@@ -232,20 +234,48 @@ def sort_by_cell(state: SwarmState, world: World) -> SwarmState:
                    mean=state.mean[p], cov=state.cov[p], active=state.active[p], lost_at_s=state.lost_at_s[p])
 
 
+@dataclass(frozen=True, eq=False)
+class Simulation:
+    """Result of :func:`simulate`: the recorded ``log``, the ``final_state``, the number of
+    ``steps`` of ``dt_s`` seconds, and the wall-clock time of the loop, s."""
+
+    log: PoseLog
+    final_state: SwarmState
+    steps: int
+    dt_s: float
+    wall_s: float
+
+    def summary(self) -> dict:
+        """The ``simulation`` section of ``summary.json``: errors (m), NEES, final sigma (m), throughput."""
+        log = self.log
+        t_end = float(log["t"].max())
+        sigma = np.sqrt(0.5 * (log["cxx"] + log["cyy"]))
+        out = {"robots": int(self.final_state.robot.size), "samples": len(log), "duration_s": t_end}
+        if log.has_truth:
+            err = np.linalg.norm(log.errors(), axis=1)
+            out.update(mean_error_m=float(err.mean()), max_error_m=float(err.max()),
+                       mean_nees=float(log.nees().mean()))
+        out.update(final_mean_sigma_m=float(sigma[log["t"] == t_end].mean()), wall_s=round(self.wall_s, 3),
+                   robot_steps_per_s=float(self.final_state.robot.size * self.steps / max(self.wall_s, 1e-9)))
+        return out
+
+
 def simulate(domain: Domain, swarm: SwarmConfig, loc: LocalizationConfig, *,
-             rng: np.random.Generator | int | None = None, progress=None) -> tuple[PoseLog, SwarmState]:
+             rng: np.random.Generator | int | None = None, progress=None) -> Simulation:
     """Run the swarm for ``swarm.duration_s`` and return the recorded PoseLog and the final state.
 
     Every ``record_every_s`` each active robot records (t, estimated mean, covariance, true
     position); t = 0 (the accurate start) is recorded too. ``progress(task, fraction)`` is
-    called about a hundred times.
+    called about a hundred times. RSSI localization refuses transmitter layouts it cannot
+    observe (:meth:`~swarmmap.domain.Domain.check_transmitters`).
     """
     rng = np.random.default_rng(rng)
     if loc.model == "rssi":
-        check_transmitters(domain)
+        domain.check_transmitters()
+    t0 = time.perf_counter()
     world = World.build(domain, swarm)
     state = init_state(world, swarm, loc, rng)
-    n_steps = max(1, int(round(swarm.duration_s / swarm.dt_s)))
+    n_steps = swarm.steps
     every = max(1, int(round(swarm.record_every_s / swarm.dt_s)))
     sc = _Scratch(world, swarm.robots)
     frames = [_frame(state)]
@@ -258,7 +288,8 @@ def simulate(domain: Domain, swarm: SwarmConfig, loc: LocalizationConfig, *,
             frames.append(_frame(state))
         if progress is not None and (k % tick == 0 or k + 1 == n_steps):
             progress("simulate", (k + 1) / n_steps)
-    return PoseLog.concat(frames), state
+    return Simulation(log=PoseLog.concat(frames), final_state=state, steps=n_steps, dt_s=swarm.dt_s,
+                      wall_s=time.perf_counter() - t0)
 
 
 def _frame(state: SwarmState) -> PoseLog:

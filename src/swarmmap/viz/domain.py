@@ -17,7 +17,7 @@ def plot_domain(domain, *, ax=None, show_transmitters: bool = True, obstacle_col
     xmin, xmax, ymin, ymax = domain.bounds_m
     if domain.bitmap is not None:
         grid, occ = domain.bitmap
-        ax.imshow(np.where(occ, 0.35, 1.0), origin="lower", extent=grid.extent_m, cmap="gray",
+        ax.imshow(np.where(occ, 0.35, 1.0), origin="lower", extent=grid.bounds_m, cmap="gray",
                   vmin=0, vmax=1, interpolation="nearest")
     for poly in domain.polygons:
         ax.add_patch(Polygon(poly, closed=True, facecolor=obstacle_color, edgecolor="k", lw=0.6))

@@ -45,12 +45,14 @@ def plot_residuals(residuals, *, ax=None, title="relative residual"):
     return ax
 
 
-def plot_gramian_curves(curves: dict):
-    """Fig. 8.5: trace of the Gramian and the bounds 8.13 against the sensor ratio, per network."""
-    from matplotlib.figure import Figure
+def plot_gramian_curves(curves: dict, *, axes=None):
+    """Fig. 8.5: trace of the Gramian and the bounds 8.13 against the sensor ratio, per network
+    (two panels). Returns the axes."""
+    if axes is None:
+        from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(11.0, 4.0), layout="constrained")
-    a1, a2 = fig.subplots(1, 2)
+        axes = Figure(figsize=(11.0, 4.0), layout="constrained").subplots(1, 2)
+    a1, a2 = axes
     for k, (name, c) in enumerate(curves.items()):
         col = f"C{k}"
         a1.plot(c[:, 0], c[:, 1], "-o", ms=3, color=col, label=name)
@@ -62,7 +64,7 @@ def plot_gramian_curves(curves: dict):
         ax.set_yscale("log")
         ax.set_xlabel("sensor ratio k / N")
         ax.legend(fontsize="x-small")
-    return fig
+    return axes
 
 
 def plot_energy(energy: dict, *, ax=None):

@@ -10,8 +10,8 @@ from . import ensure_axes
 
 def _frame(ax, grid, title):
     ax.set_aspect("equal")
-    ax.set_xlim(grid.extent_m[:2])
-    ax.set_ylim(grid.extent_m[2:])
+    ax.set_xlim(grid.bounds_m[:2])
+    ax.set_ylim(grid.bounds_m[2:])
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title)
@@ -63,8 +63,8 @@ def plot_segmentation(seg, grid, *, ax=None, title=None):
     lab = np.where(seg.labels > 0, seg.labels, np.nan)
     n = max(seg.n, 1)
     cmap = ListedColormap([f"C{k % 10}" for k in range(n)])
-    ax.imshow(lab, origin="lower", extent=grid.extent_m, cmap=cmap, vmin=0.5, vmax=n + 0.5, interpolation="nearest")
-    ax.imshow(np.where(seg.boundary, 0.0, np.nan), origin="lower", extent=grid.extent_m, cmap="gray",
+    ax.imshow(lab, origin="lower", extent=grid.bounds_m, cmap=cmap, vmin=0.5, vmax=n + 0.5, interpolation="nearest")
+    ax.imshow(np.where(seg.boundary, 0.0, np.nan), origin="lower", extent=grid.bounds_m, cmap="gray",
               interpolation="nearest")
     _frame(ax, grid, title or f"segmentation: {seg.obstacles} obstacles off the boundary ({seg.n} in all)")
     return ax
@@ -73,7 +73,7 @@ def plot_segmentation(seg, grid, *, ax=None, title=None):
 def plot_agvd(agvd, graph, occupied, grid, *, ax=None, title=None, route=None):
     """Obstacles (grey), AGVD cells and the roadmap edges (black) (Fig. 5.8); optionally a route."""
     ax = ensure_axes(ax)
-    ax.imshow(np.where(occupied, 0.45, 1.0), origin="lower", extent=grid.extent_m, cmap="gray", vmin=0, vmax=1,
+    ax.imshow(np.where(occupied, 0.45, 1.0), origin="lower", extent=grid.bounds_m, cmap="gray", vmin=0, vmax=1,
               interpolation="nearest")
     for _, _, data in graph.edges(data=True):
         pts = np.array(json.loads(data["path"]))
@@ -98,11 +98,11 @@ def plot_metric_map(occupied, grid, *, truth=None, axes=None, threshold=None):
         fig = Figure(figsize=(9.5 if truth is not None else 5.0, 4.5), layout="constrained")
         axes = fig.subplots(1, 2 if truth is not None else 1, squeeze=False)[0]
     t = f" (p_f < {threshold:.2f} occupied)" if threshold is not None else ""
-    axes[0].imshow(np.where(occupied, 0.0, 1.0), origin="lower", extent=grid.extent_m, cmap="gray", vmin=0, vmax=1,
+    axes[0].imshow(np.where(occupied, 0.0, 1.0), origin="lower", extent=grid.bounds_m, cmap="gray", vmin=0, vmax=1,
                    interpolation="nearest")
     _frame(axes[0], grid, "metric map" + t)
     if truth is not None:
         err = np.asarray(occupied) != np.asarray(truth)
-        axes[1].imshow(err, origin="lower", extent=grid.extent_m, cmap="Reds", vmin=0, vmax=1, interpolation="nearest")
+        axes[1].imshow(err, origin="lower", extent=grid.bounds_m, cmap="Reds", vmin=0, vmax=1, interpolation="nearest")
         _frame(axes[1], grid, f"error: {err.mean():.3f} of the cells misclassified")
     return axes

@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import ensure_axes
 from matplotlib.patches import Ellipse
 
+from . import ensure_axes
 from .domain import plot_domain
 
 
@@ -16,10 +16,12 @@ def _ellipse(mean, cov, *, nsigma=2.0, **kw):
     return Ellipse(mean, 2 * nsigma * np.sqrt(vals[1]), 2 * nsigma * np.sqrt(vals[0]), angle=angle, fill=False, **kw)
 
 
-def plot_trajectories(log, domain, *, ax=None, robots: int = 4, nsigma: float = 2.0):
+def plot_trajectories(log, domain, *, ax=None, robots: int = 4, nsigma: float = 2.0,
+                      show_transmitters: bool = False):
     """True (solid) and estimated (dashed) paths of the first ``robots`` robots over the domain,
-    with the ``nsigma`` covariance ellipse of each robot's last estimate. Returns the axes."""
-    ax = plot_domain(domain, ax=ax, show_transmitters=True, title=f"{domain.name}: trajectories")
+    with the ``nsigma`` covariance ellipse of each robot's last estimate; the radio transmitters
+    with ``show_transmitters`` (an RSSI run). Returns the axes."""
+    ax = plot_domain(domain, ax=ax, show_transmitters=show_transmitters, title=f"{domain.name}: trajectories")
     ids = np.unique(log["robot"])[:robots]
     colors = [f"C{k % 10}" for k in range(len(ids))]
     for rid, col in zip(ids, colors):

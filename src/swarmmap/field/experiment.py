@@ -1,0 +1,126 @@
+"""A chapter-8 experiment end to end, and the observability curves of Figs. 8.5-8.6.
+
+:func:`estimate_field` is the stage behind ``swarmmap field``: build the network a
+:class:`~swarmmap.field.config.FieldConfig` describes, sample its field, simulate the accessible
+nodes' data (eqs. 8.1-8.3, 8.20), reconstruct the initial field (eq. 8.8) and compare it with the
+no-dynamics interpolation baseline. It computes only and returns a frozen :class:`FieldEstimate`.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import FieldConfig
+from .dynamics import Dynamics, Sampling, spectral_basis
+from .network import Network, accessible_nodes, chain_network, grid_network, random_network
+from .observability import gramian_trace, laplacian_energy, trace_bounds
+from .reconstruct import Reconstruction, baseline_interpolation, reconstruct
+
+
+def build_network(config: FieldConfig, *, rng: np.random.Generator | int | None = None) -> Network:
+    """The network a :class:`FieldConfig` describes (random positions drawn from ``rng``)."""
+    if config.network == "grid":
+        return grid_network(config.side, region=config.region)
+    if config.network == "chain":
+        return chain_network(config.side, region=config.region)
+    rng = np.random.default_rng(rng)
+    x0, x1, y0, y1 = config.region
+    pos = np.column_stack([rng.uniform(x0, x1, config.nodes), rng.uniform(y0, y1, config.nodes)])
+    return random_network(pos, config.radius)
+
+
+def field_values(config: FieldConfig, positions: np.ndarray) -> np.ndarray:
+    """The true field at the nodes (N,) for a :class:`FieldConfig`."""
+    from . import fields
+
+    if config.source == "gaussian":
+        return fields.gaussian_bumps(positions, config.bumps)
+    xs, ys, grid = fields.read_gridded_csv(config.csv, config.columns)
+    return fields.sample_gridded(xs, ys, grid, positions, missing=config.missing)
+
+
+@dataclass(frozen=True, eq=False)
+class FieldEstimate:
+    """Result of :func:`estimate_field`: the network, accessible nodes, true field, data y_hat
+    (K+1, k), the reconstruction, the baseline, the dynamics (for the Gramian) and the time the
+    reconstruction took (s)."""
+
+    config: FieldConfig
+    network: Network
+    accessible: np.ndarray
+    x_true: np.ndarray
+    y_hat: np.ndarray
+    dynamics: Dynamics
+    reconstruction: Reconstruction
+    baseline: np.ndarray
+    reconstruction_s: float
+
+    def summary(self) -> dict:
+        """The numbers of ``summary.json`` (docs/outputs.md)."""
+        cfg, rec, x_true = self.config, self.reconstruction, self.x_true
+        spread = float(np.linalg.norm(x_true - x_true.mean())) or 1.0
+        out = {
+            "network": self.network.kind, "n_nodes": self.network.n, "accessible": int(len(self.accessible)),
+            "rmse": float(np.sqrt(np.mean((rec.x0 - x_true) ** 2))),
+            "relative_error": float(np.linalg.norm(rec.x0 - x_true)) / spread,
+            "baseline_relative_error": float(np.linalg.norm(self.baseline - x_true)) / spread,
+            "iterations": rec.iterations, "solver": cfg.solver, "final_residual": float(rec.residuals[-1]),
+            "objective_initial": rec.objective_initial, "objective_final": rec.objective_final,
+            "reconstruction_s": round(self.reconstruction_s, 3),
+        }
+        basis = self.dynamics.basis
+        if basis is not None:
+            lo, hi = trace_bounds(basis.lam, len(self.accessible), cfg.duration_s)
+            out.update(gramian_trace=gramian_trace(basis, self.accessible, cfg.duration_s), bound_lower=lo,
+                       bound_upper=hi, laplacian_energy=laplacian_energy(basis.lam))
+        return out
+
+
+def estimate_field(config: FieldConfig, *, seed: int | np.random.SeedSequence = 0, progress=None) -> FieldEstimate:
+    """Chapter 8 on a :class:`FieldConfig`: one child of ``seed`` draws a random network, another the
+    process and measurement noise."""
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    net_seed, noise_seed = seq.spawn(2)
+    net = build_network(config, rng=np.random.default_rng(net_seed))
+    spec = list(config.accessible_nodes) if config.accessible == "list" else config.accessible
+    acc = accessible_nodes(net, spec, config.k, side=config.accessible_side)
+    x_true = field_values(config, net.positions)
+    dyn = Dynamics(net, acc, Sampling.uniform(config.duration_s, config.rate_hz))
+    y_hat = dyn.simulate(x_true, process_std=config.process_std, measurement_std=config.measurement_std,
+                         rng=np.random.default_rng(noise_seed))
+    if progress is not None:
+        progress("field", 0.2)
+    t0 = time.perf_counter()
+    rec = reconstruct(dyn, y_hat, regularization=config.regularization, solver=config.solver, tol=config.tol,
+                      max_iter=config.max_iter)
+    wall = time.perf_counter() - t0
+    if progress is not None:
+        progress("field", 1.0)
+    return FieldEstimate(config=config, network=net, accessible=acc, x_true=x_true, y_hat=y_hat, dynamics=dyn,
+                         reconstruction=rec, baseline=baseline_interpolation(net.positions, acc, y_hat[0]),
+                         reconstruction_s=wall)
+
+
+def gramian_curves(*, sizes=(100, 400), duration_s: float = 50.0, ratios=np.linspace(0.05, 0.5, 10)
+                   ) -> dict[str, np.ndarray]:
+    """Fig. 8.5: for chain and grid networks of each size, rows [k / N, Trace W(0, T), lower, upper
+    bound of eq. 8.13] over the sensor ratios (the first k nodes accessible)."""
+    curves = {}
+    for n in sizes:
+        side = int(round(np.sqrt(n)))
+        for kind, make in (("chain", chain_network), ("grid", grid_network)):
+            basis = spectral_basis(make(side))
+            rows = []
+            for k in sorted({max(1, int(round(f * side * side))) for f in ratios}):
+                lo, hi = trace_bounds(basis.lam, k, duration_s)
+                rows.append([k / (side * side), gramian_trace(basis, np.arange(k), duration_s), lo, hi])
+            curves[f"{kind}-{side * side}"] = np.array(rows)
+    return curves
+
+
+def energy_curves(*, sides=tuple(range(3, 21))) -> dict[str, list[list[float]]]:
+    """Fig. 8.6: [N, first-order Laplacian energy (eq. 8.21)] of chain and grid networks of side l."""
+    return {kind: [[s * s, laplacian_energy(spectral_basis(make(s)).lam)] for s in sides]
+            for kind, make in (("chain", chain_network), ("grid", grid_network))}

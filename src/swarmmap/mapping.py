@@ -1,0 +1,173 @@
+"""Maps from a PoseLog (thesis chapters 4-6): the ``[mapping]`` options and the stage that makes them.
+
+:func:`make_maps` runs the chain evidence grid (eqs. 4.2-4.3, 5.2, 6.3) -> persistence of the
+section-5.4.1 filtration -> threshold alpha_opt -> obstacle segmentation (Algorithm 2) ->
+AGVD roadmap (Algorithm 3) and metric map (chapter 6), and optionally the chapter-4 Rips
+barcode; it computes only and returns a frozen :class:`MapResult`. Writing its files is
+:mod:`swarmmap.io.rundir`'s, drawing it :mod:`swarmmap.viz`'s.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Literal, get_args
+
+import numpy as np
+
+from .config import option, positive, probability, nonneg
+from .errors import LogFormatError
+from .grid import GridGeometry
+from .poselog import PoseLog
+
+MapMethod = Literal["topological", "metric", "rips"]
+MAP_METHODS: tuple[str, ...] = get_args(MapMethod)
+"""Every map :func:`make_maps` can make, in the order it makes them."""
+
+EvidenceScore = Literal["auto", "sum", "mean-above-rho"]
+
+
+@dataclass(frozen=True)
+class MappingConfig:
+    """``[mapping]``: the evidence grid and the maps made from it (chapters 4-6)."""
+
+    resolution_m: float = option(0.02, check=positive, doc="grid cell size, metres")
+    score: EvidenceScore = option(
+        "auto", doc="eq. 4.3/5.2 sum | eq. 6.3 mean above rho | auto (mean-above-rho for rssi, else sum)")
+    rho: float = option(0.05, check=probability, doc="tolerance rho of eq. 6.3")
+    scale_c: float = option(5.0, check=positive, doc="C of the sum score's rescale to [0, C]")
+    filter_size: int | None = option(None, check=positive, doc="moving-average side (default 3 for eq. 6.3, else 1)")
+    window_sigma: float = option(6.0, check=positive, doc="cells within this many sigma are integrated")
+    delta_range: tuple[float, float] = option((0.1, 0.9), doc="filtration range of delta = 1 - alpha")
+    methods: tuple[MapMethod, ...] = option(("topological", "metric"), doc="maps to make: topological, metric, rips")
+    rips_samples: int = option(16000, check=positive, doc="Algorithm 1 samples")
+    rips_threshold: float = option(0.2, check=probability, doc="Algorithm 1 rejection threshold on p_f")
+    rips_landmarks: int = option(1000, check=positive, doc="max-min landmarks")
+    rips_complex: Literal["rips", "alpha"] = option("rips", doc="Rips (thesis) or alpha complex")
+    prune_m: float = option(0.1, check=nonneg, doc="roadmap spurs shorter than this are pruned, m")
+    max_outside_fraction: float = option(
+        0.05, check=probability, doc="refuse a PoseLog with more of its samples outside the domain than this")
+
+
+def resolve_score(score: EvidenceScore, localization_model: str | None) -> str:
+    """``"auto"`` is eq. 6.3's mean above rho for RSSI localization (chapter 6), else eq. 5.2's sum."""
+    if score != "auto":
+        return score
+    return "mean-above-rho" if localization_model == "rssi" else "sum"
+
+
+@dataclass(frozen=True, eq=False)
+class MapResult:
+    """Every map :func:`make_maps` made from one PoseLog.
+
+    ``evidence`` (:class:`~swarmmap.evidence.EvidenceGrid`), ``persistence`` (the section-5.4.1
+    barcode), ``segmentation`` at its threshold, ``occupied`` (ny, nx) bool; with ``topological``
+    the ``agvd`` and its ``roadmap`` graph; with ``metric`` the ``metric`` numbers; with ``rips``
+    the ``rips`` barcode, its ``landmarks`` (k, 2) m and covering radius ``rips_delta_m``;
+    ``truth`` the true occupancy raster when known.
+    """
+
+    grid: GridGeometry
+    config: MappingConfig
+    score: str
+    evidence: object
+    evidence_s: float
+    persistence: object
+    segmentation: object
+    occupied: np.ndarray
+    truth: np.ndarray | None = None
+    truth_topology: object | None = None
+    agvd: object | None = None
+    roadmap: object | None = None
+    metric: dict | None = None
+    rips: object | None = None
+    landmarks: np.ndarray | None = None
+    rips_delta_m: float | None = None
+
+    @property
+    def threshold(self) -> float:
+        """alpha_opt: cells with p_f below it are obstacle cells."""
+        return self.persistence.alpha_opt
+
+    def summary(self) -> dict:
+        """The sections of ``summary.json`` (docs/outputs.md)."""
+        grid, ev, pers, seg = self.grid, self.evidence, self.persistence, self.segmentation
+        out: dict = {"evidence": {"score": self.score, "cells": list(grid.shape), "resolution_m": min(grid.cell_m),
+                                  "integrals": ev.integrals, "seconds": round(self.evidence_s, 3)}}
+        if self.truth_topology is not None:
+            out["truth"] = {"betti0": self.truth_topology.betti0, "betti1": self.truth_topology.betti1}
+        if self.roadmap is not None:
+            out["topology"] = pers.to_dict()
+            out["segmentation"] = {"obstacles": seg.obstacles, "components": seg.n,
+                                   "agrees_with_h1": seg.obstacles == pers.betti(1)}
+            g = self.roadmap
+            out["roadmap"] = {"nodes": g.number_of_nodes(), "edges": g.number_of_edges(),
+                              "length_m": float(sum(d["length_m"] for _, _, d in g.edges(data=True)))}
+        if self.metric is not None:
+            out["metric"] = dict(self.metric)
+        if self.rips is not None:
+            out["rips"] = {"betti0": self.rips.betti(0), "betti1": self.rips.betti(1),
+                           "covering_radius_m": self.rips_delta_m, "complex": self.config.rips_complex}
+        return out
+
+
+def check_log_in_grid(log: PoseLog, grid: GridGeometry, *, max_outside_fraction: float) -> None:
+    """Refuse an empty PoseLog, or one with more than ``max_outside_fraction`` of its estimated
+    positions outside ``grid`` (a log in another frame, or shifted, maps into nonsense)."""
+    if len(log) == 0:
+        raise LogFormatError("the pose log has no rows; expected at least one sample")
+    _, _, inside = grid.to_index(log.means, outside="mask")
+    n_out = int(np.count_nonzero(~inside))
+    if n_out > max_outside_fraction * len(log):
+        xmin, xmax, ymin, ymax = grid.bounds_m
+        raise LogFormatError(
+            f"the pose log has {n_out} of its {len(log)} samples ({n_out / len(log):.0%}) outside the domain "
+            f"[{xmin:g}, {xmax:g}] x [{ymin:g}, {ymax:g}] m; expected at most {max_outside_fraction:.0%} "
+            "(is the log in the domain's frame?)")
+
+
+def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, localization_model: str | None = None,
+              truth: np.ndarray | None = None, truth_topology=None,
+              rng: np.random.Generator | int | None = None) -> MapResult:
+    """Every map of ``config.methods`` from ``log`` on ``grid``.
+
+    Parameters
+    ----------
+    log : the samples (validated PoseLog); estimated means and covariances are used.
+    grid : the map's grid, usually ``GridGeometry.covering(domain.origin_m, domain.size_m, resolution_m)``.
+    config : the ``[mapping]`` options.
+    localization_model : decides ``score = "auto"`` (:func:`resolve_score`).
+    truth : (ny, nx) bool true occupancy on ``grid``, for the metric map's error (MAE).
+    truth_topology : the domain's :class:`~swarmmap.domain.Topology`, reported beside the barcode.
+    rng : the stream of the Rips point cloud (Algorithm 1).
+    """
+    from . import evidence, metric, roadmap, segment, topology
+
+    check_log_in_grid(log, grid, max_outside_fraction=config.max_outside_fraction)
+    score = resolve_score(config.score, localization_model)
+    t0 = time.perf_counter()
+    ev = evidence.free_probability(log, grid, score=score, rho=config.rho, scale_c=config.scale_c,
+                                   filter_size=config.filter_size, window_sigma=config.window_sigma)
+    t_ev = time.perf_counter() - t0
+    pers = topology.grid_persistence(ev.p_free, delta_range=config.delta_range)
+    seg = segment.segment_obstacles(ev.p_free, pers.alpha_opt)
+    occupied = seg.labels > 0
+    vd = graph = met = rp = marks = delta = None
+    if "topological" in config.methods:
+        vd = roadmap.agvd(~occupied, seg.labels, grid)
+        graph = roadmap.roadmap_graph(vd, prune_m=config.prune_m)
+    if "metric" in config.methods:
+        sig = np.sqrt(np.linalg.eigvalsh(log.covariances)[:, 1])
+        covered = ev.count > 0
+        n_pi = int(np.median(ev.count[covered])) if covered.any() else 0
+        met = {"threshold": pers.alpha_opt}
+        if truth is not None:
+            met["mae"] = metric.misclassification(occupied, truth)
+        met.update(bound_6_27=metric.bound_6_27(float(sig.max()), min(grid.cell_m), n_pi),
+                   sigma_max_m=float(sig.max()), median_P_i=n_pi)
+    if "rips" in config.methods:
+        rp, marks, delta = topology.rips_persistence(
+            ev.p_free, grid, samples=config.rips_samples, threshold=config.rips_threshold,
+            landmarks=config.rips_landmarks, complex_=config.rips_complex, rng=rng)
+    return MapResult(grid=grid, config=config, score=score, evidence=ev, evidence_s=t_ev, persistence=pers,
+                     segmentation=seg, occupied=occupied, truth=truth, truth_topology=truth_topology, agvd=vd,
+                     roadmap=graph, metric=met, rips=rp, landmarks=marks, rips_delta_m=delta)

@@ -1,0 +1,105 @@
+"""The figures of each command's run, by file name: what a run directory's ``figures/`` holds."""
+from __future__ import annotations
+
+import numpy as np
+
+from . import new_figure
+from .domain import plot_domain
+from .field import plot_energy, plot_field_reconstruction, plot_gramian_curves, plot_residuals
+from .maps import plot_agvd, plot_barcode, plot_free_probability, plot_metric_map, plot_segmentation
+from .pde import plot_active_fraction, plot_feature_estimate
+from .swarm import plot_error_growth, plot_trajectories
+
+
+def domain_figure(domain, *, title: str | None = None):
+    """The domain alone (obstacles and transmitters)."""
+    fig, ax = new_figure()
+    plot_domain(domain, ax=ax, title=title)
+    return fig
+
+
+def simulation_figures(log, domain, *, show_transmitters: bool = False) -> dict:
+    """``trajectories.png`` and ``localization_error.png`` of a simulated PoseLog."""
+    fig, ax = new_figure()
+    plot_trajectories(log, domain, ax=ax, show_transmitters=show_transmitters)
+    err, ax2 = new_figure(size_in=(6.0, 3.5))
+    plot_error_growth(log, ax=ax2)
+    return {"trajectories.png": fig, "localization_error.png": err}
+
+
+def map_figures(maps) -> dict:
+    """The figures of a :class:`~swarmmap.mapping.MapResult`: p_f, and for each map made its barcode,
+    segmentation, roadmap, metric map and Rips barcode."""
+    grid, pers = maps.grid, maps.persistence
+    out = {}
+    fig, ax = new_figure(size_in=(5.6, 5.0))
+    plot_free_probability(maps.evidence.p_free, grid, ax=ax)
+    out["free_probability.png"] = fig
+    if maps.roadmap is not None:
+        fig, ax = new_figure(size_in=(6.0, 4.0))
+        plot_barcode(pers, ax=ax, title=f"barcode: b0 = {pers.betti(0)}, b1 = {pers.betti(1)}")
+        out["barcode.png"] = fig
+        fig, ax = new_figure()
+        plot_segmentation(maps.segmentation, grid, ax=ax)
+        out["segmentation.png"] = fig
+        fig, ax = new_figure()
+        plot_agvd(maps.agvd, maps.roadmap, maps.occupied, grid, ax=ax)
+        out["agvd.png"] = fig
+    if maps.metric is not None:
+        axes = plot_metric_map(maps.occupied, grid, truth=maps.truth, threshold=maps.threshold)
+        out["metric_map.png"] = axes[0].figure
+    if maps.rips is not None:
+        fig, ax = new_figure(size_in=(6.0, 4.0))
+        plot_barcode(maps.rips, ax=ax, title=f"{maps.config.rips_complex} barcode on {len(maps.landmarks)} landmarks",
+                     xlabel="scale (m)")
+        out["rips_barcode.png"] = fig
+    return out
+
+
+def route_figure(saved, route):
+    """A route on a run's roadmap (:class:`~swarmmap.io.rundir.SavedMaps`)."""
+    from ..roadmap import AGVD
+
+    vd = AGVD(grid=saved.grid, cells=saved.agvd_cells, labels=saved.labels, clearance_m=saved.clearance_m)
+    fig, ax = new_figure()
+    plot_agvd(vd, saved.roadmap, saved.occupied, saved.grid, ax=ax, route=route, title="route on the roadmap")
+    return fig
+
+
+def feature_figures(result) -> dict:
+    """``feature.png``, ``objective.png`` and ``active_fraction.png`` of a
+    :class:`~swarmmap.pde.experiment.FeatureMap`."""
+    inv, ind, model = result.inversion, result.indicator, result.model
+    deps = model.deps
+    starts = np.array([d.start_m for d in deps])
+    vels = np.array([d.velocity_mps for d in deps])
+    axes = plot_feature_estimate(inv.K, result.truth, result.size_m, starts, vels * result.config.duration_s / 4,
+                                 used=inv.used, indicator=ind.K, threshold=ind.threshold if ind.source is None else None)
+    out = {"feature.png": axes[0].figure}
+    fig, ax = new_figure(size_in=(5.5, 3.5))
+    plot_residuals(inv.history / inv.history[0], ax=ax, title="objective / initial objective")
+    ax.set_ylabel("J / J0")
+    out["objective.png"] = fig
+    i = inv.used[0]
+    G, _ = model.forward(inv.K.ravel(), i)
+    fig, ax = new_figure(size_in=(5.5, 3.5))
+    plot_active_fraction(model.times, G, deps[i].times, deps[i].g, ax=ax, title=f"deployment {i}")
+    out["active_fraction.png"] = fig
+    return out
+
+
+def field_figures(result) -> dict:
+    """``field.png`` and ``residuals.png`` of a :class:`~swarmmap.field.experiment.FieldEstimate`."""
+    axes = plot_field_reconstruction(result.network.positions, result.x_true, result.reconstruction.x0,
+                                     result.accessible, region=result.config.region)
+    fig, ax = new_figure(size_in=(5.5, 3.5))
+    plot_residuals(result.reconstruction.residuals, ax=ax, title=f"{result.config.solver}: relative residual")
+    return {"field.png": axes[0].figure, "residuals.png": fig}
+
+
+def field_analysis_figures(curves: dict, energy: dict) -> dict:
+    """Figs. 8.5-8.6: ``gramian_trace.png`` and ``laplacian_energy.png``."""
+    axes = plot_gramian_curves(curves)
+    fig, ax = new_figure(size_in=(5.5, 3.8))
+    plot_energy(energy, ax=ax)
+    return {"gramian_trace.png": axes[0].figure, "laplacian_energy.png": fig}
