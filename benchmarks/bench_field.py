@@ -28,11 +28,11 @@ def solver_rows(sides=(10, 20), target=1e-4, gd_cap=20_000):
         dyn, x0, y = _problem(side)
         err = lambda x: float(np.linalg.norm(x - x0) / np.linalg.norm(x0 - x0.mean()))  # noqa: E731
         t = time.perf_counter()
-        gd = reconstruct(dyn, y, lam=1e-6, solver="gradient-descent", tol=target, max_iter=gd_cap)
+        gd = reconstruct(dyn, y, regularization=1e-6, solver="gradient-descent", tol=target, max_iter=gd_cap)
         t_gd = time.perf_counter() - t
         reached = max(target, float(gd.residuals[-1]))  # the residual both solvers reach
         t = time.perf_counter()
-        cg = reconstruct(dyn, y, lam=1e-6, solver="cg", tol=reached, max_iter=5000)
+        cg = reconstruct(dyn, y, regularization=1e-6, solver="cg", tol=reached, max_iter=5000)
         t_cg = time.perf_counter() - t
         gd_its = int(np.argmax(gd.residuals <= reached)) if np.any(gd.residuals <= reached) else gd.iterations
         rows.append({"nodes": side * side, "residual": reached, "gd_iterations": gd_its, "gd_capped": gd.residuals[-1] > target,
@@ -47,7 +47,7 @@ def big_grid(side=100, iterations=100):
     dyn, x0, y = _problem(side)
     t_setup = time.perf_counter() - t
     t = time.perf_counter()
-    rec = reconstruct(dyn, y, lam=1e-6, solver="cg", tol=1e-12, max_iter=iterations)
+    rec = reconstruct(dyn, y, regularization=1e-6, solver="cg", tol=1e-12, max_iter=iterations)
     t_solve = time.perf_counter() - t
     return {"nodes": side * side, "setup_s": t_setup, "solve_s": t_solve, "iterations": rec.iterations,
             "residual": float(rec.residuals[-1]),

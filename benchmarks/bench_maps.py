@@ -19,7 +19,7 @@ from swarmmap import domain as dm
 from swarmmap import evidence, roadmap, segment, topology
 from swarmmap.grid import GridGeometry
 from swarmmap.poselog import PoseLog
-from swarmmap.scenario import LocalizationConfig, SwarmConfig
+from swarmmap.sim.config import LocalizationConfig, SwarmConfig
 from swarmmap.sim import simulate
 
 
@@ -66,8 +66,8 @@ def _scipy_correlated(log: PoseLog, grid: GridGeometry, samples: int, window_sig
 def evidence_rows():
     logs = {}
     d = dm.builtin("two-obstacles")
-    logs["demo (Type II, 160 s)"] = simulate(d, SwarmConfig(robots=50, duration_s=160.0), LocalizationConfig(), rng=7)[0]
-    logs["Type II, 300 s"] = simulate(d, SwarmConfig(robots=50, duration_s=300.0), LocalizationConfig(), rng=8)[0]
+    logs["demo (Type II, 160 s)"] = simulate(d, SwarmConfig(robots=50, duration_s=160.0), LocalizationConfig(), rng=7).log
+    logs["Type II, 300 s"] = simulate(d, SwarmConfig(robots=50, duration_s=300.0), LocalizationConfig(), rng=8).log
     grid = GridGeometry.covering((0, 0), (2, 2), 0.02)
     small = PoseLog.from_arrays(**{k: v[:50] for k, v in logs["demo (Type II, 160 s)"].columns.items()})
     evidence.free_probability(small, grid)  # compile

@@ -20,27 +20,35 @@ from typing import get_args
 import numpy as np
 
 from swarmmap.io.rundir import RunWriter
-from swarmmap.pipeline import pde_stage
-from swarmmap.scenario import PdeOptimizer, PdePerimeter, PdeStart, builtin_scenarios, load_any_scenario
+from swarmmap.io.domains import build_domain
+from swarmmap.pde.config import PdeOptimizer, PdePerimeter, PdeStart
+from swarmmap.pde.experiment import build_model, choose_indicator, run_inversion
+from swarmmap.pipeline import pde_run
+from swarmmap.scenario import builtin_scenarios, load_any_scenario
 
 SCENARIOS = [n for n in builtin_scenarios() if n.startswith("adr-")]
 
 
 def _one_run(job):
-    """pde_stage's summary (plus its wall time, s) for one (scenario, seed, keep folder or None)."""
+    """pde_run's summary (plus its wall time, s) for one (scenario, seed, keep folder or None)."""
     import tempfile
     from pathlib import Path
 
     sc, keep = job
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        s = pde_stage(sc, RunWriter(Path(keep) / f"{sc.name}-seed{sc.seed}" if keep else Path(tmp)))
+        s = pde_run(sc, RunWriter(Path(keep) / f"{sc.name}-seed{sc.seed}" if keep else Path(tmp)))
         return {**s, "wall_s": time.perf_counter() - t0}
+
+
+def _model(sc):
+    """The ADR model of a PdeScenario with its deployments' data, and the true feature."""
+    return build_model(build_domain(sc.domain), sc.pde, seed=sc.seed)
 
 
 def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None, keep=None, discrepancy=None, jobs=1,
                  indicator_tolerance=None, indicator_perimeter=None):
-    """One pde_stage summary per scenario and seed (``seeds`` None: each scenario's own seed;
+    """One pde_run summary per scenario and seed (``seeds`` None: each scenario's own seed;
     ``optimizer``, ``starts``, ``discrepancy``, ``indicator_*`` None: the scenario's own), ``jobs`` runs at a time in
     a process pool; with ``keep`` (a folder) the run folders are kept there as NAME-seedN."""
     import dataclasses
@@ -87,31 +95,28 @@ def candidate_fit(name, seed):
     import dataclasses
 
     from swarmmap.pde.invert import candidate_maps, iou, noise_objective
-    from swarmmap.pipeline import _pde_indicator, _pde_inversion, _pde_model
 
     sc = dataclasses.replace(load_any_scenario(name), seed=seed)
     cfg = sc.pde
-    model, truth, _ = _pde_model(sc)
-    inv = _pde_inversion(model, cfg)
+    model, truth = _model(sc)
+    inv = run_inversion(model, cfg)
     noise = noise_objective(model, inv.used)
     fits = []
     for _, j, t in candidate_maps(inv.K, inv.iterates, h=model.h).values():
         B = (inv.K if j is None else inv.iterates[j]) >= t
-        fits.append((model.objective(B, use=inv.used, reg=cfg.regularization) / noise, iou(B, truth)))
+        fits.append((model.objective(B, use=inv.used, regularization=cfg.regularization) / noise, iou(B, truth)))
     kept = {}
     for metric in get_args(PdePerimeter):
         solves, t0 = model.solves, time.perf_counter()
-        ind = _pde_indicator(model, inv, dataclasses.replace(cfg, indicator_perimeter=metric), noise)
+        ind = choose_indicator(model, inv, dataclasses.replace(cfg, indicator_perimeter=metric), noise)
         kept[metric] = {"s": time.perf_counter() - t0, "solves": model.solves - solves, "iou": iou(ind.K, truth),
                         "fit": ind.objective / noise}
-    return {"fits": np.array(fits), "truth": model.objective(truth, use=inv.used, reg=cfg.regularization) / noise,
+    return {"fits": np.array(fits), "truth": model.objective(truth, use=inv.used, regularization=cfg.regularization) / noise,
             "kept": kept, "inversion_solves": inv.pde_solves, "tolerance": cfg.indicator_tolerance}
 
 
 def gradient_cost(name="adr-rectangle", reps=5):
-    from swarmmap.pipeline import _pde_model
-
-    model, truth, _ = _pde_model(load_any_scenario(name))
+    model, truth = _model(load_any_scenario(name))
     K = np.full(truth.shape, 0.5)
     t0 = time.perf_counter()
     for _ in range(reps):
@@ -131,13 +136,11 @@ def optimisers(name="adr-triangle", max_iter=400):
     """PDE solves each optimiser spends to bring J down to each fraction of J0 in ``TARGETS``
     (None where it did not within ``max_iter`` iterations)."""
     from swarmmap.pde.invert import invert
-    from swarmmap.pipeline import _pde_model
-
     sc = load_any_scenario(name)
-    model, _, _ = _pde_model(sc)
+    model, _ = _model(sc)
     out = {}
     for method in get_args(PdeOptimizer):
-        inv = invert(model, method=method, max_iter=max_iter, reg=sc.pde.regularization)
+        inv = invert(model, method=method, max_iter=max_iter, regularization=sc.pde.regularization)
         rel = inv.history / inv.history[0]
         reached = [np.flatnonzero(rel <= q) for q in TARGETS]
         out[method] = {"solves_to": [int(inv.solves_history[k[0]]) if k.size else None for k in reached],

@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from swarmmap import domain as dm
-from swarmmap.scenario import LocalizationConfig, SwarmConfig
+from swarmmap.sim.config import LocalizationConfig, SwarmConfig
 from swarmmap.sim import World, init_state, sort_by_cell, step
 
 from reference_sim import reference_step

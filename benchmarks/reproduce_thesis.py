@@ -13,20 +13,18 @@ import time
 import numpy as np
 
 from swarmmap import domain as dm
-from swarmmap import evidence, metric, segment, topology
 from swarmmap.grid import GridGeometry
-from swarmmap.scenario import LocalizationConfig, MappingConfig, SwarmConfig
-from swarmmap.sim import simulate
+from swarmmap.mapping import MappingConfig, make_maps
+from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
 
 SEEDS = range(10)
 
 
-def _map(log, d, score, cfg=MappingConfig()):
+def _map(log, d, model, cfg=MappingConfig(methods=("metric",))):
+    """The section-5.4.1 barcode and the metric map's error of one run (score by localization ``model``)."""
     grid = GridGeometry.covering(d.origin_m, d.size_m, cfg.resolution_m)
-    ev = evidence.free_probability(log, grid, score=score)
-    pers = topology.grid_persistence(ev.p_free, delta_range=cfg.delta_range)
-    occ = segment.segment_obstacles(ev.p_free, pers.alpha_opt).labels > 0
-    return pers, metric.misclassification(occ, d.rasterize(grid))
+    maps = make_maps(log, grid, cfg, localization_model=model, truth=d.rasterize(grid))
+    return maps.persistence, maps.metric["mae"]
 
 
 def chapter5(seeds=SEEDS):
@@ -37,8 +35,8 @@ def chapter5(seeds=SEEDS):
         truth = d.topology().betti1
         hits, deltas = 0, []
         for seed in seeds:
-            log, _ = simulate(d, swarm, LocalizationConfig(model="odometry"), rng=np.random.default_rng(seed))
-            pers, _ = _map(log, d, "sum")
+            log = simulate(d, swarm, LocalizationConfig(model="odometry"), rng=np.random.default_rng(seed)).log
+            pers, _ = _map(log, d, "odometry")
             hits += pers.betti(1) == truth and pers.betti(0) == 1
             deltas.append(pers.delta_opt)
         rows.append({"domain": name, "true_b1": truth, "correct": hits, "runs": len(seeds),
@@ -53,8 +51,8 @@ def chapter6(seeds=SEEDS):
         d = dm.builtin(name)
         maes, correct = [], 0
         for seed in seeds:
-            log, _ = simulate(d, swarm, LocalizationConfig(model="rssi"), rng=np.random.default_rng(seed))
-            pers, mae = _map(log, d, "mean-above-rho")
+            log = simulate(d, swarm, LocalizationConfig(model="rssi"), rng=np.random.default_rng(seed)).log
+            pers, mae = _map(log, d, "rssi")
             maes.append(mae)
             correct += pers.betti(1) == d.topology().betti1
         rows.append({"domain": name, "mae_mean": float(np.mean(maes)), "mae_max": float(np.max(maes)),
