@@ -71,11 +71,14 @@ class PoseLog:
         return (c * e[:, 0] ** 2 - 2 * b * e[:, 0] * e[:, 1] + a * e[:, 1] ** 2) / det
 
     def validate(self, *, source: str = "pose log") -> "PoseLog":
-        """Check the schema: columns present, equal lengths, finite, covariances positive definite."""
+        """Check the schema: columns present, at least one row, equal lengths, finite values, covariances
+        positive definite."""
         for name in REQUIRED:
             if name not in self.columns:
                 raise LogFormatError(f"{source}: column {name!r} is missing; expected columns {', '.join(REQUIRED)}")
         n = len(self.columns["t"])
+        if n == 0:
+            raise LogFormatError(f"{source}: the pose log has no rows; expected at least one sample")
         for name, col in self.columns.items():
             if col.shape != (n,):
                 raise LogFormatError(f"{source}: column {name!r} has shape {col.shape}, expected ({n},)")
