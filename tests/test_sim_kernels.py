@@ -119,9 +119,10 @@ def test_motion_without_retries_matches_brute_force(rng):
     start, order, spos = _cell_list(pos, 0.0, 0.0, csize, 16, 16)
     out = [np.empty((n, 2)), np.empty(n), np.empty(n), np.empty(n)]
     g = cmap.grid
-    kernels.motion_step(pos, heading, np.ones(n, bool), cmap.clearance, cmap.coarse_clearance, 0.0, 0.0,
-                        g.cell_m[0], g.cell_m[1], step_m, r, False, 0, 0.3, u_turn, u_heading, noise, np.zeros(0), start, order, spos,
-                        0.0, 0.0, csize, 16, 16, *out)
+    kernels.motion_step(pos, heading, np.ones(n, bool),
+                        (cmap.clearance, cmap.coarse_clearance, 0.0, 0.0, g.cell_m[0], g.cell_m[1]),
+                        (step_m, r, False, 0, 0.3), (u_turn, u_heading, noise, np.zeros(0)),
+                        (start, order, spos, 0.0, 0.0, csize, 16, 16), tuple(out))
     new_pos, new_heading, dist, dphi = out
     for i in range(n):
         th = heading[i] if np.isnan(turn[i]) else turn[i]

@@ -62,14 +62,15 @@ def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True
                    truth={"betti0": truth.betti0, "betti1": truth.betti1})
     if simulate:
         (sim_seed,) = np.random.SeedSequence(scenario.seed).spawn(1)
-        with scenario_keys({}), scenario_keys("domain"):
+        with scenario_keys({"transmitters": "domain.transmitters"}):
             sim = run_swarm(domain, scenario.swarm, scenario.localization, rng=np.random.default_rng(sim_seed),
                             progress=progress)
         rundir.write_poses(writer, sim.log)
         _figures(writer, viz.simulation_figures(sim.log, domain,
                                                 show_transmitters=scenario.localization.model == "rssi"))
         if animate:
-            writer.animation("swarm.gif", viz.animate_swarm(sim.log, domain)[1])
+            anim = viz.animate_swarm(sim.log, domain)[1]
+            writer.animation("swarm.gif", lambda t: viz.save_gif(anim, t))
         summary["simulation"] = sim.summary()
         if map_:
             summary.update(map_log(sim.log, scenario, domain, writer, progress=progress, truth_topology=truth))

@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
 
-from ..config import option, positive, positive_pair, resolve_path
+from ..config import build, option, parse_toml, positive, positive_pair, resolve_path
 from ..errors import DomainError, ScenarioError
 
 
@@ -107,12 +107,10 @@ def load_domain(source: str | Path, *, size_m=None, resolution_m=None,
     elif not p.is_file():
         raise DomainError(f"domain {source!r}: neither a built-in name ({', '.join(BUILTINS)}) nor a file")
     elif p.suffix.lower() == ".toml":
-        from ..scenario import load_any_scenario
-
-        sc = load_any_scenario(p)
-        if not hasattr(sc, "domain"):
-            raise DomainError(f"domain {source!r}: a [field] scenario has no domain")
-        cfg = sc.domain
+        data = parse_toml(p.read_text(), str(p))
+        if "domain" not in data:
+            raise DomainError(f"domain {source!r}: the scenario file has no [domain] table")
+        cfg = check_domain_config(build(DomainConfig, data["domain"], "domain"), base_dir=p.resolve().parent)
     elif p.suffix.lower() in (".yaml", ".yml"):
         cfg = DomainConfig(ros_map=str(p.resolve()), unknown=unknown)
     else:

@@ -76,12 +76,11 @@ class RunWriter:
         self._remember(rel)
         return p
 
-    def animation(self, rel: str, anim, *, fps: int = 8, dpi: int = 60) -> Path:
-        """Save a matplotlib animation as a GIF under ``figures/`` (Pillow)."""
-        from matplotlib.animation import PillowWriter
-
+    def animation(self, rel: str, save) -> Path:
+        """Create an animation under ``figures/`` with ``save(tmp_path)`` (e.g. :func:`swarmmap.viz.save_gif`)
+        and remember it for the report."""
         rel = rel if rel.startswith("figures/") else f"figures/{rel}"
-        p = self.file(rel, lambda t: anim.save(t, writer=PillowWriter(fps=fps), dpi=dpi))
+        p = self.file(rel, save)
         self._remember(rel)
         return p
 

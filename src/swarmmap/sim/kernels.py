@@ -115,33 +115,36 @@ def _wrap(a):
 
 
 @njit(cache=True)
-def motion_step(pos, heading, active, clearance, coarse, gx0, gy0, gdx, gdy, step_m, radius_m, reflect, max_retries,
-                p_turn, u_turn, u_heading, noise_xy, pool, start, order, spos, cx0, cy0, csize, ncx, ncy,
-                out_pos, out_heading, out_dist, out_dphi):
+def motion_step(pos, heading, active, collision, motion, draws, cells, out):
     """Advance every robot one step of the correlated random walk with avoidance (eq. 4.1 / 5.1).
 
     Parameters
     ----------
     pos : (N, 2) true positions, m. heading : (N,) rad. active : (N,) bool; inactive robots stay put.
-    clearance, coarse, gx0, gy0, gdx, gdy : the collision map as clearance in cells (uint8 (ny, nx),
-        0 = blocked; :attr:`CollisionMap.clearance`), its 8 x 8 block minimum
-        (:attr:`CollisionMap.coarse_clearance`) and its grid.
-    step_m : v * dt, m. radius_m : sensing radius for robot-robot avoidance (0 disables it).
-    reflect : specular reflection first (section 4.7), then random headings.
-    max_retries : new headings tried after a rejected move before the robot waits in place.
-    p_turn, u_turn, u_heading : a robot whose uniform ``u_turn[i] < p_turn`` (p_th) takes the new
-        heading (2 u_heading[i] - 1) pi.
-    noise_xy : (N, 2) actuation noise W, m.
-    pool : uniforms in [0, 1) consumed in order for avoidance headings; when exhausted, robots
-        that still need a heading wait this step.
-    start, order, spos, cx0, cy0, csize, ncx, ncy : cell list of ``pos`` (:func:`build_cell_list`).
-
-    Outputs (written): out_pos, out_heading, out_dist (commanded distance travelled, 0 when
-    waiting) and out_dphi (heading change, wrapped to [-pi, pi)).
+    collision : (clearance, coarse, gx0, gy0, gdx, gdy), the collision map as clearance in cells
+        (uint8 (ny, nx), 0 = blocked; :attr:`CollisionMap.clearance`), its 8 x 8 block minimum
+        (:attr:`CollisionMap.coarse_clearance`) and its grid's origin and cell size, m.
+    motion : (step_m, radius_m, reflect, max_retries, p_turn): v * dt, m; the sensing radius for
+        robot-robot avoidance, m (0 disables it); specular reflection first (section 4.7), then
+        random headings; new headings tried after a rejected move before the robot waits in place;
+        p_th.
+    draws : (u_turn, u_heading, noise_xy, pool): a robot whose uniform ``u_turn[i] < p_turn`` takes
+        the new heading (2 u_heading[i] - 1) pi; (N, 2) actuation noise W, m; uniforms in [0, 1)
+        consumed in order for avoidance headings (when exhausted, robots that still need a heading
+        wait this step).
+    cells : (start, order, spos, cx0, cy0, csize, ncx, ncy), the cell list of ``pos``
+        (:func:`build_cell_list`).
+    out : (out_pos, out_heading, out_dist, out_dphi), written: new positions and headings, the
+        commanded distance travelled (0 when waiting) and the heading change (wrapped to [-pi, pi)).
     Robots are visited in cell-list order (memory locality); the result does not depend on the
     order except through which robot takes which pool entry.
     Returns the number of robots that waited.
     """
+    clearance, coarse, gx0, gy0, gdx, gdy = collision
+    step_m, radius_m, reflect, max_retries, p_turn = motion
+    u_turn, u_heading, noise_xy, pool = draws
+    start, order, spos, cx0, cy0, csize, ncx, ncy = cells
+    out_pos, out_heading, out_dist, out_dphi = out
     n = pos.shape[0]
     r2 = radius_m * radius_m
     k = 0

@@ -186,10 +186,13 @@ def step(state: SwarmState, world: World, swarm: SwarmConfig, loc: LocalizationC
     kernels.build_cell_list(state.true_xy, x0, y0, world.cell_m, world.ncx, world.ncy, sc.start, sc.order, sc.spos)
     cmap = world.collision
     waited = kernels.motion_step(
-        state.true_xy, state.heading, active, cmap.clearance, cmap.coarse_clearance, g.origin_m[0], g.origin_m[1],
-        g.cell_m[0], g.cell_m[1], swarm.speed_mps * dt, swarm.sensing_radius_m, swarm.avoidance == "reflect",
-        swarm.max_retries, swarm.turn_probability, u[:n], u[n:2 * n], noise, u[2 * n:], sc.start, sc.order,
-        sc.spos, x0, y0, world.cell_m, world.ncx, world.ncy, true_xy, heading, sc.dist, sc.dphi,
+        state.true_xy, state.heading, active,
+        (cmap.clearance, cmap.coarse_clearance, g.origin_m[0], g.origin_m[1], g.cell_m[0], g.cell_m[1]),
+        (swarm.speed_mps * dt, swarm.sensing_radius_m, swarm.avoidance == "reflect", swarm.max_retries,
+         swarm.turn_probability),
+        (u[:n], u[n:2 * n], noise, u[2 * n:]),
+        (sc.start, sc.order, sc.spos, x0, y0, world.cell_m, world.ncx, world.ncy),
+        (true_xy, heading, sc.dist, sc.dphi),
     )
     model = loc.model
     if model in ("odometry", "odometry+boundary-fix"):

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.patches import Circle, Polygon, Rectangle
 
-from . import ensure_axes
+from .axes import ensure_axes
 
 
 def plot_domain(domain, *, ax=None, show_transmitters: bool = True, obstacle_color: str = "0.35",

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import ensure_axes
+from .axes import ensure_axes
 
 
 def plot_field_reconstruction(positions, x_true, x_est, accessible, *, region=None, axes=None):

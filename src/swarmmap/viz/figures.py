@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import new_figure
+from .axes import new_figure
 from .domain import plot_domain
 from .field import plot_energy, plot_field_reconstruction, plot_gramian_curves, plot_residuals
 from .maps import plot_agvd, plot_barcode, plot_free_probability, plot_metric_map, plot_segmentation

@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 
-from . import ensure_axes
+from .axes import ensure_axes
 
 
 def _frame(ax, grid, title):

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import ensure_axes
+from .axes import ensure_axes
 
 
 def plot_feature_estimate(K, truth, size_m, starts, arrows, *, used=None, indicator=None, threshold=None, axes=None):

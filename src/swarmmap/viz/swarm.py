@@ -5,7 +5,7 @@ import numpy as np
 
 from matplotlib.patches import Ellipse
 
-from . import ensure_axes
+from .axes import ensure_axes
 from .domain import plot_domain
 
 
@@ -64,7 +64,7 @@ def animate_swarm(log, domain, *, frames: int = 40, nsigma: float = 2.0, size_in
     """
     from matplotlib.animation import FuncAnimation
 
-    from . import new_figure
+    from .axes import new_figure
 
     fig, ax = new_figure(size_in=size_in)
     plot_domain(domain, ax=ax, show_transmitters=False)
@@ -86,3 +86,10 @@ def animate_swarm(log, domain, *, frames: int = 40, nsigma: float = 2.0, size_in
         return [dots, *patches]
 
     return fig, FuncAnimation(fig, draw, frames=len(picks), blit=False)
+
+
+def save_gif(anim, path, *, fps: int = 8, dpi: int = 60) -> None:
+    """Write a matplotlib animation to ``path`` as a GIF (Pillow)."""
+    from matplotlib.animation import PillowWriter
+
+    anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)

@@ -1,0 +1,68 @@
+"""The package's structure: no import cycle, plotting only in viz and the CLI."""
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import networkx as nx
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "swarmmap"
+
+
+def _module_name(path: Path) -> str:
+    rel = path.relative_to(SRC.parent).with_suffix("")
+    parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+    return ".".join(parts)
+
+
+def _import_graph() -> nx.DiGraph:
+    """Every import of every module (at the top or inside a function), resolved to modules of the package."""
+    modules = {_module_name(p): p for p in SRC.rglob("*.py")}
+    g = nx.DiGraph()
+    g.add_nodes_from(modules)
+    for name, path in modules.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            targets = []
+            if isinstance(node, ast.ImportFrom):
+                base = package
+                for _ in range(node.level - 1):
+                    base = base.rpartition(".")[0]
+                mod = node.module if node.level == 0 else ".".join(p for p in (base, node.module) if p)
+                targets = [f"{mod}.{a.name}" if f"{mod}.{a.name}" in modules else mod for a in node.names]
+            elif isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            for t in targets:
+                if t in modules and t != name:
+                    g.add_edge(name, t)
+    return g
+
+
+def test_no_import_cycle():
+    cycles = [sorted(c) for c in nx.strongly_connected_components(_import_graph()) if len(c) > 1]
+    assert cycles == []
+
+
+def test_the_graph_sees_imports():
+    g = _import_graph()
+    assert g.has_edge("swarmmap.pipeline", "swarmmap.mapping") and g.has_edge("swarmmap.sim.swarm", "swarmmap.sim.kernels")
+
+
+@pytest.mark.parametrize("module", ["swarmmap.pipeline", "swarmmap.mapping", "swarmmap.scenario", "swarmmap.io.rundir",
+                                    "swarmmap.pde.experiment", "swarmmap.field.experiment", "swarmmap.sim"])
+def test_only_viz_and_the_cli_import_matplotlib(module):
+    code = f"import sys, {module}; print('matplotlib' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
+
+
+def test_plotting_imports_live_in_viz_and_cli():
+    for path in SRC.rglob("*.py"):
+        rel = path.relative_to(SRC).as_posix()
+        if rel.startswith("viz/") or rel == "cli.py":
+            continue
+        tree = ast.parse(path.read_text())
+        names = [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+        names += [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+        assert not [m for m in names if m.startswith("matplotlib")], rel
