@@ -1,4 +1,5 @@
 import json
+import re
 
 import pytest
 
@@ -69,6 +70,9 @@ def test_demo_end_to_end(tmp_path, capsys):
     assert main(["--quiet", "demo", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["truth"] == {"betti0": 1, "betti1": 2}
+    # the barcode counts the two obstacles, and the segmentation finds them
+    assert (summary["topology"]["betti0"], summary["topology"]["betti1"]) == (1, 2)
+    assert summary["segmentation"]["obstacles"] == 2 and summary["metric"]["mae"] < 0.03
     assert summary["seed"] == 7
     assert (out / "figures" / "domain.png").stat().st_size > 1000
     html = (out / "report.html").read_text()
@@ -129,7 +133,7 @@ def _commands(group, prefix=()):
 def test_every_help_has_example(capsys, path):
     assert main([*path, "--help"]) == 0
     out = capsys.readouterr().out
-    assert "Example" in out and "swarmmap" in out
+    assert re.search(r"Example:\s*\n\s+swarmmap ", out)
 
 
 def test_simulate_with_animation(tmp_path):

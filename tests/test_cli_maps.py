@@ -1,4 +1,5 @@
 import json
+import shutil
 
 import networkx as nx
 import pytest
@@ -36,8 +37,11 @@ def test_run_writes_every_artefact(run_dir):
     for key in ("simulation", "evidence", "topology", "segmentation", "roadmap", "metric", "rips", "truth"):
         assert key in s
     assert s["truth"] == {"betti0": 1, "betti1": 1}
-    assert set(s["topology"]) == {"betti0", "betti1", "delta_opt", "alpha_opt"}
-    assert 0.0 <= s["metric"]["mae"] <= 1.0
+    # the barcode and the Rips barcode count the one obstacle (the segmentation at alpha_opt also keeps a
+    # noise blob here: it counts 2)
+    assert (s["topology"]["betti0"], s["topology"]["betti1"]) == (1, 1)
+    assert (s["rips"]["betti0"], s["rips"]["betti1"]) == (1, 1)
+    assert s["metric"]["mae"] < 0.03  # Type I localization maps the square to within a few % of the cells
     assert nx.read_graphml(run_dir / "roadmap.graphml").number_of_nodes() == s["roadmap"]["nodes"]
     assert len(read_parquet(run_dir / "poses.parquet")) == s["simulation"]["samples"]
     html = (run_dir / "report.html").read_text()
@@ -45,7 +49,14 @@ def test_run_writes_every_artefact(run_dir):
         assert (run_dir / "figures" / f"{fig}.png").is_file() and f"figures/{fig}.png" in html
 
 
-def test_map_updates_in_place_and_to_out(run_dir, tmp_path):
+@pytest.fixture
+def own_run(run_dir, tmp_path):
+    """A copy of the module's run that a test may change."""
+    return shutil.copytree(run_dir, tmp_path / "own")
+
+
+def test_map_updates_in_place_and_to_out(own_run, tmp_path):
+    run_dir = own_run
     assert main(["--quiet", "map", str(run_dir), "--method", "metric"]) == 0
     s = json.loads((run_dir / "summary.json").read_text())
     assert "metric" in s and "topology" not in s and "simulation" in s
@@ -55,7 +66,8 @@ def test_map_updates_in_place_and_to_out(run_dir, tmp_path):
     assert main(["--quiet", "map", str(run_dir), "--method", "bogus"]) == 2
 
 
-def test_plan_writes_a_route(tmp_path, run_dir, capsys):
+def test_plan_writes_a_route(own_run, capsys):
+    run_dir = own_run
     assert main(["--quiet", "map", str(run_dir), "--method", "metric"]) == 0
     assert main(["plan", str(run_dir), "--start", "0.2", "0.2", "--goal", "1.8", "1.8"]) == 2  # no roadmap
     assert main(["--quiet", "map", str(run_dir), "--method", "topological,metric"]) == 0

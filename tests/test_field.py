@@ -170,7 +170,11 @@ def test_thesis_reproduction_chain_vs_grid(tmp_path):
     assert (tmp_path / "field-gaussian-grid" / "figures" / "field.png").is_file()
     assert main(["--quiet", "field", "analyze", "--out", str(tmp_path / "an")]) == 0
     a = json.loads((tmp_path / "an" / "summary.json").read_text())
-    assert a["bounds_hold"] and a["grid_energy_smaller"]
+    for rows in a["gramian"].values():  # [ratio, trace, lower, upper] (Fig. 8.5)
+        r = np.array(rows)
+        assert np.all(r[:, 2] <= r[:, 1] + 1e-9) and np.all(r[:, 1] <= r[:, 3] + 1e-9) and np.all(np.diff(r[:, 1]) > 0)
+    chain, grid_e = np.array(a["energy"]["chain"]), np.array(a["energy"]["grid"])  # Fig. 8.6: the grid's is lower
+    assert np.all(grid_e[:, 1] < chain[:, 1])
     assert main(["--quiet", "field", "demo", "--out", str(tmp_path / "x")]) == 2
 
 
@@ -187,3 +191,34 @@ def test_bad_field_scenarios(tmp_path, capsys, text, key):
     (tmp_path / "f.toml").write_text(text)
     assert main(["scenario", "check", str(tmp_path / "f.toml")]) == 2
     assert key in capsys.readouterr().err
+
+
+def test_process_noise_variance_matches_eq_8_20():
+    """dX = -L X dt + s dW from X(0) = 0: Var X_i(T) = s^2 sum_j V_ij^2 (1 - exp(-2 lambda_j T)) / (2 lambda_j),
+    s^2 T for lambda = 0 (Ornstein-Uhlenbeck per mode)."""
+    net = network.chain_network(2)  # 4 nodes in a chain
+    dyn = dy.Dynamics(net, np.arange(4), dy.Sampling.uniform(2.0, 5.0))
+    s_noise, T, reps = 0.3, 2.0, 4000
+    rng = np.random.default_rng(8)
+    final = np.array([dyn.simulate(np.zeros(4), process_std=s_noise, rng=rng)[-1] for _ in range(reps)])
+    lam, V = np.linalg.eigh(net.laplacian.toarray())
+    c = np.where(lam > 1e-12, -np.expm1(-2 * np.clip(lam, 1e-12, None) * T) / (2 * np.clip(lam, 1e-12, None)), T)
+    expected = s_noise ** 2 * (V ** 2) @ c
+    se = expected * np.sqrt(2.0 / reps)  # the standard error of a sample variance of Gaussians
+    np.testing.assert_array_less(np.abs(final.var(axis=0) - expected), 4 * se)
+    assert np.abs(final.mean(axis=0)).max() < 4 * np.sqrt(expected.max() / reps)
+
+
+def test_shipped_salinity_excerpt_is_the_shared_data(shared_data):
+    """The package's WOA13 excerpt (scenarios/data) repeats the shared file's rows over its region."""
+    from importlib import resources
+
+    import pyarrow.csv as pacsv
+
+    shipped = pacsv.read_csv(resources.files("swarmmap.scenarios") / "data" / "woa13_surface_61W29W_19N41N.csv")
+    full = pacsv.read_csv(shared_data / "env_fields" / "woa13_surface" / "woa13_surface_salinity_temperature.csv")
+    lon, lat = (full.column(c).to_numpy() for c in ("longitude_deg", "latitude_deg"))
+    sel = (lon >= -61) & (lon <= -29) & (lat >= 19) & (lat <= 41)
+    assert shipped.num_rows == int(sel.sum()) == 704
+    for c in full.column_names:
+        np.testing.assert_array_equal(shipped.column(c).to_numpy(), full.column(c).to_numpy()[sel])

@@ -15,10 +15,24 @@ def test_misclassification_closed_form():
     assert metric.misclassification(a, b) == 0.06
 
 
-def test_bound_6_27_formula():
-    s = 0.01
-    q = (1 - math.exp(-s * s / (2 * 0.02 ** 2))) ** 2
-    assert metric.bound_6_27(0.02, 0.02, 4) == pytest.approx(1 - (1 - q) ** 0.25)
+@pytest.mark.parametrize("n", [1, 3, 10])
+def test_bound_6_27_holds_for_the_evidence_grid(n):
+    """Theorem 6: a free cell visited by |P_i| samples of spread sigma <= sigma_max has p_f above the bound.
+    Checked on the eq. 6.3 score of n samples at the cell's centre (their p_ijk is the cell's Gaussian mass)."""
+    from swarmmap import evidence
+    from swarmmap.poselog import PoseLog
+
+    grid = GridGeometry.covering((0.0, 0.0), (0.2, 0.2), 0.02)
+    sigma = 0.015
+    centre = grid.to_world(5, 5)
+    log = PoseLog.from_arrays(robot=np.arange(n), t=np.zeros(n), x=np.full(n, centre[0]), y=np.full(n, centre[1]),
+                              cxx=np.full(n, sigma ** 2), cxy=np.zeros(n), cyy=np.full(n, sigma ** 2))
+    ev = evidence.free_probability(log, grid, score="mean-above-rho", rho=0.05, filter_size=1)
+    mass = math.erf(0.01 / (math.sqrt(2) * sigma)) ** 2
+    assert ev.p_free[5, 5] == pytest.approx(mass, rel=1e-9) and ev.count[5, 5] == n
+    bound = metric.bound_6_27(0.02, 0.02, n)  # sigma_max = 0.02 m >= sigma
+    assert 0.0 < bound < ev.p_free[5, 5]
+    assert metric.bound_6_27(0.02, 0.02, n + 1) < bound  # more samples, a weaker bound
     assert math.isnan(metric.bound_6_27(0.02, 0.02, 0))
 
 

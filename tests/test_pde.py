@@ -324,7 +324,9 @@ def test_cli_pde(tmp_path, capsys):
     assert main(["--quiet", "pde", str(tmp_path / "p.toml"), "--out", str(tmp_path / "run")]) == 0
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert {"objective_initial", "objective_final", "iterations", "pde_solves", "iou", "deployments_used"} <= set(s)
-    assert s["objective_final"] <= s["objective_initial"] and s["deployments_used"] <= 2
+    assert s["objective_final"] <= s["objective_initial"] and s["deployments_used"] == 2
+    # two deployments locate the 0.2 m centre square: K >= 0.5 and the indicator overlap it (0.33, 0.36 at seed 2)
+    assert s["iou"] >= 0.25 and s["indicator_iou"] >= 0.3
     assert 0.0 < s["objective_truth"] < s["objective_initial"]
     # the tube run reaches the noise level (then the empty start is not run) or both run
     reached = s["objective_by_start"]["tube"] <= s["discrepancy"] * s["objective_noise"]
@@ -351,3 +353,20 @@ def test_cli_pde(tmp_path, capsys):
         (tmp_path / "bad.toml").write_text(SMALL.replace("discrepancy = 1.0", line))
         assert main(["scenario", "check", str(tmp_path / "bad.toml")]) == 2
         assert key in capsys.readouterr().err
+
+
+def test_invert_in_a_process_pool_equals_the_serial_run():
+    model = _square_data_model()
+    serial = invert(model, max_iter=8, regularization=1e-3, starts=("tube", "empty"))
+    pooled = invert(model, max_iter=8, regularization=1e-3, starts=("tube", "empty"), workers=2)
+    np.testing.assert_array_equal(pooled.K, serial.K)
+    np.testing.assert_array_equal(pooled.history, serial.history)
+    assert pooled.pde_solves == serial.pde_solves and pooled.start == serial.start
+
+
+def test_invert_counts_its_own_solves_and_leaves_the_models_counter_running():
+    model = _square_data_model()
+    model.objective(np.zeros((21, 21)))  # 3 forward solves before the inversion
+    before = model.solves
+    inv = invert(model, max_iter=5, regularization=1e-3, starts=("empty",))
+    assert before == 3 and model.solves == before + inv.pde_solves and inv.pde_solves > 0

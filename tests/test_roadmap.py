@@ -97,3 +97,47 @@ def test_geojson_is_a_linestring(demo_map):
     gj = roadmap.route_geojson(r)
     assert gj["geometry"]["type"] == "LineString" and gj["geometry"]["coordinates"][0] == [0.1, 0.1]
     assert r["min_clearance_m"] > 0.05  # the route follows the roadmap, away from the blocks
+
+
+def _truth_roadmap(name, prune_m=0.1):
+    from swarmmap import domain as dm
+
+    d = dm.builtin(name)
+    grid = GridGeometry.covering(d.origin_m, d.size_m, 0.02)
+    occ = d.rasterize(grid)
+    seg = segment.segment_obstacles(np.where(occ, 0.0, 1.0), 0.5)
+    return d, roadmap.roadmap_graph(roadmap.agvd(~occ, seg.labels, grid), prune_m=prune_m)
+
+
+def _cycle_rank(g):
+    return g.number_of_edges() - g.number_of_nodes() + nx.number_connected_components(g)
+
+
+@pytest.mark.parametrize("name", ["one-obstacle", "two-obstacles", "four-obstacles"])
+def test_roadmap_has_one_cycle_per_obstacle(name):
+    """The GVD is a deformation retract of the free space: one independent cycle per hole."""
+    d, g = _truth_roadmap(name)
+    assert nx.is_connected(g) and _cycle_rank(g) == d.topology().betti1
+
+
+@pytest.mark.xfail(strict=True, reason="2 x 2 blocks of AGVD cells close spurious 0.08 m cycles (ranks 4, 11, 1 "
+                                       "against 3, 5, 0); the route issue (22) rebuilds the roadmap")
+@pytest.mark.parametrize("name", ["three-obstacles", "five-small-squares", "empty"])
+def test_roadmap_cycle_rank_on_the_other_domains(name):
+    d, g = _truth_roadmap(name)
+    assert _cycle_rank(g) == d.topology().betti1
+
+
+def test_spur_pruning_removes_short_leaves_at_junctions_only():
+    g = nx.Graph()
+    g.add_edge("j", "a", length_m=1.0)
+    g.add_edge("j", "b", length_m=1.0)
+    g.add_edge("j", "short", length_m=0.05)  # a short spur at a junction: pruned
+    g.add_edge("j", "long", length_m=0.15)  # longer than prune_m: kept
+    g.add_edge("a", "tip", length_m=0.05)  # short, but "a" is no junction (degree 2): kept
+    roadmap._prune_spurs(g, 0.1)
+    assert set(g.nodes) == {"j", "a", "b", "long", "tip"}
+    h = nx.Graph([("j", "a"), ("j", "b"), ("j", "c")])
+    nx.set_edge_attributes(h, 0.01, "length_m")
+    roadmap._prune_spurs(h, 0.0)  # prune_m = 0 prunes nothing
+    assert h.number_of_nodes() == 4

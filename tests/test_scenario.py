@@ -3,7 +3,8 @@ import tomllib
 import pytest
 
 from swarmmap.errors import ScenarioError
-from swarmmap.scenario import load_scenario, parse_scenario, scenario_to_toml
+from swarmmap.scenario import (FieldScenario, PdeScenario, Scenario, builtin_scenarios, load_any_scenario, load_scenario, parse_field_scenario,
+                               parse_pde_scenario, parse_scenario, scenario_to_toml)
 
 BASE = """seed = 7
 [domain]
@@ -56,3 +57,30 @@ def test_transmitters_table():
 def test_missing_file_error_names_key():
     with pytest.raises(ScenarioError, match=r"domain\.ros_map"):
         parse_scenario({"domain": {"ros_map": "/nonexistent/map.yaml"}})
+
+
+@pytest.mark.parametrize("name", sorted(builtin_scenarios()))
+def test_every_builtin_scenario_round_trips_through_toml(name):
+    """What a run writes as scenario.toml reads back to the same scenario, of every kind."""
+    s = load_any_scenario(name)
+    parse = {Scenario: parse_scenario, PdeScenario: parse_pde_scenario, FieldScenario: parse_field_scenario}[type(s)]
+    assert parse(tomllib.loads(scenario_to_toml(s))) == s
+
+
+def test_builtin_relative_paths_resolve_against_the_package():
+    s = load_any_scenario("field-salinity-grid")
+    assert s.field.csv.endswith("scenarios/data/woa13_surface_61W29W_19N41N.csv")
+
+
+def test_run_estimate_counts_the_recorded_samples():
+    from dataclasses import replace
+
+    from swarmmap.io.domains import build_domain
+    from swarmmap.scenario import run_estimate
+    from swarmmap.sim import simulate
+
+    s = load_scenario("demo")
+    s = replace(s, swarm=replace(s.swarm, robots=7, duration_s=5.0, record_every_s=0.6))
+    est = run_estimate(s)
+    log = simulate(build_domain(s.domain), s.swarm, s.localization, rng=1).log
+    assert est["samples"] == len(log) == 7 * 10 and est["steps"] == 25  # t = 0, every 0.6 s (8), the last step

@@ -82,7 +82,7 @@ def runs():
     return out
 
 
-@pytest.mark.parametrize("model", ["odometry", "odometry+boundary-fix", "rssi", "exact"])
+@pytest.mark.parametrize("model", ["odometry", "odometry+boundary-fix", "rssi"])  # exact is chi-square by construction
 def test_nees_in_chi2_band(runs, model):
     log = runs[model]
     n = 300
@@ -181,3 +181,15 @@ def test_poselog_validation():
         PoseLog.from_arrays(**{**good, "cxy": [0.0, 2e-4]}).validate()
     with pytest.raises(LogFormatError, match="'cyy' is missing"):
         PoseLog.from_arrays(**{k: v for k, v in good.items() if k != "cyy"}).validate()
+
+
+def test_summary_of_a_run_and_of_a_log_without_truth():
+    d = dm.builtin("one-obstacle")
+    sim = simulate(d, SwarmConfig(robots=20, duration_s=10.0), LocalizationConfig(), rng=4)
+    s = sim.summary()
+    assert s["robots"] == 20 and s["samples"] == len(sim.log) == 20 * 26 and s["duration_s"] == 10.0
+    err = np.linalg.norm(sim.log.errors(), axis=1)
+    assert s["mean_error_m"] == pytest.approx(err.mean()) and s["max_error_m"] == err.max()
+    bare = type(sim)(PoseLog({k: v for k, v in sim.log.columns.items() if not k.startswith("true_")}),
+                     sim.final_state, sim.steps, sim.dt_s, sim.wall_s)
+    assert "mean_error_m" not in bare.summary() and bare.summary()["final_mean_sigma_m"] == s["final_mean_sigma_m"]

@@ -171,3 +171,55 @@ def test_path_blocked_matches_dense_sampling(rng):
         assert fast <= dense
         if not cmap.is_free(b):
             assert fast
+
+
+def _one_step(pos, heading, *, reflect, retries, pool=(), radius=0.0, step_m=0.04):
+    """One motion step in the empty 2 m square without turns or noise."""
+    cmap = CollisionMap.from_domain(dm.builtin("empty"), resolution_m=0.01)
+    g = cmap.grid
+    pos, heading = np.asarray(pos, float), np.asarray(heading, float)
+    n = len(pos)
+    start, order, spos = _cell_list(pos, 0.0, 0.0, 0.25, 8, 8)
+    out = (np.empty((n, 2)), np.empty(n), np.empty(n), np.empty(n))
+    waited = kernels.motion_step(pos, heading, np.ones(n, bool),
+                                 (cmap.clearance, cmap.coarse_clearance, 0.0, 0.0, g.cell_m[0], g.cell_m[1]),
+                                 (step_m, radius, reflect, retries, 0.0),
+                                 (np.ones(n), np.zeros(n), np.zeros((n, 2)), np.asarray(pool, float)),
+                                 (start, order, spos, 0.0, 0.0, 0.25, 8, 8), out)
+    return (*out, waited)
+
+
+def test_reflect_off_a_wall_mirrors_the_blocked_component():
+    a = np.deg2rad(150.0)  # towards the left wall, 3 cm away: the x component flips, the y component stays
+    new_pos, new_heading, dist, _, waited = _one_step([[0.03, 1.0]], [a], reflect=True, retries=1)
+    np.testing.assert_allclose(new_heading, [np.deg2rad(30.0)])
+    np.testing.assert_allclose(new_pos[0], [0.03 + 0.04 * np.cos(np.deg2rad(30)), 1.0 + 0.04 * np.sin(np.deg2rad(30))])
+    assert dist[0] == 0.04 and waited == 0
+    # into a corner both components flip
+    new_pos, new_heading, _, _, _ = _one_step([[0.02, 0.02]], [np.deg2rad(-135.0)], reflect=True, retries=1)
+    np.testing.assert_allclose(new_heading, [np.deg2rad(45.0)])
+
+
+def test_reflect_off_a_robot_mirrors_about_the_line_between_them():
+    # robot 0 heads at robot 1, 5 cm ahead (radius 6 cm): its heading is mirrored about the line joining them
+    pos = [[1.0, 1.0], [1.05, 1.0]]
+    new_pos, new_heading, _, _, _ = _one_step(pos, [0.0, np.pi / 2], reflect=True, retries=1, radius=0.06)
+    assert new_heading[0] == pytest.approx(np.pi) or new_heading[0] == pytest.approx(-np.pi)
+    np.testing.assert_allclose(new_pos[0], [0.96, 1.0], atol=1e-12)
+    np.testing.assert_allclose(new_pos[1], [1.05, 1.04], atol=1e-12)  # robot 1 moves away: not blocked
+
+
+def test_retries_draw_headings_from_the_pool_then_wait():
+    # a blocked move takes the next pool entry as heading (2 u - 1) pi: u = 0.5 is heading 0, away from the wall
+    new_pos, new_heading, dist, _, waited = _one_step([[0.03, 1.0]], [np.pi], reflect=False, retries=3,
+                                                      pool=[0.5, 0.9, 0.9])
+    assert new_heading[0] == 0.0 and dist[0] == 0.04 and waited == 0
+    np.testing.assert_allclose(new_pos[0], [0.07, 1.0])
+    # pool entries that stay blocked are used up in order; when the retries run out the robot waits
+    new_pos, new_heading, dist, _, waited = _one_step([[0.03, 1.0]], [np.pi], reflect=False, retries=2,
+                                                      pool=[1.0, 0.98, 0.5])
+    assert waited == 1 and dist[0] == 0.0 and new_heading[0] == pytest.approx((2 * 0.98 - 1) * np.pi)
+    np.testing.assert_allclose(new_pos[0], [0.03, 1.0])
+    # an empty pool: the robot waits at once
+    *_, waited = _one_step([[0.03, 1.0]], [np.pi], reflect=False, retries=5, pool=[])
+    assert waited == 1

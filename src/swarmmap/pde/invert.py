@@ -117,10 +117,13 @@ def _one(args):
 
 
 def _evaluate(model: ADRModel, K, used, regularization, pool):
+    """J and its gradient, summed over the deployments in the same order serially and in the pool
+    (so ``workers`` never changes a result, not even by round-off)."""
     if pool is None:
-        return model.objective_and_gradient(K, use=used, regularization=regularization)
-    parts = list(pool.map(_one, [(model, K, i) for i in used]))
-    model.solves += 2 * len(parts)
+        parts = [model.objective_and_gradient(K, use=[i], regularization=0.0) for i in used]
+    else:
+        parts = list(pool.map(_one, [(model, K, i) for i in used]))
+        model.solves += 2 * len(parts)
     J = sum(p[0] for p in parts) + 0.5 * regularization * model.h ** 2 * float(K.ravel() @ K.ravel())
     g = sum(p[1] for p in parts) + regularization * model.h ** 2 * K.ravel()
     return J, g
