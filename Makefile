@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test test-all bench figures clean
+.PHONY: demo test test-all bench figures docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +34,10 @@ figures: demo
 	cp runs/field-grid/figures/field.png docs/figures/field_grid.png
 	$(BIN)/swarmmap -q pde adr-corner-square --out runs/adr-corner-square --force
 	cp runs/adr-corner-square/figures/feature.png docs/figures/pde_corner_square.png
+
+# the generated reference of every scenario key (tests/test_scenario.py fails when it is stale)
+docs: $(VENV)/.installed
+	$(BIN)/swarmmap scenario reference > docs/scenarios.md
 
 clean:
 	rm -rf $(VENV) runs build src/*.egg-info .pytest_cache

@@ -27,20 +27,27 @@ def _map(log, d, model, cfg=MappingConfig(methods=("metric",))):
     return maps.persistence, maps.metric["mae"]
 
 
+def _outside(log, d) -> float:
+    """The fraction of the PoseLog's estimated positions outside the domain (drift at the walls)."""
+    grid = GridGeometry.covering(d.origin_m, d.size_m, 0.02)
+    return float(1.0 - grid.to_index(log.means, outside="mask")[2].mean())
+
+
 def chapter5(seeds=SEEDS):
     rows = []
     swarm = SwarmConfig(robots=50, duration_s=160.0)
     for name in ("one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles"):
         d = dm.builtin(name)
         truth = d.topology().betti1
-        hits, deltas = 0, []
+        hits, deltas, outside = 0, [], []
         for seed in seeds:
             log = simulate(d, swarm, LocalizationConfig(model="odometry"), rng=np.random.default_rng(seed)).log
+            outside.append(_outside(log, d))
             pers, _ = _map(log, d, "odometry")
             hits += pers.betti(1) == truth and pers.betti(0) == 1
             deltas.append(pers.delta_opt)
         rows.append({"domain": name, "true_b1": truth, "correct": hits, "runs": len(seeds),
-                     "delta_opt_mean": float(np.mean(deltas))})
+                     "delta_opt_mean": float(np.mean(deltas)), "outside_max": max(outside)})
     return rows
 
 
@@ -67,10 +74,11 @@ def main(seeds=SEEDS):
     t0 = time.perf_counter()
     c5 = chapter5(seeds)
     t = Table(title="chapter 5: Type II odometry, N = 50, T = 160 s: H1 arrows = true obstacles")
-    for col in ("domain", "true b1", "correct seeds", "mean delta_opt"):
+    for col in ("domain", "true b1", "correct seeds", "mean delta_opt", "max samples outside the domain"):
         t.add_column(col, justify="right")
     for r in c5:
-        t.add_row(r["domain"], str(r["true_b1"]), f"{r['correct']}/{r['runs']}", f"{r['delta_opt_mean']:.2f}")
+        t.add_row(r["domain"], str(r["true_b1"]), f"{r['correct']}/{r['runs']}", f"{r['delta_opt_mean']:.2f}",
+                  f"{r['outside_max']:.1%}")
     Console(width=150).print(t)
     c6 = chapter6(seeds)
     t = Table(title="chapter 6: RSSI, N = 50, T = 300 s: metric map error (thesis 5-8 %)")

@@ -1,5 +1,6 @@
 import json
 import re
+from pathlib import Path
 
 import pytest
 
@@ -74,6 +75,10 @@ def test_demo_end_to_end(tmp_path, capsys):
     assert (summary["topology"]["betti0"], summary["topology"]["betti1"]) == (1, 2)
     assert summary["segmentation"]["obstacles"] == 2 and summary["metric"]["mae"] < 0.03
     assert summary["seed"] == 7
+    documented = (Path(__file__).resolve().parents[1] / "docs" / "outputs.md").read_text()
+    for section, value in summary.items():  # docs/outputs.md names every key of summary.json
+        for key in ([f"{section}.{k}" for k in value] if isinstance(value, dict) else [section]):
+            assert f"`{key}`" in documented, key
     assert (out / "figures" / "domain.png").stat().st_size > 1000
     html = (out / "report.html").read_text()
     assert "figures/domain.png" in html and "truth.betti1" in html

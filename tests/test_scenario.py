@@ -84,3 +84,14 @@ def test_run_estimate_counts_the_recorded_samples():
     est = run_estimate(s)
     log = simulate(build_domain(s.domain), s.swarm, s.localization, rng=1).log
     assert est["samples"] == len(log) == 7 * 10 and est["steps"] == 25  # t = 0, every 0.6 s (8), the last step
+
+
+def test_scenario_reference_in_docs_is_current():
+    """docs/scenarios.md is generated from the option declarations; regenerate it with
+    `swarmmap scenario reference > docs/scenarios.md` when an option changes."""
+    from pathlib import Path
+
+    from swarmmap.scenario import reference_markdown
+
+    page = Path(__file__).resolve().parents[1] / "docs" / "scenarios.md"
+    assert page.read_text() == reference_markdown()

@@ -516,6 +516,19 @@ def scenario_check(ctx: Ctx, file: Path):
         click.echo(scenario_to_toml(s), nl=False)
 
 
+@_command(scenario, "reference")
+def scenario_reference():
+    """Print the reference of every scenario key (Markdown; docs/scenarios.md is this output).
+
+    \b
+    Example:
+      swarmmap scenario reference > docs/scenarios.md
+    """
+    from .scenario import reference_markdown
+
+    click.echo(reference_markdown(), nl=False)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the CLI and map errors to exit codes (0 ok, 2 bad input, 1 internal failure)."""
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files; a notebook user of the library keeps its own

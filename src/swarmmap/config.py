@@ -197,8 +197,31 @@ def to_toml(config) -> str:
     return tomli_w.dumps(to_dict(config))
 
 
+def _element_dataclass(tp):
+    """The dataclass of an array-of-tables type (``tuple[D, ...]``, optionally ``| None``), or None."""
+    if get_origin(tp) in (Union, types.UnionType):
+        inner = [a for a in get_args(tp) if a is not type(None)]
+        return _element_dataclass(inner[0]) if len(inner) == 1 else None
+    args = get_args(tp) if get_origin(tp) is tuple else ()
+    return args[0] if len(args) == 2 and args[1] is Ellipsis and is_dataclass(args[0]) else None
+
+
+def _shown_default(f: Field) -> str:
+    if f.default is not MISSING:
+        default = f.default
+    elif f.default_factory is not MISSING:
+        default = f.default_factory()
+    else:
+        return "(required)"
+    if default is None:
+        return "(unset)"
+    value = to_dict(default) if is_dataclass(default) else default
+    return tomli_w.dumps({"v": value})[4:].strip()
+
+
 def describe(cls, prefix: str = "") -> list[tuple[str, str, str, str]]:
-    """Every option of ``cls`` and its nested tables: (``section.key``, type, default, doc)."""
+    """Every option of config dataclass ``cls`` and its tables: (``section.key``, type, default, doc);
+    an array of tables (``[[pde.deployments]]``) lists its keys as ``pde.deployments[].key``."""
     rows = []
     hints = get_type_hints(cls)
     for f in fields(cls):
@@ -207,21 +230,9 @@ def describe(cls, prefix: str = "") -> list[tuple[str, str, str, str]]:
         if is_dataclass(tp):
             rows.extend(describe(tp, where))
             continue
-        if f.default is not MISSING:
-            default = f.default
-        elif f.default_factory is not MISSING:
-            default = f.default_factory()
-        else:
-            default = MISSING
-        shown_default = "(required)" if default is MISSING else tomli_w.dumps({"v": to_dict_value(default)})[4:].strip() \
-            if default is not None else "(unset)"
-        rows.append((where, expectation(tp), shown_default, f.metadata.get("doc", "")))
+        element = _element_dataclass(tp)
+        rows.append((where, "array of tables" if element else expectation(tp), _shown_default(f),
+                     f.metadata.get("doc", "")))
+        if element:
+            rows.extend(describe(element, f"{where}[]"))
     return rows
-
-
-def to_dict_value(v):
-    if is_dataclass(v):
-        return to_dict(v)
-    if isinstance(v, (list, tuple)):
-        return [to_dict_value(x) for x in v]
-    return v

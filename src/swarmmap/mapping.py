@@ -45,7 +45,8 @@ class MappingConfig:
     rips_complex: Literal["rips", "alpha"] = option("rips", doc="Rips (thesis) or alpha complex")
     prune_m: float = option(0.1, check=nonneg, doc="roadmap spurs shorter than this are pruned, m")
     max_outside_fraction: float = option(
-        0.05, check=probability, doc="refuse a PoseLog with more of its samples outside the domain than this")
+        0.25, check=probability, doc="refuse a PoseLog with more of its estimated positions outside the domain "
+        "than this (drifting odometry puts a few % outside near the walls)")
 
 
 def resolve_score(score: EvidenceScore, localization_model: str | None) -> str:
