@@ -194,7 +194,7 @@ def test_noise_objective_is_the_expected_misfit_of_the_exact_model():
     g = (stop[:, :, None] > np.arange(p.size)).mean(axis=1)
     misfit = 0.5 * model.dt * np.sum((g - p) ** 2, axis=1)
     assert misfit.mean() == pytest.approx(noise_objective(model, [0]), rel=0.1)
-    with pytest.raises(ValueError, match="deployment 0: robots is None"):
+    with pytest.raises(ValueError, match=r"model.deps\[0\].robots"):
         noise_objective(_square_data_model(), [0])
 
 
@@ -370,3 +370,13 @@ def test_invert_counts_its_own_solves_and_leaves_the_models_counter_running():
     before = model.solves
     inv = invert(model, max_iter=5, regularization=1e-3, starts=("empty",))
     assert before == 3 and model.solves == before + inv.pde_solves and inv.pde_solves > 0
+
+
+def test_deployments_that_miss_the_feature_are_a_clear_error(tmp_path, capsys):
+    from swarmmap.cli import main
+
+    away = SMALL.replace("heading_deg = 0.0", "heading_deg = 180.0").replace("heading_deg = 90.0", "heading_deg = 270.0")
+    (tmp_path / "p.toml").write_text(away.replace("duration_s = 40.0", "duration_s = 10.0"))
+    assert main(["-q", "pde", str(tmp_path / "p.toml"), "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert "pde.min_transitions = 0.02" in err and "internal error" not in err and not (tmp_path / "run").exists()

@@ -66,3 +66,19 @@ def test_plotting_imports_live_in_viz_and_cli():
         names = [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
         names += [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
         assert not [m for m in names if m.startswith("matplotlib")], rel
+
+
+def test_readme_python_example_runs():
+    """The README's Python example, as a newcomer would paste it."""
+    import re
+
+    readme = (SRC.parents[1] / "README.md").read_text()
+    code = re.search(r"```python\n(.*?)```", readme, re.S).group(1)
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    assert scope["maps"].persistence.betti(1) == 2 and scope["d"].topology().betti1 == 2
+
+
+def test_readme_is_a_landing_page():
+    words = len((SRC.parents[1] / "README.md").read_text().split())
+    assert words < 1500, words

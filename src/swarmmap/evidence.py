@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
+from .errors import ParameterError
 from .grid import GridGeometry
 from .poselog import PoseLog
 
@@ -276,7 +277,7 @@ def free_probability(log: PoseLog, grid: GridGeometry, *, score: Literal["sum", 
     window_sigma : cells within this many standard deviations of the mean are integrated.
     """
     if score not in ("sum", "mean-above-rho"):
-        raise ValueError(f"score = {score!r}: expected 'sum' or 'mean-above-rho'")
+        raise ParameterError("score", score, "'sum' or 'mean-above-rho'")
     means = np.ascontiguousarray(log.means)
     covs = np.ascontiguousarray(log.covariances)
     ny, nx = grid.shape

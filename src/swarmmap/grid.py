@@ -12,7 +12,7 @@ from typing import Literal
 
 import numpy as np
 
-from .errors import DomainError
+from .errors import DomainError, ParameterError
 
 
 @dataclass(frozen=True)
@@ -115,7 +115,7 @@ class GridGeometry:
         if outside == "mask":
             return iy, ix, inside
         if outside != "raise":
-            raise ValueError(f"outside = {outside!r}: expected 'raise' or 'mask'")
+            raise ParameterError("outside", outside, "'raise' or 'mask'")
         if not np.all(inside):
             bad = p[~inside].reshape(-1, 2)[0]
             xmin, xmax, ymin, ymax = self.bounds_m

@@ -23,7 +23,7 @@ from .progress import ProgressFn
 from .scenario import FieldScenario, PdeScenario, Scenario, check_run_fits
 
 FIELD_KEYS = {"radius": "field.radius", "spec": "field.accessible_nodes", "k": "field.k", "path": "field.csv",
-              "columns": "field.columns", "positions": "field.region"}
+              "columns": "field.columns", "positions": "field.region", "process_std": "field.process_std"}
 """The :class:`~swarmmap.errors.ParameterError` names of the field stage and the scenario keys behind them."""
 
 
@@ -158,7 +158,8 @@ def pde_run(sc: PdeScenario, writer: RunWriter, *, progress: ProgressFn | None =
     from .pde.experiment import map_feature
 
     toml_text = rundir.write_scenario(writer, sc)
-    result = map_feature(build_domain(sc.domain), sc.pde, seed=sc.seed, progress=progress)
+    with scenario_keys("pde"):
+        result = map_feature(build_domain(sc.domain), sc.pde, seed=sc.seed, progress=progress)
     summary = {"swarmmap": __version__, "scenario": sc.name, "seed": sc.seed, **result.summary()}
     rundir.write_feature(writer, result)
     _figures(writer, viz.feature_figures(result))

@@ -20,6 +20,7 @@ from typing import Literal
 
 import numpy as np
 
+from .errors import ParameterError
 from .grid import GridGeometry
 
 EMPTY = np.zeros((0, 2))
@@ -77,7 +78,7 @@ def _clip_to_range(pairs: dict[int, np.ndarray], lo: float, hi: float) -> dict[i
 def _range_values(p_free: np.ndarray, delta_range) -> tuple[np.ndarray, float, float]:
     lo, hi = (float(v) for v in delta_range)
     if not 0.0 <= lo < hi <= 1.0:
-        raise ValueError(f"delta_range = {delta_range!r}: expected 0 <= lo < hi <= 1")
+        raise ParameterError("delta_range", list(delta_range), "[lo, hi] with 0 <= lo < hi <= 1")
     f = 1.0 - np.asarray(p_free, dtype=float)
     f = np.where(f > hi, 2.0, np.maximum(f, lo))  # cells never entering the range stay out
     return f, lo, hi

@@ -13,6 +13,7 @@ import numpy as np
 from scipy import fft, linalg
 from scipy.sparse.linalg import expm_multiply
 
+from ..errors import ParameterError
 from .network import Network, path_eigenvalues
 
 DENSE_LIMIT = 3000  # above this many nodes a general graph is propagated by Krylov expm_multiply
@@ -120,7 +121,7 @@ class Dynamics:
         rng = np.random.default_rng(rng)
         if process_std > 0:
             if self.basis is None:
-                raise ValueError("process noise needs a spectral basis (chain, grid or <= 3000 nodes)")
+                raise ParameterError("process_std", process_std, f"0 on a network without a spectral basis (process noise needs a chain, a grid or at most {DENSE_LIMIT} nodes)")
             lam = self.basis.lam
             dt = np.diff(self.s.times)
             z = self.basis.to_spectral(np.asarray(x0, float))

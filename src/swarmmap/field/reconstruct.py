@@ -15,6 +15,7 @@ from typing import Literal
 import numpy as np
 from scipy.sparse.linalg import LinearOperator, cg
 
+from ..errors import ParameterError
 from .dynamics import Dynamics
 
 
@@ -69,7 +70,7 @@ def reconstruct(dyn: Dynamics, y_hat: np.ndarray, *, regularization: float = 1e-
                 break
             x = x - step * g
     else:
-        raise ValueError(f"solver = {solver!r}: expected 'cg' or 'gradient-descent'")
+        raise ParameterError("solver", solver, "'cg' or 'gradient-descent'")
     return Reconstruction(x0=x, iterations=len(res) - 1, residuals=np.array(res),
                           objective_initial=j0, objective_final=objective(dyn, x, y_hat, regularization))
 

@@ -5,8 +5,8 @@ thesis's method), both with the exact discrete gradient of :class:`~swarmmap.pde
 The initial guess is K = 1 on the union of balls of radius delta = 3 sigma0 around the swarm-centre
 trajectories (section 3.6), K = 0 elsewhere. The inversion can start from several guesses (the tube,
 the empty map K = 0, given arrays) and keep the answer of lowest objective: the tube's K = 1 survives
-where the robots' data cannot see it, and on the corner square it ends in a local minimum with 2.5-5.1x
-the objective of the one reached from the empty map (seeds 1-5, benchmarks/bench_pde.py).
+where the robots' data cannot see it (on the corner square it ends in a local minimum well above the
+one reached from the empty map; docs/benchmarks.md).
 With ``discrepancy`` the optimiser stops once J falls to a multiple of the data's noise level
 (:func:`noise_objective`; a discrepancy principle) instead of fitting the noise too.
 :func:`indicator_map` turns the relaxed estimate into the indicator map the thesis's K stands for: of
@@ -23,6 +23,7 @@ from typing import Literal
 import numpy as np
 from scipy import optimize
 
+from ..errors import ParameterError
 from ..grid import GridGeometry
 from .model import ADRModel
 
@@ -55,8 +56,7 @@ def tube_initial_guess(grid: GridGeometry, model: ADRModel, used, *, delta_m: fl
 
     With ``exclude_starts`` (the default) the balls of radius ``delta_m`` around the start points are
     left at 0: the thesis assumes every swarm starts away from the feature, and K = 1 there would
-    absorb the whole swarm at t = 0 and flatten the gradient (measured: IoU 0.57 instead of 0.24
-    on adr-rectangle after 400 L-BFGS-B iterations).
+    absorb the whole swarm at t = 0 and flatten the gradient (docs/benchmarks.md, "The initial guesses").
     """
     c = grid.centres().reshape(-1, 2)
     K = np.zeros(len(c))
@@ -82,9 +82,7 @@ def tube_end_time(model: ADRModel, i: int, *, loss_quantile: float = 0.99) -> fl
     The thesis's tube follows the swarm centre for the whole of [0, T] (``loss_quantile`` = 1). Once a
     swarm has passed the feature it loses no more robots, so the rest of its path is known to be free;
     K = 1 there starts the optimiser next to a local minimum where the far ends of the tubes stay at
-    K = 1 and absorb the late robots a shrunken feature misses (measured on adr-inclined-rectangle,
-    seed 3: IoU 0.27 and J / J0 = 3.5 % with the full tube, 0.71 and 0.09 % with the tube ending at
-    99 % of the losses).
+    K = 1 and absorb the late robots a shrunken feature misses (docs/benchmarks.md, "The initial guesses").
     """
     if loss_quantile >= 1.0:
         return model.T
@@ -99,14 +97,14 @@ def noise_objective(model: ADRModel, used) -> float:
     Each of deployment i's N_i robots is still active at time t independently with probability
     p_i(t), so g_i(t) is a binomial fraction with variance p_i (1 - p_i) / N_i, and the expected
     squared L2(0, T) misfit of the true p_i is the time integral of that variance; g_i stands in for
-    p_i. Measured on adr-center-square-8, seeds 1-5: J_i(true feature) / delta_i^2 averages 0.94
-    over the 40 deployments (0.10-3.21), so the macroscopic model's own error is below the noise.
+    p_i. The tests check it against simulated data sets; docs/benchmarks.md compares it with the
+    misfit of the true feature on the built-in scenarios.
     """
     total = 0.0
     for i in used:
         n = model.deps[i].robots
         if n is None:
-            raise ValueError(f"deployment {i}: robots is None: the noise level needs the number of robots behind g")
+            raise ParameterError(f"model.deps[{i}].robots", None, "the number of robots behind g (the noise level needs it)")
         total += 0.5 * model.dt * float(np.sum(model.g[i] * (1.0 - model.g[i]))) / n
     return total
 
@@ -163,24 +161,21 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
     With ``discrepancy`` = tau, the starts are tried in order, each stopped at its first iterate with
     J <= tau delta^2 (:func:`noise_objective`; a discrepancy principle: a closer fit fits the robots'
     noise), and the first to get there is kept; the later ones are not run. Where the first start
-    cannot get there, the model's own error exceeds the noise (adr-corner-square, seed 1: J of the
-    true feature is 8.9 delta^2) and there is no level to stop at, so the later starts run to
-    convergence. Measured over seeds 1-5 (benchmarks/bench_pde.py --discrepancy TAU): tau = 1
-    (Morozov's choice) maps the 8-deployment centre square almost exactly (indicator IoU 0.967-1.000
-    against 0.711-0.913 at convergence) but stops the large features before they sharpen
-    (adr-rectangle 0.591-0.638 against 0.761-0.869); tau = 0.3 keeps the rectangle (0.747-0.865)
-    and still lifts the centre square (0.795-0.983) but leaves the small triangle soft (K >= 0.5
-    at most 0.214 against 0.524-0.710), so the scenarios run to convergence by default.
+    cannot get there, the model's own error exceeds the noise and there is no level to stop at, so
+    the later starts run to convergence. tau = 1 is Morozov's choice; it maps small features
+    almost exactly but stops large ones before they sharpen, so the scenarios run to convergence by
+    default (the trade-off is measured in docs/benchmarks.md, "The noise level and the discrepancy stop").
 
     A start is ``"tube"`` (:func:`tube_initial_guess`, each tube ending at :func:`tube_end_time` for
     ``tube_loss_quantile``), ``"empty"`` (K = 0) or an (n, n) array. ``workers`` > 1 solves the
     deployments in a process pool. ``lbfgs_first_step`` is how far L-BFGS-B's first step would move
     the cell of steepest gradient before projection onto the bounds (in units of K)."""
     if method not in ("l-bfgs-b", "projected-gradient"):
-        raise ValueError(f"method = {method!r}: expected 'l-bfgs-b' or 'projected-gradient'")
+        raise ParameterError("method", method, "'l-bfgs-b' or 'projected-gradient'")
     used = tuple(i for i, g in enumerate(model.g) if g is not None and 1.0 - g[-1] >= min_transitions)
     if not used:
-        raise ValueError(f"no deployment has at least {min_transitions:.0%} transitions")
+        raise ParameterError("min_transitions", min_transitions, "a fraction that some deployment's stopped robots reach "
+                             f"(none of the {len(model.deps)} reaches {min_transitions:.0%}: do the swarms meet the feature?)")
     guesses = {}
     for j, start in enumerate(starts):
         if not isinstance(start, str):
@@ -193,9 +188,9 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
         elif start == "empty":
             guesses[start] = np.zeros((model.n, model.n))
         else:
-            raise ValueError(f"starts[{j}] = {start!r}: expected 'tube', 'empty' or an array")
+            raise ParameterError(f"starts[{j}]", start, "'tube', 'empty' or an array")
     if not guesses:
-        raise ValueError("starts is empty: expected at least one initial guess")
+        raise ParameterError("starts", [], "at least one initial guess")
     noise = None if discrepancy is None else noise_objective(model, used)
     stop_below = -np.inf if noise is None else discrepancy * noise
     solves_before = model.solves  # the model's counter is the caller's: count this call's solves from it
@@ -251,8 +246,8 @@ def _minimise(model, x0, used, regularization, pool, *, method, k_bounds, max_it
     # scipy's L-BFGS-B starts a fully bounded problem with the unit step x - grad J, so J's
     # units set how far the first iteration goes. Scaling J so that the first step moves the
     # cell of steepest gradient by lbfgs_first_step (>> K_max - K_min) makes it a projected
-    # bang-bang step that the line search shortens: adr-triangle reached 1 % of J0 in 264 PDE
-    # solves instead of 2640 (benchmarks/bench_pde.py). scipy's ftol is relative once |J| > 1.
+    # bang-bang step that the line search shortens (ten times fewer PDE solves to 1 % of J0 on
+    # adr-triangle; docs/benchmarks.md). scipy's ftol is relative once |J| > 1.
     scale = lbfgs_first_step / max(float(np.abs(fun(x0)[1]).max()), 1e-300)
 
     def scaled(x):
@@ -342,17 +337,13 @@ def indicator_map(model: ADRModel, K: np.ndarray, used, *, regularization: float
     [K_min, K_max]. Where the swarms reach a feature widely spread, the data fix how many robots it
     absorbs but hardly how sharp it is, so the relaxed optimum can be a soft patch in the right
     place with K below 0.5 everywhere, which the fixed threshold 0.5 misses entirely. And binary
-    maps fit the noise too: on adr-center-square (seed 5) the 1387 distinct level sets of K and the
-    iterates get down to J = 0.28 delta^2 (the true square: 1.09 delta^2) with IoU 0.78, and the 156
-    within 1.5 delta^2 range over IoU 0.66-0.94; the data alone cannot choose among those, and the
-    shortest boundary (the perimeter prior of shape reconstruction) keeps the compact one, IoU 0.93
-    (``benchmarks/bench_pde.py --candidates adr-center-square 5``). Each map costs one forward solve
-    per deployment; the candidates are tried shortest boundary first, each given up once its partial
-    J exceeds the bound (or the best J of its length): 674 PDE solves (10.7 s) there, against the
-    inversion's 6720. By cell edges (``metric="axis"``) a cut corner is no shorter, so the data
-    decide the corners: over seeds 1-5 the 8-deployment centre square comes out at IoU 0.975-0.992,
-    against 0.792-0.959 by Crofton's length, which rounds them off (``bench_pde.py --seeds 1 2 3 4 5
-    [--indicator-perimeter crofton]``).
+    maps fit the noise too: many level sets fit the data to within the tolerance, over a wide range of
+    IoU, so the data alone cannot choose among them, and the shortest boundary (the perimeter prior of
+    shape reconstruction) keeps the compact one. Each map costs one forward solve per deployment; the
+    candidates are tried shortest boundary first, each given up once its partial J exceeds the bound
+    (or the best J of its length). By cell edges (``metric="axis"``) a cut corner is no shorter, so
+    the data decide the corners; Crofton's length rounds them off (docs/benchmarks.md, "Why the
+    indicator map needs a prior").
     """
     K = np.asarray(K)
     h = model.h
