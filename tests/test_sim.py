@@ -193,3 +193,13 @@ def test_summary_of_a_run_and_of_a_log_without_truth():
     bare = type(sim)(PoseLog({k: v for k, v in sim.log.columns.items() if not k.startswith("true_")}),
                      sim.final_state, sim.steps, sim.dt_s, sim.wall_s)
     assert "mean_error_m" not in bare.summary() and bare.summary()["final_mean_sigma_m"] == s["final_mean_sigma_m"]
+
+
+def test_poselog_without_truth_round_trips_through_parquet(tmp_path):
+    log = PoseLog.from_arrays(robot=[0, 1], t=[0.0, 0.4], x=[0.1, 0.2], y=[0.1, 0.2], cxx=[1e-4, 1e-4],
+                              cxy=[0.0, 0.0], cyy=[1e-4, 1e-4])
+    back = read_parquet(write_parquet(tmp_path / "p.parquet", log))
+    assert not back.has_truth and sorted(back.columns) == sorted(log.columns)
+    np.testing.assert_array_equal(back.means, log.means)
+    with pytest.raises(KeyError):
+        back.errors()
