@@ -83,3 +83,60 @@ def test_maxmin_landmarks_cover(rng):
     marks, delta = tp.maxmin_landmarks(pts, 100, rng=0)
     d = np.min(np.linalg.norm(pts[:, None] - marks[None], axis=2), axis=1)
     assert d.max() == pytest.approx(delta)
+
+
+def _blurred_obstacles(rng, minima):
+    """A 120 x 120 p_f map: free space near 1 with noise, and discs whose p_f dips to ``minima`` (not 0),
+    blurred as drifting estimates blur them."""
+    from scipy import ndimage
+
+    yy, xx = np.mgrid[0:120, 0:120]
+    p = np.ones((120, 120))
+    centres = [(30, 30), (30, 90), (90, 30), (90, 90), (60, 60)]
+    for (cy, cx), m in zip(centres, minima):
+        inside = (yy - cy) ** 2 + (xx - cx) ** 2 <= 9 ** 2
+        p[inside] = m
+    p = ndimage.gaussian_filter(p, 2.0)
+    return np.clip(p - 0.12 * ndimage.gaussian_filter(rng.random(p.shape), 1.0), 0.0, 1.0)
+
+
+def test_persistence_rule_counts_obstacles_that_never_reach_zero(rng):
+    """Obstacles with p_f minima 0.15-0.3: every one counted (their bars die at 0.7-0.85, before the
+    range's end, so the thesis's arrows miss them)."""
+    
+    minima = [0.15, 0.2, 0.25, 0.3, 0.18]
+    p = _blurred_obstacles(rng, minima)
+    pers = tp.grid_persistence(p)
+    count = tp.count_features(pers)
+    assert (count.betti0, count.betti1) == (1, 5) and count.margin > 0.2
+    assert pers.betti(1) <= 1  # the thesis's rule: at most the deepest is an arrow
+    from swarmmap import segment
+
+    seg = segment.segment_obstacles(p, count.alpha_opt)
+    assert seg.obstacles == 5  # the count's threshold segments all of them
+
+
+def test_counting_rules_on_pure_noise(rng):
+    """Free space with p_f dips up to 0.3 deep and no obstacle: the default rule counts nothing; the
+    gap rule, which always counts a bar, counts a spurious one."""
+    from scipy import ndimage
+
+    
+    p = 1.0 - 0.3 * ndimage.gaussian_filter(rng.random((120, 120)), 1.5)
+    p = 1.0 - 0.3 * (1.0 - p - (1.0 - p).min()) / np.ptp(1.0 - p)  # dips span exactly [0, 0.3]
+    pers = tp.grid_persistence(p)
+    assert len(pers.bars(1)) > 20  # plenty of noise holes
+    assert tp.count_features(pers).betti1 == 0 and tp.count_features(pers, rule="arrows").betti1 == 0
+    assert tp.count_features(pers, rule="gap").betti1 >= 1
+
+
+def test_count_threshold_keeps_counted_holes_open():
+    """delta_opt is the largest death of an uncounted bar, but never reaches a counted bar's death."""
+    
+    pers = tp.Persistence({0: np.array([[0.1, np.inf]]), 1: np.array([[0.2, 0.7], [0.15, 0.3], [0.45, 0.75]])}, (0.1, 0.9))
+    c = tp.count_features(pers, min_persistence=0.35)
+    assert c.counted[1].tolist() == [True, False, False] and c.betti1 == 1
+    assert c.delta_opt < 0.7 and c.delta_opt == pytest.approx(0.7)  # 0.75's bar is uncounted but dies later
+    assert c.margin == pytest.approx(0.5 - 0.3)
+    arrows = tp.count_features(pers, rule="arrows")
+    assert arrows.betti1 == 0 and arrows.delta_opt == pers.delta_opt == 0.75

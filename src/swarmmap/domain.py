@@ -304,7 +304,7 @@ def _hexagon(cx, cy, r):
     return np.stack([cx + r * np.cos(a), cy + r * np.sin(a)], axis=1).tolist()
 
 
-def _thesis_pair(scale: float) -> tuple[Transmitter, ...]:
+def thesis_transmitters(scale: float) -> tuple[Transmitter, ...]:
     # Two beacons below the domain, on the line y = -0.5 * size: it misses the domain (Lemma 1),
     # and stays far enough from it that the two signal gradients are never nearly parallel inside.
     return (Transmitter((-0.5 * scale, -0.5 * scale)), Transmitter((1.5 * scale, -0.5 * scale)))
@@ -322,7 +322,7 @@ class BuiltinSpec:
 
 def _b(name, size, obstacles=(), circles=(), *, description, transmitters=True):
     def make():
-        tx = _thesis_pair(size) if transmitters else ()
+        tx = thesis_transmitters(size) if transmitters else ()
         return from_shapes((size, size), obstacles=obstacles, circles=circles, name=name,
                            description=description, transmitters=tx)
     return make

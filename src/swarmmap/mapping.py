@@ -14,10 +14,11 @@ from typing import Literal, get_args
 
 import numpy as np
 
-from .config import option, positive, probability, nonneg
+from .config import nonneg, option, positive, probability
 from .errors import LogFormatError
 from .grid import GridGeometry
 from .poselog import PoseLog
+from .topology import CountRule
 
 MapMethod = Literal["topological", "metric", "rips"]
 MAP_METHODS: tuple[str, ...] = get_args(MapMethod)
@@ -38,6 +39,10 @@ class MappingConfig:
     filter_size: int | None = option(None, check=positive, doc="moving-average side (default 3 for eq. 6.3, else 1)")
     window_sigma: float = option(6.0, check=positive, doc="cells within this many sigma are integrated")
     delta_range: tuple[float, float] = option((0.1, 0.9), doc="filtration range of delta = 1 - alpha")
+    count_rule: CountRule = option(
+        "persistence", doc="features counted: arrows or bars persisting over count_min_persistence | arrows "
+        "(the thesis's rule) | above the largest gap")
+    count_min_persistence: float = option(0.35, check=probability, doc="the persistence rule's least persistence")
     methods: tuple[MapMethod, ...] = option(("topological", "metric"), doc="maps to make: topological, metric, rips")
     rips_samples: int = option(16000, check=positive, doc="Algorithm 1 samples")
     rips_threshold: float = option(0.2, check=probability, doc="Algorithm 1 rejection threshold on p_f")
@@ -61,7 +66,8 @@ class MapResult:
     """Every map :func:`make_maps` made from one PoseLog.
 
     ``evidence`` (:class:`~swarmmap.evidence.EvidenceGrid`), ``persistence`` (the section-5.4.1
-    barcode), ``segmentation`` at its threshold, ``occupied`` (ny, nx) bool; with ``topological``
+    barcode), ``count`` (its features under the config's rule, :class:`~swarmmap.topology.FeatureCount`),
+    ``segmentation`` at the count's threshold, ``occupied`` (ny, nx) bool; with ``topological``
     the ``agvd`` and its ``roadmap`` graph; with ``metric`` the ``metric`` numbers; with ``rips``
     the ``rips`` barcode, its ``landmarks`` (k, 2) m and covering radius ``rips_delta_m``;
     ``truth`` the true occupancy raster when known.
@@ -73,6 +79,7 @@ class MapResult:
     evidence: object
     evidence_s: float
     persistence: object
+    count: object
     segmentation: object
     occupied: np.ndarray
     truth: np.ndarray | None = None
@@ -87,19 +94,19 @@ class MapResult:
     @property
     def threshold(self) -> float:
         """alpha_opt: cells with p_f below it are obstacle cells."""
-        return self.persistence.alpha_opt
+        return self.count.alpha_opt
 
     def summary(self) -> dict:
         """The sections of ``summary.json`` (docs/outputs.md)."""
-        grid, ev, pers, seg = self.grid, self.evidence, self.persistence, self.segmentation
+        grid, ev, count, seg = self.grid, self.evidence, self.count, self.segmentation
         out: dict = {"evidence": {"score": self.score, "cells": list(grid.shape), "resolution_m": min(grid.cell_m),
                                   "integrals": ev.integrals, "seconds": round(self.evidence_s, 3)}}
         if self.truth_topology is not None:
             out["truth"] = {"betti0": self.truth_topology.betti0, "betti1": self.truth_topology.betti1}
         if self.roadmap is not None:
-            out["topology"] = pers.to_dict()
+            out["topology"] = count.to_dict()
             out["segmentation"] = {"obstacles": seg.obstacles, "components": seg.n,
-                                   "agrees_with_h1": seg.obstacles == pers.betti(1)}
+                                   "agrees_with_h1": seg.obstacles == count.betti1}
             g = self.roadmap
             out["roadmap"] = {"nodes": g.number_of_nodes(), "edges": g.number_of_edges(),
                               "length_m": float(sum(d["length_m"] for _, _, d in g.edges(data=True)))}
@@ -150,7 +157,8 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
                                    filter_size=config.filter_size, window_sigma=config.window_sigma)
     t_ev = time.perf_counter() - t0
     pers = topology.grid_persistence(ev.p_free, delta_range=config.delta_range)
-    seg = segment.segment_obstacles(ev.p_free, pers.alpha_opt)
+    count = topology.count_features(pers, rule=config.count_rule, min_persistence=config.count_min_persistence)
+    seg = segment.segment_obstacles(ev.p_free, count.alpha_opt)
     occupied = seg.labels > 0
     vd = graph = met = rp = marks = delta = None
     if "topological" in config.methods:
@@ -160,7 +168,7 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
         sig = np.sqrt(np.linalg.eigvalsh(log.covariances)[:, 1])
         covered = ev.count > 0
         n_pi = int(np.median(ev.count[covered])) if covered.any() else 0
-        met = {"threshold": pers.alpha_opt}
+        met = {"threshold": count.alpha_opt}
         if truth is not None:
             met["mae"] = metric.misclassification(occupied, truth)
         met.update(bound_6_27=metric.bound_6_27(float(sig.max()), min(grid.cell_m), n_pi),
@@ -170,5 +178,5 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
             ev.p_free, grid, samples=config.rips_samples, threshold=config.rips_threshold,
             landmarks=config.rips_landmarks, complex_=config.rips_complex, rng=rng)
     return MapResult(grid=grid, config=config, score=score, evidence=ev, evidence_s=t_ev, persistence=pers,
-                     segmentation=seg, occupied=occupied, truth=truth, truth_topology=truth_topology, agvd=vd,
+                     count=count, segmentation=seg, occupied=occupied, truth=truth, truth_topology=truth_topology, agvd=vd,
                      roadmap=graph, metric=met, rips=rp, landmarks=marks, rips_delta_m=delta)

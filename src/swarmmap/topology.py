@@ -63,6 +63,92 @@ class Persistence:
                 "alpha_opt": self.alpha_opt}
 
 
+CountRule = Literal["persistence", "arrows", "gap"]
+COUNT_RULES: tuple[str, ...] = ("persistence", "arrows", "gap")
+
+
+@dataclass(frozen=True, eq=False)
+class FeatureCount:
+    """How many components (``betti0``) and obstacles (``betti1``) a barcode shows under ``rule``.
+
+    ``counted[dim]`` marks the bars of :meth:`Persistence.bars` counted as features; ``delta_opt`` is
+    the threshold of section 5.4.1 under the rule (the largest death of an uncounted bar, kept below
+    every counted bar's death) and ``alpha_opt = 1 - delta_opt`` the free/obstacle threshold of the
+    segmentation, the roadmap and the metric map; ``margin`` is the decision's margin in H1: the
+    persistence of the weakest counted bar minus that of the strongest uncounted one (the range's
+    width stands in for a missing side), so a small margin is a close call.
+    """
+
+    rule: str
+    betti0: int
+    betti1: int
+    counted: dict[int, np.ndarray]
+    delta_opt: float
+    margin: float
+
+    @property
+    def alpha_opt(self) -> float:
+        return 1.0 - self.delta_opt
+
+    def to_dict(self) -> dict:
+        return {"betti0": self.betti0, "betti1": self.betti1, "delta_opt": self.delta_opt, "alpha_opt": self.alpha_opt,
+                "rule": self.rule, "margin": self.margin}
+
+
+def bar_persistence(persistence: "Persistence", dim: int) -> np.ndarray:
+    """Death minus birth of every bar of ``dim``, an arrow's death taken at the range's end."""
+    b = persistence.bars(dim)
+    return np.where(np.isfinite(b[:, 1]), b[:, 1], persistence.range_[1]) - b[:, 0]
+
+
+def count_features(persistence: "Persistence", *, rule: CountRule = "persistence",
+                   min_persistence: float = 0.35) -> FeatureCount:
+    """Count the features of a barcode (thesis section 5.4.1 and beyond).
+
+    ``rule``:
+
+    * ``"arrows"``: the thesis's rule, the bars alive at the end of the range. It needs every
+      obstacle to hold a cell with p_f below 1 - the range's end (0.1 by default); drifting
+      estimates put samples inside small obstacles and their bars die just before.
+    * ``"persistence"`` (default): the arrows, and every bar that persists over at least
+      ``min_persistence`` of the filtration (an obstacle whose interior is that much less free than
+      the ring around it). The default, 0.35, was chosen on a tuning bed of random domains and is
+      measured on others (docs/benchmarks.md, "Counting rules").
+    * ``"gap"``: the bars above the largest gap in the sorted persistences (a common TDA
+      heuristic with no parameter; it always counts at least one bar).
+    """
+    lo, hi = persistence.range_
+    counted, margins = {}, {}
+    for dim in (0, 1):
+        b = persistence.bars(dim)
+        p = bar_persistence(persistence, dim)
+        arrow = ~np.isfinite(b[:, 1])
+        if rule == "arrows":
+            keep = arrow
+        elif rule == "persistence":
+            keep = arrow | (p >= min_persistence)
+        elif rule == "gap":
+            keep = np.zeros(len(p), bool)
+            if len(p):
+                order = np.argsort(-p, kind="stable")
+                steps = -np.diff(np.append(p[order], 0.0))
+                keep[order[: int(np.argmax(steps)) + 1]] = True
+        else:
+            raise ParameterError("rule", rule, "one of " + ", ".join(COUNT_RULES))
+        counted[dim] = keep
+        width = hi - lo
+        margins[dim] = (p[keep].min() if keep.any() else width) - (p[~keep].max() if (~keep).any() else 0.0)
+    deaths = [persistence.bars(d)[~counted[d], 1] for d in (0, 1)]
+    deaths = np.concatenate(deaths)
+    delta = float(deaths.max()) if deaths.size else float(lo)
+    kept_deaths = np.concatenate([persistence.bars(d)[counted[d], 1] for d in (0, 1)])
+    kept_deaths = kept_deaths[np.isfinite(kept_deaths)]
+    if kept_deaths.size and delta >= kept_deaths.min():
+        delta = float(np.nextafter(kept_deaths.min(), -np.inf))  # the counted holes must still be open
+    return FeatureCount(rule=rule, betti0=int(counted[0].sum()), betti1=int(counted[1].sum()), counted=counted,
+                        delta_opt=max(delta, float(lo)), margin=float(margins[1]))
+
+
 def _clip_to_range(pairs: dict[int, np.ndarray], lo: float, hi: float) -> dict[int, np.ndarray]:
     out = {}
     for dim, b in pairs.items():

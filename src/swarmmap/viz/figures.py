@@ -37,7 +37,9 @@ def map_figures(maps) -> dict:
     out["free_probability.png"] = fig
     if maps.roadmap is not None:
         fig, ax = new_figure(size_in=(6.0, 4.0))
-        plot_barcode(pers, ax=ax, title=f"barcode: b0 = {pers.betti(0)}, b1 = {pers.betti(1)}")
+        c = maps.count
+        plot_barcode(pers, ax=ax, count=c, title=f"barcode: b0 = {c.betti0}, b1 = {c.betti1} ({c.rule} rule, "
+                     f"margin {c.margin:.2f})")
         out["barcode.png"] = fig
         fig, ax = new_figure()
         plot_segmentation(maps.segmentation, grid, ax=ax)

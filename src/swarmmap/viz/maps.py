@@ -26,28 +26,33 @@ def plot_free_probability(p_free, grid, *, ax=None, title="p_f: probability that
     return ax
 
 
-def plot_barcode(persistence, *, ax=None, title="barcode", xlabel="delta = 1 - alpha"):
-    """H0 and H1 bars; arrows (alive at the range end) end in an arrow head; delta_opt dashed (Figs. 5.6, 6.5)."""
+def plot_barcode(persistence, *, ax=None, title="barcode", xlabel="delta = 1 - alpha", count=None):
+    """H0 and H1 bars; arrows (alive at the range end) end in an arrow head; the threshold dashed
+    (Figs. 5.6, 6.5). With ``count`` (:class:`~swarmmap.topology.FeatureCount`) the counted bars are
+    drawn bold and the others faint, and the threshold is the count's."""
     ax = ensure_axes(ax, size_in=(6.0, 4.0))
     lo, hi = persistence.range_
     y = 0
     ticks = []
     for dim, color in ((0, "tab:blue"), (1, "tab:red")):
         bars = persistence.bars(dim)
-        bars = bars[np.argsort(bars[:, 0])]
+        order = np.argsort(bars[:, 0], kind="stable")
+        kept = count.counted[dim][order] if count is not None else ~np.isfinite(bars[order, 1])
         start = y
-        for b, d in bars:
+        for (b, d), k in zip(bars[order], kept):
             end = hi if not np.isfinite(d) else d
-            ax.plot([b, end], [y, y], color=color, lw=2)
+            ax.plot([b, end], [y, y], color=color, lw=2.4 if k else 1.2, alpha=1.0 if k else 0.35)
             if not np.isfinite(d):
                 ax.annotate("", xy=(hi + 0.03 * (hi - lo), y), xytext=(hi, y),
                             arrowprops=dict(arrowstyle="->", color=color, lw=1.5))
             y += 1
-        ticks.append(((start + y - 1) / 2 if y > start else start, f"H{dim} ({persistence.betti(dim)} arrows)"))
+        n = int(kept.sum())
+        label = f"H{dim} ({n} counted)" if count is not None else f"H{dim} ({persistence.betti(dim)} arrows)"
+        ticks.append(((start + y - 1) / 2 if y > start else start, label))
         y += 2
-    ax.axvline(persistence.delta_opt, ls="--", color="0.3", lw=1)
-    ax.text(persistence.delta_opt, 0.98, f" delta_opt = {persistence.delta_opt:.2f}", va="top", fontsize="small",
-            transform=ax.get_xaxis_transform())
+    delta = count.delta_opt if count is not None else persistence.delta_opt
+    ax.axvline(delta, ls="--", color="0.3", lw=1)
+    ax.text(delta, 0.98, f" delta_opt = {delta:.2f}", va="top", fontsize="small", transform=ax.get_xaxis_transform())
     ax.set_yticks([t for t, _ in ticks], [lab for _, lab in ticks])
     ax.set_xlim(lo, hi + 0.06 * (hi - lo))
     ax.set_xlabel(xlabel)

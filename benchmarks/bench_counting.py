@@ -1,0 +1,110 @@
+"""Counting rules side by side on domains nobody tuned for, and on the thesis's domains.
+
+A bed of random 2 m x 2 m domains (:func:`swarmmap.testbed.random_domain`: 1-5 obstacles of six
+kinds, 0.2-0.45 m thick, gaps of at least 0.25 m) is explored with the thesis's section-5.7
+settings (50 robots, 160 s) under each localization model; every run's section-5.4.1 barcode is
+counted by every rule of :func:`swarmmap.topology.count_features`. Printed: the fraction of runs
+counted right per rule, per localization model and per the domain's thinnest obstacle (in final
+localization sigmas), the same on the thesis's four domains, and the bed's run time.
+
+The rule's parameter (``count_min_persistence`` = 0.35) was chosen on a separate tuning bed
+(another generator's domains and seeds); the bed here has its own seeds (``--seed``).
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from swarmmap import domain as dm
+from swarmmap.grid import GridGeometry
+from swarmmap.mapping import MappingConfig, make_maps
+from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
+from swarmmap.testbed import random_domain
+from swarmmap.topology import COUNT_RULES, count_features
+
+MODELS = {"odometry": ("boundary", 160.0), "odometry+boundary-fix": ("boundary", 160.0), "rssi": ("wall", 300.0)}
+
+
+def one_run(domain, betti1: int, model: str, seed: int, *, resolution_m: float = 0.02) -> dict:
+    """Simulate one run and count its barcode by every rule: {rule: counted right}, the final sigma."""
+    start, duration = MODELS[model]
+    sim = simulate(domain, SwarmConfig(robots=50, duration_s=duration, start=start), LocalizationConfig(model=model),
+                   rng=np.random.default_rng(seed))
+    grid = GridGeometry.covering(domain.origin_m, domain.size_m, resolution_m)
+    maps = make_maps(sim.log, grid, replace(MappingConfig(resolution_m=resolution_m), methods=()),
+                     localization_model=model)
+    out = {}
+    for rule in COUNT_RULES:
+        c = count_features(maps.persistence, rule=rule)
+        out[rule] = c.betti0 == 1 and c.betti1 == betti1
+    last = sim.log["t"] == sim.log["t"].max()
+    out["sigma_m"] = float(np.sqrt(0.5 * (sim.log["cxx"][last] + sim.log["cyy"][last])).mean())
+    return out
+
+
+def bed(n: int, model: str, *, seed: int = 2026, resolution_m: float = 0.02) -> list[dict]:
+    rows = []
+    for k in range(n):
+        r = random_domain(np.random.default_rng([seed, k]))
+        res = one_run(r.domain, r.betti1, model, seed * 1000 + k, resolution_m=resolution_m)
+        rows.append({**res, "obstacles": r.betti1, "thinnest_m": min(r.widths_m)})
+    return rows
+
+
+def thesis(model: str = "odometry", seeds=range(10)) -> list[dict]:
+    rows = []
+    for name in ("one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles"):
+        d = dm.builtin(name)
+        for s in seeds:
+            rows.append({**one_run(d, d.topology().betti1, model, s), "domain": name})
+    return rows
+
+
+def _share(rows, rule):
+    return f"{sum(r[rule] for r in rows)}/{len(rows)}" if rows else "-"
+
+
+def main(argv=None):
+    from rich.console import Console
+    from rich.table import Table
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=100, help="random domains for Type II (a third as many for the others)")
+    ap.add_argument("--seed", type=int, default=2026, help="the bed's seed")
+    args = ap.parse_args(argv)
+    console = Console(width=150)
+    t = Table(title="counting rules: runs counted right (b0 = 1 and b1 = the true obstacles)")
+    t.add_column("bed", justify="left")
+    t.add_column("runs", justify="right")
+    t.add_column("final sigma (m)", justify="right")
+    for rule in COUNT_RULES:
+        t.add_column(rule + (" (default)" if rule == MappingConfig().count_rule else ""), justify="right")
+    t0 = time.perf_counter()
+    for model in MODELS:
+        n = args.runs if model == "odometry" else max(1, args.runs // 3)
+        rows = bed(n, model, seed=args.seed)
+        sigma = float(np.mean([r["sigma_m"] for r in rows]))
+        t.add_row(f"random, {model}", str(n), f"{sigma:.3f}", *[_share(rows, rule) for rule in COUNT_RULES])
+        for lo, hi in ((4, 5), (5, 6), (6, 7), (7, 100)):
+            sub = [r for r in rows if lo <= r["thinnest_m"] / r["sigma_m"] < hi]
+            label = f"  thinnest obstacle {lo}-{hi} sigma" if hi < 100 else f"  thinnest obstacle >= {lo} sigma"
+            t.add_row(label, str(len(sub)), "", *[_share(sub, rule) for rule in COUNT_RULES])
+        sub = [r for r in rows if r["thinnest_m"] / r["sigma_m"] < 4]
+        if sub:
+            t.add_row("  thinnest obstacle < 4 sigma", str(len(sub)), "", *[_share(sub, rule) for rule in COUNT_RULES])
+    bed_s = time.perf_counter() - t0
+    rows = thesis()
+    t.add_row("thesis's four domains, odometry", str(len(rows)), f"{np.mean([r['sigma_m'] for r in rows]):.3f}",
+              *[_share(rows, rule) for rule in COUNT_RULES])
+    for name in ("one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles"):
+        sub = [r for r in rows if r["domain"] == name]
+        t.add_row(f"  {name}", str(len(sub)), "", *[_share(sub, rule) for rule in COUNT_RULES])
+    console.print(t)
+    print(f"the random beds took {bed_s:.0f} s ({args.runs} + 2 x {max(1, args.runs // 3)} runs, one core)")
+
+
+if __name__ == "__main__":
+    main()
