@@ -1,14 +1,16 @@
 """Counting rules side by side on domains nobody tuned for, and on the thesis's domains.
 
 A bed of random 2 m x 2 m domains (:func:`swarmmap.testbed.random_domain`: 1-5 obstacles of six
-kinds, 0.2-0.45 m thick, gaps of at least 0.25 m) is explored with the thesis's section-5.7
-settings (50 robots, 160 s) under each localization model; every run's section-5.4.1 barcode is
-counted by every rule of :func:`swarmmap.topology.count_features`. Printed: the fraction of runs
-counted right per rule, per localization model and per the domain's thinnest obstacle (in final
-localization sigmas), the same on the thesis's four domains, and the bed's run time.
+kinds, 0.1-0.45 m thick (the diameter of the largest inscribed disc), gaps of at least 0.25 m) is
+explored with the thesis's section-5.7 settings (50 robots, 160 s) under each localization model;
+every run's section-5.4.1 barcode is counted by every rule of
+:func:`swarmmap.topology.count_features`. Printed: the fraction of runs counted right per rule, per
+localization model and resolution, per the domain's thinnest obstacle (in final localization
+sigmas), the same on the thesis's four domains, and the bed's run time.
 
-The rule's parameter (``count_min_persistence`` = 0.35) was chosen on a separate tuning bed
-(another generator's domains and seeds); the bed here has its own seeds (``--seed``).
+The rules' parameters (``count_min_persistence`` = 0.35, ``count_significance`` = 0.01) were
+chosen on separate tuning beds (another generator's domains and seeds, six settings); the bed here
+has its own seeds (``--seed``).
 """
 from __future__ import annotations
 
@@ -26,6 +28,10 @@ from swarmmap.testbed import random_domain
 from swarmmap.topology import COUNT_RULES, count_features
 
 MODELS = {"odometry": ("boundary", 160.0), "odometry+boundary-fix": ("boundary", 160.0), "rssi": ("wall", 300.0)}
+BEDS = (("odometry", 0.02, 1.0), ("odometry+boundary-fix", 0.02, 1 / 3), ("odometry+boundary-fix", 0.05, 1 / 3),
+        ("rssi", 0.02, 1 / 3))
+"""(localization model, resolution m, share of --runs) of each random bed."""
+WIDTH_M = (0.1, 0.45)
 
 
 def one_run(domain, betti1: int, model: str, seed: int, *, resolution_m: float = 0.02) -> dict:
@@ -48,7 +54,7 @@ def one_run(domain, betti1: int, model: str, seed: int, *, resolution_m: float =
 def bed(n: int, model: str, *, seed: int = 2026, resolution_m: float = 0.02) -> list[dict]:
     rows = []
     for k in range(n):
-        r = random_domain(np.random.default_rng([seed, k]))
+        r = random_domain(np.random.default_rng([seed, k]), width_m=WIDTH_M)
         res = one_run(r.domain, r.betti1, model, seed * 1000 + k, resolution_m=resolution_m)
         rows.append({**res, "obstacles": r.betti1, "thinnest_m": min(r.widths_m)})
     return rows
@@ -63,6 +69,42 @@ def thesis(model: str = "odometry", seeds=range(10)) -> list[dict]:
     return rows
 
 
+DETECTION = {"odometry": 0.02, "odometry+boundary-fix": 0.05, "rssi": 0.02}
+"""Localization model -> the cell size its detection limit is measured at (Type I's dotted evidence needs
+coarser cells than its sigma suggests: see the bed)."""
+BUDGETS = ((25, 160.0), (50, 160.0), (50, 320.0))
+THICKNESS_M = (0.05, 0.1, 0.15, 0.2, 0.3)
+
+
+def detection(seeds=range(5), rule: str = "noise") -> list[dict]:
+    """The detection limit: one square obstacle of each thickness in the middle of the 2 m domain, for
+    each localization model and robots-duration budget; the share of seeds whose barcode counts it
+    (b0 = 1, b1 = 1) under ``rule``, with the final sigma."""
+    rows = []
+    for model, resolution in DETECTION.items():
+        start = MODELS[model][0]
+        for robots, duration in BUDGETS:
+            for w in THICKNESS_M:
+                d = dm.from_shapes((2.0, 2.0), obstacles=[[(1 - w / 2, 1 - w / 2), (1 + w / 2, 1 - w / 2),
+                                                           (1 + w / 2, 1 + w / 2), (1 - w / 2, 1 + w / 2)]],
+                                   transmitters=dm.thesis_transmitters(2.0), name=f"square {w:g} m")
+                hits, sigmas = 0, []
+                for seed in seeds:
+                    sim = simulate(d, SwarmConfig(robots=robots, duration_s=duration, start=start),
+                                   LocalizationConfig(model=model), rng=np.random.default_rng([seed, robots]))
+                    grid = GridGeometry.covering(d.origin_m, d.size_m, resolution)
+                    maps = make_maps(sim.log, grid, replace(MappingConfig(resolution_m=resolution), methods=()),
+                                     localization_model=model)
+                    c = count_features(maps.persistence, rule=rule)
+                    hits += c.betti0 == 1 and c.betti1 == 1
+                    last = sim.log["t"] == sim.log["t"].max()
+                    sigmas.append(float(np.sqrt(0.5 * (sim.log["cxx"][last] + sim.log["cyy"][last])).mean()))
+                rows.append({"model": model, "resolution_m": resolution, "robots": robots, "duration_s": duration,
+                             "thickness_m": w, "sigma_m": float(np.mean(sigmas)), "counted": hits,
+                             "runs": len(seeds)})
+    return rows
+
+
 def _share(rows, rule):
     return f"{sum(r[rule] for r in rows)}/{len(rows)}" if rows else "-"
 
@@ -74,7 +116,27 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=100, help="random domains for Type II (a third as many for the others)")
     ap.add_argument("--seed", type=int, default=2026, help="the bed's seed")
+    ap.add_argument("--detection", metavar="PNG", help="only: the detection limit table, and its figure to PNG")
     args = ap.parse_args(argv)
+    if args.detection:
+        from swarmmap.io.atomic import write_png
+        from swarmmap.viz import detection_figure
+
+        t0 = time.perf_counter()
+        rows = detection()
+        t = Table(title="detection limit: seeds (of 5) whose barcode counts one central square (noise rule)")
+        for col in ("localization", "cells (m)", "robots", "duration (s)", "final sigma (m)",
+                    *[f"{w:g} m" for w in THICKNESS_M]):
+            t.add_column(col, justify="right")
+        for model in DETECTION:
+            for robots, duration in BUDGETS:
+                sub = [r for r in rows if r["model"] == model and r["robots"] == robots and r["duration_s"] == duration]
+                t.add_row(model, f"{sub[0]['resolution_m']:g}", str(robots), f"{duration:g}",
+                          f"{np.mean([r['sigma_m'] for r in sub]):.3f}", *[f"{r['counted']}/{r['runs']}" for r in sub])
+        Console(width=150).print(t)
+        write_png(args.detection, detection_figure(rows))
+        print(f"{len(rows) * 5} runs in {time.perf_counter() - t0:.0f} s; figure: {args.detection}")
+        return
     console = Console(width=150)
     t = Table(title="counting rules: runs counted right (b0 = 1 and b1 = the true obstacles)")
     t.add_column("bed", justify="left")
@@ -83,18 +145,19 @@ def main(argv=None):
     for rule in COUNT_RULES:
         t.add_column(rule + (" (default)" if rule == MappingConfig().count_rule else ""), justify="right")
     t0 = time.perf_counter()
-    for model in MODELS:
-        n = args.runs if model == "odometry" else max(1, args.runs // 3)
-        rows = bed(n, model, seed=args.seed)
+    for model, resolution, share in BEDS:
+        n = max(1, round(args.runs * share))
+        rows = bed(n, model, seed=args.seed, resolution_m=resolution)
         sigma = float(np.mean([r["sigma_m"] for r in rows]))
-        t.add_row(f"random, {model}", str(n), f"{sigma:.3f}", *[_share(rows, rule) for rule in COUNT_RULES])
-        for lo, hi in ((4, 5), (5, 6), (6, 7), (7, 100)):
+        t.add_row(f"random, {model}, {resolution:g} m cells", str(n), f"{sigma:.3f}",
+                  *[_share(rows, rule) for rule in COUNT_RULES])
+        for lo, hi in ((0, 4), (4, 5), (5, 6), (6, 8), (8, 1000)):
             sub = [r for r in rows if lo <= r["thinnest_m"] / r["sigma_m"] < hi]
-            label = f"  thinnest obstacle {lo}-{hi} sigma" if hi < 100 else f"  thinnest obstacle >= {lo} sigma"
-            t.add_row(label, str(len(sub)), "", *[_share(sub, rule) for rule in COUNT_RULES])
-        sub = [r for r in rows if r["thinnest_m"] / r["sigma_m"] < 4]
-        if sub:
-            t.add_row("  thinnest obstacle < 4 sigma", str(len(sub)), "", *[_share(sub, rule) for rule in COUNT_RULES])
+            label = f"  thinnest obstacle {lo}-{hi} sigma" if hi < 1000 else f"  thinnest obstacle >= {lo} sigma"
+            if sub:
+                t.add_row(label, str(len(sub)), "", *[_share(sub, rule) for rule in COUNT_RULES])
+        wide = [r for r in rows if r["thinnest_m"] >= 4 * r["sigma_m"]]
+        t.add_row("  every obstacle >= 4 sigma", str(len(wide)), "", *[_share(wide, rule) for rule in COUNT_RULES])
     bed_s = time.perf_counter() - t0
     rows = thesis()
     t.add_row("thesis's four domains, odometry", str(len(rows)), f"{np.mean([r['sigma_m'] for r in rows]):.3f}",
@@ -103,7 +166,7 @@ def main(argv=None):
         sub = [r for r in rows if r["domain"] == name]
         t.add_row(f"  {name}", str(len(sub)), "", *[_share(sub, rule) for rule in COUNT_RULES])
     console.print(t)
-    print(f"the random beds took {bed_s:.0f} s ({args.runs} + 2 x {max(1, args.runs // 3)} runs, one core)")
+    print(f"the random beds took {bed_s:.0f} s ({sum(max(1, round(args.runs * b[2])) for b in BEDS)} runs, one core)")
 
 
 if __name__ == "__main__":

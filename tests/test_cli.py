@@ -41,6 +41,9 @@ BAD = [
     (GOOD.replace('model = "exact"', 'model = "rssi"').replace("[domain]", "[domain]\ntransmitters = [{position_m = [1.0, 1.0]}, {position_m = [3.0, -1.0]}]"),
      "domain.transmitters[0]"),
     ("seed = 3\n[domain\n", "not valid TOML"),
+    (GOOD.replace("resolution_m = 0.05", 'resolution_m = 0.05\ncount_rule = "majority"'), "mapping.count_rule"),
+    (GOOD.replace("resolution_m = 0.05", "resolution_m = 0.05\ncount_min_persistence = 1.5"),
+     "mapping.count_min_persistence"),
 ]
 
 

@@ -100,7 +100,7 @@ def _blurred_obstacles(rng, minima):
     return np.clip(p - 0.12 * ndimage.gaussian_filter(rng.random(p.shape), 1.0), 0.0, 1.0)
 
 
-def test_persistence_rule_counts_obstacles_that_never_reach_zero(rng):
+def test_default_rule_counts_obstacles_that_never_reach_zero(rng):
     """Obstacles with p_f minima 0.15-0.3: every one counted (their bars die at 0.7-0.85, before the
     range's end, so the thesis's arrows miss them)."""
     
@@ -140,3 +140,18 @@ def test_count_threshold_keeps_counted_holes_open():
     assert c.margin == pytest.approx(0.5 - 0.3)
     arrows = tp.count_features(pers, rule="arrows")
     assert arrows.betti1 == 0 and arrows.delta_opt == pers.delta_opt == 0.75
+
+
+def test_noise_persistence_is_a_significance_level(rng):
+    """On exponential noise the longest bar exceeds the level in about `significance` of the maps,
+    and a few long real bars do not move the level."""
+    n, beta = 400, 0.05
+    exceeded = 0
+    for _ in range(400):
+        noise = rng.exponential(beta, n)
+        level = tp.noise_persistence(noise, significance=0.05)
+        exceeded += noise.max() > level
+        with_features = tp.noise_persistence(np.concatenate([noise, [0.6, 0.7, 0.8]]), significance=0.05)
+        assert abs(with_features - level) < 0.2 * level and with_features < 0.6
+    assert 0.01 < exceeded / 400 < 0.11  # 0.05 expected
+    assert tp.noise_persistence(rng.exponential(beta, 20)) == 0.0  # too few bars: no estimate

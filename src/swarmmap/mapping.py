@@ -40,9 +40,12 @@ class MappingConfig:
     window_sigma: float = option(6.0, check=positive, doc="cells within this many sigma are integrated")
     delta_range: tuple[float, float] = option((0.1, 0.9), doc="filtration range of delta = 1 - alpha")
     count_rule: CountRule = option(
-        "persistence", doc="features counted: arrows or bars persisting over count_min_persistence | arrows "
-        "(the thesis's rule) | above the largest gap")
-    count_min_persistence: float = option(0.35, check=probability, doc="the persistence rule's least persistence")
+        "noise", doc="features counted: arrows and bars longer than the map's noise explains and than "
+        "count_min_persistence | arrows and bars longer than count_min_persistence | arrows (the thesis's rule) | "
+        "above the largest gap")
+    count_min_persistence: float = option(0.35, check=probability, doc="the least persistence of a counted bar")
+    count_significance: float = option(
+        0.01, check=probability, doc="noise rule: the chance that the longest noise bar is counted")
     methods: tuple[MapMethod, ...] = option(("topological", "metric"), doc="maps to make: topological, metric, rips")
     rips_samples: int = option(16000, check=positive, doc="Algorithm 1 samples")
     rips_threshold: float = option(0.2, check=probability, doc="Algorithm 1 rejection threshold on p_f")
@@ -157,7 +160,8 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
                                    filter_size=config.filter_size, window_sigma=config.window_sigma)
     t_ev = time.perf_counter() - t0
     pers = topology.grid_persistence(ev.p_free, delta_range=config.delta_range)
-    count = topology.count_features(pers, rule=config.count_rule, min_persistence=config.count_min_persistence)
+    count = topology.count_features(pers, rule=config.count_rule, min_persistence=config.count_min_persistence,
+                                    significance=config.count_significance)
     seg = segment.segment_obstacles(ev.p_free, count.alpha_opt)
     occupied = seg.labels > 0
     vd = graph = met = rp = marks = delta = None

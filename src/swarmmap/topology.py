@@ -63,8 +63,10 @@ class Persistence:
                 "alpha_opt": self.alpha_opt}
 
 
-CountRule = Literal["persistence", "arrows", "gap"]
-COUNT_RULES: tuple[str, ...] = ("persistence", "arrows", "gap")
+CountRule = Literal["noise", "persistence", "arrows", "gap"]
+COUNT_RULES: tuple[str, ...] = ("noise", "persistence", "arrows", "gap")
+NOISE_MIN_BARS = 50
+"""The noise rule estimates the noise from the barcode only when it has at least this many bars."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,8 +103,27 @@ def bar_persistence(persistence: "Persistence", dim: int) -> np.ndarray:
     return np.where(np.isfinite(b[:, 1]), b[:, 1], persistence.range_[1]) - b[:, 0]
 
 
-def count_features(persistence: "Persistence", *, rule: CountRule = "persistence",
-                   min_persistence: float = 0.35) -> FeatureCount:
+def noise_persistence(p: np.ndarray, *, significance: float = 0.01) -> float:
+    """The persistence that the longest noise bar of a barcode exceeds with probability ``significance``.
+
+    The persistences ``p`` of a map's bars are mostly noise (hundreds of small holes and components
+    in the free space) with a few long bars of real features. Their tail is modelled as exponential,
+    its scale taken from the median and the 90 % quantile, beta = (Q90 - Q50) / ln 5, which a few
+    real bars (under 10 % of them) do not move; the largest of n such bars exceeds
+    Q50 + beta ln(n / (2 significance)) with probability about ``significance``. With fewer than
+    :data:`NOISE_MIN_BARS` bars the noise is not estimated and 0 is returned.
+    """
+    p = np.asarray(p, float)
+    p = p[p > 0]
+    if p.size < NOISE_MIN_BARS:
+        return 0.0
+    q50, q90 = np.quantile(p, [0.5, 0.9])
+    beta = float(q90 - q50) / np.log(5.0)
+    return float(q50 + beta * np.log(0.5 * p.size / significance))
+
+
+def count_features(persistence: "Persistence", *, rule: CountRule = "noise", min_persistence: float = 0.35,
+                   significance: float = 0.01) -> FeatureCount:
     """Count the features of a barcode (thesis section 5.4.1 and beyond).
 
     ``rule``:
@@ -110,10 +131,15 @@ def count_features(persistence: "Persistence", *, rule: CountRule = "persistence
     * ``"arrows"``: the thesis's rule, the bars alive at the end of the range. It needs every
       obstacle to hold a cell with p_f below 1 - the range's end (0.1 by default); drifting
       estimates put samples inside small obstacles and their bars die just before.
-    * ``"persistence"`` (default): the arrows, and every bar that persists over at least
-      ``min_persistence`` of the filtration (an obstacle whose interior is that much less free than
-      the ring around it). The default, 0.35, was chosen on a tuning bed of random domains and is
-      measured on others (docs/benchmarks.md, "Counting rules").
+    * ``"noise"`` (default): the arrows, and every bar longer than both ``min_persistence`` and
+      what the map's own noise explains (:func:`noise_persistence` at ``significance``): a
+      significance threshold from the barcode itself, so that it follows the localization's noise
+      (a Type II map's noise bars persist over up to about 0.3 of the range, a coarse Type I map's
+      over 0.5).
+    * ``"persistence"``: the arrows, and every bar that persists over at least ``min_persistence``
+      of the filtration (an obstacle whose interior is that much less free than the ring around it).
+      ``min_persistence`` = 0.35 and ``significance`` = 0.01 were chosen on tuning beds of random
+      domains and are measured on others (docs/benchmarks.md, "Counting rules").
     * ``"gap"``: the bars above the largest gap in the sorted persistences (a common TDA
       heuristic with no parameter; it always counts at least one bar).
     """
@@ -127,6 +153,8 @@ def count_features(persistence: "Persistence", *, rule: CountRule = "persistence
             keep = arrow
         elif rule == "persistence":
             keep = arrow | (p >= min_persistence)
+        elif rule == "noise":
+            keep = arrow | (p >= max(min_persistence, noise_persistence(p, significance=significance)))
         elif rule == "gap":
             keep = np.zeros(len(p), bool)
             if len(p):

@@ -105,3 +105,25 @@ def field_analysis_figures(curves: dict, energy: dict) -> dict:
     fig, ax = new_figure(size_in=(5.5, 3.8))
     plot_energy(energy, ax=ax)
     return {"gramian_trace.png": axes[0].figure, "laplacian_energy.png": fig}
+
+
+def detection_figure(rows: list[dict]):
+    """The detection limit: the share of runs that count one obstacle against its thickness in final
+    localization sigmas, one line per localization model and robots-duration budget
+    (``benchmarks/bench_counting.py --detection``)."""
+    fig, ax = new_figure(size_in=(6.5, 4.0))
+    keys = sorted({(r["model"], r["robots"], r["duration_s"]) for r in rows})
+    for k, (model, robots, duration) in enumerate(keys):
+        sub = sorted((r for r in rows if (r["model"], r["robots"], r["duration_s"]) == (model, robots, duration)),
+                     key=lambda r: r["thickness_m"])
+        ax.plot([r["thickness_m"] / r["sigma_m"] for r in sub], [r["counted"] / r["runs"] for r in sub], "-o", ms=3,
+                color=f"C{sorted({m for m, _, _ in keys}).index(model)}",
+                ls=("-", "--", ":")[sorted({(n, d) for _, n, d in keys}).index((robots, duration)) % 3],
+                label=f"{model}, {robots} robots, {duration:g} s")
+    ax.set_xscale("log")
+    ax.set_xlabel("obstacle thickness / final localization sigma")
+    ax.set_ylabel("share of runs counted right")
+    ax.set_ylim(-0.05, 1.05)
+    ax.legend(fontsize="x-small")
+    ax.set_title("detection limit (one central square)")
+    return fig
