@@ -6,6 +6,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import bench_counting  # noqa: E402
 import bench_field  # noqa: E402
 import bench_maps  # noqa: E402
 import bench_pde  # noqa: E402
@@ -16,5 +17,6 @@ if __name__ == "__main__":
     bench_sim.main()
     bench_maps.main()
     reproduce_thesis.main()
+    bench_counting.main([])
     bench_field.main()
     bench_pde.main([])

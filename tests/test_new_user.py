@@ -156,3 +156,17 @@ def test_odometry_trajectories_draw_no_transmitters(tmp_path, monkeypatch):
     (tmp_path / "r.toml").write_text(rssi)
     assert main(["-q", "simulate", str(tmp_path / "r.toml"), "--out", str(tmp_path / "rssi")]) == 0
     assert calls == [False, True]
+
+
+def test_cells_too_fine_for_type_i_samples_are_warned_about(tmp_path, capsys):
+    """Type I sigma (about 1 cm) on 2 cm cells, samples 8 cm apart: the sum score maps dots."""
+    (tmp_path / "s.toml").write_text(SMALL.replace('model = "odometry"', 'model = "odometry+boundary-fix"')
+                                     .replace("resolution_m = 0.05", "resolution_m = 0.02"))
+    assert main(["-q", "run", str(tmp_path / "s.toml"), "--out", str(tmp_path / "fine")]) == 0
+    err = capsys.readouterr().err
+    assert "warning: mapping.resolution_m = 0.02" in err and "apart" in err
+    s = json.loads((tmp_path / "fine" / "summary.json").read_text())
+    assert s["warnings"] and "at least 0.0397 m" in s["warnings"][0]
+    (tmp_path / "c.toml").write_text(SMALL.replace('model = "odometry"', 'model = "odometry+boundary-fix"'))
+    assert main(["-q", "run", str(tmp_path / "c.toml"), "--out", str(tmp_path / "coarse")]) == 0
+    assert "warning" not in capsys.readouterr().err

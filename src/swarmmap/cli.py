@@ -136,6 +136,7 @@ def demo(ctx: Ctx, out: Path, force: bool):
 
     scenario = load_scenario("demo")
     summary = _run(ctx, scenario, out, force, map_=True)
+    _warn(summary)
     _echo(ctx, f"demo: {summary['domain']['name']}: {_sim_line(summary)}")
     _echo(ctx, f"demo: {_map_line(summary)}; report: {out / 'report.html'}")
 
@@ -154,6 +155,12 @@ def _map_line(summary: dict) -> str:
     if "metric" in summary:
         parts.append(f"metric map error {summary['metric']['mae']:.3f}")
     return ", ".join(parts)
+
+
+def _warn(summary: dict) -> None:
+    """The run's warnings, on stderr even with --quiet."""
+    for w in summary.get("warnings", []):
+        click.echo(f"swarmmap: warning: {w}", err=True)
 
 
 def _methods(value: str | None):
@@ -196,6 +203,7 @@ def run(ctx: Ctx, scenario_file: str, out: Path, force: bool, method, animate: b
     if methods:
         scenario = replace(scenario, mapping=replace(scenario.mapping, methods=methods))
     summary = _run(ctx, scenario, out, force, map_=True, animate=animate)
+    _warn(summary)
     _echo(ctx, f"run: {_sim_line(summary)}")
     _echo(ctx, f"run: {_map_line(summary)}; wrote {out}")
 
@@ -236,6 +244,7 @@ def map_cmd(ctx: Ctx, run_dir: Path, method, out, force):
     summary = _in_run_dir(ctx, target, force or out is None,
                           lambda w, progress: remap_run(run_dir, scenario, w, progress=progress),
                           keep=None if out else run_dir)
+    _warn(summary)
     _echo(ctx, f"map: {_map_line(summary)}; wrote {target}")
 
 

@@ -93,6 +93,7 @@ class MapResult:
     rips: object | None = None
     landmarks: np.ndarray | None = None
     rips_delta_m: float | None = None
+    warnings: tuple[str, ...] = ()
 
     @property
     def threshold(self) -> float:
@@ -115,6 +116,8 @@ class MapResult:
                               "length_m": float(sum(d["length_m"] for _, _, d in g.edges(data=True)))}
         if self.metric is not None:
             out["metric"] = dict(self.metric)
+        if self.warnings:
+            out["warnings"] = list(self.warnings)
         if self.rips is not None:
             out["rips"] = {"betti0": self.rips.betti(0), "betti1": self.rips.betti(1),
                            "covering_radius_m": self.rips_delta_m, "complex": self.config.rips_complex}
@@ -136,6 +139,26 @@ def check_log_in_grid(log: PoseLog, grid: GridGeometry, *, max_outside_fraction:
             "(is the log in the domain's frame?)")
 
 
+def dotted_evidence(log: PoseLog, grid: GridGeometry) -> str | None:
+    """A warning when the eq. 5.2 sum score on ``grid`` will be dots, not a map: consecutive samples of
+    a robot lie more than two cells and two sigmas apart, so free cells between them get no evidence
+    and read as obstacles (measured: Type I odometry, 0.08 m between samples, sigma 0.011 m, counts
+    no run right on 0.02 m cells and every run on 0.05 m cells; docs/benchmarks.md)."""
+    order = np.lexsort((log["t"], log["robot"]))
+    robot, xy = log["robot"][order], log.means[order]
+    same = robot[1:] == robot[:-1]
+    if not same.any():
+        return None
+    spacing = float(np.median(np.linalg.norm(np.diff(xy, axis=0), axis=1)[same]))
+    sigma = float(np.median(np.sqrt(0.5 * (log["cxx"] + log["cyy"]))))
+    cell = max(grid.cell_m)
+    if cell < spacing / 2 and sigma < spacing / 2:
+        return (f"mapping.resolution_m = {cell:g}: samples lie {spacing:.3g} m apart along a robot's path with sigma "
+                f"{sigma:.3g} m, so the sum score leaves free cells between them empty; expected cells of at least "
+                f"{spacing / 2:.3g} m (or more frequent samples, swarm.record_every_s)")
+    return None
+
+
 def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, localization_model: str | None = None,
               truth: np.ndarray | None = None, truth_topology=None,
               rng: np.random.Generator | int | None = None) -> MapResult:
@@ -155,6 +178,7 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
 
     check_log_in_grid(log, grid, max_outside_fraction=config.max_outside_fraction)
     score = resolve_score(config.score, localization_model)
+    dotted = dotted_evidence(log, grid) if score == "sum" else None
     t0 = time.perf_counter()
     ev = evidence.free_probability(log, grid, score=score, rho=config.rho, scale_c=config.scale_c,
                                    filter_size=config.filter_size, window_sigma=config.window_sigma)
@@ -183,4 +207,5 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
             landmarks=config.rips_landmarks, complex_=config.rips_complex, rng=rng)
     return MapResult(grid=grid, config=config, score=score, evidence=ev, evidence_s=t_ev, persistence=pers,
                      count=count, segmentation=seg, occupied=occupied, truth=truth, truth_topology=truth_topology, agvd=vd,
-                     roadmap=graph, metric=met, rips=rp, landmarks=marks, rips_delta_m=delta)
+                     roadmap=graph, metric=met, rips=rp, landmarks=marks, rips_delta_m=delta,
+                     warnings=(dotted,) if dotted else ())
