@@ -1,7 +1,8 @@
 """Counting rules side by side on domains nobody tuned for, and on the thesis's domains.
 
 A bed of random 2 m x 2 m domains (:func:`swarmmap.testbed.random_domain`: 1-5 obstacles of six
-kinds, 0.1-0.45 m thick (the diameter of the largest inscribed disc), gaps of at least 0.25 m) is
+kinds, 0.21-0.45 m or 0.1-0.45 m thick (the diameter of the largest inscribed disc), gaps of at
+least 0.25 m) is
 explored with the thesis's section-5.7 settings (50 robots, 160 s) under each localization model;
 every run's section-5.4.1 barcode is counted by every rule of
 :func:`swarmmap.topology.count_features`. Printed: the fraction of runs counted right per rule, per
@@ -23,15 +24,18 @@ import numpy as np
 from swarmmap import domain as dm
 from swarmmap.grid import GridGeometry
 from swarmmap.mapping import MappingConfig, make_maps
+from swarmmap.segment import segment_obstacles
 from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
 from swarmmap.testbed import random_domain
 from swarmmap.topology import COUNT_RULES, count_features
 
 MODELS = {"odometry": ("boundary", 160.0), "odometry+boundary-fix": ("boundary", 160.0), "rssi": ("wall", 300.0)}
-BEDS = (("odometry", 0.02, 1.0), ("odometry+boundary-fix", 0.02, 1 / 3), ("odometry+boundary-fix", 0.05, 1 / 3),
-        ("rssi", 0.02, 1 / 3))
-"""(localization model, resolution m, share of --runs) of each random bed."""
-WIDTH_M = (0.1, 0.45)
+BEDS = (("odometry", 0.02, 1.0, (0.21, 0.45)), ("odometry", 0.02, 1.0, (0.1, 0.45)),
+        ("odometry+boundary-fix", 0.02, 1 / 3, (0.1, 0.45)), ("odometry+boundary-fix", 0.05, 1 / 3, (0.1, 0.45)),
+        ("rssi", 0.02, 1 / 3, (0.1, 0.45)))
+"""(localization model, resolution m, share of --runs, obstacle thickness range m) of each random bed: the
+first is the acceptance bed (every obstacle at least 4 final Type II sigmas, 0.204 m, thick), the others
+go down to 0.1 m."""
 
 
 def one_run(domain, betti1: int, model: str, seed: int, *, resolution_m: float = 0.02) -> dict:
@@ -51,10 +55,10 @@ def one_run(domain, betti1: int, model: str, seed: int, *, resolution_m: float =
     return out
 
 
-def bed(n: int, model: str, *, seed: int = 2026, resolution_m: float = 0.02) -> list[dict]:
+def bed(n: int, model: str, *, seed: int = 2026, resolution_m: float = 0.02, width_m=(0.1, 0.45)) -> list[dict]:
     rows = []
     for k in range(n):
-        r = random_domain(np.random.default_rng([seed, k]), width_m=WIDTH_M)
+        r = random_domain(np.random.default_rng([seed, k, int(1000 * width_m[0])]), width_m=width_m)
         res = one_run(r.domain, r.betti1, model, seed * 1000 + k, resolution_m=resolution_m)
         rows.append({**res, "obstacles": r.betti1, "thinnest_m": min(r.widths_m)})
     return rows
@@ -79,7 +83,7 @@ THICKNESS_M = (0.05, 0.1, 0.15, 0.2, 0.3)
 def detection(seeds=range(5), rule: str = "noise") -> list[dict]:
     """The detection limit: one square obstacle of each thickness in the middle of the 2 m domain, for
     each localization model and robots-duration budget; the share of seeds whose barcode counts it
-    (b0 = 1, b1 = 1) under ``rule``, with the final sigma."""
+    (b0 = 1, b1 = 1, and the one segmented obstacle on the square) under ``rule``, with the final sigma."""
     rows = []
     for model, resolution in DETECTION.items():
         start = MODELS[model][0]
@@ -96,7 +100,10 @@ def detection(seeds=range(5), rule: str = "noise") -> list[dict]:
                     maps = make_maps(sim.log, grid, replace(MappingConfig(resolution_m=resolution), methods=()),
                                      localization_model=model)
                     c = count_features(maps.persistence, rule=rule)
-                    hits += c.betti0 == 1 and c.betti1 == 1
+                    seg = segment_obstacles(maps.evidence.p_free, c.alpha_opt)
+                    truth = d.rasterize(grid)
+                    located = any(((seg.labels == k) & truth).any() for k in seg.interior)
+                    hits += c.betti0 == 1 and c.betti1 == 1 and located
                     last = sim.log["t"] == sim.log["t"].max()
                     sigmas.append(float(np.sqrt(0.5 * (sim.log["cxx"][last] + sim.log["cyy"][last])).mean()))
                 rows.append({"model": model, "resolution_m": resolution, "robots": robots, "duration_s": duration,
@@ -145,11 +152,11 @@ def main(argv=None):
     for rule in COUNT_RULES:
         t.add_column(rule + (" (default)" if rule == MappingConfig().count_rule else ""), justify="right")
     t0 = time.perf_counter()
-    for model, resolution, share in BEDS:
+    for model, resolution, share, width in BEDS:
         n = max(1, round(args.runs * share))
-        rows = bed(n, model, seed=args.seed, resolution_m=resolution)
+        rows = bed(n, model, seed=args.seed, resolution_m=resolution, width_m=width)
         sigma = float(np.mean([r["sigma_m"] for r in rows]))
-        t.add_row(f"random, {model}, {resolution:g} m cells", str(n), f"{sigma:.3f}",
+        t.add_row(f"random {width[0]:g}-{width[1]:g} m, {model}, {resolution:g} m cells", str(n), f"{sigma:.3f}",
                   *[_share(rows, rule) for rule in COUNT_RULES])
         for lo, hi in ((0, 4), (4, 5), (5, 6), (6, 8), (8, 1000)):
             sub = [r for r in rows if lo <= r["thinnest_m"] / r["sigma_m"] < hi]

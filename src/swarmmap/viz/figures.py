@@ -116,7 +116,7 @@ def detection_figure(rows: list[dict]):
     for k, (model, robots, duration) in enumerate(keys):
         sub = sorted((r for r in rows if (r["model"], r["robots"], r["duration_s"]) == (model, robots, duration)),
                      key=lambda r: r["thickness_m"])
-        ax.plot([r["thickness_m"] / r["sigma_m"] for r in sub], [r["counted"] / r["runs"] for r in sub], "-o", ms=3,
+        ax.plot([r["thickness_m"] / r["sigma_m"] for r in sub], [r["counted"] / r["runs"] for r in sub], marker="o", ms=3,
                 color=f"C{sorted({m for m, _, _ in keys}).index(model)}",
                 ls=("-", "--", ":")[sorted({(n, d) for _, n, d in keys}).index((robots, duration)) % 3],
                 label=f"{model}, {robots} robots, {duration:g} s")
