@@ -75,8 +75,22 @@ def test_plan_writes_a_route(own_run, capsys):
     gj = json.loads((run_dir / "route.geojson").read_text())
     assert gj["geometry"]["type"] == "LineString" and gj["properties"]["length_m"] > 2.26
     assert (run_dir / "figures" / "route.png").is_file()
-    assert main(["plan", str(run_dir), "--start", "1.0", "1.0", "--goal", "1.8", "1.8"]) == 2
-    assert "--start" in capsys.readouterr().err
+    props = gj["properties"]
+    sigma = json.loads((run_dir / "summary.json").read_text())["simulation"]["final_mean_sigma_m"]
+    assert props["mode"] == "shortest" and props["clearance_requested_m"] == pytest.approx(2 * sigma)
+    assert props["min_clearance_m"] >= props["clearance_requested_m"]
+    assert "twice the final sigma" in capsys.readouterr().out
+    assert main(["-q", "plan", str(run_dir), "--start", "0.2", "0.2", "--goal", "1.8", "1.8", "--mode", "safest",
+                 "--clearance-m", "0.05"]) == 0
+    safest = json.loads((run_dir / "route.geojson").read_text())["properties"]
+    assert safest["mode"] == "safest" and safest["min_clearance_m"] >= props["min_clearance_m"]
+    for args, flag in ((["--start", "1.0", "1.0"], "--start = [1.0, 1.0]"), (["--clearance-m", "-0.1"], "--clearance-m = -0.1"),
+                       (["--clearance-m", "5"], "--start")):
+        argv = ["plan", str(run_dir), "--goal", "1.8", "1.8"]
+        argv += args if args[0] == "--start" else ["--start", "0.2", "0.2", *args]
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert flag in err and err.count("\n") == 1
 
 
 def test_map_needs_a_run(tmp_path):

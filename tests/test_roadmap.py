@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from swarmmap import roadmap, segment
-from swarmmap.errors import ParameterError
 from swarmmap.grid import GridGeometry
 
 
@@ -70,33 +69,6 @@ def test_graph_attributes_and_graphml_round_trip(tmp_path, demo_map):
     nx.write_graphml(g, tmp_path / "r.graphml")
     back = nx.read_graphml(tmp_path / "r.graphml")
     assert back.number_of_edges() == g.number_of_edges()
-
-
-def test_routes_never_cross_an_obstacle(rng, demo_map):
-    grid, occ, a, g = demo_map
-    free = ~occ
-    done = 0
-    while done < 20:
-        s, t = rng.uniform(0.05, 1.95, (2, 2))
-        if not (free[grid.to_index(s)] and free[grid.to_index(t)]):
-            continue
-        r = roadmap.plan_route(g, free, a.clearance_m, grid, s, t)
-        p = r["points"]
-        dense = np.concatenate([u + np.linspace(0, 1, 50)[:, None] * (v - u) for u, v in zip(p[:-1], p[1:])])
-        iy, ix = grid.to_index(dense)
-        assert free[iy, ix].all()
-        assert r["length_m"] >= np.linalg.norm(t - s) - 1e-9 and r["min_clearance_m"] >= 0
-        done += 1
-    with pytest.raises(ParameterError, match="start"):
-        roadmap.plan_route(g, free, a.clearance_m, grid, (0.6, 1.0), (0.1, 0.1))
-
-
-def test_geojson_is_a_linestring(demo_map):
-    grid, occ, a, g = demo_map
-    r = roadmap.plan_route(g, ~occ, a.clearance_m, grid, (0.1, 0.1), (1.9, 1.9))
-    gj = roadmap.route_geojson(r)
-    assert gj["geometry"]["type"] == "LineString" and gj["geometry"]["coordinates"][0] == [0.1, 0.1]
-    assert r["min_clearance_m"] > 0.05  # the route follows the roadmap, away from the blocks
 
 
 def _truth_roadmap(name, prune_m=0.1):

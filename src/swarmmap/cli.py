@@ -334,28 +334,45 @@ def pde(ctx: Ctx, scenario_file: str, out: Path, force: bool, optimizer):
 @click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False))
 @click.option("--start", nargs=2, type=float, required=True, help="Start point X Y in metres.")
 @click.option("--goal", nargs=2, type=float, required=True, help="Goal point X Y in metres.")
+@click.option("--clearance-m", "clearance", type=float, default=None,
+              help="Least distance to an estimated obstacle or wall, m (default: twice the final sigma).")
+@click.option("--mode", type=click.Choice(["shortest", "safest"]), default="shortest", show_default=True,
+              help="Shortest route that keeps the clearance, or the route of largest clearance.")
 @click.pass_obj
-def plan(ctx: Ctx, run_dir: Path, start, goal):
-    """Plan a route on the roadmap of a mapped run: the shortest path from start to goal.
+def plan(ctx: Ctx, run_dir: Path, start, goal, clearance, mode):
+    """Plan a route on the roadmap of a mapped run that keeps a clearance from every obstacle.
 
-    Joins both points to the roadmap (roadmap.graphml) through free space of the map
-    (evidence.npz), and writes route.geojson (a LineString in metres) and figures/route.png.
+    The route follows the AGVD roadmap (evidence.npz) and joins start and goal to it by straight
+    connectors; no part of it comes closer than the clearance to an estimated obstacle or to the
+    outer walls. The default clearance is twice the robots' final localization sigma
+    (summary.json). --mode shortest takes the shortest such route, safest the route of largest
+    clearance and then the shortest. Writes route.geojson (a LineString in metres; length_m,
+    min_clearance_m, clearance_requested_m, mode) and figures/route.png (the clearance corridor).
 
     \b
     Example:
       swarmmap plan runs/demo --start 0.2 0.2 --goal 1.8 1.8
+      swarmmap plan runs/demo --start 0.2 0.2 --goal 1.8 1.8 --clearance-m 0.12 --mode safest
     """
-    from . import roadmap, viz
+    from . import viz
     from .io import rundir
     from .io.atomic import write_png
+    from .plan import RoutePlanner
 
     saved = rundir.read_maps(run_dir, need_roadmap=True)
-    with _flags({"start": "--start", "goal": "--goal"}):
-        route = roadmap.plan_route(saved.roadmap, ~saved.occupied, saved.clearance_m, saved.grid, start, goal)
-    rundir.write_route(run_dir, roadmap.route_geojson(route))
-    write_png(run_dir / "figures" / "route.png", viz.route_figure(saved, route))
-    _echo(ctx, f"plan: {route['length_m']:.3f} m, minimum clearance {route['min_clearance_m']:.3f} m; "
-               f"wrote {run_dir / rundir.ROUTE}")
+    if clearance is None:
+        sigma = rundir.read_summary(run_dir).get("simulation", {}).get("final_mean_sigma_m")
+        clearance = 2.0 * sigma if sigma is not None else 0.0
+        origin = f"twice the final sigma {sigma:.3f} m" if sigma is not None else "no localization sigma in the run"
+    else:
+        origin = "--clearance-m"
+    planner = RoutePlanner.build(saved.clearance_m, saved.agvd_cells, saved.grid)
+    with _flags({"start": "--start", "goal": "--goal", "clearance_m": "--clearance-m", "mode": "--mode"}):
+        route = planner.plan(start, goal, clearance_m=clearance, mode=mode)
+    rundir.write_route(run_dir, route.geojson())
+    write_png(run_dir / "figures" / "route.png", viz.route_figure(saved, route, route.corridor(saved.grid)))
+    _echo(ctx, f"plan: {route.mode} route {route.length_m:.3f} m, minimum clearance {route.min_clearance_m:.3f} m "
+               f"(asked {route.clearance_requested_m:.3f} m: {origin}); wrote {run_dir / rundir.ROUTE}")
 
 
 @_command(cli)

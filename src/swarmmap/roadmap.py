@@ -6,7 +6,7 @@ distance transform with nearest-source indices (scipy.ndimage.distance_transform
 that wavefront exactly, without a hand-written heap. The AGVD cells become a networkx graph:
 junctions and ends are nodes (x, y, clearance in m), chains between them edges (length_m,
 min_clearance_m, and the polyline ``path``); spurs shorter than ``prune_m`` ending in a leaf are
-removed. :func:`plan_route` joins a start and a goal to the graph through free space.
+removed. :mod:`swarmmap.plan` plans routes with a clearance on the AGVD cells.
 """
 from __future__ import annotations
 
@@ -17,7 +17,6 @@ import networkx as nx
 import numpy as np
 from scipy import ndimage
 
-from .errors import ParameterError, SwarmmapError
 from .grid import GridGeometry
 
 
@@ -143,74 +142,3 @@ def _prune_spurs(road: nx.Graph, prune_m: float) -> None:
             if road.edges[leaf, nb]["length_m"] < prune_m and road.degree(nb) > 2:
                 road.remove_node(leaf)
     road.remove_nodes_from([n for n in list(road.nodes) if road.degree(n) == 0 and len(road) > 1])
-
-
-def _segment_free(free: np.ndarray, grid: GridGeometry, a, b) -> bool:
-    n = int(np.ceil(np.linalg.norm(np.subtract(b, a)) / (0.5 * min(grid.cell_m)))) + 2
-    pts = np.asarray(a) + np.linspace(0, 1, n)[:, None] * (np.asarray(b) - np.asarray(a))
-    iy, ix, inside = grid.to_index(pts, outside="mask")
-    return bool(inside.all() and free[iy, ix].all())
-
-
-def plan_route(road: nx.Graph, free: np.ndarray, clearance_m: np.ndarray, grid: GridGeometry, start, goal, *,
-               attach_candidates: int = 30) -> dict:
-    """Shortest route start -> roadmap -> goal (networkx Dijkstra on ``length_m``).
-
-    Start and goal join the roadmap by straight free segments to each of their
-    ``attach_candidates`` nearest visible nodes (of the 20 times as many nearest), so the connectors are part of the optimisation;
-    a straight free segment from start to goal is taken as is.
-    Returns {"points": (k, 2) m, "length_m", "min_clearance_m"}.
-
-    Raises :class:`~swarmmap.errors.ParameterError` naming ``start`` or ``goal`` if it is not free or cannot
-    see the roadmap, :class:`~swarmmap.errors.SwarmmapError` if no route joins them.
-    """
-    for name, p in (("start", start), ("goal", goal)):
-        iy, ix, inside = grid.to_index(np.asarray(p, float), outside="mask")
-        if not (inside and free[iy, ix]):
-            raise ParameterError(name, [float(p[0]), float(p[1])], "a free point of the map")
-    if _segment_free(free, grid, start, goal):
-        pts = np.array([start, goal], float)
-        return _route_stats(pts, clearance_m, grid)
-    nodes = list(road.nodes)
-    xy = np.array([[road.nodes[n]["x"], road.nodes[n]["y"]] for n in nodes])
-    g = road.copy()
-    for name, p in (("start", start), ("goal", goal)):
-        links = []
-        for k in np.argsort(np.linalg.norm(xy - np.asarray(p), axis=1))[:20 * attach_candidates]:
-            if _segment_free(free, grid, p, xy[k]):
-                links.append(k)
-                if len(links) == attach_candidates:
-                    break
-        if not links:
-            raise ParameterError(name, [float(p[0]), float(p[1])], "a point that sees a roadmap node through free space")
-        for k in links:
-            g.add_edge(f"__{name}", nodes[k], length_m=float(np.linalg.norm(xy[k] - np.asarray(p))),
-                       path=json.dumps([list(map(float, p)), xy[k].tolist()]))
-    try:
-        route = nx.shortest_path(g, "__start", "__goal", weight="length_m")
-    except nx.NetworkXNoPath:
-        raise SwarmmapError("no route: start and goal are on disconnected parts of the roadmap") from None
-    pts = [np.asarray(start, float)]
-    for u, v in zip(route[:-1], route[1:]):
-        path = np.array(json.loads(g.edges[u, v]["path"]))
-        end_v = np.asarray(goal, float) if v == "__goal" else np.array([g.nodes[v]["x"], g.nodes[v]["y"]])
-        if np.allclose(path[0], end_v):
-            path = path[::-1]
-        pts.extend(path)
-    return _route_stats(np.array(pts), clearance_m, grid)
-
-
-def _route_stats(pts: np.ndarray, clearance_m: np.ndarray, grid: GridGeometry) -> dict:
-    keep = np.concatenate([[True], np.any(np.diff(pts, axis=0) != 0, axis=1)])
-    pts = pts[keep]
-    dense = np.concatenate([a + np.linspace(0, 1, 20)[:, None] * (b - a) for a, b in zip(pts[:-1], pts[1:])])
-    iy, ix = grid.to_index(dense)
-    return {"points": pts, "length_m": float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1))),
-            "min_clearance_m": float(clearance_m[iy, ix].min())}
-
-
-def route_geojson(route: dict) -> dict:
-    """A GeoJSON Feature with the route as a LineString in metres (a local, non-geographic frame)."""
-    return {"type": "Feature", "properties": {"length_m": route["length_m"], "min_clearance_m": route["min_clearance_m"],
-                                              "units": "m"},
-            "geometry": {"type": "LineString", "coordinates": np.round(route["points"], 6).tolist()}}

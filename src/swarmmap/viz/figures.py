@@ -58,13 +58,18 @@ def map_figures(maps) -> dict:
     return out
 
 
-def route_figure(saved, route):
-    """A route on a run's roadmap (:class:`~swarmmap.io.rundir.SavedMaps`)."""
+def route_figure(saved, route, corridor=None):
+    """A route (:class:`~swarmmap.plan.Route`) on a run's roadmap (:class:`~swarmmap.io.rundir.SavedMaps`),
+    with its clearance ``corridor`` (bool (ny, nx)) shaded."""
     from ..roadmap import AGVD
 
     vd = AGVD(grid=saved.grid, cells=saved.agvd_cells, labels=saved.labels, clearance_m=saved.clearance_m)
     fig, ax = new_figure()
-    plot_agvd(vd, saved.roadmap, saved.occupied, saved.grid, ax=ax, route=route, title="route on the roadmap")
+    if corridor is not None:
+        ax.imshow(np.where(corridor, 1.0, np.nan), origin="lower", extent=saved.grid.bounds_m, cmap="Greens",
+                  vmin=0, vmax=2, alpha=0.6, interpolation="nearest", zorder=2)
+    plot_agvd(vd, saved.roadmap, saved.occupied, saved.grid, ax=ax, route=route,
+              title=f"{route.mode} route, clearance {route.clearance_requested_m:.2f} m")
     return fig
 
 

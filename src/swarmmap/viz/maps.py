@@ -86,8 +86,8 @@ def plot_agvd(agvd, graph, occupied, grid, *, ax=None, title=None, route=None):
     xy = np.array([[d["x"], d["y"]] for _, d in graph.nodes(data=True)]).reshape(-1, 2)
     ax.plot(xy[:, 0], xy[:, 1], "o", ms=2.5, color="tab:orange")
     if route is not None:
-        p = route["points"]
-        ax.plot(p[:, 0], p[:, 1], "-", color="tab:red", lw=2.0, label=f"route {route['length_m']:.2f} m")
+        p = route.points
+        ax.plot(p[:, 0], p[:, 1], "-", color="tab:red", lw=2.0, label=f"route {route.length_m:.2f} m")
         ax.plot(*p[0], "s", color="tab:green", ms=7)
         ax.plot(*p[-1], "*", color="tab:red", ms=10)
         ax.legend(loc="upper right", fontsize="small")
