@@ -141,9 +141,10 @@ def check_log_in_grid(log: PoseLog, grid: GridGeometry, *, max_outside_fraction:
 
 def dotted_evidence(log: PoseLog, grid: GridGeometry) -> str | None:
     """A warning when the eq. 5.2 sum score on ``grid`` will be dots, not a map: consecutive samples of
-    a robot lie more than two cells and two sigmas apart, so free cells between them get no evidence
-    and read as obstacles (measured: Type I odometry, 0.08 m between samples, sigma 0.011 m, counts
-    no run right on 0.02 m cells and every run on 0.05 m cells; docs/benchmarks.md)."""
+    a robot lie further apart than two cells and than a sample's +-2 sigma footprint, so free cells
+    between them get no evidence and read as obstacles (Type I odometry, 0.08 m between samples and
+    sigma about 0.01 m, counts no run right on 0.02 m cells and every run on 0.05 m cells; Type II,
+    sigma about 0.04 m, maps well on 0.02 m cells: docs/benchmarks.md)."""
     order = np.lexsort((log["t"], log["robot"]))
     robot, xy = log["robot"][order], log.means[order]
     same = robot[1:] == robot[:-1]
@@ -152,7 +153,7 @@ def dotted_evidence(log: PoseLog, grid: GridGeometry) -> str | None:
     spacing = float(np.median(np.linalg.norm(np.diff(xy, axis=0), axis=1)[same]))
     sigma = float(np.median(np.sqrt(0.5 * (log["cxx"] + log["cyy"]))))
     cell = max(grid.cell_m)
-    if cell < spacing / 2 and sigma < spacing / 2:
+    if cell < spacing / 2 and 4 * sigma < spacing:
         return (f"mapping.resolution_m = {cell:g}: samples lie {spacing:.3g} m apart along a robot's path with sigma "
                 f"{sigma:.3g} m, so the sum score leaves free cells between them empty; expected cells of at least "
                 f"{spacing / 2:.3g} m (or more frequent samples, swarm.record_every_s)")

@@ -161,15 +161,27 @@ class RoutePlanner:
         return pts, float(dist[n + 1])
 
     def _shortcut(self, pts: np.ndarray, keep: float) -> np.ndarray:
-        """Greedy string pulling: from each point, jump to the farthest later point the segment to which
-        keeps ``keep``."""
-        out, i = [pts[0]], 0
-        while i < len(pts) - 1:
-            j = len(pts) - 1
-            while j > i + 1 and self.segment_clearance(pts[i], pts[j]) < keep:
-                j -= 1
-            out.append(pts[j])
-            i = j
+        """Greedy string pulling: from each point jump to a far later point whose segment keeps ``keep``,
+        found by galloping (steps doubled while the segment keeps it, then bisection), so a path of k
+        points costs O(k log k) segment checks; every segment taken is checked."""
+        out, i, last = [pts[0]], 0, len(pts) - 1
+        while i < last:
+            if self.segment_clearance(pts[i], pts[last]) >= keep:
+                out.append(pts[last])
+                break
+            good, step = i + 1, 1
+            while good + step <= last and self.segment_clearance(pts[i], pts[good + step]) >= keep:
+                good += step
+                step *= 2
+            bad = min(good + step, last)
+            while bad - good > 1:
+                mid = (good + bad) // 2
+                if self.segment_clearance(pts[i], pts[mid]) >= keep:
+                    good = mid
+                else:
+                    bad = mid
+            out.append(pts[good])
+            i = good
         return np.array(out)
 
     def best_clearance(self, start, goal, *, candidates: int = 30) -> float:

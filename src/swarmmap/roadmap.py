@@ -32,7 +32,13 @@ class AGVD:
 
 
 def agvd(free: np.ndarray, obstacle_labels: np.ndarray, grid: GridGeometry) -> AGVD:
-    """The AGVD of the free cells, sources = each labelled obstacle and each of the four walls.
+    """The AGVD of the free cells; the sources are each labelled obstacle off the walls and the outer
+    boundary: the walls together with every obstacle that touches them.
+
+    Algorithm 3 labels each wall apart; then the fronts of two walls meet along the bisectors of the
+    corners, and a wall meets the obstacles on it, so the roadmap ran spurs into the corners and
+    along the walls, where no route should go. One label for the whole outer boundary keeps the
+    diagram between distinct obstacles and between the obstacles and the boundary.
 
     Parameters
     ----------
@@ -42,12 +48,15 @@ def agvd(free: np.ndarray, obstacle_labels: np.ndarray, grid: GridGeometry) -> A
     free = np.asarray(free, bool)
     ny, nx = free.shape
     k = int(obstacle_labels.max()) if obstacle_labels.size else 0
-    # a ring of wall cells around the grid, labelled per wall (left, right, bottom, top)
+    outer = k + 1
+    # a ring of wall cells around the grid, one label with the obstacles that touch it
     lab = np.zeros((ny + 2, nx + 2), dtype=np.int64)
     lab[1:-1, 1:-1] = np.where(free, 0, obstacle_labels)
-    lab[1:-1, 1:-1][(~free) & (obstacle_labels == 0)] = k + 5  # obstacle cells with no label
-    lab[:, 0], lab[:, -1] = k + 1, k + 2  # left, right walls
-    lab[0, :], lab[-1, :] = k + 3, k + 4  # bottom, top walls (they take the ring's corners)
+    lab[1:-1, 1:-1][(~free) & (obstacle_labels == 0)] = k + 2  # obstacle cells with no label
+    on_wall = np.unique(np.concatenate([obstacle_labels[0], obstacle_labels[-1], obstacle_labels[:, 0],
+                                        obstacle_labels[:, -1]]))
+    lab[1:-1, 1:-1][(~free) & np.isin(obstacle_labels, on_wall[on_wall > 0])] = outer
+    lab[:, 0] = lab[:, -1] = lab[0, :] = lab[-1, :] = outer
     dy, dx = grid.cell_m[1], grid.cell_m[0]
     dist, (iy, ix) = ndimage.distance_transform_edt(lab == 0, sampling=(dy, dx), return_indices=True)
     nearest = lab[iy, ix][1:-1, 1:-1]
@@ -70,8 +79,45 @@ def agvd(free: np.ndarray, obstacle_labels: np.ndarray, grid: GridGeometry) -> A
         else:
             cells[:, :-1] |= pick_a
             cells[:, 1:] |= pick_b
-    return AGVD(grid=grid, cells=cells & free, labels=np.where(free, nearest, 0),
+    cells = _thin_blocks(cells & free, clearance)
+    return AGVD(grid=grid, cells=cells, labels=np.where(free, nearest, 0),
                 clearance_m=np.where(free, clearance, 0.0))
+
+
+def _thin_blocks(cells: np.ndarray, clearance: np.ndarray) -> np.ndarray:
+    """Drop, from every 2 x 2 block of AGVD cells, its cell of lowest clearance (the diagram is the
+    ridge of largest clearance) whose every other AGVD neighbour stays 8-adjacent to the block's other
+    cells, until no block can lose one: a block is a small cycle of the cell graph that encloses no
+    obstacle."""
+    cells = cells.copy()
+    ny, nx = cells.shape
+    stuck: set[tuple[int, int]] = set()
+
+    def removable(y, x, by, bx):
+        rest = [(by + a, bx + b) for a in (0, 1) for b in (0, 1) if (by + a, bx + b) != (y, x)]
+        for oy in (-1, 0, 1):
+            for ox in (-1, 0, 1):
+                q = (y + oy, x + ox)
+                if (oy or ox) and 0 <= q[0] < ny and 0 <= q[1] < nx and cells[q] and q not in rest:
+                    if not any(max(abs(q[0] - r[0]), abs(q[1] - r[1])) == 1 for r in rest):
+                        return False
+        return True
+
+    while True:
+        block = cells[:-1, :-1] & cells[1:, :-1] & cells[:-1, 1:] & cells[1:, 1:]
+        todo = [tuple(b) for b in np.argwhere(block) if tuple(b) not in stuck]
+        if not todo:
+            return cells
+        for by, bx in todo:
+            if not cells[by:by + 2, bx:bx + 2].all():
+                continue  # an overlapping block already lost a cell
+            order = sorted(((clearance[by + a, bx + b], by + a, bx + b) for a in (0, 1) for b in (0, 1)))
+            for _, y, x in order:
+                if removable(y, x, by, bx):
+                    cells[y, x] = False
+                    break
+            else:
+                stuck.add((by, bx))
 
 
 def roadmap_graph(a: AGVD, *, prune_m: float = 0.1) -> nx.Graph:
@@ -126,10 +172,59 @@ def roadmap_graph(a: AGVD, *, prune_m: float = 0.1) -> nx.Graph:
                 continue
             attrs = dict(length_m=length, min_clearance_m=float(min(clear(c) for c in chain)),
                          path=json.dumps(np.round(pts, 6).tolist()))
-            if not (road.has_edge(u, v) and road.edges[u, v]["length_m"] <= length):  # keep the shorter twin
+            if u == v or road.has_edge(u, v):
+                # a loop, or a second chain between the same two nodes (around an obstacle): a simple graph
+                # holds it through nodes inside the chain (two for a loop, one for a twin), so no cycle is lost
+                cuts = 3 if u == v else 2
+                if len(chain) <= cuts:
+                    continue
+                marks = [0, *[len(chain) * q // cuts for q in range(1, cuts)], len(chain) - 1]
+                for a_, b_ in zip(marks[:-1], marks[1:]):
+                    _add_chain(road, chain[a_:b_ + 1], centre, clear)
+            else:
                 road.add_edge(u, v, **attrs)
+    _break_empty_cycles(road, a)
     _prune_spurs(road, prune_m)
     return road
+
+
+def _break_empty_cycles(road: nx.Graph, a: AGVD) -> None:
+    """Remove, from every cycle of the roadmap that encloses no obstacle cell, its edge of least
+    clearance: the GVD has one cycle per obstacle, and a loop of AGVD cells around free cells only
+    is a digitisation artefact. The polygon of the cycle's polylines is tested against every obstacle
+    cell's centre (:func:`swarmmap.domain.points_in_polygon`)."""
+    from .domain import points_in_polygon
+
+    obstacles = a.grid.to_world(*np.nonzero(a.clearance_m <= 0)).reshape(-1, 2)
+    changed = True
+    while changed:
+        changed = False
+        for cycle in nx.cycle_basis(road):
+            ring = []
+            for u, v in zip(cycle, cycle[1:] + cycle[:1]):
+                path = np.array(json.loads(road.edges[u, v]["path"]))
+                start = np.array([road.nodes[u]["x"], road.nodes[u]["y"]])
+                ring.append(path if np.allclose(path[0], start) else path[::-1])
+            poly = np.concatenate(ring)
+            if len(obstacles) and points_in_polygon(obstacles, poly).any():
+                continue
+            u, v = min(zip(cycle, cycle[1:] + cycle[:1]), key=lambda e: road.edges[e]["min_clearance_m"])
+            road.remove_edge(u, v)
+            changed = True
+            break
+
+
+def _add_chain(road: nx.Graph, chain, centre, clear) -> None:
+    """Add the chain of cells as one edge between its end cells (made nodes if they are not)."""
+    pts = np.array([centre(c) for c in chain])
+    for c in (chain[0], chain[-1]):
+        name = f"{c[0]},{c[1]}"
+        if name not in road:
+            x, y = centre(c)
+            road.add_node(name, x=float(x), y=float(y), clearance=clear(c))
+    road.add_edge(f"{chain[0][0]},{chain[0][1]}", f"{chain[-1][0]},{chain[-1][1]}",
+                  length_m=float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1))),
+                  min_clearance_m=float(min(clear(c) for c in chain)), path=json.dumps(np.round(pts, 6).tolist()))
 
 
 def _prune_spurs(road: nx.Graph, prune_m: float) -> None:
