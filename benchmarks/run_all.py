@@ -10,6 +10,7 @@ import bench_counting  # noqa: E402
 import bench_field  # noqa: E402
 import bench_maps  # noqa: E402
 import bench_pde  # noqa: E402
+import bench_plan  # noqa: E402
 import bench_sim  # noqa: E402
 import reproduce_thesis  # noqa: E402
 
@@ -18,5 +19,6 @@ if __name__ == "__main__":
     bench_maps.main()
     reproduce_thesis.main()
     bench_counting.main([])
+    bench_plan.main([])
     bench_field.main()
     bench_pde.main([])

@@ -140,3 +140,13 @@ def test_spur_pruning_removes_short_leaves_at_junctions_only():
     nx.set_edge_attributes(h, 0.01, "length_m")
     roadmap._prune_spurs(h, 0.0)  # prune_m = 0 prunes nothing
     assert h.number_of_nodes() == 4
+
+
+def test_spurs_ending_near_an_obstacle_are_pruned_by_clearance():
+    g = nx.Graph()
+    for n, c in (("j", 0.3), ("a", 0.3), ("b", 0.3), ("tight", 0.02), ("open", 0.2)):
+        g.add_node(n, clearance=c)
+    for n in ("a", "b", "tight", "open"):
+        g.add_edge("j", n, length_m=0.5)
+    roadmap._prune_spurs(g, 0.1, 0.04)
+    assert set(g.nodes) == {"j", "a", "b", "open"}

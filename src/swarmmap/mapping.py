@@ -52,6 +52,8 @@ class MappingConfig:
     rips_landmarks: int = option(1000, check=positive, doc="max-min landmarks")
     rips_complex: Literal["rips", "alpha"] = option("rips", doc="Rips (thesis) or alpha complex")
     prune_m: float = option(0.1, check=nonneg, doc="roadmap spurs shorter than this are pruned, m")
+    prune_clearance_m: float = option(
+        0.04, check=nonneg, doc="roadmap spurs ending nearer than this to an obstacle are pruned, m")
     max_outside_fraction: float = option(
         0.25, check=probability, doc="refuse a PoseLog with more of its estimated positions outside the domain "
         "than this (drifting odometry puts a few % outside near the walls)")
@@ -192,7 +194,7 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
     vd = graph = met = rp = marks = delta = None
     if "topological" in config.methods:
         vd = roadmap.agvd(~occupied, seg.labels, grid)
-        graph = roadmap.roadmap_graph(vd, prune_m=config.prune_m)
+        graph = roadmap.roadmap_graph(vd, prune_m=config.prune_m, prune_clearance_m=config.prune_clearance_m)
     if "metric" in config.methods:
         sig = np.sqrt(np.linalg.eigvalsh(log.covariances)[:, 1])
         covered = ev.count > 0

@@ -120,8 +120,10 @@ def _thin_blocks(cells: np.ndarray, clearance: np.ndarray) -> np.ndarray:
                 stuck.add((by, bx))
 
 
-def roadmap_graph(a: AGVD, *, prune_m: float = 0.1) -> nx.Graph:
-    """Contract the 8-connected AGVD cells into a graph of junctions/ends joined by chains."""
+def roadmap_graph(a: AGVD, *, prune_m: float = 0.1, prune_clearance_m: float = 0.0) -> nx.Graph:
+    """Contract the 8-connected AGVD cells into a graph of junctions/ends joined by chains; a spur (a
+    leaf edge at a junction) shorter than ``prune_m`` or ending nearer than ``prune_clearance_m`` to an
+    obstacle is pruned."""
     g = a.grid
     cy, cx = np.nonzero(a.cells)
     cell_graph = nx.Graph()
@@ -184,7 +186,7 @@ def roadmap_graph(a: AGVD, *, prune_m: float = 0.1) -> nx.Graph:
             else:
                 road.add_edge(u, v, **attrs)
     _break_empty_cycles(road, a)
-    _prune_spurs(road, prune_m)
+    _prune_spurs(road, prune_m, prune_clearance_m)
     return road
 
 
@@ -227,13 +229,17 @@ def _add_chain(road: nx.Graph, chain, centre, clear) -> None:
                   min_clearance_m=float(min(clear(c) for c in chain)), path=json.dumps(np.round(pts, 6).tolist()))
 
 
-def _prune_spurs(road: nx.Graph, prune_m: float) -> None:
-    if prune_m <= 0:
+def _prune_spurs(road: nx.Graph, prune_m: float, prune_clearance_m: float = 0.0) -> None:
+    if prune_m <= 0 and prune_clearance_m <= 0:
         return
     for _ in range(2):
         leaves = [n for n in road.nodes if road.degree(n) == 1]
         for leaf in leaves:
+            if leaf not in road or road.degree(leaf) != 1:
+                continue
             (nb,) = road.neighbors(leaf)
-            if road.edges[leaf, nb]["length_m"] < prune_m and road.degree(nb) > 2:
+            short = road.edges[leaf, nb]["length_m"] < prune_m
+            tight = road.nodes[leaf].get("clearance", np.inf) < prune_clearance_m
+            if (short or tight) and road.degree(nb) > 2:
                 road.remove_node(leaf)
     road.remove_nodes_from([n for n in list(road.nodes) if road.degree(n) == 0 and len(road) > 1])
