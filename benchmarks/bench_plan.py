@@ -17,7 +17,6 @@ import argparse
 import time
 
 import numpy as np
-from scipy import ndimage
 from scipy.sparse import csgraph
 
 from swarmmap import domain as dm
@@ -27,26 +26,7 @@ from swarmmap.grid import GridGeometry
 from swarmmap.mapping import MappingConfig, make_maps
 from swarmmap.plan import RoutePlanner
 from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
-from swarmmap.testbed import random_domain
-
-
-def _true_clearance_field(domain, cell_m=0.005):
-    """(grid, distance m from each fine cell to the nearest true obstacle or wall; negative inside obstacles)."""
-    grid = GridGeometry.covering(domain.origin_m, domain.size_m, cell_m)
-    occ = domain.rasterize(grid)
-    padded = np.pad(~occ, 1, constant_values=False)
-    outside = ndimage.distance_transform_edt(padded, sampling=cell_m)[1:-1, 1:-1]
-    inside = ndimage.distance_transform_edt(occ, sampling=cell_m)
-    return grid, np.where(occ, -inside, outside)
-
-
-def _boundary_error(maps, domain) -> float:
-    """How far (m) a true obstacle reaches past the estimated obstacles and walls: the largest distance
-    from a true obstacle cell to the nearest estimated obstacle (or the outside)."""
-    truth = domain.rasterize(maps.grid)
-    est = np.pad(maps.occupied, 1, constant_values=True)
-    d = ndimage.distance_transform_edt(~est, sampling=maps.grid.cell_m[::-1])[1:-1, 1:-1]
-    return float(d[truth].max()) if truth.any() else 0.0
+from swarmmap.testbed import boundary_error, random_domain, true_clearance
 
 
 def queries(domains, *, n_queries: int, seed: int = 7) -> dict:
@@ -60,8 +40,8 @@ def queries(domains, *, n_queries: int, seed: int = 7) -> dict:
         planner = RoutePlanner.build(maps.agvd.clearance_m, maps.agvd.cells, grid)
         last = sim.log["t"] == sim.log["t"].max()
         c = 2.0 * float(np.sqrt(0.5 * (sim.log["cxx"][last] + sim.log["cyy"][last])).mean())
-        fine, true = _true_clearance_field(domain)
-        err = _boundary_error(maps, domain)
+        fine, true = true_clearance(domain)
+        err = boundary_error(maps.occupied, grid, domain)
         out["errors"].append(err)
         done = 0
         while done < n_queries:

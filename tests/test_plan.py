@@ -105,3 +105,33 @@ def test_route_geojson_and_corridor(planner):
     corridor = r.corridor(planner.grid)
     cells = planner.grid.to_index(r.points)
     assert corridor[cells].all() and 0 < corridor.mean() < 0.5
+
+
+@pytest.mark.parametrize("which", ["two-obstacles", "random"])
+def test_routes_on_estimated_maps_keep_c_minus_the_maps_error_from_the_truth(which):
+    """On a map the robots made (section-5.7 settings), routes between points that keep C from every
+    true obstacle never come closer to one than C minus the map's boundary error, and never cross one."""
+    from swarmmap.mapping import MappingConfig, make_maps
+    from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
+    from swarmmap.testbed import boundary_error, random_domain, true_clearance
+
+    d = dm.builtin("two-obstacles") if which == "two-obstacles" else random_domain(3).domain
+    sim = simulate(d, SwarmConfig(), LocalizationConfig(), rng=5)
+    grid = GridGeometry.covering(d.origin_m, d.size_m, 0.02)
+    maps = make_maps(sim.log, grid, MappingConfig(methods=("topological",)))
+    planner = RoutePlanner.build(maps.agvd.clearance_m, maps.agvd.cells, grid)
+    fine, true = true_clearance(d)
+    err = boundary_error(maps.occupied, grid, d)
+    c, rng, planned = 0.1, np.random.default_rng(9), 0
+    while planned < 60:
+        s, t = rng.uniform(0.0, 2.0, (2, 2))
+        if true[fine.to_index(np.array([s, t]))].min() < c:
+            continue
+        try:
+            r = planner.plan(s, t, clearance_m=c, mode=("shortest", "safest")[planned % 2])
+        except ParameterError:
+            continue  # an end nearer than C to an estimated obstacle: refused, not planned
+        got = true[fine.to_index(_dense(r.points))].min()
+        assert got >= c - err and got > 0, (s, t, got, err)
+        planned += 1
+    assert err < 0.1

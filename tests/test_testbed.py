@@ -1,5 +1,4 @@
 """The random test bed: its domains' topology is known by construction."""
-import numpy as np
 import pytest
 
 from swarmmap.errors import ParameterError
@@ -35,3 +34,22 @@ def test_same_seed_same_domain_and_bad_options():
         random_domain(1, gap_m=0.0)
     with pytest.raises(ParameterError, match="kinds"):
         random_domain(1, kinds=("star",))
+
+
+def test_true_clearance_and_boundary_error_closed_forms():
+    from swarmmap import domain as dm
+    from swarmmap.testbed import boundary_error, true_clearance
+
+    d = dm.from_shapes((2.0, 2.0), obstacles=[[(0.8, 0.8), (1.2, 0.8), (1.2, 1.2), (0.8, 1.2)]])
+    fine, c = true_clearance(d, cell_m=0.005)
+    at = lambda x, y: c[fine.to_index((x, y))]  # noqa: E731
+    assert at(1.0, 1.0) == pytest.approx(-0.2, abs=0.005)  # the square's centre, 0.2 m deep
+    assert at(1.0, 0.5) == pytest.approx(0.3, abs=0.005)  # below the square: 0.3 m to it, 0.5 m to the wall
+    assert at(0.1, 1.9) == pytest.approx(0.1, abs=0.005)  # a corner: 0.1 m to both walls
+    grid = GridGeometry.covering((0, 0), (2.0, 2.0), 0.02)
+    truth = d.rasterize(grid)
+    assert boundary_error(truth, grid, d) == 0.0  # the truth as its own estimate
+    shrunk = truth.copy()
+    shrunk[truth] = False
+    shrunk[45:55, 45:55] = True  # a 0.2 m square estimated for the 0.4 m one
+    assert boundary_error(shrunk, grid, d) == pytest.approx(0.1 * 2 ** 0.5, abs=0.03)  # corner to corner

@@ -16,9 +16,11 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from scipy import ndimage
 
 from . import domain as dm
 from .errors import ParameterError
+from .grid import GridGeometry
 
 ObstacleKind = Literal["rectangle", "triangle", "polygon", "disc", "l-shape", "wall"]
 OBSTACLE_KINDS: tuple[str, ...] = ("rectangle", "triangle", "polygon", "disc", "l-shape", "wall")
@@ -129,3 +131,25 @@ def random_domain(rng: np.random.Generator | int | None = None, *, obstacles: in
     d = dm.from_shapes((size_m, size_m), obstacles=polys, circles=discs, name="random",
                        description=f"{len(placed)} random obstacles", transmitters=dm.thesis_transmitters(size_m))
     return RandomDomain(domain=d, kinds=tuple(placed_kinds), widths_m=tuple(widths))
+
+
+def true_clearance(domain: dm.Domain, *, cell_m: float = 0.005) -> tuple[GridGeometry, np.ndarray]:
+    """The true clearance of a domain on a fine raster: (grid, (ny, nx) distance in m from each cell
+    centre to the nearest obstacle or outer wall, negative inside obstacles), by scipy's exact
+    Euclidean distance transform. For measuring routes planned on an estimated map."""
+    grid = GridGeometry.covering(domain.origin_m, domain.size_m, cell_m)
+    occ = domain.rasterize(grid)
+    outside = ndimage.distance_transform_edt(np.pad(~occ, 1, constant_values=False), sampling=cell_m)[1:-1, 1:-1]
+    inside = ndimage.distance_transform_edt(occ, sampling=cell_m)
+    return grid, np.where(occ, -inside, outside)
+
+
+def boundary_error(occupied: np.ndarray, grid: GridGeometry, domain: dm.Domain) -> float:
+    """How far (m) a true obstacle of ``domain`` reaches past the estimated obstacles ``occupied``
+    (ny, nx) on ``grid``: the largest distance from a true obstacle cell to the nearest estimated
+    obstacle or the outside. A route that keeps C from the estimated obstacles keeps at least C minus
+    this from the true ones."""
+    truth = domain.rasterize(grid)
+    est = np.pad(np.asarray(occupied, bool), 1, constant_values=True)
+    d = ndimage.distance_transform_edt(~est, sampling=(grid.cell_m[1], grid.cell_m[0]))[1:-1, 1:-1]
+    return float(d[truth].max()) if truth.any() else 0.0
