@@ -112,6 +112,57 @@ def detection(seeds=range(5), rule: str = "noise") -> list[dict]:
     return rows
 
 
+def rips(n: int = 20, seed: int = 2026) -> list[dict]:
+    """The chapter-4 path (Algorithm 1 point cloud, 1000 max-min landmarks, Rips up to 3 Delta) with the
+    thesis's chapter-4 settings (30 robots, 200 s, odometry) on ``n`` random domains (every obstacle
+    0.21-0.45 m thick) and the thesis's four: per rule, counted right. The least persistence of the
+    persistence and noise rules is the grid's 0.35 of the 0.8-wide range, scaled to 3 Delta."""
+    from swarmmap import evidence, topology
+
+    cases = [random_domain(np.random.default_rng([seed, k, 77]), width_m=(0.21, 0.45)) for k in range(n)]
+    cases = [(r.domain, r.betti1, "random") for r in cases]
+    cases += [(dm.builtin(name), dm.builtin(name).topology().betti1, "thesis")
+              for name in ("one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles")]
+    rows = []
+    for k, (d, b1, kind) in enumerate(cases):
+        log = simulate(d, SwarmConfig(robots=30, duration_s=200.0), LocalizationConfig(),
+                       rng=np.random.default_rng([seed, k])).log
+        grid = GridGeometry.covering(d.origin_m, d.size_m, 0.02)
+        ev = evidence.free_probability(log, grid)
+        rp, _, _ = topology.rips_persistence(ev.p_free, grid, rng=np.random.default_rng([seed, k, 1]))
+        floor = 0.35 / 0.8 * rp.range_[1]
+        row = {"kind": kind}
+        for rule in COUNT_RULES:
+            c = count_features(rp, rule=rule, min_persistence=floor)
+            row[rule] = c.betti0 == 1 and c.betti1 == b1
+        rows.append(row)
+    return rows
+
+
+def scale() -> list[dict]:
+    """The thesis's 20 m cases: Fig. 5.9's failure case (300 robots, 200 s, Type II, 0.02 m cells,
+    seeds 1-2) and Fig. 6.8 (200 robots, 1200 s, RSSI from one wall, seed 1) at 0.2 and 0.1 m cells:
+    (b0, b1) per rule and the metric map's error."""
+    d = dm.builtin("complex-20m")
+    rows = []
+    for label, model, robots, duration, start, cells, seeds in (
+            ("Fig. 5.9", "odometry", 300, 200.0, "boundary", (0.02,), (1, 2)),
+            ("Fig. 6.8", "rssi", 200, 1200.0, "wall", (0.2, 0.1), (1,))):
+        for seed in seeds:
+            sim = simulate(d, SwarmConfig(robots=robots, duration_s=duration, start=start),
+                           LocalizationConfig(model=model), rng=seed)
+            for cell in cells:
+                grid = GridGeometry.covering(d.origin_m, d.size_m, cell)
+                t0 = time.perf_counter()
+                maps = make_maps(sim.log, grid, MappingConfig(resolution_m=cell, methods=("metric",)),
+                                 localization_model=model, truth=d.rasterize(grid))
+                counts = {rule: (c.betti0, c.betti1) for rule in COUNT_RULES
+                          for c in [count_features(maps.persistence, rule=rule)]}
+                rows.append({"case": label, "seed": seed, "cells_m": cell, **counts, "mae": maps.metric["mae"],
+                             "map_s": time.perf_counter() - t0})
+    return rows
+
+
 def _share(rows, rule):
     return f"{sum(r[rule] for r in rows)}/{len(rows)}" if rows else "-"
 
@@ -124,7 +175,28 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=100, help="random domains for Type II (a third as many for the others)")
     ap.add_argument("--seed", type=int, default=2026, help="the bed's seed")
     ap.add_argument("--detection", metavar="PNG", help="only: the detection limit table, and its figure to PNG")
+    ap.add_argument("--rips", action="store_true", help="only: the rules on the chapter-4 Rips path")
+    ap.add_argument("--scale", action="store_true", help="only: the thesis's 20 m cases (Figs. 5.9 and 6.8)")
     args = ap.parse_args(argv)
+    if args.scale:
+        for r in scale():
+            print(f"{r['case']} seed {r['seed']}, {r['cells_m']:g} m cells: " + ", ".join(
+                f"{rule} b0={r[rule][0]} b1={r[rule][1]}" for rule in COUNT_RULES)
+                + f"; metric error {r['mae']:.3f}; mapping {r['map_s']:.0f} s (truth: b0=1 b1=6)")
+        return
+    if args.rips:
+        t0 = time.perf_counter()
+        rows = rips()
+        t = Table(title="chapter-4 Rips path (30 robots, 200 s, odometry): runs counted right")
+        t.add_column("domains")
+        for rule in COUNT_RULES:
+            t.add_column(rule, justify="right")
+        for kind in ("random", "thesis"):
+            sub = [r for r in rows if r["kind"] == kind]
+            t.add_row(kind, *[_share(sub, rule) for rule in COUNT_RULES])
+        Console(width=150).print(t)
+        print(f"{len(rows)} runs in {time.perf_counter() - t0:.0f} s")
+        return
     if args.detection:
         from swarmmap.io.atomic import write_png
         from swarmmap.viz import detection_figure
