@@ -141,13 +141,14 @@ def rips(n: int = 20, seed: int = 2026) -> list[dict]:
 
 def scale() -> list[dict]:
     """The thesis's 20 m cases: Fig. 5.9's failure case (300 robots, 200 s, Type II, 0.02 m cells,
-    seeds 1-2) and Fig. 6.8 (200 robots, 1200 s, RSSI from one wall, seed 1) at 0.2 and 0.1 m cells:
-    (b0, b1) per rule and the metric map's error."""
+    seeds 1-2) and Fig. 6.8 (200 robots, 1200 s, RSSI, seed 1; the default score, which is relative to
+    each sample's peak where sigma exceeds a cell) at 0.2, 0.1, 0.05 and the default 0.02 m cells:
+    (b0, b1) per rule, the score used and the metric map's error."""
     d = dm.builtin("complex-20m")
     rows = []
     for label, model, robots, duration, start, cells, seeds in (
             ("Fig. 5.9", "odometry", 300, 200.0, "boundary", (0.02,), (1, 2)),
-            ("Fig. 6.8", "rssi", 200, 1200.0, "wall", (0.2, 0.1), (1,))):
+            ("Fig. 6.8", "rssi", 200, 1200.0, "boundary", (0.2, 0.1, 0.05, 0.02), (1,))):
         for seed in seeds:
             sim = simulate(d, SwarmConfig(robots=robots, duration_s=duration, start=start),
                            LocalizationConfig(model=model), rng=seed)
@@ -159,7 +160,7 @@ def scale() -> list[dict]:
                 counts = {rule: (c.betti0, c.betti1) for rule in COUNT_RULES
                           for c in [count_features(maps.persistence, rule=rule)]}
                 rows.append({"case": label, "seed": seed, "cells_m": cell, **counts, "mae": maps.metric["mae"],
-                             "map_s": time.perf_counter() - t0})
+                             "score": maps.score, "map_s": time.perf_counter() - t0})
     return rows
 
 
@@ -182,7 +183,7 @@ def main(argv=None):
         for r in scale():
             print(f"{r['case']} seed {r['seed']}, {r['cells_m']:g} m cells: " + ", ".join(
                 f"{rule} b0={r[rule][0]} b1={r[rule][1]}" for rule in COUNT_RULES)
-                + f"; metric error {r['mae']:.3f}; mapping {r['map_s']:.0f} s (truth: b0=1 b1=6)")
+                + f"; metric error {r['mae']:.3f}; score {r['score']}; mapping {r['map_s']:.0f} s (truth: b0=1 b1=6)")
         return
     if args.rips:
         t0 = time.perf_counter()

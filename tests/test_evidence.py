@@ -105,3 +105,26 @@ def test_diagonal_and_correlated_paths_agree(rng):
     a = ev.free_probability(_log(means, 0.03, 0.0), grid)
     b = ev.free_probability(_log(means, 0.03, 1e-9), grid)
     np.testing.assert_allclose(a.score, b.score, atol=1e-8)
+
+
+def test_relative_score_is_eq_6_3_on_integrals_over_their_peak(rng):
+    """mean-above-rho-relative equals eq. 6.3 evaluated on each sample's cell integrals divided by its
+    largest one (the dense slow reference), diagonal and correlated samples alike."""
+    grid = GridGeometry.covering((0.0, 0.0), (1.0, 1.0), 0.05)
+    n = 40
+    means = rng.uniform(0.2, 0.8, (n, 2))
+    sx, sy = rng.uniform(0.05, 0.12, n), rng.uniform(0.05, 0.12, n)
+    cxy = np.where(np.arange(n) % 2 == 0, 0.0, 0.5 * sx * sy)  # half the samples correlated
+    log = PoseLog.from_arrays(robot=np.arange(n), t=np.zeros(n), x=means[:, 0], y=means[:, 1], cxx=sx ** 2,
+                              cxy=cxy, cyy=sy ** 2)
+    res = ev.free_probability(log, grid, score="mean-above-rho-relative", rho=0.05, filter_size=1)
+    ny, nx = grid.shape
+    p = ev.cell_integrals(np.ascontiguousarray(log.means), np.ascontiguousarray(log.covariances), 0.0, 0.0,
+                                0.05, 0.05, nx, ny, 6.0, ev.GL_X, ev.GL_W, ev.GL_N)
+    q = np.minimum(p / p.max(axis=(1, 2), keepdims=True), 1 - 1e-3)
+    kept = q > 0.05
+    s = np.where(kept, -np.log1p(-q), 0.0).sum(axis=0)
+    c = kept.sum(axis=0)
+    ref = np.where(c > 0, -np.expm1(-s / np.maximum(c, 1)), 0.0)
+    np.testing.assert_allclose(res.p_free, ref, atol=1e-10)
+    np.testing.assert_array_equal(res.count, c)

@@ -9,7 +9,11 @@ are evaluated; outside, p < 1e-9. The integrals are folded into a score per cell
 * ``"sum"`` (eq. 4.3 / 5.2): s_i = sum log(1 / (1 - p_ijk)), linearly rescaled by its maximum to
   [0, C] (``scale_c``, default 5: 1 - e^-5 = 0.993) and p_f = 1 - exp(-s^C);
 * ``"mean-above-rho"`` (eq. 6.3): s_i = mean of log(1 / (1 - p)) over P_i = {p_ijk > rho},
-  p_f = 1 - exp(-s), then the 3 x 3 moving average of section 6.2.1 (``filter_size``).
+  p_f = 1 - exp(-s), then the 3 x 3 moving average of section 6.2.1 (``filter_size``);
+* ``"mean-above-rho-relative"``: eq. 6.3 on each sample's integrals divided by its largest one
+  (capped at 1 - 1e-3). Eq. 6.3 assumes a sigma smaller than a cell; with a wider one no cell holds
+  rho of a sample, eq. 6.3 discards every sample and p_f is small everywhere, while relative to
+  the peak the score keeps the cells a sample covers (the thesis's Fig. 6.8 at 0.05 m cells).
 
 The loops are numba kernels (one sample's window at a time, the CDF evaluated once per cell
 corner and shared by the four cells around it); ``tests/test_evidence.py`` checks them against
@@ -194,9 +198,12 @@ def _accumulate(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, rho, mode, sc
                 px[a] = _interval((x0 + (ix0 + a) * dx - mx) / sx, (x0 + (ix0 + a + 1) * dx - mx) / sx)
             for b in range(wy):
                 py[b] = _interval((y0 + (iy0 + b) * dy - my) / sy, (y0 + (iy0 + b + 1) * dy - my) / sy)
+            scale = 1.0
+            if mode == 2:  # integrals relative to the sample's largest one
+                scale = 1.0 / max(px[:wx].max() * py[:wy].max(), 1e-300)
             for b in range(wy):
                 for a in range(wx):
-                    p = py[b] * px[a]
+                    p = py[b] * px[a] * scale
                     _add(score, count, iy0 + b, ix0 + a, p, rho, mode)
         else:
             # correlated: lower CDF F(h, k) = BVNU(-h, -k, r) on the (wy + 1) x (wx + 1) corner lattice
@@ -212,10 +219,18 @@ def _accumulate(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, rho, mode, sc
                 for b in range(wy + 1):
                     for a in range(wx + 1):
                         F[b * (wx + 1) + a] = bvnu(-hh[a], -kk[b], r, gl_x, gl_w, gl_n)
+            scale = 1.0
+            if mode == 2:
+                peak = 0.0
+                for b in range(wy):
+                    for a in range(wx):
+                        j = b * (wx + 1) + a
+                        peak = max(peak, F[j + wx + 2] - F[j + wx + 1] - F[j + 1] + F[j])
+                scale = 1.0 / max(peak, 1e-300)
             for b in range(wy):
                 for a in range(wx):
                     j = b * (wx + 1) + a
-                    p = F[j + wx + 2] - F[j + wx + 1] - F[j + 1] + F[j]
+                    p = (F[j + wx + 2] - F[j + wx + 1] - F[j + 1] + F[j]) * scale
                     if p < 0.0:
                         p = 0.0
                     _add(score, count, iy0 + b, ix0 + a, p, rho, mode)
@@ -224,7 +239,10 @@ def _accumulate(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, rho, mode, sc
 
 @njit(cache=True, inline="always")
 def _add(score, count, iy, ix, p, rho, mode):
-    if p >= 1.0:
+    if mode == 2:
+        if p > 1.0 - 1e-3:  # relative integrals: the peak is 1, capped so that its log stays finite
+            p = 1.0 - 1e-3
+    elif p >= 1.0:
         p = 1.0 - 1e-16
     if p > rho:
         count[iy, ix] += 1
@@ -261,7 +279,8 @@ class EvidenceGrid:
     integrals: int
 
 
-def free_probability(log: PoseLog, grid: GridGeometry, *, score: Literal["sum", "mean-above-rho"] = "sum",
+def free_probability(log: PoseLog, grid: GridGeometry, *,
+                     score: Literal["sum", "mean-above-rho", "mean-above-rho-relative"] = "sum",
                      rho: float = 0.05, scale_c: float = 5.0, filter_size: int | None = None,
                      window_sigma: float = 6.0) -> EvidenceGrid:
     """The probability p_f that each cell of ``grid`` is free, from a PoseLog.
@@ -269,21 +288,22 @@ def free_probability(log: PoseLog, grid: GridGeometry, *, score: Literal["sum", 
     Parameters
     ----------
     log : the samples (validated); only ``x, y, cxx, cxy, cyy`` are used.
-    score : ``"sum"`` (eq. 4.3 / 5.2) or ``"mean-above-rho"`` (eq. 6.3).
+    score : ``"sum"`` (eq. 4.3 / 5.2), ``"mean-above-rho"`` (eq. 6.3) or ``"mean-above-rho-relative"``
+        (eq. 6.3 relative to each sample's largest cell integral; see the module docstring).
     rho : the tolerance of eq. 6.3 (thesis: 0.05).
     scale_c : C of the linear rescale of the ``sum`` score to [0, C] (1 - e^-C close to one).
-    filter_size : side of the moving-average filter; default 3 for ``mean-above-rho``
+    filter_size : side of the moving-average filter; default 3 for the eq. 6.3 scores
         (section 6.2.1), none (1) for ``sum``.
     window_sigma : cells within this many standard deviations of the mean are integrated.
     """
-    if score not in ("sum", "mean-above-rho"):
-        raise ParameterError("score", score, "'sum' or 'mean-above-rho'")
+    if score not in ("sum", "mean-above-rho", "mean-above-rho-relative"):
+        raise ParameterError("score", score, "'sum', 'mean-above-rho' or 'mean-above-rho-relative'")
     means = np.ascontiguousarray(log.means)
     covs = np.ascontiguousarray(log.covariances)
     ny, nx = grid.shape
     s = np.zeros((ny, nx))
     count = np.zeros((ny, nx), np.int64)
-    mode = 0 if score == "sum" else 1
+    mode = {"sum": 0, "mean-above-rho": 1, "mean-above-rho-relative": 2}[score]
     n = _accumulate(means, covs, grid.origin_m[0], grid.origin_m[1], grid.cell_m[0], grid.cell_m[1], nx, ny,
                     window_sigma, rho, mode, s, count, GL_X, GL_W, GL_N)
     if score == "sum":

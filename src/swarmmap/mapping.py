@@ -24,7 +24,7 @@ MapMethod = Literal["topological", "metric", "rips"]
 MAP_METHODS: tuple[str, ...] = get_args(MapMethod)
 """Every map :func:`make_maps` can make, in the order it makes them."""
 
-EvidenceScore = Literal["auto", "sum", "mean-above-rho"]
+EvidenceScore = Literal["auto", "sum", "mean-above-rho", "mean-above-rho-relative"]
 
 
 @dataclass(frozen=True)
@@ -33,7 +33,8 @@ class MappingConfig:
 
     resolution_m: float = option(0.02, check=positive, doc="grid cell size, metres")
     score: EvidenceScore = option(
-        "auto", doc="eq. 4.3/5.2 sum | eq. 6.3 mean above rho | auto (mean-above-rho for rssi, else sum)")
+        "auto", doc="eq. 4.3/5.2 sum | eq. 6.3 mean above rho | eq. 6.3 relative to each sample's largest cell "
+        "integral | auto (for rssi eq. 6.3, relative where the median sigma exceeds a cell; else sum)")
     rho: float = option(0.05, check=probability, doc="tolerance rho of eq. 6.3")
     scale_c: float = option(5.0, check=positive, doc="C of the sum score's rescale to [0, C]")
     filter_size: int | None = option(None, check=positive, doc="moving-average side (default 3 for eq. 6.3, else 1)")
@@ -59,11 +60,33 @@ class MappingConfig:
         "than this (drifting odometry puts a few % outside near the walls)")
 
 
-def resolve_score(score: EvidenceScore, localization_model: str | None) -> str:
-    """``"auto"`` is eq. 6.3's mean above rho for RSSI localization (chapter 6), else eq. 5.2's sum."""
+def resolve_score(score: EvidenceScore, localization_model: str | None, *, sigma_m: float = 0.0,
+                  cell_m: float = 1.0) -> str:
+    """``"auto"``: for RSSI localization (chapter 6) eq. 6.3's mean above rho, relative to each
+    sample's largest cell integral where the median position sigma ``sigma_m`` exceeds the cell
+    ``cell_m`` (then eq. 6.3 as printed discards the samples: the thesis's 20 m Fig. 6.8 maps right
+    only on 0.2 m cells, the relative score on 0.05-0.2 m cells; docs/benchmarks.md); else eq. 5.2's
+    sum."""
     if score != "auto":
         return score
-    return "mean-above-rho" if localization_model == "rssi" else "sum"
+    if localization_model != "rssi":
+        return "sum"
+    return "mean-above-rho-relative" if sigma_m > cell_m else "mean-above-rho"
+
+
+def discarded_samples(log: PoseLog, grid: GridGeometry, rho: float) -> str | None:
+    """A warning when eq. 6.3 as printed will discard most samples: a median sample's largest cell
+    integral, were it centred in a cell, would be below twice ``rho`` (off-centre samples have less)."""
+    import math
+
+    sigma = float(np.median(np.sqrt(0.5 * (log["cxx"] + log["cyy"]))))
+    cell = min(grid.cell_m)
+    peak = math.erf(cell / (2.0 * math.sqrt(2.0) * sigma)) ** 2 if sigma > 0 else 1.0
+    if peak >= 2.0 * rho:
+        return None
+    return (f"mapping.score = 'mean-above-rho' with {cell:g} m cells and sigma {sigma:.3g} m: a sample's largest "
+            f"cell integral is {peak:.3g}, below rho = {rho:g}, so eq. 6.3 discards the samples; expected "
+            f"score = 'mean-above-rho-relative' (or 'auto') or cells of at least {2.0 * sigma:.3g} m")
 
 
 @dataclass(frozen=True, eq=False)
@@ -180,8 +203,10 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
     from . import evidence, metric, roadmap, segment, topology
 
     check_log_in_grid(log, grid, max_outside_fraction=config.max_outside_fraction)
-    score = resolve_score(config.score, localization_model)
-    dotted = dotted_evidence(log, grid) if score == "sum" else None
+    sigma = float(np.median(np.sqrt(0.5 * (log["cxx"] + log["cyy"]))))
+    score = resolve_score(config.score, localization_model, sigma_m=sigma, cell_m=max(grid.cell_m))
+    warning = (dotted_evidence(log, grid) if score == "sum" else
+               discarded_samples(log, grid, config.rho) if score == "mean-above-rho" else None)
     t0 = time.perf_counter()
     ev = evidence.free_probability(log, grid, score=score, rho=config.rho, scale_c=config.scale_c,
                                    filter_size=config.filter_size, window_sigma=config.window_sigma)
@@ -211,4 +236,4 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
     return MapResult(grid=grid, config=config, score=score, evidence=ev, evidence_s=t_ev, persistence=pers,
                      count=count, segmentation=seg, occupied=occupied, truth=truth, truth_topology=truth_topology, agvd=vd,
                      roadmap=graph, metric=met, rips=rp, landmarks=marks, rips_delta_m=delta,
-                     warnings=(dotted,) if dotted else ())
+                     warnings=(warning,) if warning else ())
