@@ -234,6 +234,6 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
             ev.p_free, grid, samples=config.rips_samples, threshold=config.rips_threshold,
             landmarks=config.rips_landmarks, complex_=config.rips_complex, rng=rng)
     return MapResult(grid=grid, config=config, score=score, evidence=ev, evidence_s=t_ev, persistence=pers,
-                     count=count, segmentation=seg, occupied=occupied, truth=truth, truth_topology=truth_topology, agvd=vd,
-                     roadmap=graph, metric=met, rips=rp, landmarks=marks, rips_delta_m=delta,
+                     count=count, segmentation=seg, occupied=occupied, truth=truth, truth_topology=truth_topology,
+                     agvd=vd, roadmap=graph, metric=met, rips=rp, landmarks=marks, rips_delta_m=delta,
                      warnings=(warning,) if warning else ())

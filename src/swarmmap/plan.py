@@ -222,7 +222,8 @@ class RoutePlanner:
             iy, ix, inside = self.grid.to_index(p, outside="mask")
             if not inside:
                 xmin, xmax, ymin, ymax = self.grid.bounds_m
-                raise ParameterError(name, p.tolist(), f"a point of the map [{xmin:g}, {xmax:g}] x [{ymin:g}, {ymax:g}] m")
+                raise ParameterError(name, p.tolist(),
+                                     f"a point of the map [{xmin:g}, {xmax:g}] x [{ymin:g}, {ymax:g}] m")
             c = float(self.clearance_at(p))
             if c < 0:
                 raise ParameterError(name, p.tolist(), "a free point of the map (it is in an estimated obstacle)")

@@ -3,8 +3,8 @@
 The thesis's own domains are few and their obstacles large against the localization error; a
 counting rule tuned on them may fail on the first domain a user draws. :func:`random_domain`
 draws square domains with 0-n obstacles of several kinds (rotated rectangles, triangles, regular
-polygons, discs, non-convex L-shapes and thin walls), each of a given thickness (the diameter of its largest inscribed disc: how
-deep its interior lies from the free space), kept
+polygons, discs, non-convex L-shapes and thin walls), each of a given thickness (the diameter of
+its largest inscribed disc: how deep its interior lies from the free space), kept
 apart from each other and from the outer walls by at least a given gap. Each obstacle lies inside
 its bounding disc and the discs are separated by the gap, so by construction every obstacle is one
 hole of the free space: :attr:`RandomDomain.betti1` is the number of obstacles, independently of
@@ -66,7 +66,8 @@ def _shape(kind: str, width: float, rng: np.random.Generator) -> tuple[np.ndarra
         k = int(rng.integers(5, 9))
         r = width / 2 / np.cos(np.pi / k)
         pts = r * np.array([[np.cos(t), np.sin(t)] for t in np.arange(k) * 2 * np.pi / k])
-    elif kind == "l-shape":  # arms of thickness t, 2-3 t long; the corner's inscribed disc has radius sqrt 2 t / (1 + sqrt 2)
+    elif kind == "l-shape":
+        # arms of thickness t, 2-3 t long; the corner's inscribed disc has radius sqrt 2 t / (1 + sqrt 2)
         t = width * (1.0 + np.sqrt(2.0)) / (2.0 * np.sqrt(2.0))
         arm = t * rng.uniform(2.0, 3.0)
         pts = np.array([[0, 0], [arm, 0], [arm, t], [t, t], [t, arm], [0, arm]], float)

@@ -121,7 +121,8 @@ class Dynamics:
         rng = np.random.default_rng(rng)
         if process_std > 0:
             if self.basis is None:
-                raise ParameterError("process_std", process_std, f"0 on a network without a spectral basis (process noise needs a chain, a grid or at most {DENSE_LIMIT} nodes)")
+                raise ParameterError("process_std", process_std, "0 on a network without a spectral basis (process "
+                                     f"noise needs a chain, a grid or at most {DENSE_LIMIT} nodes)")
             lam = self.basis.lam
             dt = np.diff(self.s.times)
             z = self.basis.to_spectral(np.asarray(x0, float))

@@ -174,8 +174,9 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
         raise ParameterError("method", method, "'l-bfgs-b' or 'projected-gradient'")
     used = tuple(i for i, g in enumerate(model.g) if g is not None and 1.0 - g[-1] >= min_transitions)
     if not used:
-        raise ParameterError("min_transitions", min_transitions, "a fraction that some deployment's stopped robots reach "
-                             f"(none of the {len(model.deps)} reaches {min_transitions:.0%}: do the swarms meet the feature?)")
+        raise ParameterError("min_transitions", min_transitions,
+                             f"a fraction that some deployment's stopped robots reach (none of the {len(model.deps)} "
+                             f"reaches {min_transitions:.0%}: do the swarms meet the feature?)")
     guesses = {}
     for j, start in enumerate(starts):
         if not isinstance(start, str):
@@ -210,7 +211,8 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
     best = min(runs, key=lambda name: runs[name][1][-1])
     x, history, spent, _ = runs[best]
     return Inversion(K=x.reshape(model.n, model.n), history=np.array(history),
-                     solves_history=np.array(spent), iterations=len(history) - 1, pde_solves=model.solves - solves_before, used=used,
+                     solves_history=np.array(spent), iterations=len(history) - 1,
+                     pde_solves=model.solves - solves_before, used=used,
                      start=best, objective_by_start={name: float(r[1][-1]) for name, r in runs.items()},
                      noise_objective=noise, iterates=np.concatenate([r[3] for r in runs.values()]))
 

@@ -81,7 +81,8 @@ def feature_figures(result) -> dict:
     starts = np.array([d.start_m for d in deps])
     vels = np.array([d.velocity_mps for d in deps])
     axes = plot_feature_estimate(inv.K, result.truth, result.size_m, starts, vels * result.config.duration_s / 4,
-                                 used=inv.used, indicator=ind.K, threshold=ind.threshold if ind.source is None else None)
+                                 used=inv.used, indicator=ind.K,
+                                 threshold=ind.threshold if ind.source is None else None)
     out = {"feature.png": axes[0].figure}
     fig, ax = new_figure(size_in=(5.5, 3.5))
     plot_residuals(inv.history / inv.history[0], ax=ax, title="objective / initial objective")
@@ -121,7 +122,8 @@ def detection_figure(rows: list[dict]):
     for k, (model, robots, duration) in enumerate(keys):
         sub = sorted((r for r in rows if (r["model"], r["robots"], r["duration_s"]) == (model, robots, duration)),
                      key=lambda r: r["thickness_m"])
-        ax.plot([r["thickness_m"] / r["sigma_m"] for r in sub], [r["counted"] / r["runs"] for r in sub], marker="o", ms=3,
+        ax.plot([r["thickness_m"] / r["sigma_m"] for r in sub], [r["counted"] / r["runs"] for r in sub],
+                marker="o", ms=3,
                 color=f"C{sorted({m for m, _, _ in keys}).index(model)}",
                 ls=("-", "--", ":")[sorted({(n, d) for _, n, d in keys}).index((robots, duration)) % 3],
                 label=f"{model}, {robots} robots, {duration:g} s")
