@@ -1,0 +1,151 @@
+"""A 2-D lidar (thesis section 7.2.1, forward model 7.3): exact ray casting on a domain's raster.
+
+Each beam is traversed cell by cell (Amanatides and Woo's grid traversal, a numba kernel) until it
+enters an occupied cell or reaches the maximum range; other robots, when ``see_robots``, occlude as
+discs (the robots cannot tell a robot from a wall). The range is the distance to the entry point of
+the first occupied cell (or disc), plus Gaussian noise, clipped to [0, s_max]; a beam that meets
+nothing returns s_max (a no-return). The thesis gives only s_max = 2 m; the beam count, span, noise
+and rate are parameters with the defaults below.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ..config import nonneg, option, positive
+
+
+def _span(v):
+    return None if 0 < v <= 2 * math.pi + 1e-12 else "a span in (0, 2 pi] radians"
+
+
+@dataclass(frozen=True)
+class LidarConfig:
+    """``[lidar]``: the robots' laser range sensor (section 7.2.1)."""
+
+    beams: int = option(72, check=positive, doc="beams per scan N_l")
+    span_rad: float = option(2 * math.pi, check=_span, doc="angular span of a scan, rad (2 pi: all round)")
+    range_max_m: float = option(2.0, check=positive, doc="maximum range s_max, m (thesis: 2 m)")
+    range_std_m: float = option(0.01, check=nonneg, doc="Gaussian range noise sigma, m")
+    rate_hz: float = option(5.0, check=positive, doc="scans per second")
+    see_robots: bool = option(True, doc="other robots occlude beams as discs")
+    robot_radius_m: float = option(0.05, check=nonneg, doc="radius of a robot as an occluder, m")
+
+    @property
+    def angle_min(self) -> float:
+        """The first beam's angle relative to the heading, rad (the Scans table's ``angle_min``)."""
+        full = self.span_rad >= 2 * math.pi - 1e-12
+        return -math.pi if full else (0.0 if self.beams == 1 else -0.5 * self.span_rad)
+
+    @property
+    def angle_increment(self) -> float:
+        """The angle between beams, rad (the Scans table's ``angle_increment``)."""
+        full = self.span_rad >= 2 * math.pi - 1e-12
+        if self.beams == 1:
+            return 0.0
+        return self.span_rad / (self.beams if full else self.beams - 1)
+
+    def angles(self) -> np.ndarray:
+        """Beam angles relative to the heading, rad: ``angle_min + angle_increment * k``, evenly over
+        the span and centred on 0 (an all-round span does not repeat its first beam), computed as a
+        scan from a log computes them."""
+        return self.angle_min + self.angle_increment * np.arange(self.beams)
+
+
+@njit(cache=True)
+def _cast(occ, gx0, gy0, dx, dy, x, y, ux, uy, s_max):
+    """Distance along the unit direction (ux, uy) from (x, y) to the first occupied cell of ``occ``
+    (uint8 (ny, nx)), or s_max. Leaving the grid counts as meeting a wall."""
+    ny, nx = occ.shape
+    fx = (x - gx0) / dx
+    fy = (y - gy0) / dy
+    ix = int(math.floor(fx))
+    iy = int(math.floor(fy))
+    if ix < 0 or iy < 0 or ix >= nx or iy >= ny:
+        return 0.0
+    if occ[iy, ix]:
+        return 0.0
+    step_x = 1 if ux > 0 else -1
+    step_y = 1 if uy > 0 else -1
+    # distance along the ray to the next vertical / horizontal cell boundary, and between boundaries
+    if ux != 0.0:
+        next_x = gx0 + (ix + (1 if ux > 0 else 0)) * dx
+        t_x = (next_x - x) / ux
+        dt_x = dx / abs(ux)
+    else:
+        t_x = math.inf
+        dt_x = math.inf
+    if uy != 0.0:
+        next_y = gy0 + (iy + (1 if uy > 0 else 0)) * dy
+        t_y = (next_y - y) / uy
+        dt_y = dy / abs(uy)
+    else:
+        t_y = math.inf
+        dt_y = math.inf
+    while True:
+        if t_x < t_y:
+            t = t_x
+            ix += step_x
+            t_x += dt_x
+        else:
+            t = t_y
+            iy += step_y
+            t_y += dt_y
+        if t >= s_max:
+            return s_max
+        if ix < 0 or iy < 0 or ix >= nx or iy >= ny:
+            return t
+        if occ[iy, ix]:
+            return t
+
+
+@njit(cache=True)
+def cast_rays(occ, gx0, gy0, dx, dy, poses, angles, s_max, others, radius, out):
+    """Ranges (n, m) of m beams from each of n poses (x, y, theta), written to ``out``.
+
+    ``others`` (k, 2): robot positions that occlude as discs of ``radius`` (a robot's own disc, at
+    distance 0 from its pose, is skipped). Returns the number of rays cast.
+    """
+    n = poses.shape[0]
+    m = angles.shape[0]
+    r2 = radius * radius
+    for i in range(n):
+        x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
+        for a in range(m):
+            ux = math.cos(th + angles[a])
+            uy = math.sin(th + angles[a])
+            d = _cast(occ, gx0, gy0, dx, dy, x, y, ux, uy, s_max)
+            for j in range(others.shape[0]):
+                ox = others[j, 0] - x
+                oy = others[j, 1] - y
+                c = ox * ox + oy * oy - r2
+                if c <= 0.0:
+                    continue  # the robot itself (or one it overlaps)
+                b = ox * ux + oy * uy
+                disc = b * b - c
+                if b > 0.0 and disc >= 0.0:
+                    t = b - math.sqrt(disc)
+                    if t < d:
+                        d = t
+            out[i, a] = d
+    return n * m
+
+
+def scan(occupied: np.ndarray, grid, poses: np.ndarray, config: LidarConfig, *, others: np.ndarray | None = None,
+         rng: np.random.Generator | int | None = None) -> np.ndarray:
+    """One scan of every pose (n, 3) [x, y, theta] against the raster ``occupied`` (ny, nx) on
+    ``grid``: ranges (n, beams), m, with the config's noise, clipped to [0, range_max_m]; a beam that
+    meets nothing returns range_max_m exactly (no noise on a no-return)."""
+    rng = np.random.default_rng(rng)
+    poses = np.ascontiguousarray(np.asarray(poses, float).reshape(-1, 3))
+    occ = np.ascontiguousarray(np.asarray(occupied, np.uint8))
+    others = np.zeros((0, 2)) if others is None or not config.see_robots else np.ascontiguousarray(others, float)
+    out = np.empty((len(poses), config.beams))
+    cast_rays(occ, grid.origin_m[0], grid.origin_m[1], grid.cell_m[0], grid.cell_m[1], poses, config.angles(),
+              config.range_max_m, others.reshape(-1, 2), config.robot_radius_m, out)
+    miss = out >= config.range_max_m
+    noisy = np.clip(out + config.range_std_m * rng.standard_normal(out.shape), 0.0, config.range_max_m)
+    return np.where(miss, config.range_max_m, noisy)
