@@ -8,6 +8,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_counting  # noqa: E402
 import bench_field  # noqa: E402
+import bench_lidar  # noqa: E402
 import bench_maps  # noqa: E402
 import bench_pde  # noqa: E402
 import bench_plan  # noqa: E402
@@ -20,5 +21,6 @@ if __name__ == "__main__":
     reproduce_thesis.main()
     bench_counting.main([])
     bench_plan.main([])
+    bench_lidar.main([])
     bench_field.main()
     bench_pde.main([])
