@@ -1,0 +1,145 @@
+"""Exploration by Lévy walks with lidar scans and consensus map sharing (thesis chapter 7, part 1).
+
+:func:`explore` advances a swarm of point robots with exact localization (the chapter-7
+assumption) on Lévy walks (eq. 7.2): each step a uniform heading and a length l = l_min u^(-1/(alpha-1)),
+capped at ``levy_max_m`` (with alpha = 1.5 the lengths have an infinite mean), walked at constant
+speed and ended early where the next move would enter an obstacle or leave the domain. Every scan
+period each robot scans (:mod:`swarmmap.sim.lidar`) and, every exchange period, robots within
+broadcast range are paired (:func:`swarmmap.occupancy.random_matching`) and average their maps
+before they add their own scans (eq. 7.13: averaging first, then the robot's own scan). It records,
+per scan period, each robot's coverage (observed true-free cells over all true-free cells), the
+swarm's union coverage, each robot's map entropy (eq. 7.1 with its minus sign, in bits, unobserved
+cells at p = 0.5) and returns a frozen :class:`Exploration`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import nonneg, option, positive
+from .grid import GridGeometry
+from .occupancy import OccupancyConfig, OccupancyMap, exchange, random_matching, update
+from .sim.lidar import LidarConfig, scan
+
+
+def _levy_alpha(v):
+    return None if v > 1.0 else "an exponent alpha > 1"
+
+
+@dataclass(frozen=True)
+class ExplorationConfig:
+    """``[exploration]``: the swarm and its walk (section 7.3; the thesis's speeds are at most 0.4 m/s)."""
+
+    robots: int = option(5, check=positive, doc="number of robots")
+    duration_s: float = option(120.0, check=positive, doc="exploration time, s")
+    dt_s: float = option(0.2, check=positive, doc="time step, s")
+    speed_mps: float = option(0.4, check=positive, doc="speed, m/s (the thesis's maximum 0.4)")
+    levy_alpha: float = option(1.5, check=_levy_alpha, doc="Lévy exponent alpha of eq. 7.2 (thesis 1.5)")
+    levy_min_m: float = option(0.2, check=positive, doc="least step length l_min, m")
+    levy_max_m: float = option(10.0, check=positive, doc="step lengths are capped here, m")
+
+
+@dataclass(frozen=True)
+class CommunicationConfig:
+    """``[communication]``: map sharing between robots in range (section 7.4.2)."""
+
+    broadcast_range_m: float = option(2.0, check=nonneg, doc="robots closer than b_r exchange maps, m")
+    exchange_every_s: float = option(1.0, check=positive, doc="interval between exchanges, s")
+
+
+def levy_steps(n: int, *, alpha: float, l_min: float, l_max: float, rng: np.random.Generator) -> np.ndarray:
+    """``n`` Lévy step lengths (eq. 7.2): l = l_min u^(-1/(alpha - 1)), u uniform in (0, 1], capped at
+    ``l_max`` (m). Below the cap they follow the Pareto law P(L > l) = (l_min / l)^(alpha - 1)."""
+    u = 1.0 - rng.random(n)  # in (0, 1]
+    return np.minimum(l_min * u ** (-1.0 / (alpha - 1.0)), l_max)
+
+
+@dataclass(frozen=True, eq=False)
+class Exploration:
+    """Result of :func:`explore`: every robot's final map, the recorded times (s), per-robot coverage
+    and entropy (bits) (times, robots), the swarm's union coverage (times,), the final positions and
+    headings (robots, 3) and the exchanges made."""
+
+    maps: tuple[OccupancyMap, ...]
+    times_s: np.ndarray
+    coverage: np.ndarray
+    coverage_union: np.ndarray
+    entropy_bits: np.ndarray
+    poses: np.ndarray
+    exchanges: int
+
+    def consensus_spread(self) -> np.ndarray:
+        """Fig. 7.11a: each robot's 2-norm of its P map over the largest such norm (robots,)."""
+        norms = np.array([np.linalg.norm(m.occupancy()[0]) for m in self.maps])
+        return norms / norms.max()
+
+
+def _entropy_bits(m: OccupancyMap) -> float:
+    p, obs = m.occupancy()
+    p = np.where(obs, np.clip(p, 1e-12, 1 - 1e-12), 0.5)
+    return float(-np.sum(p * np.log2(p) + (1 - p) * np.log2(1 - p)))
+
+
+def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lidar: LidarConfig = LidarConfig(),
+            occupancy: OccupancyConfig = OccupancyConfig(), communication: CommunicationConfig = CommunicationConfig(),
+            rng: np.random.Generator | int | None = None, progress=None) -> Exploration:
+    """Explore ``domain`` (see the module docstring); ``rng`` drives the start, the walks, the noise
+    and the pairings."""
+    rng = np.random.default_rng(rng)
+    ex = exploration
+    sense = GridGeometry.covering(domain.origin_m, domain.size_m, min(0.02, occupancy.resolution_m / 2))
+    occ = domain.rasterize(sense)
+    maps_grid = GridGeometry.covering(domain.origin_m, domain.size_m, occupancy.resolution_m)
+    true_free = ~domain.rasterize(maps_grid)
+    n = ex.robots
+    free_cells = np.argwhere(~occ)
+    start = free_cells[rng.choice(len(free_cells), n, replace=False)]
+    xy = sense.to_world(start[:, 0], start[:, 1]).reshape(-1, 2)
+    heading = rng.uniform(-np.pi, np.pi, n)
+    left = levy_steps(n, alpha=ex.levy_alpha, l_min=ex.levy_min_m, l_max=ex.levy_max_m, rng=rng)
+    maps = tuple(OccupancyMap(maps_grid, occupancy) for _ in range(n))
+    angles = lidar.angles()
+    steps = max(1, int(round(ex.duration_s / ex.dt_s)))
+    scan_every = max(1, int(round(1.0 / (lidar.rate_hz * ex.dt_s))))
+    share_every = max(1, int(round(communication.exchange_every_s / ex.dt_s)))
+    times, cov, cov_union, ent = [], [], [], []
+    exchanges = 0
+    for k in range(steps + 1):
+        if k % share_every == 0 and communication.broadcast_range_m > 0:
+            for i, j in random_matching(xy, communication.broadcast_range_m, rng=rng):
+                exchange(maps[i], maps[j])
+                exchanges += 1
+        if k % scan_every == 0:
+            poses = np.column_stack([xy, heading])
+            ranges = scan(occ, sense, poses, lidar, others=xy, rng=rng)
+            for m, pose, z in zip(maps, poses, ranges):
+                update(m, pose, angles, z, range_max=lidar.range_max_m, sigma=lidar.range_std_m)
+            observed = np.array([m.dense()[1] & true_free for m in maps])
+            times.append(k * ex.dt_s)
+            cov.append(observed.sum(axis=(1, 2)) / true_free.sum())
+            cov_union.append(observed.any(axis=0).sum() / true_free.sum())
+            ent.append([_entropy_bits(m) for m in maps])
+            if progress is not None:
+                progress("explore", k / steps)
+        if k == steps:
+            break
+        # the walk: move, or end the step where the move is blocked, then draw new steps
+        d = ex.speed_mps * ex.dt_s
+        u = np.column_stack([np.cos(heading), np.sin(heading)])
+        new = xy + d * u
+        ok = left > 0
+        for f in np.linspace(0.0, 1.0, int(np.ceil(d / (0.5 * min(sense.cell_m)))) + 1)[1:]:  # the whole path
+            iy, ix, inside = sense.to_index(xy + f * d * u, outside="mask")
+            ok &= inside & ~occ[iy, ix]
+        xy = np.where(ok[:, None], new, xy)
+        left = np.where(ok, left - d, 0.0)
+        ended = left <= 0
+        if ended.any():
+            heading[ended] = rng.uniform(-np.pi, np.pi, int(ended.sum()))
+            left[ended] = levy_steps(int(ended.sum()), alpha=ex.levy_alpha, l_min=ex.levy_min_m,
+                                     l_max=ex.levy_max_m, rng=rng)
+    return Exploration(maps=maps, times_s=np.array(times), coverage=np.array(cov), coverage_union=np.array(cov_union),
+                       entropy_bits=np.array(ent), poses=np.column_stack([xy, heading]), exchanges=exchanges)
+
+
