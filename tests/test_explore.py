@@ -55,3 +55,52 @@ def test_the_maps_see_the_obstacles(run):
     near = ndimage.binary_dilation(np.pad(d.rasterize(grid), 1, constant_values=True), iterations=2)[1:-1, 1:-1]
     occupied = obs & (p >= 0.8)
     assert occupied.sum() > 20 and near[occupied].mean() > 0.95
+
+
+def test_cli_explore_writes_the_run_and_counts_the_obstacles(tmp_path, capsys):
+    import json
+
+    import pyarrow.parquet as pq
+
+    from swarmmap.cli import main
+
+    out = tmp_path / "ex"
+    assert main(["-q", "explore", "explore-demo", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    e = s["explore"]
+    assert (e["betti0"], e["betti1"]) == (s["truth"]["betti0"], s["truth"]["betti1"]) == (1, 4)
+    assert e["coverage_union_final"] >= e["coverage_final"] > 0.9 and e["consensus_spread"] < 0.01
+    t = pq.read_table(out / "metrics.parquet")
+    assert t.num_rows == 6 * (1 + 90 * 5) and set(t.column_names) >= {"t_s", "robot", "coverage", "entropy_bits"}
+    with np.load(out / "maps.npz") as z:
+        assert z["p_occupied"].shape == (6, 40, 40) and z["observed"].any()
+    from swarmmap.io.rosmap import read_ros_map_domain
+
+    assert read_ros_map_domain(out / "map.yaml").size_m == pytest.approx((2.0, 2.0))
+    for fig in ("swarm", "maps", "coverage_entropy", "consensus", "barcode"):
+        assert (out / "figures" / f"{fig}.png").is_file()
+
+
+@pytest.mark.parametrize("line, key", [
+    ("[lidar]\nspan_rad = 0.0", "lidar.span_rad"), ("[lidar]\nrange_max_m = -1.0", "lidar.range_max_m"),
+    ("[communication]\nbroadcast_range_m = -1.0", "communication.broadcast_range_m"),
+    ('[exploration]\nstrategy = "spiral"', "exploration.strategy"),
+])
+def test_bad_explore_scenarios_name_the_key(tmp_path, capsys, line, key):
+    from swarmmap.cli import main
+
+    text = '[domain]\nbuiltin = "empty"\n' + line + "\n"
+    if not line.startswith("[exploration]"):
+        text += "[exploration]\nrobots = 2\n"
+    (tmp_path / "e.toml").write_text(text)
+    assert main(["scenario", "check", str(tmp_path / "e.toml")]) == 2
+    err = capsys.readouterr().err
+    assert key in err and err.count("\n") == 1
+
+
+def test_a_broadcast_range_beyond_the_domain_is_allowed(tmp_path):
+    from swarmmap.scenario import load_any_scenario
+
+    (tmp_path / "e.toml").write_text('[domain]\nbuiltin = "empty"\n[exploration]\nrobots = 2\n'
+                                     '[communication]\nbroadcast_range_m = 100.0\n')
+    assert load_any_scenario(tmp_path / "e.toml").communication.broadcast_range_m == 100.0

@@ -63,7 +63,10 @@ def test_missing_file_error_names_key():
 def test_every_builtin_scenario_round_trips_through_toml(name):
     """What a run writes as scenario.toml reads back to the same scenario, of every kind."""
     s = load_any_scenario(name)
-    parse = {Scenario: parse_scenario, PdeScenario: parse_pde_scenario, FieldScenario: parse_field_scenario}[type(s)]
+    from swarmmap.scenario import ExploreScenario, parse_explore_scenario
+
+    parse = {Scenario: parse_scenario, PdeScenario: parse_pde_scenario, FieldScenario: parse_field_scenario,
+             ExploreScenario: parse_explore_scenario}[type(s)]
     assert parse(tomllib.loads(scenario_to_toml(s))) == s
 
 

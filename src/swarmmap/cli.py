@@ -406,6 +406,39 @@ def simulate(ctx: Ctx, scenario_file: str, out: Path, force: bool, animate: bool
 
 
 @_command(cli)
+@click.argument("scenario_file", metavar="SCENARIO")
+@click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="Run directory to write.")
+@click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
+@click.option("--seed", type=int, default=None, help="Override the scenario's seed.")
+@click.pass_obj
+def explore(ctx: Ctx, scenario_file: str, out: Path, force: bool, seed):
+    """Explore a domain with a lidar swarm on Lévy walks, sharing maps by consensus (chapter 7).
+
+    SCENARIO is an [exploration] scenario file or a built-in name (explore-demo). Writes
+    metrics.parquet (coverage and entropy over time), maps.npz (every robot's map), map.yaml +
+    map.pgm (robot 0's thresholded map), summary.json {explore, truth}, figures and report.html.
+
+    \b
+    Example:
+      swarmmap explore explore-demo --out runs/explore
+    """
+    from dataclasses import replace
+
+    from .pipeline import explore_run
+    from .scenario import ExploreScenario
+
+    sc = _load_kind(scenario_file, ExploreScenario, "exploration")
+    if seed is not None:
+        sc = replace(sc, seed=_seed(seed))
+    s = _in_run_dir(ctx, out, force, lambda w, progress: explore_run(sc, w, progress=progress))
+    e = s["explore"]
+    _echo(ctx, f"explore: {e['robots']} robots, {e['duration_s']:g} s: swarm coverage {e['coverage_union_final']:.3f}, "
+               f"per robot {e['coverage_final']:.3f}, map b0={e['betti0']} b1={e['betti1']} (truth "
+               f"b0={s['truth']['betti0']} b1={s['truth']['betti1']}), {e['misclassified']:.3f} of the observed cells "
+               f"misclassified; wrote {out}")
+
+
+@_command(cli)
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
 @click.pass_obj
 def domains(ctx: Ctx, as_json: bool):

@@ -14,6 +14,7 @@ cells at p = 0.5) and returns a frozen :class:`Exploration`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -31,6 +32,7 @@ def _levy_alpha(v):
 class ExplorationConfig:
     """``[exploration]``: the swarm and its walk (section 7.3; the thesis's speeds are at most 0.4 m/s)."""
 
+    strategy: Literal["levy"] = option("levy", doc="how robots choose headings: Lévy walks (eq. 7.2)")
     robots: int = option(5, check=positive, doc="number of robots")
     duration_s: float = option(120.0, check=positive, doc="exploration time, s")
     dt_s: float = option(0.2, check=positive, doc="time step, s")

@@ -20,7 +20,7 @@ from .io import rundir
 from .io.domains import build_domain
 from .io.rundir import RunWriter
 from .progress import ProgressFn
-from .scenario import FieldScenario, PdeScenario, Scenario, check_run_fits
+from .scenario import ExploreScenario, FieldScenario, PdeScenario, Scenario, check_run_fits
 
 FIELD_KEYS = {"radius": "field.radius", "spec": "field.accessible_nodes", "k": "field.k", "path": "field.csv",
               "columns": "field.columns", "positions": "field.region", "process_std": "field.process_std"}
@@ -164,4 +164,41 @@ def pde_run(sc: PdeScenario, writer: RunWriter, *, progress: ProgressFn | None =
     rundir.write_feature(writer, result)
     _figures(writer, viz.feature_figures(result))
     rundir.finish_run(writer, summary, title=f"swarmmap pde: {sc.name}", scenario_toml=toml_text)
+    return summary
+
+
+def explore_run(sc: ExploreScenario, writer: RunWriter, *, progress: ProgressFn | None = None) -> dict:
+    """Chapter 7 (:func:`~swarmmap.explore.explore`) into a run directory: ``metrics.parquet``,
+    ``maps.npz``, ``map.yaml`` + ``map.pgm``, the figures, ``summary.json`` and ``report.html``. The
+    threshold of the maps is that of the section-7.5.2 cubical filtration (values on vertices) of
+    robot 0's P, counted by the default rule."""
+    from . import topology, viz
+    from .explore import explore
+
+    toml_text = rundir.write_scenario(writer, sc)
+    domain = build_domain(sc.domain)
+    truth = domain.topology()
+    result = explore(domain, exploration=sc.exploration, lidar=sc.lidar, occupancy=sc.occupancy,
+                     communication=sc.communication, rng=np.random.default_rng(sc.seed), progress=progress)
+    p, obs = result.maps[0].occupancy()
+    pers = topology.cubical_persistence(np.where(obs, p, 1.0), construction="V", value_range=(0.0, 1.0))
+    count = topology.count_features(pers)
+    threshold = count.delta_opt  # cells with P above it are occupied
+    true_occ = domain.rasterize(result.maps[0].grid)
+    misclassified = float(np.mean((p[obs] >= threshold) != true_occ[obs])) if obs.any() else float("nan")
+    reached = np.flatnonzero(result.coverage_union >= 0.9)
+    summary = {"swarmmap": __version__, "scenario": sc.name, "seed": sc.seed,
+               "explore": {"strategy": sc.exploration.strategy, "robots": sc.exploration.robots,
+                           "duration_s": sc.exploration.duration_s,
+                           "coverage_final": float(result.coverage[-1].mean()),
+                           "coverage_union_final": float(result.coverage_union[-1]),
+                           "entropy_final_bits": float(result.entropy_bits[-1].mean()),
+                           "time_to_90pct_coverage_s": float(result.times_s[reached[0]]) if reached.size else None,
+                           "consensus_spread": float(1.0 - result.consensus_spread().min()),
+                           "exchanges": result.exchanges, "misclassified": misclassified, "threshold": threshold,
+                           "betti0": count.betti0, "betti1": count.betti1},
+               "truth": {"betti0": truth.betti0, "betti1": truth.betti1}}
+    rundir.write_exploration(writer, result, threshold=threshold)
+    _figures(writer, viz.exploration_figures(result, domain, pers))
+    rundir.finish_run(writer, summary, title=f"swarmmap explore: {sc.name}", scenario_toml=toml_text)
     return summary

@@ -34,6 +34,8 @@ ROS_MAP = "map.yaml"
 ROUTE = "route.geojson"
 FEATURE = "K.npz"
 FIELD = "field.npz"
+METRICS = "metrics.parquet"
+MAPS = "maps.npz"
 
 
 def check_out_dir(out: str | Path, *, force: bool) -> Path:
@@ -288,3 +290,26 @@ def read_field(run_dir: str | Path) -> dict[str, np.ndarray]:
     """The arrays of ``field.npz`` by name."""
     with np.load(_need(run_dir, FIELD, "run `swarmmap field` first")) as z:
         return {k: z[k] for k in z.files}
+
+
+def write_exploration(writer: RunWriter, result, *, threshold: float) -> None:
+    """``metrics.parquet`` (t_s, robot, coverage, entropy_bits, and the swarm's coverage_union: one
+    row per robot and recorded time), ``maps.npz`` (every robot's P (robots, ny, nx) and observed
+    mask, the grid) and ``map.yaml`` + ``map.pgm`` (robot 0's map thresholded at ``threshold``,
+    unobserved cells unknown) of a :class:`~swarmmap.explore.Exploration`."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from .. import metric
+    from .rosmap import write_ros_map
+
+    t, cov, ent = result.times_s, result.coverage, result.entropy_bits
+    n = cov.shape[1]
+    table = pa.table({"t_s": np.repeat(t, n), "robot": np.tile(np.arange(n), len(t)), "coverage": cov.ravel(),
+                      "entropy_bits": ent.ravel(), "coverage_union": np.repeat(result.coverage_union, n)})
+    writer.file(METRICS, lambda f: pq.write_table(table, f, compression="zstd"))
+    ps, obs = zip(*(m.occupancy() for m in result.maps))
+    grid = result.maps[0].grid
+    writer.file(MAPS, lambda f: np.savez_compressed(f, p_occupied=np.array(ps), observed=np.array(obs),
+                                                    origin_m=np.array(grid.origin_m), cell_m=np.array(grid.cell_m)))
+    write_ros_map(writer.path(ROS_MAP), grid, metric.occupancy_for_ros(ps[0] >= threshold, observed=obs[0]))

@@ -134,3 +134,50 @@ def detection_figure(rows: list[dict]):
     ax.legend(fontsize="x-small")
     ax.set_title("detection limit (one central square)")
     return fig
+
+
+def exploration_figures(result, domain, persistence=None) -> dict:
+    """The figures of an exploration: the swarm over the domain, four robots' maps, coverage and
+    entropy against time, the consensus norms (Fig. 7.11a) and the map's barcode."""
+    from .maps import _frame
+
+    out = {}
+    fig, ax = new_figure()
+    plot_domain(domain, ax=ax, show_transmitters=False, title=f"{domain.name}: {len(result.maps)} robots")
+    ax.plot(result.poses[:, 0], result.poses[:, 1], "o", color="tab:red", ms=4)
+    out["swarm.png"] = fig
+    from matplotlib.figure import Figure
+
+    k = min(4, len(result.maps))
+    fig = Figure(figsize=(3.2 * k, 3.4), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, k))
+    for i, ax in enumerate(axes):
+        p, obs = result.maps[i].occupancy()
+        grid = result.maps[i].grid
+        ax.imshow(np.where(obs, 1 - p, np.nan), origin="lower", extent=grid.bounds_m, cmap="gray", vmin=0, vmax=1,
+                  interpolation="nearest")
+        _frame(ax, grid, f"robot {i}")
+    out["maps.png"] = fig
+    fig = Figure(figsize=(10.0, 3.5), layout="constrained")
+    a1, a2 = fig.subplots(1, 2)
+    a1.plot(result.times_s, result.coverage, lw=0.8)
+    a1.plot(result.times_s, result.coverage_union, "k-", lw=2, label="swarm (union)")
+    a1.set_xlabel("t (s)")
+    a1.set_ylabel("coverage")
+    a1.legend(fontsize="small")
+    a2.plot(result.times_s, result.entropy_bits, lw=0.8)
+    a2.set_xlabel("t (s)")
+    a2.set_ylabel("map entropy (bits)")
+    out["coverage_entropy.png"] = fig
+    fig, ax = new_figure(size_in=(5.0, 3.5))
+    ax.plot(np.arange(len(result.maps)), result.consensus_spread(), "o")
+    ax.set_ylim(0, 1.05)
+    ax.set_xlabel("robot")
+    ax.set_ylabel("normalised 2-norm of P")
+    ax.set_title("consensus (Fig. 7.11a)")
+    out["consensus.png"] = fig
+    if persistence is not None:
+        fig, ax = new_figure(size_in=(6.0, 4.0))
+        plot_barcode(persistence, ax=ax, title="barcode of robot 0's map", xlabel="P of occupancy")
+        out["barcode.png"] = fig
+    return out
