@@ -85,6 +85,24 @@ def exchange_cost(seed: int = 0) -> dict:
             "map_mib": a.memory_bytes() / 2**20}
 
 
+def swarm_memory(robots: int = 50, duration_s: float = 60.0) -> dict:
+    """Peak memory of every robot's map: 50 robots exploring a 90 m x 80 m domain (the thesis's Freiburg
+    size, here an empty box) at 0.1 m cells for ``duration_s``, against dense grids of the same maps."""
+    from swarmmap.explore import CommunicationConfig, ExplorationConfig, explore
+    from swarmmap.sim.lidar import LidarConfig
+
+    d = dm.from_shapes((90.0, 80.0))
+    t0 = time.perf_counter()
+    r = explore(d, exploration=ExplorationConfig(robots=robots, duration_s=duration_s),
+                lidar=LidarConfig(beams=36, rate_hz=2.0), occupancy=OccupancyConfig(resolution_m=0.1),
+                communication=CommunicationConfig(broadcast_range_m=2.0), rng=1)
+    wall = time.perf_counter() - t0
+    tiles = sum(m.memory_bytes() for m in r.maps)
+    dense = robots * 900 * 800 * 9  # float64 values and a bool mask per cell
+    return {"tiles_mib": tiles / 2**20, "dense_mib": dense / 2**20, "wall_s": wall,
+            "coverage": float(r.coverage_union[-1])}
+
+
 def main(argv=None):
     r = rays()
     print(f"ray casting: {r['rays_per_s']:.3g} rays/s on one core (goal >= 5e6), a NumPy ray march "
@@ -95,6 +113,10 @@ def main(argv=None):
     print(f"consensus exchange on 90 m x 80 m at 0.1 m: {e['touched']} of {e['tiles']} tiles differ; tracked "
           f"{e['tracked_s'] * 1e3:.2f} ms against {e['full_s'] * 1e3:.1f} ms averaging the full grids; "
           f"one map {e['map_mib']:.1f} MiB after 400 scans")
+    m = swarm_memory()
+    print(f"50 robots' maps on 90 m x 80 m at 0.1 m after 60 s of exploration: {m['tiles_mib']:.0f} MiB in tiles "
+          f"against {m['dense_mib']:.0f} MiB as dense grids (goal: well under 1 GB); swarm coverage {m['coverage']:.3f}, "
+          f"{m['wall_s']:.0f} s")
 
 
 if __name__ == "__main__":
