@@ -31,6 +31,7 @@ from numba import njit
 
 from .config import option, positive, probability
 from .grid import GridGeometry
+from .sim.lidar import traversal_start
 
 
 @dataclass(frozen=True)
@@ -54,14 +55,7 @@ def beam_cells(gx0, gy0, dx, dy, x, y, ux, uy, length, out_iy, out_ix, out_s):
     """The cells a beam of ``length`` m from (x, y) along the unit (ux, uy) passes through, in order
     (Amanatides-Woo), with the distance from the sensor to each cell's centre; written to the out
     arrays. Returns their number (at most the arrays' length)."""
-    ix = int(math.floor((x - gx0) / dx))
-    iy = int(math.floor((y - gy0) / dy))
-    step_x = 1 if ux > 0 else -1
-    step_y = 1 if uy > 0 else -1
-    t_x = ((gx0 + (ix + (1 if ux > 0 else 0)) * dx) - x) / ux if ux != 0.0 else math.inf
-    t_y = ((gy0 + (iy + (1 if uy > 0 else 0)) * dy) - y) / uy if uy != 0.0 else math.inf
-    dt_x = dx / abs(ux) if ux != 0.0 else math.inf
-    dt_y = dy / abs(uy) if uy != 0.0 else math.inf
+    ix, iy, step_x, step_y, t_x, t_y, dt_x, dt_y = traversal_start(gx0, gy0, dx, dy, x, y, ux, uy)
     n = 0
     t = 0.0
     while n < out_iy.shape[0]:

@@ -55,36 +55,32 @@ class LidarConfig:
         return self.angle_min + self.angle_increment * np.arange(self.beams)
 
 
+@njit(cache=True, inline="always")
+def traversal_start(gx0, gy0, dx, dy, x, y, ux, uy):
+    """Amanatides and Woo's set-up for a ray from (x, y) along the unit (ux, uy) on the grid of origin
+    (gx0, gy0) and cells (dx, dy): the start cell (ix, iy), the steps (+-1), the distances along the
+    ray to the next vertical and horizontal cell boundaries, and between boundaries."""
+    ix = int(math.floor((x - gx0) / dx))
+    iy = int(math.floor((y - gy0) / dy))
+    step_x = 1 if ux > 0 else -1
+    step_y = 1 if uy > 0 else -1
+    t_x = ((gx0 + (ix + (1 if ux > 0 else 0)) * dx) - x) / ux if ux != 0.0 else math.inf
+    t_y = ((gy0 + (iy + (1 if uy > 0 else 0)) * dy) - y) / uy if uy != 0.0 else math.inf
+    dt_x = dx / abs(ux) if ux != 0.0 else math.inf
+    dt_y = dy / abs(uy) if uy != 0.0 else math.inf
+    return ix, iy, step_x, step_y, t_x, t_y, dt_x, dt_y
+
+
 @njit(cache=True)
 def _cast(occ, gx0, gy0, dx, dy, x, y, ux, uy, s_max):
     """Distance along the unit direction (ux, uy) from (x, y) to the first occupied cell of ``occ``
     (uint8 (ny, nx)), or s_max. Leaving the grid counts as meeting a wall."""
     ny, nx = occ.shape
-    fx = (x - gx0) / dx
-    fy = (y - gy0) / dy
-    ix = int(math.floor(fx))
-    iy = int(math.floor(fy))
+    ix, iy, step_x, step_y, t_x, t_y, dt_x, dt_y = traversal_start(gx0, gy0, dx, dy, x, y, ux, uy)
     if ix < 0 or iy < 0 or ix >= nx or iy >= ny:
         return 0.0
     if occ[iy, ix]:
         return 0.0
-    step_x = 1 if ux > 0 else -1
-    step_y = 1 if uy > 0 else -1
-    # distance along the ray to the next vertical / horizontal cell boundary, and between boundaries
-    if ux != 0.0:
-        next_x = gx0 + (ix + (1 if ux > 0 else 0)) * dx
-        t_x = (next_x - x) / ux
-        dt_x = dx / abs(ux)
-    else:
-        t_x = math.inf
-        dt_x = math.inf
-    if uy != 0.0:
-        next_y = gy0 + (iy + (1 if uy > 0 else 0)) * dy
-        t_y = (next_y - y) / uy
-        dt_y = dy / abs(uy)
-    else:
-        t_y = math.inf
-        dt_y = math.inf
     while True:
         if t_x < t_y:
             t = t_x
