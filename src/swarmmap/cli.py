@@ -4,7 +4,6 @@ Exit codes: 0 success; 2 bad input (one line on stderr, nothing written); 1 inte
 """
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import sys
@@ -14,6 +13,7 @@ from typing import get_args
 import click
 
 from .errors import ParameterError, RunDirError, SwarmmapError
+from .errors import renamed_parameters as _flags
 from .mapping import MAP_METHODS
 from .pde.config import PdeOptimizer
 
@@ -46,15 +46,6 @@ def _command(group, *args, **kwargs):
     def wrap(f):
         return group.command(*args, context_settings=CONTEXT, **kwargs)(quiet_option(f))
     return wrap
-
-
-@contextlib.contextmanager
-def _flags(names: dict[str, str]):
-    """Name the library's :class:`ParameterError` by the command-line flag it came from."""
-    try:
-        yield
-    except ParameterError as exc:
-        raise exc.renamed(names) from None
 
 
 @click.group(context_settings=CONTEXT)

@@ -21,7 +21,7 @@ from typing import Any, Iterator, Literal, Union, get_args, get_origin, get_type
 
 import tomli_w
 
-from .errors import ParameterError, ScenarioError, shown
+from .errors import ScenarioError, renamed_parameters, shown
 
 
 def option(default=MISSING, *, check=None, doc: str = "") -> Field:
@@ -66,10 +66,8 @@ def check_multiple(where: str, value: float, step_key: str, step: float) -> None
 def scenario_keys(names: dict[str, str] | str) -> Iterator[None]:
     """Turn a :class:`ParameterError` raised inside into a :class:`ScenarioError` naming the
     scenario key (``names`` as in :meth:`ParameterError.renamed`)."""
-    try:
+    with renamed_parameters(names, ScenarioError):
         yield
-    except ParameterError as exc:
-        raise exc.renamed(names, ScenarioError) from None
 
 
 def resolve_path(value: str, where: str, *, base_dir: Path | None) -> str:

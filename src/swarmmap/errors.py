@@ -10,6 +10,7 @@ that know where a value came from rename it: the scenario loader to its ``sectio
 """
 from __future__ import annotations
 
+import contextlib
 import re
 
 
@@ -81,3 +82,13 @@ class ParameterError(SwarmmapError, ValueError):
         if cls is None or cls is ParameterError:
             return ParameterError(name, self.value, self.expected)
         return cls(self.message(name))
+
+
+@contextlib.contextmanager
+def renamed_parameters(names: dict[str, str] | str, cls: type[SwarmmapError] | None = None):
+    """Re-raise a :class:`ParameterError` from inside as :meth:`ParameterError.renamed` gives it: the
+    scenario loader names scenario keys with it, the CLI its flags."""
+    try:
+        yield
+    except ParameterError as exc:
+        raise exc.renamed(names, cls) from None

@@ -77,12 +77,6 @@ class Exploration:
         return norms / norms.max()
 
 
-def _entropy_bits(m: OccupancyMap) -> float:
-    p, obs = m.occupancy()
-    p = np.where(obs, np.clip(p, 1e-12, 1 - 1e-12), 0.5)
-    return float(-np.sum(p * np.log2(p) + (1 - p) * np.log2(1 - p)))
-
-
 def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lidar: LidarConfig = LidarConfig(),
             occupancy: OccupancyConfig = OccupancyConfig(), communication: CommunicationConfig = CommunicationConfig(),
             rng: np.random.Generator | int | None = None, progress=None) -> Exploration:
@@ -117,11 +111,17 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
             ranges = scan(occ, sense, poses, lidar, others=xy, rng=rng)
             for m, pose, z in zip(maps, poses, ranges):
                 update(m, pose, angles, z, range_max=lidar.range_max_m, sigma=lidar.range_std_m)
-            observed = np.array([m.dense()[1] & true_free for m in maps])
+            covered, bits = zip(*(m.observed_entropy(true_free) for m in maps))
+            union = np.zeros(true_free.shape, bool)  # the swarm's observed cells, from the tiles
+            tc = occupancy.tile_cells
+            for m in maps:
+                for (ty, tx), t in m.tiles.items():
+                    part = union[ty * tc:(ty + 1) * tc, tx * tc:(tx + 1) * tc]
+                    part |= t.observed[: part.shape[0], : part.shape[1]]
             times.append(k * ex.dt_s)
-            cov.append(observed.sum(axis=(1, 2)) / true_free.sum())
-            cov_union.append(observed.any(axis=0).sum() / true_free.sum())
-            ent.append([_entropy_bits(m) for m in maps])
+            cov.append(np.array(covered) / true_free.sum())
+            cov_union.append((union & true_free).sum() / true_free.sum())
+            ent.append(bits)
             if progress is not None:
                 progress("explore", k / steps)
         if k == steps:

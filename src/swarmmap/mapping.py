@@ -8,6 +8,7 @@ barcode; it computes only and returns a frozen :class:`MapResult`. Writing its f
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Literal, get_args
@@ -74,12 +75,15 @@ def resolve_score(score: EvidenceScore, localization_model: str | None, *, sigma
     return "mean-above-rho-relative" if sigma_m > cell_m else "mean-above-rho"
 
 
-def discarded_samples(log: PoseLog, grid: GridGeometry, rho: float) -> str | None:
-    """A warning when eq. 6.3 as printed will discard most samples: a median sample's largest cell
-    integral, were it centred in a cell, would be below twice ``rho`` (off-centre samples have less)."""
-    import math
+def median_sigma(log: PoseLog) -> float:
+    """The median position sigma of a PoseLog's samples, m."""
+    return float(np.median(np.sqrt(0.5 * (log["cxx"] + log["cyy"]))))
 
-    sigma = float(np.median(np.sqrt(0.5 * (log["cxx"] + log["cyy"]))))
+
+def discarded_samples(sigma: float, grid: GridGeometry, rho: float) -> str | None:
+    """A warning when eq. 6.3 as printed will discard most samples: a median sample (sigma m) would
+    have its largest cell integral, were it centred in a cell, below twice ``rho`` (off-centre
+    samples have less)."""
     cell = min(grid.cell_m)
     peak = math.erf(cell / (2.0 * math.sqrt(2.0) * sigma)) ** 2 if sigma > 0 else 1.0
     if peak >= 2.0 * rho:
@@ -164,8 +168,9 @@ def check_log_in_grid(log: PoseLog, grid: GridGeometry, *, max_outside_fraction:
             "(is the log in the domain's frame?)")
 
 
-def dotted_evidence(log: PoseLog, grid: GridGeometry) -> str | None:
-    """A warning when the eq. 5.2 sum score on ``grid`` will be dots, not a map: consecutive samples of
+def dotted_evidence(log: PoseLog, grid: GridGeometry, sigma: float) -> str | None:
+    """A warning when the eq. 5.2 sum score on ``grid`` will be dots, not a map (``sigma``: the log's
+    median position sigma, m): consecutive samples of
     a robot lie further apart than two cells and than a sample's +-2 sigma footprint, so free cells
     between them get no evidence and read as obstacles (Type I odometry, 0.08 m between samples and
     sigma about 0.01 m, counts no run right on 0.02 m cells and every run on 0.05 m cells; Type II,
@@ -176,7 +181,6 @@ def dotted_evidence(log: PoseLog, grid: GridGeometry) -> str | None:
     if not same.any():
         return None
     spacing = float(np.median(np.linalg.norm(np.diff(xy, axis=0), axis=1)[same]))
-    sigma = float(np.median(np.sqrt(0.5 * (log["cxx"] + log["cyy"]))))
     cell = max(grid.cell_m)
     if cell < spacing / 2 and 4 * sigma < spacing:
         return (f"mapping.resolution_m = {cell:g}: samples lie {spacing:.3g} m apart along a robot's path with sigma "
@@ -203,10 +207,10 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
     from . import evidence, metric, roadmap, segment, topology
 
     check_log_in_grid(log, grid, max_outside_fraction=config.max_outside_fraction)
-    sigma = float(np.median(np.sqrt(0.5 * (log["cxx"] + log["cyy"]))))
+    sigma = median_sigma(log)
     score = resolve_score(config.score, localization_model, sigma_m=sigma, cell_m=max(grid.cell_m))
-    warning = (dotted_evidence(log, grid) if score == "sum" else
-               discarded_samples(log, grid, config.rho) if score == "mean-above-rho" else None)
+    warning = (dotted_evidence(log, grid, sigma) if score == "sum" else
+               discarded_samples(sigma, grid, config.rho) if score == "mean-above-rho" else None)
     t0 = time.perf_counter()
     ev = evidence.free_probability(log, grid, score=score, rho=config.rho, scale_c=config.scale_c,
                                    filter_size=config.filter_size, window_sigma=config.window_sigma)

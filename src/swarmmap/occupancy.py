@@ -31,7 +31,7 @@ from numba import njit
 
 from .config import option, positive, probability
 from .grid import GridGeometry
-from .sim.lidar import traversal_start
+from .sim.lidar import traversal_start, traversal_step
 
 
 @dataclass(frozen=True)
@@ -57,7 +57,6 @@ def beam_cells(gx0, gy0, dx, dy, x, y, ux, uy, length, out_iy, out_ix, out_s):
     arrays. Returns their number (at most the arrays' length)."""
     ix, iy, step_x, step_y, t_x, t_y, dt_x, dt_y = traversal_start(gx0, gy0, dx, dy, x, y, ux, uy)
     n = 0
-    t = 0.0
     while n < out_iy.shape[0]:
         cx = gx0 + (ix + 0.5) * dx
         cy = gy0 + (iy + 0.5) * dy
@@ -65,14 +64,7 @@ def beam_cells(gx0, gy0, dx, dy, x, y, ux, uy, length, out_iy, out_ix, out_s):
         out_ix[n] = ix
         out_s[n] = math.sqrt((cx - x) ** 2 + (cy - y) ** 2)
         n += 1
-        if t_x < t_y:
-            t = t_x
-            ix += step_x
-            t_x += dt_x
-        else:
-            t = t_y
-            iy += step_y
-            t_y += dt_y
+        t, ix, iy, t_x, t_y = traversal_step(ix, iy, step_x, step_y, t_x, t_y, dt_x, dt_y)
         if t > length:
             break
     return n
@@ -140,6 +132,22 @@ class OccupancyMap:
         vals, obs = self.dense()
         p = np.exp(-vals) if self.config.model == "thesis" else 1.0 / (1.0 + np.exp(-vals))
         return p, obs
+
+    def observed_entropy(self, free: np.ndarray) -> tuple[int, float]:
+        """(the observed cells that are True in ``free`` (ny, nx), the map's entropy in bits: eq. 7.1
+        with its minus sign, unobserved cells at p = 0.5, 1 bit each), from the tiles alone."""
+        n = self.config.tile_cells
+        ny, nx = self.grid.shape
+        covered, bits, observed = 0, 0.0, 0
+        for (ty, tx), t in self.tiles.items():
+            obs = t.observed[: ny - ty * n, : nx - tx * n]
+            covered += int(np.count_nonzero(obs & free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n]))
+            vals = t.values[: obs.shape[0], : obs.shape[1]][obs]
+            p = np.exp(-vals) if self.config.model == "thesis" else 1.0 / (1.0 + np.exp(-vals))
+            p = np.clip(p, 1e-12, 1 - 1e-12)
+            bits += float(-np.sum(p * np.log2(p) + (1 - p) * np.log2(1 - p)))
+            observed += obs.sum()
+        return covered, bits + float(ny * nx - observed)
 
     def memory_bytes(self) -> int:
         return sum(t.values.nbytes + t.observed.nbytes for t in self.tiles.values())

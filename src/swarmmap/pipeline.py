@@ -32,9 +32,13 @@ def _figures(writer: RunWriter, figures: dict) -> None:
         writer.figure(name, fig)
 
 
-def _header(scenario) -> dict:
-    return {"swarmmap": __version__, "python": platform.python_version(), "scenario": scenario.name,
+def _header(scenario, *, python: bool = True) -> dict:
+    """The first keys of a run's ``summary.json``."""
+    head = {"swarmmap": __version__, "python": platform.python_version(), "scenario": scenario.name,
             "seed": scenario.seed}
+    if not python:
+        del head["python"]
+    return head
 
 
 def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True, animate: bool = False,
@@ -50,10 +54,10 @@ def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True
     from .sim import simulate as run_swarm
 
     t0 = time.perf_counter()
-    if simulate:
-        check_run_fits(scenario)
-    toml_text = rundir.write_scenario(writer, scenario)
     domain = build_domain(scenario.domain)
+    if simulate:
+        check_run_fits(scenario, domain=domain)
+    toml_text = rundir.write_scenario(writer, scenario)
     truth = domain.topology()
     writer.figure("domain.png", viz.domain_figure(domain))
     summary = _header(scenario)
@@ -111,7 +115,8 @@ def remap_run(run_dir, scenario: Scenario, writer: RunWriter, *, progress: Progr
         summary.pop(key, None)
     summary.update(map_log(log, scenario, domain, writer, progress=progress))
     toml_text = rundir.write_scenario(writer, scenario)
-    rundir.write_poses(writer, log)
+    if not (writer.root / rundir.POSES).is_file():  # a new run directory, not the run updated in place
+        rundir.write_poses(writer, log)
     rundir.finish_run(writer, summary, title=f"swarmmap run: {scenario.name}", scenario_toml=toml_text)
     return summary
 
@@ -125,7 +130,7 @@ def field_run(sc: FieldScenario, writer: RunWriter, *, progress: ProgressFn | No
     toml_text = rundir.write_scenario(writer, sc)
     with scenario_keys(FIELD_KEYS):
         result = estimate_field(sc.field, seed=sc.seed, progress=progress)
-    summary = {"swarmmap": __version__, "scenario": sc.name, "seed": sc.seed, **result.summary()}
+    summary = {**_header(sc, python=False), **result.summary()}
     rundir.write_field(writer, result)
     _figures(writer, viz.field_figures(result))
     rundir.finish_run(writer, summary, title=f"swarmmap field: {sc.name}", scenario_toml=toml_text)
@@ -160,7 +165,7 @@ def pde_run(sc: PdeScenario, writer: RunWriter, *, progress: ProgressFn | None =
     toml_text = rundir.write_scenario(writer, sc)
     with scenario_keys("pde"):
         result = map_feature(build_domain(sc.domain), sc.pde, seed=sc.seed, progress=progress)
-    summary = {"swarmmap": __version__, "scenario": sc.name, "seed": sc.seed, **result.summary()}
+    summary = {**_header(sc, python=False), **result.summary()}
     rundir.write_feature(writer, result)
     _figures(writer, viz.feature_figures(result))
     rundir.finish_run(writer, summary, title=f"swarmmap pde: {sc.name}", scenario_toml=toml_text)
@@ -187,7 +192,7 @@ def explore_run(sc: ExploreScenario, writer: RunWriter, *, progress: ProgressFn 
     true_occ = domain.rasterize(result.maps[0].grid)
     misclassified = float(np.mean((p[obs] >= threshold) != true_occ[obs])) if obs.any() else float("nan")
     reached = np.flatnonzero(result.coverage_union >= 0.9)
-    summary = {"swarmmap": __version__, "scenario": sc.name, "seed": sc.seed,
+    summary = {**_header(sc, python=False),
                "explore": {"strategy": sc.exploration.strategy, "robots": sc.exploration.robots,
                            "duration_s": sc.exploration.duration_s,
                            "coverage_final": float(result.coverage[-1].mean()),

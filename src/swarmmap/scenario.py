@@ -41,12 +41,18 @@ __all__ = ["Scenario", "PdeScenario", "FieldScenario", "DomainConfig", "Transmit
 
 
 @dataclass(frozen=True)
-class Scenario:
-    """A swarm scenario (chapters 4-6): domain, swarm, localization and mapping."""
+class _Header:
+    """The keys every scenario starts with."""
 
     seed: int = option(0, check=nonneg, doc="root seed of every random stream")
     name: str = option("scenario", doc="label")
     description: str = option("", doc="free text")
+
+
+@dataclass(frozen=True)
+class Scenario(_Header):
+    """A swarm scenario (chapters 4-6): domain, swarm, localization and mapping."""
+
     domain: DomainConfig = option(DomainConfig)
     swarm: SwarmConfig = option(SwarmConfig)
     localization: LocalizationConfig = option(LocalizationConfig)
@@ -54,33 +60,27 @@ class Scenario:
 
 
 @dataclass(frozen=True)
-class PdeScenario:
+class PdeScenario(_Header):
     """A chapter-3 scenario: the domain's obstacles are the feature to map."""
 
-    seed: int = option(0, check=nonneg, doc="root seed")
     name: str = option("pde", doc="label")
-    description: str = option("", doc="free text")
     domain: DomainConfig = option(DomainConfig)
     pde: PdeConfig = option(PdeConfig)
 
 
 @dataclass(frozen=True)
-class FieldScenario:
+class FieldScenario(_Header):
     """A chapter-8 scenario: ``seed`` drives the noise and random networks."""
 
-    seed: int = option(0, check=nonneg, doc="root seed")
     name: str = option("field", doc="label")
-    description: str = option("", doc="free text")
     field: FieldConfig = option(FieldConfig)
 
 
 @dataclass(frozen=True)
-class ExploreScenario:
+class ExploreScenario(_Header):
     """A chapter-7 scenario: robots with lidar explore the domain and share maps."""
 
-    seed: int = option(0, check=nonneg, doc="root seed")
     name: str = option("explore", doc="label")
-    description: str = option("", doc="free text")
     domain: DomainConfig = option(DomainConfig)
     exploration: ExplorationConfig = option(ExplorationConfig)
     lidar: LidarConfig = option(LidarConfig)
@@ -258,15 +258,16 @@ def reference_markdown() -> str:
 _BYTES_PER_SAMPLE = 3 * 9 * 8
 
 
-def run_estimate(scenario: Scenario) -> dict:
-    """What a run of ``scenario`` will record and roughly need, before it starts.
+def run_estimate(scenario: Scenario, *, domain=None) -> dict:
+    """What a run of ``scenario`` will record and roughly need, before it starts (``domain``: the
+    scenario's domain when already built).
 
     ``samples`` is an upper bound (robots x recorded frames, no losses); ``peak_bytes`` adds the
     PoseLog's copies, the collision map and the evidence grid.
     """
     sw, mp = scenario.swarm, scenario.mapping
     samples = sw.robots * sw.records
-    dom = build_domain(scenario.domain)
+    dom = build_domain(scenario.domain) if domain is None else domain
     w, h = dom.size_m
     res = sw.collision_resolution_m or (sw.sensing_radius_m / 4.0 if sw.sensing_radius_m > 0 else 0.01)
     collision_cells = (w / res) * (h / res)
@@ -280,9 +281,9 @@ def machine_memory_bytes() -> float:
     return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
 
 
-def check_run_fits(scenario: Scenario, *, memory_bytes: float | None = None) -> dict:
+def check_run_fits(scenario: Scenario, *, domain=None, memory_bytes: float | None = None) -> dict:
     """:func:`run_estimate`, refused with a :class:`ScenarioError` when it exceeds the machine's memory."""
-    est = run_estimate(scenario)
+    est = run_estimate(scenario, domain=domain)
     have = machine_memory_bytes() if memory_bytes is None else memory_bytes
     if est["peak_bytes"] > have:
         sw = scenario.swarm

@@ -255,10 +255,9 @@ def read_maps(run_dir: str | Path, *, need_roadmap: bool = False) -> SavedMaps:
     return SavedMaps(grid=grid, p_free=p_free, occupied=occupied, roadmap=graph, **extra)
 
 
-def write_route(writer_or_dir, route_geojson: dict) -> Path:
+def write_route(run_dir: str | Path, route_geojson: dict) -> Path:
     """``route.geojson`` of ``swarmmap plan`` (written atomically into a finished run)."""
-    root = writer_or_dir.root if isinstance(writer_or_dir, RunWriter) else Path(writer_or_dir)
-    return atomic.write_json(root / ROUTE, route_geojson)
+    return atomic.write_json(Path(run_dir) / ROUTE, route_geojson)
 
 
 # ---- chapter 3 and chapter 8 ---------------------------------------------------------------------

@@ -71,6 +71,14 @@ def traversal_start(gx0, gy0, dx, dy, x, y, ux, uy):
     return ix, iy, step_x, step_y, t_x, t_y, dt_x, dt_y
 
 
+@njit(cache=True, inline="always")
+def traversal_step(ix, iy, step_x, step_y, t_x, t_y, dt_x, dt_y):
+    """Cross into the next cell: (distance along the ray to its boundary, ix, iy, t_x, t_y)."""
+    if t_x < t_y:
+        return t_x, ix + step_x, iy, t_x + dt_x, t_y
+    return t_y, ix, iy + step_y, t_x, t_y + dt_y
+
+
 @njit(cache=True)
 def _cast(occ, gx0, gy0, dx, dy, x, y, ux, uy, s_max):
     """Distance along the unit direction (ux, uy) from (x, y) to the first occupied cell of ``occ``
@@ -82,14 +90,7 @@ def _cast(occ, gx0, gy0, dx, dy, x, y, ux, uy, s_max):
     if occ[iy, ix]:
         return 0.0
     while True:
-        if t_x < t_y:
-            t = t_x
-            ix += step_x
-            t_x += dt_x
-        else:
-            t = t_y
-            iy += step_y
-            t_y += dt_y
+        t, ix, iy, t_x, t_y = traversal_step(ix, iy, step_x, step_y, t_x, t_y, dt_x, dt_y)
         if t >= s_max:
             return s_max
         if ix < 0 or iy < 0 or ix >= nx or iy >= ny:
