@@ -31,7 +31,7 @@ from swarmmap.testbed import boundary_error, random_domain, true_clearance
 
 def queries(domains, *, n_queries: int, seed: int = 7) -> dict:
     rng = np.random.default_rng(seed)
-    out = {"planned": 0, "refused": 0, "refused_end": 0, "crossed": 0, "closer": 0, "margins": [], "errors": [],
+    out = {"planned": 0, "queries_planned": 0, "refused": 0, "refused_end": 0, "crossed": 0, "closer": 0, "margins": [], "errors": [],
            "safest_lower": 0}
     for k, domain in enumerate(domains):
         sim = simulate(domain, SwarmConfig(), LocalizationConfig(), rng=np.random.default_rng([seed, k]))
@@ -66,6 +66,7 @@ def queries(domains, *, n_queries: int, seed: int = 7) -> dict:
                 out["crossed"] += got < 0
                 out["closer"] += got < c - err
                 out["margins"].append(got - c)
+            out["queries_planned"] += bool(routes)
             if len(routes) == 2:
                 out["safest_lower"] += routes[1].min_clearance_m < routes[0].min_clearance_m - 1e-12
     return out
@@ -112,7 +113,7 @@ def speed(n: int = 1000, n_queries: int = 200) -> dict:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--per-map", type=int, default=63, help="queries per map (16 maps; each planned in both modes)")
+    ap.add_argument("--per-map", type=int, default=90, help="queries per map (16 maps; each planned in both modes)")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     domains = [dm.builtin(n) for n in ("one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles")] * 2
@@ -120,7 +121,7 @@ def main(argv=None):
     q = queries(domains, n_queries=args.per_map)
     m = np.array(q["margins"])
     print(f"routes on 16 estimated maps ({len(domains) * args.per_map} queries x 2 modes, C = twice the final sigma): "
-          f"{q['planned']} planned, {q['refused']} refused ({q['refused_end']} because start or goal is nearer than C to an "
+          f"{q['queries_planned']} queries got routes, {q['planned']} routes planned, {q['refused']} refused ({q['refused_end']} because start or goal is nearer than C to an "
           f"estimated obstacle, the others because no route keeps C); {q['crossed']} cross a true obstacle; {q['closer']} come "
           f"closer to one than C minus the map's boundary error (that error: median {np.median(q['errors']):.3f} m, "
           f"max {np.max(q['errors']):.3f} m); safest below shortest's clearance: {q['safest_lower']}")
