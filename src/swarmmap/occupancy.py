@@ -70,15 +70,47 @@ def beam_cells(gx0, gy0, dx, dy, x, y, ux, uy, length, out_iy, out_ix, out_s):
     return n
 
 
+@njit(cache=True)
+def _thesis_l(s, z, range_max, sigma, p_free, p_far, p_hit):
+    ramp = (p_far - p_free) / range_max * s + p_free
+    if z <= range_max - sigma:
+        return ramp if s < z - sigma else p_hit
+    return ramp if s < range_max - sigma else p_far
+
+
 def thesis_l(s: np.ndarray, z: float, *, range_max: float, sigma: float, p_free: float, p_far: float,
              p_hit: float) -> np.ndarray:
     """l of eqs. 7.10-7.12 for cells at distances ``s`` (m) from the sensor on a beam that measured ``z``:
     l_r (reflected) for z <= s_max - sigma, else l_u."""
-    s = np.asarray(s, float)
-    ramp = (p_far - p_free) / range_max * s + p_free
-    if z <= range_max - sigma:
-        return np.where(s < z - sigma, ramp, p_hit)
-    return np.where(s < range_max - sigma, ramp, p_far)
+    return np.array([_thesis_l(float(v), float(z), range_max, sigma, p_free, p_far, p_hit)
+                     for v in np.asarray(s, float).ravel()]).reshape(np.shape(s))
+
+
+@njit(cache=True)
+def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, range_max, sigma, thesis, p_free, p_far,
+                 p_hit, iy0, ix0, win):
+    """One scan's update of every cell it touches, combined over its beams, into ``win`` (a window of
+    the grid whose cell (0, 0) is the grid's (iy0, ix0); -1 where untouched): the thesis's l (the
+    largest over the beams, Algorithm 4's max), or for log-odds 1 where a beam ends on a hit and 0.5
+    where one passes (occupied wins over free)."""
+    cap = win.shape[0] + win.shape[1] + 4
+    iy_b, ix_b, s_b = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap)
+    for a in range(angles.shape[0]):
+        z = ranges[a]
+        k = beam_cells(gx0, gy0, dx, dy, x, y, math.cos(th + angles[a]), math.sin(th + angles[a]),
+                       min(z, range_max), iy_b, ix_b, s_b)
+        hit = z <= range_max - sigma
+        for c in range(k):
+            iy, ix = iy_b[c], ix_b[c]
+            wy, wx = iy - iy0, ix - ix0
+            if iy < 0 or iy >= ny or ix < 0 or ix >= nx or wy < 0 or wx < 0 or wy >= win.shape[0] \
+                    or wx >= win.shape[1]:
+                continue
+            if thesis:
+                v = _thesis_l(s_b[c], z, range_max, sigma, p_free, p_far, p_hit)
+            else:
+                v = 1.0 if hit and c == k - 1 else 0.5
+            win[wy, wx] = max(win[wy, wx], v)
 
 
 @dataclass(eq=False)
@@ -104,7 +136,7 @@ class OccupancyMap:
     tiles: dict = field(default_factory=dict)
 
     @classmethod
-    def over(cls, domain, config: OccupancyConfig) -> "OccupancyMap":
+    def over(cls, domain, config: OccupancyConfig) -> OccupancyMap:
         return cls(GridGeometry.covering(domain.origin_m, domain.size_m, config.resolution_m), config)
 
     def tile(self, ty: int, tx: int) -> Tile:
@@ -156,47 +188,41 @@ class OccupancyMap:
 def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, range_max: float,
            sigma: float = 0.0) -> None:
     """Apply one scan: ``pose`` (x, y, theta) of the sensor, beam ``angles`` relative to theta (rad),
-    measured ``ranges`` (m); a range at or above ``range_max - sigma`` is a no-return (l_u)."""
+    measured ``ranges`` (m); a range at or above ``range_max - sigma`` is a no-return (l_u).
+
+    The beams are traversed in a numba kernel into a window around the sensor (every cell within
+    s_max), combined per cell there, and the window is added to the tiles it overlaps."""
     cfg, g = m.config, m.grid
     x, y, th = (float(v) for v in pose)
     ny, nx = g.shape
-    cap = int(2 * (range_max / min(g.cell_m) + 2)) + 4
-    iy_b, ix_b, s_b = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap)
-    cells: dict[tuple[int, int], float] = {}  # cell -> its update this scan (combined over beams)
-    for a, z in zip(angles, ranges):
-        ux, uy = math.cos(th + a), math.sin(th + a)
-        hit = z <= range_max - sigma
-        length = min(z, range_max)
-        k = beam_cells(g.origin_m[0], g.origin_m[1], g.cell_m[0], g.cell_m[1], x, y, ux, uy, length, iy_b, ix_b, s_b)
-        iy, ix, s = iy_b[:k], ix_b[:k], s_b[:k]
-        ok = (iy >= 0) & (iy < ny) & (ix >= 0) & (ix < nx)
-        if cfg.model == "thesis":
-            vals = thesis_l(s, z, range_max=range_max, sigma=sigma, p_free=cfg.p_free, p_far=cfg.p_far,
-                            p_hit=cfg.p_hit)
-            for c in zip(iy[ok].tolist(), ix[ok].tolist(), vals[ok].tolist()):
-                key = (c[0], c[1])
-                cells[key] = max(cells.get(key, 0.0), c[2])  # Algorithm 4: the largest l over the beams
-        else:
-            end = np.zeros(k, bool)
-            if hit and k:
-                end[-1] = True
-            for cy, cx, e in zip(iy[ok].tolist(), ix[ok].tolist(), end[ok].tolist()):
-                key = (cy, cx)
-                cells[key] = max(cells.get(key, 0.0), 1.0 if e else 0.5)  # occupied wins over free
+    dx, dy = g.cell_m
+    reach = range_max + 2.0 * max(dx, dy)
+    iy0, ix0 = math.floor((y - reach - g.origin_m[1]) / dy), math.floor((x - reach - g.origin_m[0]) / dx)
+    win = np.full((math.ceil(2 * reach / dy) + 2, math.ceil(2 * reach / dx) + 2), -1.0)
+    _scan_window(g.origin_m[0], g.origin_m[1], dx, dy, ny, nx, x, y, th, np.asarray(angles, float),
+                 np.asarray(ranges, float), float(range_max), float(sigma), cfg.model == "thesis", cfg.p_free,
+                 cfg.p_far, cfg.p_hit, iy0, ix0, win)
     n = cfg.tile_cells
-    touched: dict[tuple[int, int], Tile] = {}
-    for (cy, cx), v in cells.items():
-        t = touched.get((cy // n, cx // n))
-        if t is None:
-            t = touched[(cy // n, cx // n)] = m.tile(cy // n, cx // n)
-        ly, lx = cy % n, cx % n
-        if cfg.model == "thesis":
-            t.values[ly, lx] += -math.log(v) if v > 0 else 50.0
-        else:
-            t.values[ly, lx] = min(cfg.l_max, max(cfg.l_min, t.values[ly, lx] + (cfg.l_occ if v == 1.0 else cfg.l_free)))
-        t.observed[ly, lx] = True
-    for t in touched.values():
-        t.digest = None
+    y_lo, y_hi = max(iy0, 0), min(iy0 + win.shape[0], ny)
+    x_lo, x_hi = max(ix0, 0), min(ix0 + win.shape[1], nx)
+    for ty in range(y_lo // n, (y_hi - 1) // n + 1):
+        for tx in range(x_lo // n, (x_hi - 1) // n + 1):
+            ys = slice(max(y_lo, ty * n), min(y_hi, (ty + 1) * n))
+            xs = slice(max(x_lo, tx * n), min(x_hi, (tx + 1) * n))
+            v = win[ys.start - iy0:ys.stop - iy0, xs.start - ix0:xs.stop - ix0]
+            touched = v >= 0
+            if not touched.any():
+                continue
+            t = m.tile(ty, tx)
+            vals = t.values[ys.start - ty * n:ys.stop - ty * n, xs.start - tx * n:xs.stop - tx * n]
+            v = v[touched]
+            if cfg.model == "thesis":
+                with np.errstate(divide="ignore"):
+                    vals[touched] += np.where(v > 0, -np.log(v), 50.0)
+            else:
+                vals[touched] = np.clip(vals[touched] + np.where(v == 1.0, cfg.l_occ, cfg.l_free), cfg.l_min, cfg.l_max)
+            t.observed[ys.start - ty * n:ys.stop - ty * n, xs.start - tx * n:xs.stop - tx * n] |= touched
+            t.digest = None
 
 
 def exchange(a: OccupancyMap, b: OccupancyMap) -> int:
