@@ -71,7 +71,10 @@ def test_cli_explore_writes_the_run_and_counts_the_obstacles(tmp_path, capsys):
     assert (e["betti0"], e["betti1"]) == (s["truth"]["betti0"], s["truth"]["betti1"]) == (1, 4)
     assert e["coverage_union_final"] >= e["coverage_final"] > 0.9 and e["consensus_spread"] < 0.01
     t = pq.read_table(out / "metrics.parquet")
-    assert t.num_rows == 6 * (1 + 90 * 5) and set(t.column_names) >= {"t_s", "robot", "coverage", "entropy_bits"}
+    assert t.num_rows == 6 * (1 + 90 * 5) and set(t.column_names) >= {"t_s", "robot", "coverage", "entropy_bits",
+                                                                        "misclassified", "coverage_union"}
+    wrong = t.column("misclassified").to_numpy().reshape(-1, 6)
+    assert wrong[-1].mean() == pytest.approx(e["misclassified_fixed_threshold"]) and wrong[-1].max() < wrong[5].min()
     with np.load(out / "maps.npz") as z:
         assert z["p_occupied"].shape == (6, 40, 40) and z["observed"].any()
     from swarmmap.io.rosmap import read_ros_map_domain
@@ -104,3 +107,28 @@ def test_a_broadcast_range_beyond_the_domain_is_allowed(tmp_path):
     (tmp_path / "e.toml").write_text('[domain]\nbuiltin = "empty"\n[exploration]\nrobots = 2\n'
                                      '[communication]\nbroadcast_range_m = 100.0\n')
     assert load_any_scenario(tmp_path / "e.toml").communication.broadcast_range_m == 100.0
+
+
+def test_misclassified_fraction_is_counted_against_the_truth(run):
+    d, r = run
+    m = r.maps[1]
+    p, obs = m.occupancy()
+    free = ~d.rasterize(m.grid)
+    assert r.misclassified[-1, 1] == pytest.approx(np.mean((p[obs] >= r.threshold) == free[obs]))
+    assert r.threshold == 0.8 and np.all((r.misclassified >= 0) & (r.misclassified <= 1))
+
+
+def test_frames_and_the_animation(tmp_path):
+    from swarmmap import viz
+
+    d = dm.builtin("one-obstacle")
+    r = explore(d, exploration=ExplorationConfig(robots=3, duration_s=4.0), rng=2, frames=5)
+    assert len(r.frames) == 5 and r.frames[0][0] == 0.0 and r.frames[-1][0] == pytest.approx(4.0)
+    t, xy, img = r.frames[-1]
+    np.testing.assert_array_equal(xy, r.poses[:, :2])
+    p, obs = r.maps[0].occupancy()
+    np.testing.assert_array_equal(img == 255, ~obs)
+    np.testing.assert_allclose(img[obs] / 254.0, 1 - p[obs], atol=0.5 / 254)
+    fig, anim = viz.animate_exploration(r, d)
+    viz.save_gif(anim, tmp_path / "e.gif")
+    assert (tmp_path / "e.gif").stat().st_size > 1000

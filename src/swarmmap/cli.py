@@ -401,12 +401,14 @@ def simulate(ctx: Ctx, scenario_file: str, out: Path, force: bool, animate: bool
 @click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="Run directory to write.")
 @click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
 @click.option("--seed", type=int, default=None, help="Override the scenario's seed.")
+@click.option("--animate", is_flag=True, help="Also write figures/explore.gif (the swarm beside robot 0's map).")
 @click.pass_obj
-def explore(ctx: Ctx, scenario_file: str, out: Path, force: bool, seed):
+def explore(ctx: Ctx, scenario_file: str, out: Path, force: bool, seed, animate: bool):
     """Explore a domain with a lidar swarm on Lévy walks, sharing maps by consensus (chapter 7).
 
-    SCENARIO is an [exploration] scenario file or a built-in name (explore-demo). Writes
-    metrics.parquet (coverage and entropy over time), maps.npz (every robot's map), map.yaml +
+    SCENARIO is an [exploration] scenario file or a built-in name (explore-demo, explore-plain,
+    explore-cave, explore-office). Writes metrics.parquet (coverage, entropy and misclassified
+    cells over time), maps.npz (every robot's map), map.yaml +
     map.pgm (robot 0's thresholded map), summary.json {explore, truth}, figures and report.html.
 
     \b
@@ -421,7 +423,7 @@ def explore(ctx: Ctx, scenario_file: str, out: Path, force: bool, seed):
     sc = _load_kind(scenario_file, ExploreScenario, "exploration")
     if seed is not None:
         sc = replace(sc, seed=_seed(seed))
-    s = _in_run_dir(ctx, out, force, lambda w, progress: explore_run(sc, w, progress=progress))
+    s = _in_run_dir(ctx, out, force, lambda w, progress: explore_run(sc, w, animate=animate, progress=progress))
     e = s["explore"]
     _echo(ctx, f"explore: {e['robots']} robots, {e['duration_s']:g} s: swarm coverage {e['coverage_union_final']:.3f}, "
                f"per robot {e['coverage_final']:.3f}, map b0={e['betti0']} b1={e['betti1']} (truth "

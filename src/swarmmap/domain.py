@@ -328,6 +328,28 @@ def _b(name, size, obstacles=(), circles=(), *, description, transmitters=True):
     return make
 
 
+def _generated(name, kind, seed, size):
+    def make():
+        return replace(generate(kind, seed=seed, size_m=size), name=name, transmitters=thesis_transmitters(max(size)))
+    return make
+
+
+GENERATORS: tuple[str, ...] = ("cave", "office")
+"""The domain generators of :func:`generate` (``[domain] generator``)."""
+
+
+def generate(kind: str, *, seed: int, size_m: tuple[float, float]) -> Domain:
+    """A generated chapter-7 environment: ``"cave"`` (:func:`swarmmap.environments.cave`) or
+    ``"office"`` (:func:`swarmmap.environments.office`) of ``size_m`` from ``seed``."""
+    from . import environments
+
+    if kind not in GENERATORS:
+        raise ParameterError("generator", kind, "one of " + ", ".join(GENERATORS))
+    make = environments.cave if kind == "cave" else environments.office
+    grid, occ, description = make(np.random.default_rng(seed), size_m=tuple(float(v) for v in size_m))
+    return from_bitmap(grid, occ, name=kind, description=description)
+
+
 BUILTINS: dict[str, BuiltinSpec] = {
     "empty": BuiltinSpec(_b("empty", 2.0, description="2 m x 2 m, no obstacle"), "Fig. 6.2", 1, 0),
     "one-obstacle": BuiltinSpec(_b(
@@ -358,6 +380,12 @@ BUILTINS: dict[str, BuiltinSpec] = {
         circles=[(4.0, 15.0, 1.5)],
         description="20 m x 20 m, six obstacles, a 0.4 m gap between the two central blocks"),
         "Figs. 5.9, 6.8", 1, 6),
+    # Chapter 7: the environments the swarm explores (section 7.6), generated (swarmmap.environments).
+    "plain-16m": BuiltinSpec(_b("plain-16m", 16.0, description="16 m x 16 m, no obstacle (the thesis's plain box)"),
+                             "Figs. 7.8-7.9", 1, 0),
+    "cave-16m": BuiltinSpec(_generated("cave-16m", "cave", 1, (16.0, 16.0)), "Figs. 7.4, 7.8-7.9 (the Stage cave's size)", 1, 6),
+    "office-40x30m": BuiltinSpec(_generated("office-40x30m", "office", 1, (40.0, 30.0)),
+                                 "Figs. 7.4, 7.8-7.9 (the Autonomy Lab's size)", 1, 16),
     # Chapter 3: 1 m x 1 m features mapped by PDE inversion.
     "rectangle": BuiltinSpec(_b(
         "rectangle", 1.0, [_rect(0.3, 0.7, 0.4, 0.6)], description="1 m x 1 m, 0.4 m x 0.2 m rectangle"),

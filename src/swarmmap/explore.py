@@ -19,6 +19,7 @@ from typing import Literal
 import numpy as np
 
 from .config import nonneg, option, positive
+from .errors import ParameterError
 from .grid import GridGeometry
 from .occupancy import OccupancyConfig, OccupancyMap, exchange, random_matching, update
 from .sim.lidar import LidarConfig, scan
@@ -59,17 +60,22 @@ def levy_steps(n: int, *, alpha: float, l_min: float, l_max: float, rng: np.rand
 
 @dataclass(frozen=True, eq=False)
 class Exploration:
-    """Result of :func:`explore`: every robot's final map, the recorded times (s), per-robot coverage
-    and entropy (bits) (times, robots), the swarm's union coverage (times,), the final positions and
-    headings (robots, 3) and the exchanges made."""
+    """Result of :func:`explore`: every robot's final map, the recorded times (s), per-robot coverage,
+    entropy (bits) and misclassified fraction of the observed cells at ``threshold`` (times, robots),
+    the swarm's union coverage (times,), the final positions and headings (robots, 3), the exchanges
+    made, and with ``frames`` the animation's frames: (t s, positions (robots, 2), robot 0's map as
+    uint8 (ny, nx), 254 (1 - P) where observed, 255 where not)."""
 
     maps: tuple[OccupancyMap, ...]
     times_s: np.ndarray
     coverage: np.ndarray
     coverage_union: np.ndarray
     entropy_bits: np.ndarray
+    misclassified: np.ndarray
+    threshold: float
     poses: np.ndarray
     exchanges: int
+    frames: tuple = ()
 
     def consensus_spread(self) -> np.ndarray:
         """Fig. 7.11a: each robot's 2-norm of its P map over the largest such norm (robots,)."""
@@ -77,29 +83,56 @@ class Exploration:
         return norms / norms.max()
 
 
+def reachable(occupied: np.ndarray) -> np.ndarray:
+    """The largest 4-connected free component of ``occupied`` (ny, nx): where a swarm can start and
+    what it can cover (floor plans have closed rooms and free cells inside walls)."""
+    from scipy import ndimage
+
+    labels, n = ndimage.label(~occupied, structure=ndimage.generate_binary_structure(2, 1))
+    if n == 0:
+        return np.zeros(occupied.shape, bool)
+    return labels == 1 + int(np.argmax(np.bincount(labels.ravel())[1:]))
+
+
+def _frame(m: OccupancyMap) -> np.ndarray:
+    p, obs = m.occupancy()
+    return np.where(obs, np.round(254 * (1.0 - p)), 255).astype(np.uint8)
+
+
 def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lidar: LidarConfig = LidarConfig(),
             occupancy: OccupancyConfig = OccupancyConfig(), communication: CommunicationConfig = CommunicationConfig(),
-            rng: np.random.Generator | int | None = None, progress=None) -> Exploration:
+            rng: np.random.Generator | int | None = None, frames: int = 0, progress=None) -> Exploration:
     """Explore ``domain`` (see the module docstring); ``rng`` drives the start, the walks, the noise
-    and the pairings."""
+    and the pairings. The robots start at random cells of the largest free component, and coverage
+    counts that component's cells. ``frames`` > 0 keeps that many evenly spaced snapshots of the
+    robots and robot 0's map for an animation."""
     rng = np.random.default_rng(rng)
     ex = exploration
     sense = GridGeometry.covering(domain.origin_m, domain.size_m, min(0.02, occupancy.resolution_m / 2))
     occ = domain.rasterize(sense)
+    room = reachable(occ)
     maps_grid = GridGeometry.covering(domain.origin_m, domain.size_m, occupancy.resolution_m)
-    true_free = ~domain.rasterize(maps_grid)
+    iy, ix, _ = sense.to_index(maps_grid.centres().reshape(-1, 2), outside="mask")
+    true_free = room[iy, ix].reshape(maps_grid.shape)
     n = ex.robots
-    free_cells = np.argwhere(~occ)
+    free_cells = np.argwhere(room)
+    if len(free_cells) < n:
+        raise ParameterError("robots", n, f"at most the {len(free_cells)} free cells of the domain's free space")
     start = free_cells[rng.choice(len(free_cells), n, replace=False)]
     xy = sense.to_world(start[:, 0], start[:, 1]).reshape(-1, 2)
     heading = rng.uniform(-np.pi, np.pi, n)
     left = levy_steps(n, alpha=ex.levy_alpha, l_min=ex.levy_min_m, l_max=ex.levy_max_m, rng=rng)
     maps = tuple(OccupancyMap(maps_grid, occupancy) for _ in range(n))
     angles = lidar.angles()
+    threshold = occupancy.fixed_threshold
     steps = max(1, int(round(ex.duration_s / ex.dt_s)))
     scan_every = max(1, int(round(1.0 / (lidar.rate_hz * ex.dt_s))))
     share_every = max(1, int(round(communication.exchange_every_s / ex.dt_s)))
-    times, cov, cov_union, ent = [], [], [], []
+    records = np.arange(0, steps + 1, scan_every)
+    shots = set(records[np.linspace(0, len(records) - 1, min(frames, len(records))).round().astype(int)].tolist()) \
+        if frames > 0 else set()
+    times, cov, cov_union, ent, wrong, snaps = [], [], [], [], [], []
+    n_free = true_free.sum()
     exchanges = 0
     for k in range(steps + 1):
         if k % share_every == 0 and communication.broadcast_range_m > 0:
@@ -111,7 +144,7 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
             ranges = scan(occ, sense, poses, lidar, others=xy, rng=rng)
             for m, pose, z in zip(maps, poses, ranges):
                 update(m, pose, angles, z, range_max=lidar.range_max_m, sigma=lidar.range_std_m)
-            covered, bits = zip(*(m.observed_entropy(true_free) for m in maps))
+            covered, bits, seen, bad = np.array([m.metrics(true_free, threshold=threshold) for m in maps]).T
             union = np.zeros(true_free.shape, bool)  # the swarm's observed cells, from the tiles
             tc = occupancy.tile_cells
             for m in maps:
@@ -119,9 +152,12 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
                     part = union[ty * tc:(ty + 1) * tc, tx * tc:(tx + 1) * tc]
                     part |= t.observed[: part.shape[0], : part.shape[1]]
             times.append(k * ex.dt_s)
-            cov.append(np.array(covered) / true_free.sum())
-            cov_union.append((union & true_free).sum() / true_free.sum())
+            cov.append(covered / n_free)
+            cov_union.append((union & true_free).sum() / n_free)
             ent.append(bits)
+            wrong.append(np.divide(bad, seen, out=np.full(n, np.nan), where=seen > 0))
+            if k in shots:
+                snaps.append((k * ex.dt_s, xy.copy(), _frame(maps[0])))
             if progress is not None:
                 progress("explore", k / steps)
         if k == steps:
@@ -142,6 +178,7 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
             left[ended] = levy_steps(int(ended.sum()), alpha=ex.levy_alpha, l_min=ex.levy_min_m,
                                      l_max=ex.levy_max_m, rng=rng)
     return Exploration(maps=maps, times_s=np.array(times), coverage=np.array(cov), coverage_union=np.array(cov_union),
-                       entropy_bits=np.array(ent), poses=np.column_stack([xy, heading]), exchanges=exchanges)
+                       entropy_bits=np.array(ent), misclassified=np.array(wrong), threshold=threshold,
+                       poses=np.column_stack([xy, heading]), exchanges=exchanges, frames=tuple(snaps))
 
 

@@ -48,6 +48,14 @@ class OccupancyConfig:
     l_free: float = option(-0.4, doc="log-odds: added where a beam passes, logit(0.4)")
     l_min: float = option(-2.0, doc="log-odds: clamp below, logit(0.12)")
     l_max: float = option(3.5, doc="log-odds: clamp above, logit(0.97)")
+    threshold: float | None = option(
+        None, check=probability, doc="P at or above which an observed cell counts as occupied in the metrics over "
+        "time (default 0.8 for the thesis's model, section 7.5.2's pixel 204 of 255; 0.5 for log-odds)")
+
+    @property
+    def fixed_threshold(self) -> float:
+        """``threshold``, or the model's default."""
+        return self.threshold if self.threshold is not None else (0.8 if self.model == "thesis" else 0.5)
 
 
 @njit(cache=True)
@@ -165,21 +173,25 @@ class OccupancyMap:
         p = np.exp(-vals) if self.config.model == "thesis" else 1.0 / (1.0 + np.exp(-vals))
         return p, obs
 
-    def observed_entropy(self, free: np.ndarray) -> tuple[int, float]:
-        """(the observed cells that are True in ``free`` (ny, nx), the map's entropy in bits: eq. 7.1
-        with its minus sign, unobserved cells at p = 0.5, 1 bit each), from the tiles alone."""
+    def metrics(self, free: np.ndarray, *, threshold: float) -> tuple[int, float, int, int]:
+        """From the tiles alone: (the observed cells that are True in ``free`` (ny, nx), the map's
+        entropy in bits (eq. 7.1 with its minus sign, unobserved cells at p = 0.5, 1 bit each), the
+        observed cells, and those of them misclassified: P >= ``threshold`` where ``free`` is True or
+        P < ``threshold`` where it is False)."""
         n = self.config.tile_cells
         ny, nx = self.grid.shape
-        covered, bits, observed = 0, 0.0, 0
+        covered, bits, observed, wrong = 0, 0.0, 0, 0
         for (ty, tx), t in self.tiles.items():
             obs = t.observed[: ny - ty * n, : nx - tx * n]
-            covered += int(np.count_nonzero(obs & free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n]))
+            f = free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n][obs]
+            covered += int(np.count_nonzero(f))
             vals = t.values[: obs.shape[0], : obs.shape[1]][obs]
             p = np.exp(-vals) if self.config.model == "thesis" else 1.0 / (1.0 + np.exp(-vals))
+            wrong += int(np.count_nonzero((p >= threshold) == f))
             p = np.clip(p, 1e-12, 1 - 1e-12)
             bits += float(-np.sum(p * np.log2(p) + (1 - p) * np.log2(1 - p)))
-            observed += obs.sum()
-        return covered, bits + float(ny * nx - observed)
+            observed += int(f.size)
+        return covered, bits + float(ny * nx - observed), observed, wrong
 
     def memory_bytes(self) -> int:
         return sum(t.values.nbytes + t.observed.nbytes for t in self.tiles.values())

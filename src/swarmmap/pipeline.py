@@ -172,11 +172,13 @@ def pde_run(sc: PdeScenario, writer: RunWriter, *, progress: ProgressFn | None =
     return summary
 
 
-def explore_run(sc: ExploreScenario, writer: RunWriter, *, progress: ProgressFn | None = None) -> dict:
+def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False,
+                progress: ProgressFn | None = None) -> dict:
     """Chapter 7 (:func:`~swarmmap.explore.explore`) into a run directory: ``metrics.parquet``,
     ``maps.npz``, ``map.yaml`` + ``map.pgm``, the figures, ``summary.json`` and ``report.html``. The
     threshold of the maps is that of the section-7.5.2 cubical filtration (values on vertices) of
-    robot 0's P, counted by the default rule."""
+    robot 0's P, counted by the default rule. ``animate``: also ``figures/explore.gif``, the swarm
+    beside robot 0's map."""
     from . import topology, viz
     from .explore import explore
 
@@ -184,7 +186,8 @@ def explore_run(sc: ExploreScenario, writer: RunWriter, *, progress: ProgressFn 
     domain = build_domain(sc.domain)
     truth = domain.topology()
     result = explore(domain, exploration=sc.exploration, lidar=sc.lidar, occupancy=sc.occupancy,
-                     communication=sc.communication, rng=np.random.default_rng(sc.seed), progress=progress)
+                     communication=sc.communication, rng=np.random.default_rng(sc.seed),
+                     frames=60 if animate else 0, progress=progress)
     p, obs = result.maps[0].occupancy()
     pers = topology.cubical_persistence(np.where(obs, p, 1.0), construction="V", value_range=(0.0, 1.0))
     count = topology.count_features(pers)
@@ -201,9 +204,14 @@ def explore_run(sc: ExploreScenario, writer: RunWriter, *, progress: ProgressFn 
                            "time_to_90pct_coverage_s": float(result.times_s[reached[0]]) if reached.size else None,
                            "consensus_spread": float(1.0 - result.consensus_spread().min()),
                            "exchanges": result.exchanges, "misclassified": misclassified, "threshold": threshold,
+                           "fixed_threshold": result.threshold,
+                           "misclassified_fixed_threshold": float(np.nanmean(result.misclassified[-1])),
                            "betti0": count.betti0, "betti1": count.betti1},
                "truth": {"betti0": truth.betti0, "betti1": truth.betti1}}
     rundir.write_exploration(writer, result, threshold=threshold)
     _figures(writer, viz.exploration_figures(result, domain, pers))
+    if animate:
+        anim = viz.animate_exploration(result, domain)[1]
+        writer.animation("explore.gif", lambda t: viz.save_gif(anim, t))
     rundir.finish_run(writer, summary, title=f"swarmmap explore: {sc.name}", scenario_toml=toml_text)
     return summary

@@ -28,11 +28,15 @@ class TransmitterConfig:
 
 @dataclass(frozen=True)
 class DomainConfig:
-    """``[domain]``: exactly one of ``builtin`` | ``ros_map`` | ``image`` | ``size_m`` (+ shapes)."""
+    """``[domain]``: exactly one of ``builtin`` | ``ros_map`` | ``image`` | ``generator`` (+ ``size_m``) |
+    ``size_m`` (+ shapes)."""
 
     builtin: str | None = option(None, doc="name of a built-in domain (swarmmap domains)")
     ros_map: str | None = option(None, doc="ROS map_server YAML file")
     image: str | None = option(None, doc="PNG/PGM image, dark = obstacle, top row = far edge")
+    generator: Literal["cave", "office"] | None = option(
+        None, doc="a generated chapter-7 environment of size_m: cave | office (swarmmap.environments)")
+    generator_seed: int = option(0, doc="the generator's seed")
     size_m: tuple[float, float] | None = option(None, check=positive_pair, doc="(width, height) in metres")
     resolution_m: float | None = option(None, check=positive, doc="image pixel size in metres")
     origin_m: tuple[float, float] | None = option(None, doc="world position of the lower-left corner, metres")
@@ -44,20 +48,20 @@ class DomainConfig:
 
 def check_domain_config(d: DomainConfig, *, base_dir: Path | None) -> DomainConfig:
     """Refuse contradictory sources naming the ``domain.*`` key; resolve file paths (:func:`resolve_path`)."""
-    sources = [k for k in ("builtin", "ros_map", "image") if getattr(d, k) is not None]
+    sources = [k for k in ("builtin", "ros_map", "image", "generator") if getattr(d, k) is not None]
     if not sources and d.size_m is not None:
         sources = ["size_m"]
     if len(sources) != 1:
         shown = ", ".join(sources) if sources else "none"
         raise ScenarioError(f"domain = [{shown}]: expected exactly one of domain.builtin, domain.ros_map, "
-                            "domain.image or domain.size_m (+ obstacles/circles)")
+                            "domain.image, domain.generator or domain.size_m (+ obstacles/circles)")
     src = sources[0]
     if src != "size_m" and (d.obstacles or d.circles):
         raise ScenarioError(f"domain.obstacles: polygons and circles need domain.size_m, not domain.{src}")
     if src in ("builtin", "ros_map") and (d.size_m is not None or d.resolution_m is not None):
         key = "size_m" if d.size_m is not None else "resolution_m"
         raise ScenarioError(f"domain.{key} = {getattr(d, key)!r}: not allowed with domain.{src}")
-    if src in ("builtin", "ros_map") and d.origin_m is not None:
+    if src in ("builtin", "ros_map", "generator") and d.origin_m is not None:
         raise ScenarioError(f"domain.origin_m = {list(d.origin_m)!r}: not allowed with domain.{src} (it has its own)")
     if src == "builtin":
         from ..domain import BUILTINS
@@ -66,7 +70,9 @@ def check_domain_config(d: DomainConfig, *, base_dir: Path | None) -> DomainConf
             raise ScenarioError(f"domain.builtin = {d.builtin!r}: expected one of " + ", ".join(BUILTINS))
     if src == "image" and (d.size_m is None) == (d.resolution_m is None):
         raise ScenarioError("domain.image: expected exactly one of domain.size_m or domain.resolution_m")
-    if src == "size_m" and d.resolution_m is not None:
+    if src == "generator" and (d.size_m is None or d.resolution_m is not None):
+        raise ScenarioError("domain.generator: expected domain.size_m (and no domain.resolution_m)")
+    if src in ("size_m", "generator") and d.resolution_m is not None:
         raise ScenarioError(f"domain.resolution_m = {d.resolution_m!r}: only used with domain.image")
     updates = {key: resolve_path(getattr(d, key), f"domain.{key}", base_dir=base_dir)
                for key in ("ros_map", "image") if getattr(d, key) is not None}
@@ -82,6 +88,8 @@ def build_domain(cfg: DomainConfig):
         dom = dm.builtin(cfg.builtin)
     elif cfg.ros_map is not None:
         dom = rosmap.read_ros_map_domain(cfg.ros_map, unknown=cfg.unknown)
+    elif cfg.generator is not None:
+        dom = dm.generate(cfg.generator, seed=cfg.generator_seed, size_m=cfg.size_m)
     elif cfg.image is not None:
         dom = images.read_image_domain(cfg.image, size_m=cfg.size_m, resolution_m=cfg.resolution_m,
                                        origin_m=cfg.origin_m or (0.0, 0.0))

@@ -292,8 +292,8 @@ def read_field(run_dir: str | Path) -> dict[str, np.ndarray]:
 
 
 def write_exploration(writer: RunWriter, result, *, threshold: float) -> None:
-    """``metrics.parquet`` (t_s, robot, coverage, entropy_bits, and the swarm's coverage_union: one
-    row per robot and recorded time), ``maps.npz`` (every robot's P (robots, ny, nx) and observed
+    """``metrics.parquet`` (t_s, robot, coverage, entropy_bits, misclassified (at the result's fixed
+    threshold) and the swarm's coverage_union: one row per robot and recorded time), ``maps.npz`` (every robot's P (robots, ny, nx) and observed
     mask, the grid) and ``map.yaml`` + ``map.pgm`` (robot 0's map thresholded at ``threshold``,
     unobserved cells unknown) of a :class:`~swarmmap.explore.Exploration`."""
     import pyarrow as pa
@@ -305,7 +305,8 @@ def write_exploration(writer: RunWriter, result, *, threshold: float) -> None:
     t, cov, ent = result.times_s, result.coverage, result.entropy_bits
     n = cov.shape[1]
     table = pa.table({"t_s": np.repeat(t, n), "robot": np.tile(np.arange(n), len(t)), "coverage": cov.ravel(),
-                      "entropy_bits": ent.ravel(), "coverage_union": np.repeat(result.coverage_union, n)})
+                      "entropy_bits": ent.ravel(), "misclassified": result.misclassified.ravel(),
+                      "coverage_union": np.repeat(result.coverage_union, n)})
     writer.file(METRICS, lambda f: pq.write_table(table, f, compression="zstd"))
     ps, obs = zip(*(m.occupancy() for m in result.maps))
     grid = result.maps[0].grid

@@ -93,3 +93,41 @@ def save_gif(anim, path, *, fps: int = 8, dpi: int = 60) -> None:
     from matplotlib.animation import PillowWriter
 
     anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
+
+
+def animate_exploration(result, domain, *, size_in=(9.0, 4.5)):
+    """A matplotlib animation of an exploration's frames (:func:`swarmmap.explore.explore` with
+    ``frames``): the robots over the domain beside robot 0's map (dark = occupied, grey = unobserved).
+
+    Returns ``(figure, animation)``; save the animation with :func:`save_gif`.
+    """
+    from matplotlib.animation import FuncAnimation
+    from matplotlib.figure import Figure
+
+    if not result.frames:
+        raise ValueError("the exploration kept no frames: run explore(..., frames=N)")
+    fig = Figure(figsize=size_in, layout="constrained")
+    ax, ax_map = fig.subplots(1, 2)
+    plot_domain(domain, ax=ax, show_transmitters=False)
+    grid = result.maps[0].grid
+    t0, xy0, img0 = result.frames[0]
+    dots = ax.plot(xy0[:, 0], xy0[:, 1], "o", ms=4, color="tab:red")[0]
+    me = ax.plot(xy0[:1, 0], xy0[:1, 1], "o", ms=8, mfc="none", mec="tab:green", mew=1.5)[0]
+
+    def shade(img):
+        return np.where(img == 255, 0.5, img / 254.0)
+
+    im = ax_map.imshow(shade(img0), origin="lower", extent=grid.bounds_m, cmap="gray", vmin=0, vmax=1,
+                       interpolation="nearest")
+    ax_map.set_aspect("equal")
+    ax_map.set_title("robot 0's map (circled)")
+
+    def draw(k):
+        t, xy, img = result.frames[k]
+        dots.set_data(xy[:, 0], xy[:, 1])
+        me.set_data(xy[:1, 0], xy[:1, 1])
+        im.set_data(shade(img))
+        ax.set_title(f"{domain.name}: t = {t:.0f} s")
+        return [dots, me, im]
+
+    return fig, FuncAnimation(fig, draw, frames=len(result.frames), blit=False)
