@@ -3,7 +3,10 @@
 1. ``swarmmap.sim.lidar.cast_rays`` on one core against a plain NumPy ray march (every ray advanced
    by a quarter cell per step, all rays at once) on the same raster and rays; the ranges agree to
    the march's step.
-2. One consensus exchange between two maps of a 90 m x 80 m domain at 0.1 m cells that differ in a
+2. Scans added to a map per second (``swarmmap.occupancy.update``, one numba kernel per scan)
+   against a per-beam Python loop over the same cells (the update before the kernel); the maps agree
+   to the last bit of the logarithm.
+3. One consensus exchange between two maps of a 90 m x 80 m domain at 0.1 m cells that differ in a
    few tiles (the common case late in a run: neighbours have already agreed) with tile tracking,
    against averaging the two full grids.
 """
@@ -15,7 +18,7 @@ import numpy as np
 
 from swarmmap import domain as dm
 from swarmmap.grid import GridGeometry
-from swarmmap.occupancy import OccupancyConfig, OccupancyMap, exchange, update
+from swarmmap.occupancy import OccupancyConfig, OccupancyMap, beam_cells, exchange, thesis_l, update
 from swarmmap.sim.lidar import cast_rays
 
 
@@ -58,6 +61,56 @@ def rays(n_poses: int = 2000, beams: int = 360, seed: int = 0) -> dict:
     fine = _numpy_march(occ.astype(bool), grid, poses[:10], angles, 2.0, step=5e-4)
     differ = np.abs(fine - out[:10]) > 1e-3
     return {"rays_per_s": fast, "numpy_rays_per_s": slow, "differ": int(differ.sum()), "checked": differ.size}
+
+
+def _python_update(m, pose, angles, ranges, *, range_max, sigma=0.0):
+    """The reference: each beam's cells from ``beam_cells``, combined in a dict (the largest l), added
+    cell by cell (the thesis's model)."""
+    import math
+
+    cfg, g = m.config, m.grid
+    x, y, th = pose
+    cap = int(2 * (range_max / min(g.cell_m) + 2)) + 4
+    out = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap)
+    cells = {}
+    for a, z in zip(angles, ranges):
+        k = beam_cells(g.origin_m[0], g.origin_m[1], g.cell_m[0], g.cell_m[1], x, y, math.cos(th + a),
+                       math.sin(th + a), min(z, range_max), *out)
+        ok = (out[0][:k] >= 0) & (out[0][:k] < g.shape[0]) & (out[1][:k] >= 0) & (out[1][:k] < g.shape[1])
+        vals = thesis_l(out[2][:k], z, range_max=range_max, sigma=sigma, p_free=cfg.p_free, p_far=cfg.p_far,
+                        p_hit=cfg.p_hit)
+        for cy, cx, v in zip(out[0][:k][ok].tolist(), out[1][:k][ok].tolist(), vals[ok].tolist()):
+            cells[(cy, cx)] = max(cells.get((cy, cx), 0.0), v)
+    n = cfg.tile_cells
+    for (cy, cx), v in cells.items():
+        t = m.tile(cy // n, cx // n)
+        t.values[cy % n, cx % n] += -math.log(v) if v > 0 else 50.0
+        t.observed[cy % n, cx % n] = True
+        t.touch()
+
+
+def update_speed(scans: int = 300, seed: int = 0) -> dict:
+    """Scans of 72 beams (ranges 0.3-2 m, a fifth no-returns) from random poses on a 40 m x 30 m map at
+    0.05 m cells, added by ``update`` and by the Python reference."""
+    rng = np.random.default_rng(seed)
+    d = dm.from_shapes((40.0, 30.0))
+    cfg = OccupancyConfig(resolution_m=0.05)
+    angles = np.linspace(-np.pi, np.pi, 72, endpoint=False)
+    poses = np.column_stack([rng.uniform(1, 39, scans), rng.uniform(1, 29, scans), rng.uniform(-3, 3, scans)])
+    ranges = np.where(rng.random((scans, 72)) < 0.2, 2.0, rng.uniform(0.3, 2.0, (scans, 72)))
+    fast, ref = OccupancyMap.over(d, cfg), OccupancyMap.over(d, cfg)
+    update(OccupancyMap.over(d, cfg), poses[0], angles, ranges[0], range_max=2.0)  # compile
+    t0 = time.perf_counter()
+    for p, z in zip(poses, ranges):
+        update(fast, p, angles, z, range_max=2.0, sigma=0.01)
+    t_fast = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for p, z in zip(poses, ranges):
+        _python_update(ref, p, angles, z, range_max=2.0, sigma=0.01)
+    t_ref = time.perf_counter() - t0
+    (a, obs_a), (b, obs_b) = fast.dense(), ref.dense()
+    return {"scans_per_s": scans / t_fast, "reference_scans_per_s": scans / t_ref,
+            "same_cells": bool(np.array_equal(obs_a, obs_b)), "max_diff": float(np.abs(a - b).max())}
 
 
 def exchange_cost(seed: int = 0) -> dict:
@@ -109,6 +162,11 @@ def main(argv=None):
           f"{r['numpy_rays_per_s']:.3g} rays/s ({r['rays_per_s'] / r['numpy_rays_per_s']:.0f}x); against a 0.5 mm march "
           f"{r['differ']} of {r['checked']} ranges differ by more than 1 mm (rays that clip a cell's corner by less "
           f"than the march's step)")
+    u = update_speed()
+    print(f"map update: {u['scans_per_s']:.0f} scans/s of 72 beams (numba, one kernel per scan) against "
+          f"{u['reference_scans_per_s']:.0f} scans/s for a per-beam Python loop "
+          f"({u['scans_per_s'] / u['reference_scans_per_s']:.0f}x); observed cells "
+          f"{'the same' if u['same_cells'] else 'DIFFERENT'}, -ln P within {u['max_diff']:.1e} (the logarithm's rounding)")
     e = exchange_cost()
     print(f"consensus exchange on 90 m x 80 m at 0.1 m: {e['touched']} of {e['tiles']} tiles differ; tracked "
           f"{e['tracked_s'] * 1e3:.2f} ms against {e['full_s'] * 1e3:.1f} ms averaging the full grids; "

@@ -71,7 +71,7 @@ def test_cli_explore_writes_the_run_and_counts_the_obstacles(tmp_path, capsys):
     assert (e["betti0"], e["betti1"]) == (s["truth"]["betti0"], s["truth"]["betti1"]) == (1, 4)
     assert e["coverage_union_final"] >= e["coverage_final"] > 0.9 and e["consensus_spread"] < 0.01
     t = pq.read_table(out / "metrics.parquet")
-    assert t.num_rows == 6 * (1 + 90 * 5) and set(t.column_names) >= {"t_s", "robot", "coverage", "entropy_bits",
+    assert t.num_rows == 6 * (1 + 90) and set(t.column_names) >= {"t_s", "robot", "coverage", "entropy_bits",
                                                                         "misclassified", "coverage_union"}
     wrong = t.column("misclassified").to_numpy().reshape(-1, 6)
     assert wrong[-1].mean() == pytest.approx(e["misclassified_fixed_threshold"]) and wrong[-1].max() < wrong[5].min()

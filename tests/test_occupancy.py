@@ -97,7 +97,7 @@ def _random_map(rng, domain, cells):
         t = m.tile(iy // 8, ix // 8)
         t.values[iy % 8, ix % 8] += rng.exponential()
         t.observed[iy % 8, ix % 8] = True
-        t.digest = None
+        t.touch()
     return m
 
 
@@ -144,3 +144,20 @@ def test_memory_grows_with_the_explored_area():
     m = OccupancyMap.over(d, OccupancyConfig(resolution_m=0.1))
     update(m, (45.0, 40.0, 0.0), np.linspace(-np.pi, np.pi, 72, endpoint=False), np.full(72, 1.5), range_max=2.0)
     assert m.memory_bytes() <= 4 * (64 * 64 * 9)  # a 3 m wide scan touches at most four 6.4 m tiles
+
+
+def test_cached_metrics_equal_a_fresh_count(rng):
+    """The exploration's per-tile cache of coverage, entropy and misclassified cells must follow every
+    update and exchange."""
+    d = dm.builtin("two-obstacles")
+    maps = [OccupancyMap.over(d, OccupancyConfig(resolution_m=0.05, tile_cells=8)) for _ in range(2)]
+    free = ~d.rasterize(maps[0].grid)
+    caches = [{}, {}]
+    angles = np.linspace(-np.pi, np.pi, 36, endpoint=False)
+    for _ in range(15):
+        for m, c in zip(maps, caches):
+            update(m, (*rng.uniform(0.1, 1.9, 2), 0.0), angles, rng.uniform(0.1, 2.0, 36), range_max=2.0)
+            assert m.metrics(free, threshold=0.8, cache=c) == m.metrics(free, threshold=0.8)
+        exchange(*maps)
+        for m, c in zip(maps, caches):
+            assert m.metrics(free, threshold=0.8, cache=c) == m.metrics(free, threshold=0.8)

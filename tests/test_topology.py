@@ -155,3 +155,53 @@ def test_noise_persistence_is_a_significance_level(rng):
         assert abs(with_features - level) < 0.2 * level and with_features < 0.6
     assert 0.01 < exceeded / 400 < 0.11  # 0.05 expected
     assert tp.noise_persistence(rng.exponential(beta, 20)) == 0.0  # too few bars: no estimate
+
+
+def test_an_arrow_born_at_the_ranges_end_is_not_counted(rng):
+    """A free speck (p_f 0.105) in unexplored ground (p_f 0) is a component alive at the range's end
+    (0.9) but born 0.005 before it, shorter than most noise bars: the default rule does not count it,
+    the thesis's arrows do."""
+    from scipy import ndimage
+
+    noise = ndimage.gaussian_filter(rng.random((120, 120)), 1.0)
+    p = 0.6 + 0.3 * (noise - noise.min()) / np.ptp(noise)  # free space with plenty of noise bars
+    yy, xx = np.mgrid[:120, :120]
+    for cy, cx in [(30, 30), (30, 90), (90, 30), (90, 90), (60, 60)]:
+        p[(yy - cy) ** 2 + (xx - cx) ** 2 <= 81] = 0.0
+    p[:12, :12] = 0.0  # unexplored corner
+    p[5, 5] = 0.105
+    pers = tp.grid_persistence(p)
+    assert len(pers.bars(0)) >= tp.NOISE_MIN_BARS
+    assert tp.count_features(pers, rule="arrows").betti0 == 2
+    count = tp.count_features(pers)
+    assert (count.betti0, count.betti1) == (1, 5)
+    assert tp.arrow_floor(tp.bar_persistence(pers, 0)) > 0.005
+
+
+def test_steepest_extent_finds_a_blurred_edge():
+    """A disc obstacle blurred over 4 cells, with alpha_opt at its foot (0.1): the level through the
+    steepest slope is the half-way level 0.5, and the grown obstacle's area is the disc's."""
+    from scipy import ndimage
+
+    from swarmmap import segment
+
+    yy, xx = np.mgrid[:160, :160]
+    disc = (yy - 80) ** 2 + (xx - 80) ** 2 <= 30 ** 2
+    p = ndimage.gaussian_filter(np.where(disc, 0.0, 1.0), 4.0)
+    level = segment.steepest_extent(p, 0.1, 0.9, levels=32)
+    assert level == pytest.approx(0.5, abs=0.08)  # the boundary cells lie within a cell below the level
+    thin = np.count_nonzero(segment.segment_obstacles(p, 0.1).labels)
+    grown = np.count_nonzero(segment.segment_obstacles(p, 0.1, extent=level).labels)
+    assert thin < 0.85 * disc.sum() and grown == pytest.approx(disc.sum(), rel=0.03)
+
+
+def test_hysteresis_keeps_only_obstacles_that_reach_below_the_threshold():
+    from swarmmap import segment
+
+    p = np.ones((40, 40))
+    p[5:15, 5:15] = 0.05  # an obstacle
+    p[15:18, 5:15] = 0.3  # its faded edge
+    p[25:30, 25:30] = 0.3  # a noise blob that never reaches the threshold
+    seg = segment.segment_obstacles(p, 0.1, extent=0.4)
+    assert seg.n == 1 and np.count_nonzero(seg.labels) == 130
+    assert segment.segment_obstacles(p, 0.4).n == 2

@@ -7,7 +7,7 @@ speed and ended early where the next move would enter an obstacle or leave the d
 period each robot scans (:mod:`swarmmap.sim.lidar`) and, every exchange period, robots within
 broadcast range are paired (:func:`swarmmap.occupancy.random_matching`) and average their maps
 before they add their own scans (eq. 7.13: averaging first, then the robot's own scan). It records,
-per scan period, each robot's coverage (observed true-free cells over all true-free cells), the
+every ``record_every_s``, each robot's coverage (observed true-free cells over all true-free cells), the
 swarm's union coverage, each robot's map entropy (eq. 7.1 with its minus sign, in bits, unobserved
 cells at p = 0.5) and returns a frozen :class:`Exploration`.
 """
@@ -41,6 +41,7 @@ class ExplorationConfig:
     levy_alpha: float = option(1.5, check=_levy_alpha, doc="Lévy exponent alpha of eq. 7.2 (thesis 1.5)")
     levy_min_m: float = option(0.2, check=positive, doc="least step length l_min, m")
     levy_max_m: float = option(10.0, check=positive, doc="step lengths are capped here, m")
+    record_every_s: float = option(1.0, check=positive, doc="interval between recorded metrics, s")
 
 
 @dataclass(frozen=True)
@@ -128,11 +129,14 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     steps = max(1, int(round(ex.duration_s / ex.dt_s)))
     scan_every = max(1, int(round(1.0 / (lidar.rate_hz * ex.dt_s))))
     share_every = max(1, int(round(communication.exchange_every_s / ex.dt_s)))
-    records = np.arange(0, steps + 1, scan_every)
+    record_every = max(1, int(round(ex.record_every_s / ex.dt_s)))
+    records = np.unique(np.append(np.arange(0, steps + 1, record_every), steps))
     shots = set(records[np.linspace(0, len(records) - 1, min(frames, len(records))).round().astype(int)].tolist()) \
         if frames > 0 else set()
     times, cov, cov_union, ent, wrong, snaps = [], [], [], [], [], []
     n_free = true_free.sum()
+    caches = [{} for _ in maps]
+    union, union_seen = np.zeros(true_free.shape, bool), [{} for _ in maps]
     exchanges = 0
     for k in range(steps + 1):
         if k % share_every == 0 and communication.broadcast_range_m > 0:
@@ -144,13 +148,16 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
             ranges = scan(occ, sense, poses, lidar, others=xy, rng=rng)
             for m, pose, z in zip(maps, poses, ranges):
                 update(m, pose, angles, z, range_max=lidar.range_max_m, sigma=lidar.range_std_m)
-            covered, bits, seen, bad = np.array([m.metrics(true_free, threshold=threshold) for m in maps]).T
-            union = np.zeros(true_free.shape, bool)  # the swarm's observed cells, from the tiles
+        if k % record_every == 0 or k == steps:
+            covered, bits, seen, bad = np.array([m.metrics(true_free, threshold=threshold, cache=c)
+                                                 for m, c in zip(maps, caches)]).T
             tc = occupancy.tile_cells
-            for m in maps:
-                for (ty, tx), t in m.tiles.items():
-                    part = union[ty * tc:(ty + 1) * tc, tx * tc:(tx + 1) * tc]
-                    part |= t.observed[: part.shape[0], : part.shape[1]]
+            for m, seen_versions in zip(maps, union_seen):  # the swarm's observed cells (they only grow)
+                for key, t in m.tiles.items():
+                    if seen_versions.get(key) != t.version:
+                        seen_versions[key] = t.version
+                        part = union[key[0] * tc:(key[0] + 1) * tc, key[1] * tc:(key[1] + 1) * tc]
+                        part |= t.observed[: part.shape[0], : part.shape[1]]
             times.append(k * ex.dt_s)
             cov.append(covered / n_free)
             cov_union.append((union & true_free).sum() / n_free)

@@ -1,7 +1,8 @@
 """Maps from a PoseLog (thesis chapters 4-6): the ``[mapping]`` options and the stage that makes them.
 
 :func:`make_maps` runs the chain evidence grid (eqs. 4.2-4.3, 5.2, 6.3) -> persistence of the
-section-5.4.1 filtration -> threshold alpha_opt -> obstacle segmentation (Algorithm 2) ->
+section-5.4.1 filtration -> threshold alpha_opt -> obstacle segmentation (Algorithm 2, grown to
+the steepest edge where the evidence is blurred over cells) ->
 AGVD roadmap (Algorithm 3) and metric map (chapter 6), and optionally the chapter-4 Rips
 barcode; it computes only and returns a frozen :class:`MapResult`. Writing its files is
 :mod:`swarmmap.io.rundir`'s, drawing it :mod:`swarmmap.viz`'s.
@@ -26,6 +27,7 @@ MAP_METHODS: tuple[str, ...] = get_args(MapMethod)
 """Every map :func:`make_maps` can make, in the order it makes them."""
 
 EvidenceScore = Literal["auto", "sum", "mean-above-rho", "mean-above-rho-relative"]
+ObstacleExtent = Literal["auto", "threshold", "steepest"]
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,9 @@ class MappingConfig:
     count_min_persistence: float = option(0.35, check=probability, doc="the least persistence of a counted bar")
     count_significance: float = option(
         0.01, check=probability, doc="noise rule: the chance that the longest noise bar is counted")
+    extent: ObstacleExtent = option(
+        "auto", doc="how far the obstacles alpha_opt finds extend: to alpha_opt (the thesis) | to the level of "
+        "the steepest p_f edge (hysteresis) | auto (steepest where the median sigma exceeds a cell, else threshold)")
     methods: tuple[MapMethod, ...] = option(("topological", "metric"), doc="maps to make: topological, metric, rips")
     rips_samples: int = option(16000, check=positive, doc="Algorithm 1 samples")
     rips_threshold: float = option(0.2, check=probability, doc="Algorithm 1 rejection threshold on p_f")
@@ -99,7 +104,8 @@ class MapResult:
 
     ``evidence`` (:class:`~swarmmap.evidence.EvidenceGrid`), ``persistence`` (the section-5.4.1
     barcode), ``count`` (its features under the config's rule, :class:`~swarmmap.topology.FeatureCount`),
-    ``segmentation`` at the count's threshold, ``occupied`` (ny, nx) bool; with ``topological``
+    ``segmentation`` at the count's threshold grown to ``extent`` (``[mapping] extent``),
+    ``occupied`` (ny, nx) bool; with ``topological``
     the ``agvd`` and its ``roadmap`` graph; with ``metric`` the ``metric`` numbers; with ``rips``
     the ``rips`` barcode, its ``landmarks`` (k, 2) m and covering radius ``rips_delta_m``;
     ``truth`` the true occupancy raster when known.
@@ -113,6 +119,7 @@ class MapResult:
     persistence: object
     count: object
     segmentation: object
+    extent: float
     occupied: np.ndarray
     truth: np.ndarray | None = None
     truth_topology: object | None = None
@@ -137,7 +144,7 @@ class MapResult:
         if self.truth_topology is not None:
             out["truth"] = {"betti0": self.truth_topology.betti0, "betti1": self.truth_topology.betti1}
         if self.roadmap is not None:
-            out["topology"] = count.to_dict()
+            out["topology"] = {**count.to_dict(), "alpha_extent": self.extent}
             out["segmentation"] = {"obstacles": seg.obstacles, "components": seg.n,
                                    "agrees_with_h1": seg.obstacles == count.betti1}
             g = self.roadmap
@@ -218,7 +225,9 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
     pers = topology.grid_persistence(ev.p_free, delta_range=config.delta_range)
     count = topology.count_features(pers, rule=config.count_rule, min_persistence=config.count_min_persistence,
                                     significance=config.count_significance)
-    seg = segment.segment_obstacles(ev.p_free, count.alpha_opt)
+    steep = config.extent == "steepest" or (config.extent == "auto" and sigma > max(grid.cell_m))
+    extent = segment.steepest_extent(ev.p_free, count.alpha_opt, count.alpha_born) if steep else count.alpha_opt
+    seg = segment.segment_obstacles(ev.p_free, count.alpha_opt, extent=extent)
     occupied = seg.labels > 0
     vd = graph = met = rp = marks = delta = None
     if "topological" in config.methods:
@@ -228,7 +237,7 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
         sig = np.sqrt(np.linalg.eigvalsh(log.covariances)[:, 1])
         covered = ev.count > 0
         n_pi = int(np.median(ev.count[covered])) if covered.any() else 0
-        met = {"threshold": count.alpha_opt}
+        met = {"threshold": count.alpha_opt, "extent_threshold": extent}
         if truth is not None:
             met["mae"] = metric.misclassification(occupied, truth)
         met.update(bound_6_27=metric.bound_6_27(float(sig.max()), min(grid.cell_m), n_pi),
@@ -238,6 +247,6 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
             ev.p_free, grid, samples=config.rips_samples, threshold=config.rips_threshold,
             landmarks=config.rips_landmarks, complex_=config.rips_complex, rng=rng)
     return MapResult(grid=grid, config=config, score=score, evidence=ev, evidence_s=t_ev, persistence=pers,
-                     count=count, segmentation=seg, occupied=occupied, truth=truth, truth_topology=truth_topology,
+                     count=count, segmentation=seg, extent=extent, occupied=occupied, truth=truth, truth_topology=truth_topology,
                      agvd=vd, roadmap=graph, metric=met, rips=rp, landmarks=marks, rips_delta_m=delta,
                      warnings=(warning,) if warning else ())

@@ -123,11 +123,18 @@ def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, range_max, 
 
 @dataclass(eq=False)
 class Tile:
-    """One tile: the stored quantity (T, T) and the observed mask; ``digest`` caches a hash of both."""
+    """One tile: the stored quantity (T, T) and the observed mask; ``digest`` caches a hash of both and
+    ``version`` counts the changes (:meth:`touch` after every change)."""
 
     values: np.ndarray
     observed: np.ndarray
     digest: bytes | None = None
+    version: int = 0
+
+    def touch(self) -> None:
+        """Mark the tile changed."""
+        self.digest = None
+        self.version += 1
 
     def stamp(self) -> bytes:
         if self.digest is None:
@@ -173,25 +180,36 @@ class OccupancyMap:
         p = np.exp(-vals) if self.config.model == "thesis" else 1.0 / (1.0 + np.exp(-vals))
         return p, obs
 
-    def metrics(self, free: np.ndarray, *, threshold: float) -> tuple[int, float, int, int]:
+    def metrics(self, free: np.ndarray, *, threshold: float, cache: dict | None = None) -> tuple[int, float, int, int]:
         """From the tiles alone: (the observed cells that are True in ``free`` (ny, nx), the map's
         entropy in bits (eq. 7.1 with its minus sign, unobserved cells at p = 0.5, 1 bit each), the
         observed cells, and those of them misclassified: P >= ``threshold`` where ``free`` is True or
-        P < ``threshold`` where it is False)."""
+        P < ``threshold`` where it is False). ``cache``: a dict the caller keeps for this map, ``free``
+        and ``threshold``; unchanged tiles are not recounted."""
         n = self.config.tile_cells
         ny, nx = self.grid.shape
-        covered, bits, observed, wrong = 0, 0.0, 0, 0
-        for (ty, tx), t in self.tiles.items():
-            obs = t.observed[: ny - ty * n, : nx - tx * n]
-            f = free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n][obs]
-            covered += int(np.count_nonzero(f))
-            vals = t.values[: obs.shape[0], : obs.shape[1]][obs]
-            p = np.exp(-vals) if self.config.model == "thesis" else 1.0 / (1.0 + np.exp(-vals))
-            wrong += int(np.count_nonzero((p >= threshold) == f))
-            p = np.clip(p, 1e-12, 1 - 1e-12)
-            bits += float(-np.sum(p * np.log2(p) + (1 - p) * np.log2(1 - p)))
-            observed += int(f.size)
-        return covered, bits + float(ny * nx - observed), observed, wrong
+        totals = np.zeros(4)
+        for key, t in self.tiles.items():
+            hit = cache.get(key) if cache is not None else None
+            if hit is None or hit[0] != t.version:
+                hit = (t.version, self._tile_metrics(t, *key, free, threshold))
+                if cache is not None:
+                    cache[key] = hit
+            totals += hit[1]
+        covered, bits, observed, wrong = totals
+        return int(covered), float(bits + ny * nx - observed), int(observed), int(wrong)
+
+    def _tile_metrics(self, t: Tile, ty: int, tx: int, free: np.ndarray, threshold: float) -> np.ndarray:
+        n = self.config.tile_cells
+        ny, nx = self.grid.shape
+        obs = t.observed[: ny - ty * n, : nx - tx * n]
+        f = free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n][obs]
+        vals = t.values[: obs.shape[0], : obs.shape[1]][obs]
+        p = np.exp(-vals) if self.config.model == "thesis" else 1.0 / (1.0 + np.exp(-vals))
+        wrong = np.count_nonzero((p >= threshold) == f)
+        p = np.clip(p, 1e-12, 1 - 1e-12)
+        bits = -np.sum(p * np.log2(p) + (1 - p) * np.log2(1 - p))
+        return np.array([np.count_nonzero(f), bits, f.size, wrong], float)
 
     def memory_bytes(self) -> int:
         return sum(t.values.nbytes + t.observed.nbytes for t in self.tiles.values())
@@ -234,7 +252,7 @@ def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, ran
             else:
                 vals[touched] = np.clip(vals[touched] + np.where(v == 1.0, cfg.l_occ, cfg.l_free), cfg.l_min, cfg.l_max)
             t.observed[ys.start - ty * n:ys.stop - ty * n, xs.start - tx * n:xs.stop - tx * n] |= touched
-            t.digest = None
+            t.touch()
 
 
 def exchange(a: OccupancyMap, b: OccupancyMap) -> int:
@@ -250,7 +268,8 @@ def exchange(a: OccupancyMap, b: OccupancyMap) -> int:
         obs = ta.observed | tb.observed
         ta.values, tb.values = avg, avg.copy()
         ta.observed, tb.observed = obs, obs.copy()
-        ta.digest = tb.digest = None
+        ta.touch()
+        tb.touch()
         done += 1
     return done
 

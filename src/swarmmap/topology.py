@@ -76,9 +76,11 @@ class FeatureCount:
     ``counted[dim]`` marks the bars of :meth:`Persistence.bars` counted as features; ``delta_opt`` is
     the threshold of section 5.4.1 under the rule (the largest death of an uncounted bar, kept below
     every counted bar's death) and ``alpha_opt = 1 - delta_opt`` the free/obstacle threshold of the
-    segmentation, the roadmap and the metric map; ``margin`` is the decision's margin in H1: the
-    persistence of the weakest counted bar minus that of the strongest uncounted one (the range's
-    width stands in for a missing side), so a small margin is a close call.
+    segmentation, the roadmap and the metric map; ``delta_born`` (<= ``delta_opt``) the latest birth
+    of a counted hole, so at any level from it to ``delta_opt`` every counted obstacle is enclosed by
+    free cells (how far :func:`swarmmap.segment.steepest_extent` may grow them); ``margin`` is the decision's margin in H1: the persistence of the weakest counted bar
+    minus that of the strongest uncounted one (the range's width stands in for a missing side), so
+    a small margin is a close call.
     """
 
     rule: str
@@ -87,10 +89,15 @@ class FeatureCount:
     counted: dict[int, np.ndarray]
     delta_opt: float
     margin: float
+    delta_born: float
 
     @property
     def alpha_opt(self) -> float:
         return 1.0 - self.delta_opt
+
+    @property
+    def alpha_born(self) -> float:
+        return 1.0 - self.delta_born
 
     def to_dict(self) -> dict:
         return {"betti0": self.betti0, "betti1": self.betti1, "delta_opt": self.delta_opt, "alpha_opt": self.alpha_opt,
@@ -122,6 +129,16 @@ def noise_persistence(p: np.ndarray, *, significance: float = 0.01) -> float:
     return float(q50 + beta * np.log(0.5 * p.size / significance))
 
 
+def arrow_floor(p: np.ndarray) -> float:
+    """The least persistence of an arrow the noise rule counts: the 90 % quantile of the bars'
+    persistences ``p`` (0 with fewer than :data:`NOISE_MIN_BARS` bars). An arrow born nearer the
+    range's end than a typical noise bar is long cannot be told from a noise bar the end cut off
+    (coarse maps have real holes born late, a speck of free cells in unexplored ground too)."""
+    p = np.asarray(p, float)
+    p = p[p > 0]
+    return float(np.quantile(p, 0.9)) if p.size >= NOISE_MIN_BARS else 0.0
+
+
 def count_features(persistence: "Persistence", *, rule: CountRule = "noise", min_persistence: float = 0.35,
                    significance: float = 0.01) -> FeatureCount:
     """Count the features of a barcode (thesis section 5.4.1 and beyond).
@@ -131,8 +148,8 @@ def count_features(persistence: "Persistence", *, rule: CountRule = "noise", min
     * ``"arrows"``: the thesis's rule, the bars alive at the end of the range. It needs every
       obstacle to hold a cell with p_f below 1 - the range's end (0.1 by default); drifting
       estimates put samples inside small obstacles and their bars die just before.
-    * ``"noise"`` (default): the arrows, and every bar longer than both ``min_persistence`` and
-      what the map's own noise explains (:func:`noise_persistence` at ``significance``): a
+    * ``"noise"`` (default): the arrows longer than a typical noise bar (:func:`arrow_floor`), and
+      every bar longer than both ``min_persistence`` and what the map's own noise explains (:func:`noise_persistence` at ``significance``): a
       significance threshold from the barcode itself, so that it follows the localization's noise
       (a Type II map's noise bars persist over up to about 0.3 of the range, a coarse Type I map's
       over 0.5).
@@ -154,7 +171,8 @@ def count_features(persistence: "Persistence", *, rule: CountRule = "noise", min
         elif rule == "persistence":
             keep = arrow | (p >= min_persistence)
         elif rule == "noise":
-            keep = arrow | (p >= max(min_persistence, noise_persistence(p, significance=significance)))
+            keep = (arrow & (p > arrow_floor(p))) | (p >= max(min_persistence,
+                                                               noise_persistence(p, significance=significance)))
         elif rule == "gap":
             keep = np.zeros(len(p), bool)
             if len(p):
@@ -166,15 +184,18 @@ def count_features(persistence: "Persistence", *, rule: CountRule = "noise", min
         counted[dim] = keep
         width = hi - lo
         margins[dim] = (p[keep].min() if keep.any() else width) - (p[~keep].max() if (~keep).any() else 0.0)
-    deaths = [persistence.bars(d)[~counted[d], 1] for d in (0, 1)]
-    deaths = np.concatenate(deaths)
+    deaths = np.concatenate([persistence.bars(d)[~counted[d], 1] for d in (0, 1)])
+    deaths = deaths[np.isfinite(deaths)]  # an uncounted arrow never dies
     delta = float(deaths.max()) if deaths.size else float(lo)
     kept_deaths = np.concatenate([persistence.bars(d)[counted[d], 1] for d in (0, 1)])
     kept_deaths = kept_deaths[np.isfinite(kept_deaths)]
     if kept_deaths.size and delta >= kept_deaths.min():
         delta = float(np.nextafter(kept_deaths.min(), -np.inf))  # the counted holes must still be open
+    delta = max(delta, float(lo))
+    births = persistence.bars(1)[counted[1], 0]
     return FeatureCount(rule=rule, betti0=int(counted[0].sum()), betti1=int(counted[1].sum()), counted=counted,
-                        delta_opt=max(delta, float(lo)), margin=float(margins[1]))
+                        delta_opt=delta, margin=float(margins[1]),
+                        delta_born=min(delta, float(births.max())) if births.size else delta)
 
 
 def _clip_to_range(pairs: dict[int, np.ndarray], lo: float, hi: float) -> dict[int, np.ndarray]:
