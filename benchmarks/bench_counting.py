@@ -139,6 +139,41 @@ def rips(n: int = 20, seed: int = 2026) -> list[dict]:
     return rows
 
 
+def cubical(n: int = 30, seed: int = 2026) -> list[dict]:
+    """The chapter-7 path (section 7.5.2): ``n`` random domains (every obstacle 0.21-0.45 m thick)
+    and the thesis's four explored by 6 lidar robots (explore-demo's settings: 0.6 m range, 90 s, maps
+    of 0.05 m cells shared within 1 m); robot 0's final P counted on the cubical V-construction by
+    every rule, in the thesis's model and in log-odds; and the misclassified fraction of the observed
+    cells at the default rule's threshold and at the fixed threshold."""
+    from swarmmap.explore import CommunicationConfig, ExplorationConfig, explore
+    from swarmmap.occupancy import OccupancyConfig
+    from swarmmap.sim.lidar import LidarConfig
+    from swarmmap.topology import cubical_persistence
+
+    cases = [(r.domain, r.betti1, "random") for r in
+             (random_domain(np.random.default_rng([seed, k, 7]), width_m=(0.21, 0.45)) for k in range(n))]
+    cases += [(dm.builtin(name), dm.builtin(name).topology().betti1, "thesis")
+              for name in ("one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles")]
+    rows = []
+    for k, (d, b1, kind) in enumerate(cases):
+        for model in ("thesis", "log-odds"):
+            r = explore(d, exploration=ExplorationConfig(robots=6, duration_s=90.0, speed_mps=0.3, levy_max_m=3.0),
+                        lidar=LidarConfig(beams=36, range_max_m=0.6), occupancy=OccupancyConfig(model=model),
+                        communication=CommunicationConfig(broadcast_range_m=1.0), rng=np.random.default_rng([seed, k]))
+            p, obs = r.maps[0].occupancy()
+            pers = cubical_persistence(np.where(obs, p, 1.0), construction="V", value_range=(0.0, 1.0))
+            row = {"kind": kind, "model": model}
+            for rule in COUNT_RULES:
+                c = count_features(pers, rule=rule)
+                row[rule] = c.betti0 == 1 and c.betti1 == b1
+            truth = d.rasterize(r.maps[0].grid)
+            thr = count_features(pers).delta_opt
+            row["wrong_rule"] = float(np.mean((p[obs] >= thr) != truth[obs]))
+            row["wrong_fixed"] = float(r.misclassified[-1, 0])
+            rows.append(row)
+    return rows
+
+
 def scale() -> list[dict]:
     """The thesis's 20 m cases: Fig. 5.9's failure case (300 robots, 200 s, Type II, 0.02 m cells,
     seeds 1-2) and Fig. 6.8 (200 robots, 1200 s, RSSI, seed 1; the default score, which is relative to
@@ -178,12 +213,27 @@ def main(argv=None):
     ap.add_argument("--detection", metavar="PNG", help="only: the detection limit table, and its figure to PNG")
     ap.add_argument("--rips", action="store_true", help="only: the rules on the chapter-4 Rips path")
     ap.add_argument("--scale", action="store_true", help="only: the thesis's 20 m cases (Figs. 5.9 and 6.8)")
+    ap.add_argument("--cubical", action="store_true", help="only: the rules on explored occupancy maps (chapter 7)")
     args = ap.parse_args(argv)
     if args.scale:
         for r in scale():
             print(f"{r['case']} seed {r['seed']}, {r['cells_m']:g} m cells: " + ", ".join(
                 f"{rule} b0={r[rule][0]} b1={r[rule][1]}" for rule in COUNT_RULES)
                 + f"; metric error {r['mae']:.3f}; score {r['score']}; mapping {r['map_s']:.0f} s (truth: b0=1 b1=6)")
+        return
+    if args.cubical:
+        t0 = time.perf_counter()
+        rows = cubical()
+        t = Table(title="chapter-7 cubical V-construction (6 lidar robots, 90 s): runs counted right")
+        for col in ("domains", "model", *COUNT_RULES, "misclassified at the rule's threshold", "at the fixed one"):
+            t.add_column(col, justify="right")
+        for kind in ("random", "thesis"):
+            for model in ("thesis", "log-odds"):
+                sub = [r for r in rows if r["kind"] == kind and r["model"] == model]
+                t.add_row(kind, model, *[_share(sub, rule) for rule in COUNT_RULES],
+                          f"{np.mean([r['wrong_rule'] for r in sub]):.3f}", f"{np.mean([r['wrong_fixed'] for r in sub]):.3f}")
+        Console(width=150).print(t)
+        print(f"{len(rows)} runs in {time.perf_counter() - t0:.0f} s")
         return
     if args.rips:
         t0 = time.perf_counter()

@@ -141,7 +141,7 @@ def _commands(group, prefix=()):
 def test_every_help_has_example(capsys, path):
     assert main([*path, "--help"]) == 0
     out = capsys.readouterr().out
-    assert re.search(r"Example:\s*\n\s+swarmmap ", out)
+    assert re.search(r"Examples?:\s*\n\s+swarmmap ", out)
 
 
 def test_simulate_with_animation(tmp_path):

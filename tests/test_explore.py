@@ -132,3 +132,44 @@ def test_frames_and_the_animation(tmp_path):
     fig, anim = viz.animate_exploration(r, d)
     viz.save_gif(anim, tmp_path / "e.gif")
     assert (tmp_path / "e.gif").stat().st_size > 1000
+
+
+def test_nearest_frontier_on_a_hand_made_map():
+    from swarmmap.frontier import frontier_cells, nearest_frontier
+
+    obs = np.zeros((20, 20), bool)
+    obs[5:15, 2:18] = True  # a known band, walled left and right, unknown above and below
+    p = np.where(obs, 0.01, 0.5)
+    p[5:15, 2] = p[5:15, 17] = 1.0
+    fr = frontier_cells(p, obs, free_below=0.5)
+    assert fr[5, 4] and fr[14, 9] and not fr[9, 4] and not fr[5, 2]
+    path = nearest_frontier(p, obs, (9, 4), free_below=0.5, inflate=0)
+    assert tuple(path[0]) == (9, 4) and tuple(path[-1])[0] == 5 and len(path) == 5  # 4 steps up to row 5
+    p[6, :] = 1.0  # a wall below the top frontier: the bottom one is nearest now
+    path = nearest_frontier(p, obs, (9, 4), free_below=0.5, inflate=0)
+    assert tuple(path[-1])[0] == 14 and len(path) == 6
+    # everything known: no frontier, an empty path
+    assert len(nearest_frontier(np.full((20, 20), 0.01), np.ones((20, 20), bool), (9, 4), free_below=0.5)) == 0
+
+
+@pytest.mark.parametrize("model", ["thesis", "log-odds"])
+def test_frontier_exploration_of_a_closed_room_observes_every_cell(model):
+    d = dm.builtin("two-obstacles")
+    for seed in (1, 2):
+        r = explore(d, exploration=ExplorationConfig(robots=1, duration_s=90.0, strategy="frontier", speed_mps=0.3),
+                    lidar=LidarConfig(range_max_m=0.6), occupancy=OccupancyConfig(model=model), rng=seed)
+        assert r.coverage_union[-1] == 1.0
+
+
+def test_a_robot_with_no_frontier_left_stands_still():
+    d = dm.from_shapes((1.0, 1.0))  # the 2 m lidar sees all of it at once: no frontier after the first scan
+    r = explore(d, exploration=ExplorationConfig(robots=2, duration_s=10.0, strategy="frontier"), rng=4, frames=5)
+    assert r.coverage_union[-1] == 1.0
+    assert all(np.array_equal(r.frames[1][1], xy) for _, xy, _ in r.frames[1:])
+
+
+def test_mi_levy_explores_faster_than_levy_early():
+    d = dm.builtin("cave-16m")
+    cov = {s: np.mean([explore(d, exploration=ExplorationConfig(robots=5, duration_s=60.0, strategy=s), rng=k)
+                       .coverage_union[-1] for k in (1, 2, 3)]) for s in ("levy", "mi-levy")}
+    assert cov["mi-levy"] > cov["levy"]

@@ -401,9 +401,11 @@ def simulate(ctx: Ctx, scenario_file: str, out: Path, force: bool, animate: bool
 @click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="Run directory to write.")
 @click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
 @click.option("--seed", type=int, default=None, help="Override the scenario's seed.")
+@click.option("--strategy", type=click.Choice(["levy", "mi-levy", "frontier"]), default=None,
+              help="Override exploration.strategy: Lévy walks, information-driven Lévy walks, nearest frontier.")
 @click.option("--animate", is_flag=True, help="Also write figures/explore.gif (the swarm beside robot 0's map).")
 @click.pass_obj
-def explore(ctx: Ctx, scenario_file: str, out: Path, force: bool, seed, animate: bool):
+def explore(ctx: Ctx, scenario_file: str, out: Path, force: bool, seed, strategy, animate: bool):
     """Explore a domain with a lidar swarm on Lévy walks, sharing maps by consensus (chapter 7).
 
     SCENARIO is an [exploration] scenario file or a built-in name (explore-demo, explore-plain,
@@ -412,8 +414,9 @@ def explore(ctx: Ctx, scenario_file: str, out: Path, force: bool, seed, animate:
     map.pgm (robot 0's thresholded map), summary.json {explore, truth}, figures and report.html.
 
     \b
-    Example:
+    Examples:
       swarmmap explore explore-demo --out runs/explore
+      swarmmap explore explore-cave --strategy mi-levy --out runs/cave --animate
     """
     from dataclasses import replace
 
@@ -423,6 +426,8 @@ def explore(ctx: Ctx, scenario_file: str, out: Path, force: bool, seed, animate:
     sc = _load_kind(scenario_file, ExploreScenario, "exploration")
     if seed is not None:
         sc = replace(sc, seed=_seed(seed))
+    if strategy is not None:
+        sc = replace(sc, exploration=replace(sc.exploration, strategy=strategy))
     s = _in_run_dir(ctx, out, force, lambda w, progress: explore_run(sc, w, animate=animate, progress=progress))
     e = s["explore"]
     _echo(ctx, f"explore: {e['robots']} robots, {e['duration_s']:g} s: swarm coverage {e['coverage_union_final']:.3f}, "

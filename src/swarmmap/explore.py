@@ -33,7 +33,9 @@ def _levy_alpha(v):
 class ExplorationConfig:
     """``[exploration]``: the swarm and its walk (section 7.3; the thesis's speeds are at most 0.4 m/s)."""
 
-    strategy: Literal["levy"] = option("levy", doc="how robots choose headings: Lévy walks (eq. 7.2)")
+    strategy: Literal["levy", "mi-levy", "frontier"] = option(
+        "levy", doc="how robots choose headings: uniform Lévy walks (eq. 7.2) | Lévy steps in the direction of "
+        "the most information (eqs. 7.5-7.9) | to the nearest frontier of the robot's map (Yamauchi's baseline)")
     robots: int = option(5, check=positive, doc="number of robots")
     duration_s: float = option(120.0, check=positive, doc="exploration time, s")
     dt_s: float = option(0.2, check=positive, doc="time step, s")
@@ -42,6 +44,11 @@ class ExplorationConfig:
     levy_min_m: float = option(0.2, check=positive, doc="least step length l_min, m")
     levy_max_m: float = option(10.0, check=positive, doc="step lengths are capped here, m")
     record_every_s: float = option(1.0, check=positive, doc="interval between recorded metrics, s")
+    mi_headings: int = option(16, check=positive, doc="mi-levy: candidate headings per step (evenly, random offset)")
+    mi_beams: int = option(12, check=positive, doc="mi-levy: beams per pose in eq. 7.9 (evenly over the lidar's span)")
+    mi_poses: int = option(3, check=positive, doc="mi-levy: poses along the segment in eq. 7.9")
+    mi_spacing_m: float = option(0.5, check=positive, doc="mi-levy: distance between those poses, m")
+    mi_min_bits: float = option(0.05, check=nonneg, doc="mi-levy: beams with less information are left out of 7.9")
 
 
 @dataclass(frozen=True)
@@ -100,6 +107,119 @@ def _frame(m: OccupancyMap) -> np.ndarray:
     return np.where(obs, np.round(254 * (1.0 - p)), 255).astype(np.uint8)
 
 
+class _Frontiers:
+    """The frontier baseline's state (:mod:`swarmmap.frontier`): per robot the path to its goal (world
+    waypoints), the goal cell, the cells it bumped into (a contact sensor: never planned through
+    again), the goals it gave up (bumped into three times: blacklisted, 0.25 m round) and whether it
+    has no frontier left (then it stands still; every second it looks again, as exchanges may bring
+    new frontiers). A robot re-plans on arrival, when its goal is no longer a frontier of its map
+    (checked every ``replan_every`` steps) and when it is blocked."""
+
+    def __init__(self, n: int, grid: GridGeometry, *, free_below: float, replan_every: int):
+        self.grid, self.free_below, self.every = grid, free_below, replan_every
+        self.paths: list = [np.zeros((0, 2))] * n
+        self.goals: list = [None] * n
+        self.black: list = [np.zeros(grid.shape, bool) for _ in range(n)]  # the given-up goals' discs
+        self.bumped: list = [np.zeros(grid.shape, bool) for _ in range(n)]
+        self.bumps = np.zeros(n, int)  # bumps on the way to the current goal
+        self.stuck = np.zeros(n, bool)
+        self.pending = np.ones(n, bool)
+
+    def _plan(self, i: int, m: OccupancyMap, xy) -> None:
+        from .frontier import nearest_frontier
+
+        p, obs = m.occupancy()
+        iy, ix, _ = self.grid.to_index(np.asarray(xy).reshape(1, 2), outside="mask")
+        start = (int(iy[0]), int(ix[0]))
+        kw = dict(free_below=self.free_below, exclude=self.black[i], blocked=self.bumped[i])
+        cells = nearest_frontier(p, obs, start, **kw)
+        if not len(cells):  # hemmed in by the one-cell margin (the robot stands by a wall): without it
+            cells = nearest_frontier(p, obs, start, inflate=0, **kw)
+        if self.goals[i] is None or not len(cells) or tuple(cells[-1]) != self.goals[i]:
+            self.bumps[i] = 0
+        self.stuck[i] = len(cells) == 0
+        self.goals[i] = tuple(cells[-1]) if len(cells) else None
+        self.paths[i] = self.grid.to_world(cells[1:, 0], cells[1:, 1]).reshape(-1, 2) if len(cells) else np.zeros((0, 2))
+        self.pending[i] = False
+
+    def replan(self, k: int, maps, xy) -> None:
+        for i, m in enumerate(maps):
+            if k % self.every == 0 and not self.pending[i]:
+                self.pending[i] = self.stuck[i] or (self.goals[i] is not None and not self._still_frontier(m, *self.goals[i]))
+            if self.pending[i] or (len(self.paths[i]) == 0 and not self.stuck[i]):
+                self._plan(i, m, xy[i])
+
+    def _still_frontier(self, m: OccupancyMap, gy: int, gx: int) -> bool:
+        _, p, obs = m.window(gy - 1, gx - 1, 3, 3)
+        inside = np.ones((3, 3), bool)
+        ny, nx = m.grid.shape
+        inside[[gy - 1 < 0, False, gy + 1 >= ny], :] = False
+        inside[:, [gx - 1 < 0, False, gx + 1 >= nx]] = False
+        unknown = ~obs & inside
+        return bool(obs[1, 1] and p[1, 1] < self.free_below
+                    and (unknown[0, 1] or unknown[2, 1] or unknown[1, 0] or unknown[1, 2]))
+
+    def steer(self, xy, heading, step):
+        heading, step = heading.copy(), step.copy()
+        for i, path in enumerate(self.paths):
+            while len(path) and np.hypot(*(path[0] - xy[i])) < 1e-6:
+                path = path[1:]
+            self.paths[i] = path
+            if not len(path):
+                step[i] = 0.0
+                continue
+            d = path[0] - xy[i]
+            heading[i] = np.arctan2(d[1], d[0])
+            step[i] = min(step[i], float(np.hypot(*d)))
+        return heading, step
+
+    def moved(self, tried, ok) -> None:
+        """After a step: robots not ``ok`` were blocked on the way to ``tried`` (n, 2) m."""
+        r = int(np.ceil(0.25 / min(self.grid.cell_m)))
+        yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
+        disc = yy ** 2 + xx ** 2 <= r * r
+        ny, nx = self.grid.shape
+        for i in np.flatnonzero(~ok):
+            iy, ix, _ = self.grid.to_index(tried[i].reshape(1, 2), outside="mask")
+            self.bumped[i][iy[0], ix[0]] = True
+            self.bumps[i] += 1
+            if self.bumps[i] >= 3 and self.goals[i] is not None:  # give the goal up
+                gy, gx = self.goals[i]
+                y0, x0 = max(gy - r, 0), max(gx - r, 0)
+                self.black[i][y0:gy + r + 1, x0:gx + r + 1] |= disc[y0 - gy + r:min(gy + r + 1, ny) - gy + r,
+                                                                      x0 - gx + r:min(gx + r + 1, nx) - gx + r]
+            self.pending[i] = True
+
+
+def _mi_heading(m: OccupancyMap, xy, theta: float, length: float, ex: ExplorationConfig, lidar: LidarConfig,
+                rng: np.random.Generator, *, blocked: bool) -> float:
+    """The heading of a new Lévy step of ``length`` m by eq. 7.5 with 7.9 (:func:`swarmmap.mi.heading_scores`)
+    on the robot's own map, among ``mi_headings`` evenly spaced candidates with a random offset; after
+    a ``blocked`` step (the robot met an obstacle its map may not show yet) not within 45 degrees of
+    ``theta``; a uniform heading where no candidate scores."""
+    from .mi import heading_scores
+
+    reach = min(length, ex.mi_poses * ex.mi_spacing_m) + lidar.range_max_m + 2 * max(m.grid.cell_m)
+    dx, dy = m.grid.cell_m
+    iy0 = int(np.floor((xy[1] - reach - m.grid.origin_m[1]) / dy))
+    ix0 = int(np.floor((xy[0] - reach - m.grid.origin_m[0]) / dx))
+    grid, p, _ = m.window(iy0, ix0, int(np.ceil(2 * reach / dy)) + 1, int(np.ceil(2 * reach / dx)) + 1)
+    headings = rng.uniform(0, 2 * np.pi / ex.mi_headings) + np.linspace(-np.pi, np.pi, ex.mi_headings, endpoint=False)
+    span = min(lidar.span_rad, 2 * np.pi)
+    beams = np.linspace(-0.5 * span, 0.5 * span, ex.mi_beams, endpoint=span >= 2 * np.pi - 1e-9)
+    if span >= 2 * np.pi - 1e-9:
+        beams = np.linspace(-np.pi, np.pi, ex.mi_beams, endpoint=False)
+    scores = heading_scores(p, grid, (xy[0], xy[1], theta), headings, length_m=length,
+                            range_max=lidar.range_max_m, sigma=max(lidar.range_std_m, 1e-3), beam_angles=beams,
+                            poses=ex.mi_poses, spacing_m=ex.mi_spacing_m, min_bits=ex.mi_min_bits,
+                            speed_mps=ex.speed_mps)
+    if blocked:
+        scores[np.abs(np.angle(np.exp(1j * (headings - theta)))) < np.pi / 4] = -1.0
+    if not np.any(scores > 0):
+        return float(rng.uniform(-np.pi, np.pi))  # nothing to learn nearby: a plain Lévy heading
+    return float(headings[int(np.argmax(scores))])
+
+
 def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lidar: LidarConfig = LidarConfig(),
             occupancy: OccupancyConfig = OccupancyConfig(), communication: CommunicationConfig = CommunicationConfig(),
             rng: np.random.Generator | int | None = None, frames: int = 0, progress=None) -> Exploration:
@@ -135,6 +255,8 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
         if frames > 0 else set()
     times, cov, cov_union, ent, wrong, snaps = [], [], [], [], [], []
     n_free = true_free.sum()
+    frontiers = _Frontiers(n, maps_grid, free_below=occupancy.free_below, replan_every=max(1, int(round(1.0 / ex.dt_s)))) \
+        if ex.strategy == "frontier" else None
     caches = [{} for _ in maps]
     union, union_seen = np.zeros(true_free.shape, bool), [{} for _ in maps]
     exchanges = 0
@@ -169,21 +291,33 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
                 progress("explore", k / steps)
         if k == steps:
             break
-        # the walk: move, or end the step where the move is blocked, then draw new steps
-        d = ex.speed_mps * ex.dt_s
+        # the walk: move, or end the step where the move is blocked, then draw new steps (or steer along
+        # the frontier path)
+        step = np.full(n, ex.speed_mps * ex.dt_s)
+        if frontiers is not None:
+            frontiers.replan(k, maps, xy)
+            heading, step = frontiers.steer(xy, heading, step)
         u = np.column_stack([np.cos(heading), np.sin(heading)])
-        new = xy + d * u
-        ok = left > 0
-        for f in np.linspace(0.0, 1.0, int(np.ceil(d / (0.5 * min(sense.cell_m)))) + 1)[1:]:  # the whole path
-            iy, ix, inside = sense.to_index(xy + f * d * u, outside="mask")
+        new = xy + step[:, None] * u
+        ok = (left > 0) | (frontiers is not None)
+        for f in np.linspace(0.0, 1.0, int(np.ceil(step.max() / (0.5 * min(sense.cell_m)))) + 1)[1:]:  # the path
+            iy, ix, inside = sense.to_index(xy + f * step[:, None] * u, outside="mask")
             ok &= inside & ~occ[iy, ix]
         xy = np.where(ok[:, None], new, xy)
-        left = np.where(ok, left - d, 0.0)
+        if frontiers is not None:
+            frontiers.moved(new, ok | (step == 0))
+            continue
+        left = np.where(ok, left - step, 0.0)
         ended = left <= 0
         if ended.any():
-            heading[ended] = rng.uniform(-np.pi, np.pi, int(ended.sum()))
-            left[ended] = levy_steps(int(ended.sum()), alpha=ex.levy_alpha, l_min=ex.levy_min_m,
-                                     l_max=ex.levy_max_m, rng=rng)
+            idx = np.flatnonzero(ended)
+            if ex.strategy == "mi-levy":  # the step's length first: the segment of eq. 7.9 needs it
+                left[idx] = levy_steps(len(idx), alpha=ex.levy_alpha, l_min=ex.levy_min_m, l_max=ex.levy_max_m, rng=rng)
+                for i in idx:
+                    heading[i] = _mi_heading(maps[i], xy[i], heading[i], left[i], ex, lidar, rng, blocked=not ok[i])
+            else:
+                heading[idx] = rng.uniform(-np.pi, np.pi, len(idx))
+                left[idx] = levy_steps(len(idx), alpha=ex.levy_alpha, l_min=ex.levy_min_m, l_max=ex.levy_max_m, rng=rng)
     return Exploration(maps=maps, times_s=np.array(times), coverage=np.array(cov), coverage_union=np.array(cov_union),
                        entropy_bits=np.array(ent), misclassified=np.array(wrong), threshold=threshold,
                        poses=np.column_stack([xy, heading]), exchanges=exchanges, frames=tuple(snaps))

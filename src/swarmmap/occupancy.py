@@ -53,6 +53,12 @@ class OccupancyConfig:
         "time (default 0.8 for the thesis's model, section 7.5.2's pixel 204 of 255; 0.5 for log-odds)")
 
     @property
+    def free_below(self) -> float:
+        """P below which an observed cell is known free, for driving on the map: (1 + p_far) / 2 for the
+        thesis's model (one free reading leaves P at most p_far, hits keep it at 1), 0.5 for log-odds."""
+        return 0.5 * (1.0 + self.p_far) if self.model == "thesis" else 0.5
+
+    @property
     def fixed_threshold(self) -> float:
         """``threshold``, or the model's default."""
         return self.threshold if self.threshold is not None else (0.8 if self.model == "thesis" else 0.5)
@@ -173,6 +179,35 @@ class OccupancyMap:
             obs[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n] = t.observed
         return vals[:ny, :nx], obs[:ny, :nx]
 
+    def window(self, iy0: int, ix0: int, height: int, width: int) -> tuple[GridGeometry, np.ndarray, np.ndarray]:
+        """P over the cells [iy0, iy0 + height) x [ix0, ix0 + width) (which may reach off the map):
+        (its grid, P (height, width), observed) with unobserved cells at 0.5 (unknown, not
+        "unexplored" = 1) and cells off the map at 1 (the outer walls). For the information of a
+        robot's beams."""
+        n = self.config.tile_cells
+        ny, nx = self.grid.shape
+        p = np.ones((height, width))
+        seen = np.zeros((height, width), bool)
+        y_lo, y_hi, x_lo, x_hi = max(iy0, 0), min(iy0 + height, ny), max(ix0, 0), min(ix0 + width, nx)
+        if y_lo < y_hi and x_lo < x_hi:
+            p[y_lo - iy0:y_hi - iy0, x_lo - ix0:x_hi - ix0] = 0.5
+        for ty in range(y_lo // n, (y_hi - 1) // n + 1 if y_hi > y_lo else 0):
+            for tx in range(x_lo // n, (x_hi - 1) // n + 1 if x_hi > x_lo else 0):
+                t = self.tiles.get((ty, tx))
+                if t is None:
+                    continue
+                ys = slice(max(y_lo, ty * n), min(y_hi, (ty + 1) * n))
+                xs = slice(max(x_lo, tx * n), min(x_hi, (tx + 1) * n))
+                vals = t.values[ys.start - ty * n:ys.stop - ty * n, xs.start - tx * n:xs.stop - tx * n]
+                obs = t.observed[ys.start - ty * n:ys.stop - ty * n, xs.start - tx * n:xs.stop - tx * n]
+                prob = np.exp(-vals) if self.config.model == "thesis" else 1.0 / (1.0 + np.exp(-vals))
+                part = p[ys.start - iy0:ys.stop - iy0, xs.start - ix0:xs.stop - ix0]
+                part[obs] = prob[obs]
+                seen[ys.start - iy0:ys.stop - iy0, xs.start - ix0:xs.stop - ix0] = obs
+        dx, dy = self.grid.cell_m
+        origin = (self.grid.origin_m[0] + ix0 * dx, self.grid.origin_m[1] + iy0 * dy)
+        return GridGeometry(origin, (dx, dy), (height, width)), p, seen
+
     def occupancy(self) -> tuple[np.ndarray, np.ndarray]:
         """(P of occupancy (ny, nx), observed): exp(-L) for the thesis model (1 where unexplored),
         the logistic of the log-odds otherwise (0.5 where unobserved)."""
@@ -186,7 +221,6 @@ class OccupancyMap:
         observed cells, and those of them misclassified: P >= ``threshold`` where ``free`` is True or
         P < ``threshold`` where it is False). ``cache``: a dict the caller keeps for this map, ``free``
         and ``threshold``; unchanged tiles are not recounted."""
-        n = self.config.tile_cells
         ny, nx = self.grid.shape
         totals = np.zeros(4)
         for key, t in self.tiles.items():
