@@ -13,10 +13,12 @@ cells at p = 0.5) and returns a frozen :class:`Exploration`.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from numba import njit
 
 from .config import nonneg, option, positive
 from .errors import ParameterError
@@ -100,6 +102,25 @@ def reachable(occupied: np.ndarray) -> np.ndarray:
     if n == 0:
         return np.zeros(occupied.shape, bool)
     return labels == 1 + int(np.argmax(np.bincount(labels.ravel())[1:]))
+
+
+@njit(cache=True)
+def _free_paths(occ, gx0, gy0, dx, dy, xy, u, step, substeps, ok):
+    """Clear ``ok[i]`` where robot i's move of ``step[i]`` m along ``u[i]`` from ``xy[i]``, checked at
+    ``substeps`` evenly spaced points, enters an occupied cell of ``occ`` or leaves the grid (the
+    grid's closed extent counts as inside, as :meth:`GridGeometry.to_index` has it)."""
+    ny, nx = occ.shape
+    for i in range(xy.shape[0]):
+        for s in range(1, substeps + 1):
+            f = s / substeps
+            fx = (xy[i, 0] + f * step[i] * u[i, 0] - gx0) / dx
+            fy = (xy[i, 1] + f * step[i] * u[i, 1] - gy0) / dy
+            if not (0.0 <= fx <= nx and 0.0 <= fy <= ny):
+                ok[i] = False
+                break
+            if occ[min(int(math.floor(fy)), ny - 1), min(int(math.floor(fx)), nx - 1)]:
+                ok[i] = False
+                break
 
 
 def _frame(m: OccupancyMap) -> np.ndarray:
@@ -231,6 +252,7 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     ex = exploration
     sense = GridGeometry.covering(domain.origin_m, domain.size_m, min(0.02, occupancy.resolution_m / 2))
     occ = domain.rasterize(sense)
+    occ_u8 = np.ascontiguousarray(occ, dtype=np.uint8)
     room = reachable(occ)
     maps_grid = GridGeometry.covering(domain.origin_m, domain.size_m, occupancy.resolution_m)
     iy, ix, _ = sense.to_index(maps_grid.centres().reshape(-1, 2), outside="mask")
@@ -267,7 +289,7 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
                 exchanges += 1
         if k % scan_every == 0:
             poses = np.column_stack([xy, heading])
-            ranges = scan(occ, sense, poses, lidar, others=xy, rng=rng)
+            ranges = scan(occ_u8, sense, poses, lidar, others=xy, rng=rng)
             for m, pose, z in zip(maps, poses, ranges):
                 update(m, pose, angles, z, range_max=lidar.range_max_m, sigma=lidar.range_std_m)
         if k % record_every == 0 or k == steps:
@@ -300,9 +322,8 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
         u = np.column_stack([np.cos(heading), np.sin(heading)])
         new = xy + step[:, None] * u
         ok = (left > 0) | (frontiers is not None)
-        for f in np.linspace(0.0, 1.0, int(np.ceil(step.max() / (0.5 * min(sense.cell_m)))) + 1)[1:]:  # the path
-            iy, ix, inside = sense.to_index(xy + f * step[:, None] * u, outside="mask")
-            ok &= inside & ~occ[iy, ix]
+        _free_paths(occ_u8, sense.origin_m[0], sense.origin_m[1], sense.cell_m[0], sense.cell_m[1], xy, u, step,
+                    int(np.ceil(step.max() / (0.5 * min(sense.cell_m)))), ok)
         xy = np.where(ok[:, None], new, xy)
         if frontiers is not None:
             frontiers.moved(new, ok | (step == 0))
