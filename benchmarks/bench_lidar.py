@@ -1,4 +1,4 @@
-"""Rays cast per second, and the cost of a consensus exchange with tile tracking.
+"""Chapter 7's speed: rays, map updates, beam information, consensus exchanges, and 50 robots against the clock.
 
 1. ``swarmmap.sim.lidar.cast_rays`` on one core against a plain NumPy ray march (every ray advanced
    by a quarter cell per step, all rays at once) on the same raster and rays; the ranges agree to
@@ -6,7 +6,9 @@
 2. Scans added to a map per second (``swarmmap.occupancy.update``, one numba kernel per scan)
    against a per-beam Python loop over the same cells (the update before the kernel); the maps agree
    to the last bit of the logarithm.
-3. One consensus exchange between two maps of a 90 m x 80 m domain at 0.1 m cells that differ in a
+3. The information of a beam (``swarmmap.mi``, eqs. 7.6-7.8) per second, in the numba kernel and in
+   a NumPy reference of the same estimator (every pair of the mixture's components at once).
+4. One consensus exchange between two maps of a 90 m x 80 m domain at 0.1 m cells that differ in a
    few tiles (the common case late in a run: neighbours have already agreed) with tile tracking,
    against averaging the two full grids.
 """
@@ -113,6 +115,60 @@ def update_speed(scans: int = 300, seed: int = 0) -> dict:
             "same_cells": bool(np.array_equal(obs_a, obs_b)), "max_diff": float(np.abs(a - b).max())}
 
 
+def _numpy_information(p, d, s_max, sigma):
+    free = np.concatenate([[1.0], np.cumprod(1.0 - p)])
+    w = np.append(free[:-1] * p, free[-1])
+    mu = np.append(np.clip(d, 0.0, s_max), s_max)
+    k = np.exp(-((mu[:, None] - mu[None, :]) ** 2) / (8 * sigma ** 2)) @ w
+    keep = w > 0
+    return float(-np.sum(w[keep] * np.log2(k[keep])))
+
+
+def information_speed(beams: int = 20000, seed: int = 0) -> dict:
+    """Beams of 40 cells (0.05 m apart, P drawn from known-free, unknown and occupied values) through
+    ``swarmmap.mi.beam_information``'s kernel and the NumPy reference."""
+    from swarmmap.mi import _mixture_information, _weights, beam_information
+
+    rng = np.random.default_rng(seed)
+    p = rng.choice([1e-6, 0.02, 0.5, 0.5, 0.9], (beams, 40))
+    d = 0.05 * (np.arange(40) + 0.5)
+    w, mu = np.empty(41), np.empty(41)
+    beam_information(p[0], d, range_max=2.0, sigma=0.01)  # compile
+    t0 = time.perf_counter()
+    fast = np.empty(beams)
+    for i in range(beams):
+        _weights(p[i], d, 2.0, w, mu)
+        fast[i] = _mixture_information(w, mu, 0.01, False)
+    t_fast = time.perf_counter() - t0
+    n_ref = beams // 10
+    t0 = time.perf_counter()
+    ref = np.array([_numpy_information(p[i], d, 2.0, 0.01) for i in range(n_ref)])
+    t_ref = time.perf_counter() - t0
+    return {"beams_per_s": beams / t_fast, "numpy_beams_per_s": n_ref / t_ref,
+            "max_diff_bits": float(np.abs(ref - fast[:n_ref]).max())}
+
+
+def freiburg_realtime(duration_s: float = 600.0, robots: int = 50) -> dict:
+    """50 robots with lidar, information-driven headings and consensus on the Freiburg plan (Stage's
+    bitmap, 90 m x 80 m; a generated 90 m x 80 m office without ../shared/data) at 0.1 m cells:
+    simulated seconds per wall second, and the maps' memory in tiles against dense grids."""
+    from reproduce_ch7 import environment
+
+    from swarmmap.explore import ExplorationConfig, explore
+
+    d, source = environment("freiburg")
+    cfg = OccupancyConfig(resolution_m=0.1)
+    explore(d, exploration=ExplorationConfig(robots=2, duration_s=1.0, strategy="mi-levy"), occupancy=cfg, rng=0)
+    t0 = time.perf_counter()
+    r = explore(d, exploration=ExplorationConfig(robots=robots, duration_s=duration_s, strategy="mi-levy"),
+                occupancy=cfg, rng=1)
+    wall = time.perf_counter() - t0
+    ny, nx = r.maps[0].grid.shape
+    return {"source": source, "realtime": duration_s / wall, "wall_s": wall, "coverage": float(r.coverage_union[-1]),
+            "tiles_mib": sum(m.memory_bytes() for m in r.maps) / 2**20, "dense_mib": robots * ny * nx * 9 / 2**20,
+            "spread": float(1 - r.consensus_spread().min())}
+
+
 def exchange_cost(seed: int = 0) -> dict:
     rng = np.random.default_rng(seed)
     d = dm.from_shapes((90.0, 80.0))
@@ -138,24 +194,6 @@ def exchange_cost(seed: int = 0) -> dict:
             "map_mib": a.memory_bytes() / 2**20}
 
 
-def swarm_memory(robots: int = 50, duration_s: float = 60.0) -> dict:
-    """Peak memory of every robot's map: 50 robots exploring a 90 m x 80 m domain (the thesis's Freiburg
-    size, here an empty box) at 0.1 m cells for ``duration_s``, against dense grids of the same maps."""
-    from swarmmap.explore import CommunicationConfig, ExplorationConfig, explore
-    from swarmmap.sim.lidar import LidarConfig
-
-    d = dm.from_shapes((90.0, 80.0))
-    t0 = time.perf_counter()
-    r = explore(d, exploration=ExplorationConfig(robots=robots, duration_s=duration_s),
-                lidar=LidarConfig(beams=36, rate_hz=2.0), occupancy=OccupancyConfig(resolution_m=0.1),
-                communication=CommunicationConfig(broadcast_range_m=2.0), rng=1)
-    wall = time.perf_counter() - t0
-    tiles = sum(m.memory_bytes() for m in r.maps)
-    dense = robots * 900 * 800 * 9  # float64 values and a bool mask per cell
-    return {"tiles_mib": tiles / 2**20, "dense_mib": dense / 2**20, "wall_s": wall,
-            "coverage": float(r.coverage_union[-1])}
-
-
 def main(argv=None):
     r = rays()
     print(f"ray casting: {r['rays_per_s']:.3g} rays/s on one core (goal >= 5e6), a NumPy ray march "
@@ -171,10 +209,14 @@ def main(argv=None):
     print(f"consensus exchange on 90 m x 80 m at 0.1 m: {e['touched']} of {e['tiles']} tiles differ; tracked "
           f"{e['tracked_s'] * 1e3:.2f} ms against {e['full_s'] * 1e3:.1f} ms averaging the full grids; "
           f"one map {e['map_mib']:.1f} MiB after 400 scans")
-    m = swarm_memory()
-    print(f"50 robots' maps on 90 m x 80 m at 0.1 m after 60 s of exploration: {m['tiles_mib']:.0f} MiB in tiles "
-          f"against {m['dense_mib']:.0f} MiB as dense grids (goal: well under 1 GB); swarm coverage {m['coverage']:.3f}, "
-          f"{m['wall_s']:.0f} s")
+    i = information_speed()
+    print(f"beam information: {i['beams_per_s']:.3g} beams/s of 40 cells (numba) against {i['numpy_beams_per_s']:.3g} "
+          f"for NumPy ({i['beams_per_s'] / i['numpy_beams_per_s']:.0f}x); they agree within {i['max_diff_bits']:.1e} bits")
+    f = freiburg_realtime()
+    print(f"50 robots on the {f['source']} Freiburg plan (90 m x 80 m, 0.1 m cells, mi-levy, lidar, consensus), 600 s: "
+          f"{f['realtime']:.0f}x real time (goal >= 20x; Stage about 1x), {f['wall_s']:.0f} s; maps {f['tiles_mib']:.0f} MiB "
+          f"in tiles against {f['dense_mib']:.0f} MiB as dense grids (goal: well under 1 GB); coverage {f['coverage']:.3f}, "
+          f"map norms within {f['spread']:.1%}")
 
 
 if __name__ == "__main__":

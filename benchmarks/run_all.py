@@ -13,6 +13,7 @@ import bench_maps  # noqa: E402
 import bench_pde  # noqa: E402
 import bench_plan  # noqa: E402
 import bench_sim  # noqa: E402
+import reproduce_ch7  # noqa: E402
 import reproduce_thesis  # noqa: E402
 
 if __name__ == "__main__":
@@ -22,5 +23,6 @@ if __name__ == "__main__":
     bench_counting.main([])
     bench_plan.main([])
     bench_lidar.main([])
+    reproduce_ch7.main([])
     bench_field.main()
     bench_pde.main([])

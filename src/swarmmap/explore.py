@@ -213,11 +213,12 @@ class _Frontiers:
 
 
 def _mi_heading(m: OccupancyMap, xy, theta: float, length: float, ex: ExplorationConfig, lidar: LidarConfig,
-                rng: np.random.Generator, *, blocked: bool) -> float:
+                rng: np.random.Generator, *, blocked: bool, free_below: float) -> float:
     """The heading of a new Lévy step of ``length`` m by eq. 7.5 with 7.9 (:func:`swarmmap.mi.heading_scores`)
     on the robot's own map, among ``mi_headings`` evenly spaced candidates with a random offset; after
     a ``blocked`` step (the robot met an obstacle its map may not show yet) not within 45 degrees of
-    ``theta``; a uniform heading where no candidate scores."""
+    ``theta``; a uniform heading where no candidate scores. The segment stops at the first cell not
+    known free (P >= ``free_below``)."""
     from .mi import heading_scores
 
     reach = min(length, ex.mi_poses * ex.mi_spacing_m) + lidar.range_max_m + 2 * max(m.grid.cell_m)
@@ -226,14 +227,12 @@ def _mi_heading(m: OccupancyMap, xy, theta: float, length: float, ex: Exploratio
     ix0 = int(np.floor((xy[0] - reach - m.grid.origin_m[0]) / dx))
     grid, p, _ = m.window(iy0, ix0, int(np.ceil(2 * reach / dy)) + 1, int(np.ceil(2 * reach / dx)) + 1)
     headings = rng.uniform(0, 2 * np.pi / ex.mi_headings) + np.linspace(-np.pi, np.pi, ex.mi_headings, endpoint=False)
-    span = min(lidar.span_rad, 2 * np.pi)
-    beams = np.linspace(-0.5 * span, 0.5 * span, ex.mi_beams, endpoint=span >= 2 * np.pi - 1e-9)
-    if span >= 2 * np.pi - 1e-9:
-        beams = np.linspace(-np.pi, np.pi, ex.mi_beams, endpoint=False)
+    beams = (np.linspace(-np.pi, np.pi, ex.mi_beams, endpoint=False) if lidar.span_rad >= 2 * np.pi - 1e-9
+             else np.linspace(-0.5 * lidar.span_rad, 0.5 * lidar.span_rad, ex.mi_beams))
     scores = heading_scores(p, grid, (xy[0], xy[1], theta), headings, length_m=length,
                             range_max=lidar.range_max_m, sigma=max(lidar.range_std_m, 1e-3), beam_angles=beams,
                             poses=ex.mi_poses, spacing_m=ex.mi_spacing_m, min_bits=ex.mi_min_bits,
-                            speed_mps=ex.speed_mps)
+                            speed_mps=ex.speed_mps, blocked_p=free_below)
     if blocked:
         scores[np.abs(np.angle(np.exp(1j * (headings - theta)))) < np.pi / 4] = -1.0
     if not np.any(scores > 0):
@@ -335,7 +334,8 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
             if ex.strategy == "mi-levy":  # the step's length first: the segment of eq. 7.9 needs it
                 left[idx] = levy_steps(len(idx), alpha=ex.levy_alpha, l_min=ex.levy_min_m, l_max=ex.levy_max_m, rng=rng)
                 for i in idx:
-                    heading[i] = _mi_heading(maps[i], xy[i], heading[i], left[i], ex, lidar, rng, blocked=not ok[i])
+                    heading[i] = _mi_heading(maps[i], xy[i], heading[i], left[i], ex, lidar, rng, blocked=not ok[i],
+                                             free_below=occupancy.free_below)
             else:
                 heading[idx] = rng.uniform(-np.pi, np.pi, len(idx))
                 left[idx] = levy_steps(len(idx), alpha=ex.levy_alpha, l_min=ex.levy_min_m, l_max=ex.levy_max_m, rng=rng)
