@@ -263,6 +263,7 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     start = free_cells[rng.choice(len(free_cells), n, replace=False)]
     xy = sense.to_world(start[:, 0], start[:, 1]).reshape(-1, 2)
     heading = rng.uniform(-np.pi, np.pi, n)
+    step_start, stalls = xy.copy(), np.zeros(n, int)  # mi-levy: where each step began, blocked short steps
     left = levy_steps(n, alpha=ex.levy_alpha, l_min=ex.levy_min_m, l_max=ex.levy_max_m, rng=rng)
     maps = tuple(OccupancyMap(maps_grid, occupancy) for _ in range(n))
     angles = lidar.angles()
@@ -333,9 +334,17 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
             idx = np.flatnonzero(ended)
             if ex.strategy == "mi-levy":  # the step's length first: the segment of eq. 7.9 needs it
                 left[idx] = levy_steps(len(idx), alpha=ex.levy_alpha, l_min=ex.levy_min_m, l_max=ex.levy_max_m, rng=rng)
+                # a robot whose last steps each ended blocked near where they began is held by information
+                # it cannot reach (a pocket seen through a crack): its next heading is a plain Lévy one
+                short = np.hypot(*(xy[idx] - step_start[idx]).T) < ex.levy_min_m
+                stalls[idx] = np.where(short & ~ok[idx], stalls[idx] + 1, 0)
                 for i in idx:
-                    heading[i] = _mi_heading(maps[i], xy[i], heading[i], left[i], ex, lidar, rng, blocked=not ok[i],
-                                             free_below=occupancy.free_below)
+                    if stalls[i] >= 3:
+                        heading[i], stalls[i] = rng.uniform(-np.pi, np.pi), 0
+                    else:
+                        heading[i] = _mi_heading(maps[i], xy[i], heading[i], left[i], ex, lidar, rng,
+                                                 blocked=not ok[i], free_below=occupancy.free_below)
+                step_start[idx] = xy[idx]
             else:
                 heading[idx] = rng.uniform(-np.pi, np.pi, len(idx))
                 left[idx] = levy_steps(len(idx), alpha=ex.levy_alpha, l_min=ex.levy_min_m, l_max=ex.levy_max_m, rng=rng)

@@ -127,6 +127,26 @@ def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, range_max, 
             win[wy, wx] = max(win[wy, wx], v)
 
 
+@njit(cache=True)
+def _tile_stats(values, observed, free, thesis, threshold):
+    """(observed true-free cells, entropy bits of the observed cells, observed cells, misclassified
+    ones) of one tile; ``free`` is the truth over the tile's part inside the map."""
+    covered, bits, seen, wrong = 0.0, 0.0, 0.0, 0.0
+    for a in range(free.shape[0]):
+        for b in range(free.shape[1]):
+            if not observed[a, b]:
+                continue
+            p = math.exp(-values[a, b]) if thesis else 1.0 / (1.0 + math.exp(-values[a, b]))
+            seen += 1.0
+            if free[a, b]:
+                covered += 1.0
+            if (p >= threshold) == free[a, b]:
+                wrong += 1.0
+            p = min(max(p, 1e-12), 1.0 - 1e-12)
+            bits -= p * math.log2(p) + (1.0 - p) * math.log2(1.0 - p)
+    return np.array([covered, bits, seen, wrong])
+
+
 @dataclass(eq=False)
 class Tile:
     """One tile: the stored quantity (T, T) and the observed mask; ``digest`` caches a hash of both and
@@ -235,15 +255,8 @@ class OccupancyMap:
 
     def _tile_metrics(self, t: Tile, ty: int, tx: int, free: np.ndarray, threshold: float) -> np.ndarray:
         n = self.config.tile_cells
-        ny, nx = self.grid.shape
-        obs = t.observed[: ny - ty * n, : nx - tx * n]
-        f = free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n][obs]
-        vals = t.values[: obs.shape[0], : obs.shape[1]][obs]
-        p = np.exp(-vals) if self.config.model == "thesis" else 1.0 / (1.0 + np.exp(-vals))
-        wrong = np.count_nonzero((p >= threshold) == f)
-        p = np.clip(p, 1e-12, 1 - 1e-12)
-        bits = -np.sum(p * np.log2(p) + (1 - p) * np.log2(1 - p))
-        return np.array([np.count_nonzero(f), bits, f.size, wrong], float)
+        return _tile_stats(t.values, t.observed, free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n],
+                           self.config.model == "thesis", float(threshold))
 
     def memory_bytes(self) -> int:
         return sum(t.values.nbytes + t.observed.nbytes for t in self.tiles.values())
@@ -267,26 +280,54 @@ def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, ran
                  np.asarray(ranges, float), float(range_max), float(sigma), cfg.model == "thesis", cfg.p_free,
                  cfg.p_far, cfg.p_hit, iy0, ix0, win)
     n = cfg.tile_cells
-    y_lo, y_hi = max(iy0, 0), min(iy0 + win.shape[0], ny)
-    x_lo, x_hi = max(ix0, 0), min(ix0 + win.shape[1], nx)
-    for ty in range(y_lo // n, (y_hi - 1) // n + 1):
-        for tx in range(x_lo // n, (x_hi - 1) // n + 1):
-            ys = slice(max(y_lo, ty * n), min(y_hi, (ty + 1) * n))
-            xs = slice(max(x_lo, tx * n), min(x_hi, (tx + 1) * n))
-            v = win[ys.start - iy0:ys.stop - iy0, xs.start - ix0:xs.stop - ix0]
-            touched = v >= 0
-            if not touched.any():
-                continue
+    thesis = cfg.model == "thesis"
+    y_lo, y_hi, x_lo, x_hi = _touched_box(win, iy0, ix0, ny, nx)
+    for ty in range(y_lo // n, (y_hi - 1) // n + 1 if y_hi > y_lo else 0):
+        for tx in range(x_lo // n, (x_hi - 1) // n + 1 if x_hi > x_lo else 0):
             t = m.tile(ty, tx)
-            vals = t.values[ys.start - ty * n:ys.stop - ty * n, xs.start - tx * n:xs.stop - tx * n]
-            v = v[touched]
-            if cfg.model == "thesis":
-                with np.errstate(divide="ignore"):
-                    vals[touched] += np.where(v > 0, -np.log(v), 50.0)
-            else:
-                vals[touched] = np.clip(vals[touched] + np.where(v == 1.0, cfg.l_occ, cfg.l_free), cfg.l_min, cfg.l_max)
-            t.observed[ys.start - ty * n:ys.stop - ty * n, xs.start - tx * n:xs.stop - tx * n] |= touched
+            _apply_window(t.values, t.observed, win, iy0, ix0, ty * n, tx * n, ny, nx, thesis, cfg.l_occ,
+                          cfg.l_free, cfg.l_min, cfg.l_max)
             t.touch()
+
+
+@njit(cache=True)
+def _touched_box(win, iy0, ix0, ny, nx):
+    """The grid's rows and columns [y_lo, y_hi) x [x_lo, x_hi) that hold the window's touched cells
+    (>= 0; the window's cell (0, 0) is the grid's (iy0, ix0)); empty (y_hi = y_lo) where none is."""
+    y_lo, y_hi, x_lo, x_hi = ny, 0, nx, 0
+    for a in range(win.shape[0]):
+        iy = iy0 + a
+        if iy < 0 or iy >= ny:
+            continue
+        for b in range(win.shape[1]):
+            ix = ix0 + b
+            if ix < 0 or ix >= nx or win[a, b] < 0:
+                continue
+            y_lo, y_hi, x_lo, x_hi = min(y_lo, iy), max(y_hi, iy + 1), min(x_lo, ix), max(x_hi, ix + 1)
+    return y_lo, max(y_hi, y_lo), x_lo, max(x_hi, x_lo)
+
+
+@njit(cache=True)
+def _apply_window(values, observed, win, iy0, ix0, cy0, cx0, ny, nx, thesis, l_occ, l_free, l_min, l_max):
+    """Add the window's touched cells to the tile whose cell (0, 0) is the grid's (cy0, cx0): the
+    thesis's -ln l (50 where l = 0) or the clamped log-odds step; mark them observed."""
+    n = values.shape[0]
+    for a in range(n):
+        wy = cy0 + a - iy0
+        if wy < 0 or wy >= win.shape[0] or cy0 + a >= ny:
+            continue
+        for b in range(n):
+            wx = cx0 + b - ix0
+            if wx < 0 or wx >= win.shape[1] or cx0 + b >= nx:
+                continue
+            v = win[wy, wx]
+            if v < 0:
+                continue
+            if thesis:
+                values[a, b] += -math.log(v) if v > 0 else 50.0
+            else:
+                values[a, b] = min(l_max, max(l_min, values[a, b] + (l_occ if v == 1.0 else l_free)))
+            observed[a, b] = True
 
 
 def exchange(a: OccupancyMap, b: OccupancyMap) -> int:

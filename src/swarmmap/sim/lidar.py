@@ -109,13 +109,21 @@ def cast_rays(occ, gx0, gy0, dx, dy, poses, angles, s_max, others, radius, out):
     n = poses.shape[0]
     m = angles.shape[0]
     r2 = radius * radius
+    near = np.empty(others.shape[0], np.int64)
+    reach2 = (s_max + radius) ** 2
     for i in range(n):
         x, y, th = poses[i, 0], poses[i, 1], poses[i, 2]
+        k = 0
+        for j in range(others.shape[0]):  # only robots within s_max can occlude
+            if (others[j, 0] - x) ** 2 + (others[j, 1] - y) ** 2 <= reach2:
+                near[k] = j
+                k += 1
         for a in range(m):
             ux = math.cos(th + angles[a])
             uy = math.sin(th + angles[a])
             d = _cast(occ, gx0, gy0, dx, dy, x, y, ux, uy, s_max)
-            for j in range(others.shape[0]):
+            for q in range(k):
+                j = near[q]
                 ox = others[j, 0] - x
                 oy = others[j, 1] - y
                 c = ox * ox + oy * oy - r2
