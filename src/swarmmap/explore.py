@@ -1,15 +1,23 @@
-"""Exploration by Lévy walks with lidar scans and consensus map sharing (thesis chapter 7, part 1).
+"""Exploration with lidar scans and consensus map sharing (thesis chapter 7).
 
 :func:`explore` advances a swarm of point robots with exact localization (the chapter-7
-assumption) on Lévy walks (eq. 7.2): each step a uniform heading and a length l = l_min u^(-1/(alpha-1)),
-capped at ``levy_max_m`` (with alpha = 1.5 the lengths have an infinite mean), walked at constant
-speed and ended early where the next move would enter an obstacle or leave the domain. Every scan
-period each robot scans (:mod:`swarmmap.sim.lidar`) and, every exchange period, robots within
-broadcast range are paired (:func:`swarmmap.occupancy.random_matching`) and average their maps
-before they add their own scans (eq. 7.13: averaging first, then the robot's own scan). It records,
-every ``record_every_s``, each robot's coverage (observed true-free cells over all true-free cells), the
-swarm's union coverage, each robot's map entropy (eq. 7.1 with its minus sign, in bits, unobserved
-cells at p = 0.5) and returns a frozen :class:`Exploration`.
+assumption) under one of three strategies (``[exploration] strategy``):
+
+* ``levy``: Lévy walks (eq. 7.2), each step a uniform heading and a length
+  l = l_min u^(-1/(alpha-1)), capped at ``levy_max_m`` (with alpha = 1.5 the lengths have an
+  infinite mean), walked at constant speed and ended early where the next move would enter an
+  obstacle or leave the domain;
+* ``mi-levy``: the same steps in the heading of the most information (eqs. 7.5-7.9,
+  :mod:`swarmmap.mi`);
+* ``frontier``: to the nearest frontier of the robot's own map (:mod:`swarmmap.frontier`).
+
+Every scan period each robot scans (:mod:`swarmmap.sim.lidar`) and, every exchange period, robots
+within broadcast range are paired (:func:`swarmmap.occupancy.random_matching`) and average their
+maps before they add their own scans (eq. 7.13: averaging first, then the robot's own scan). It
+records, every ``record_every_s``, each robot's coverage (its observed cells of the reachable free
+space over all of them), the swarm's union coverage, each robot's map entropy (eq. 7.1 with its
+minus sign, in bits, unobserved cells at p = 0.5) and misclassified share of its observed cells,
+and returns a frozen :class:`Exploration`.
 """
 from __future__ import annotations
 
