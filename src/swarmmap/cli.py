@@ -437,6 +437,40 @@ def explore(ctx: Ctx, scenario_file: str, out: Path, force: bool, seed, strategy
 
 
 @_command(cli)
+@click.argument("sweep_file", metavar="SWEEP")
+@click.option("--out", "out", type=click.Path(path_type=Path), required=True,
+              help="Sweep folder (rerunning the same sweep into it resumes it).")
+@click.option("--workers", type=click.IntRange(min=0), default=2, show_default=True,
+              help="Dask worker processes on this machine (0: run the trials in this process).")
+@click.option("--scheduler", default=None, help="Address of a running Dask scheduler to use instead.")
+@click.option("--keep-runs", is_flag=True, help="Keep every trial's run directory under runs/.")
+@click.option("--retry-failed", is_flag=True, help="Run the failed trials again.")
+@click.pass_obj
+def sweep(ctx: Ctx, sweep_file: str, out: Path, workers: int, scheduler, keep_runs: bool, retry_failed: bool):
+    """Run a parameter sweep: one command over a grid of scenario keys, trial by trial on Dask.
+
+    SWEEP is a TOML file naming command, scenario, seeds, seed and a [grid] (and [zip]) of
+    dotted scenario keys. Writes results.parquet (one row per trial: parameters, seed, the
+    flattened summary.json, status, wall time, worker), trials/*.json, sweep.toml and
+    summary.json {trials, completed, failed, wall_s}.
+
+    \b
+    Example:
+      swarmmap sweep robots.toml --out sweeps/robots --workers 2
+    """
+    from .progress import progress_reporter
+    from .sweep import check_sweep_dir, load_sweep, run_sweep
+
+    sw = load_sweep(sweep_file)
+    check_sweep_dir(sw, out)
+    with progress_reporter(quiet=ctx.quiet) as progress:
+        s = run_sweep(sw, out, workers=workers, scheduler=scheduler, keep_runs=keep_runs, retry_failed=retry_failed,
+                      progress=progress, dashboard=lambda link: _echo(ctx, f"sweep: Dask dashboard {link}"))
+    _echo(ctx, f"sweep: {s['trials']} trials, {s['completed']} completed, {s['failed']} failed, "
+               f"{s['wall_s']:.0f} s; wrote {out}")
+
+
+@_command(cli)
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
 @click.pass_obj
 def domains(ctx: Ctx, as_json: bool):

@@ -1,0 +1,106 @@
+"""Parameter sweeps: exact over workers, resumable, failures recorded, bad input refused."""
+import json
+
+import pyarrow.parquet as pq
+import pytest
+
+from swarmmap.cli import main
+
+BASE = """name = "tiny"
+seed = 1
+[domain]
+builtin = "one-obstacle"
+[swarm]
+robots = 10
+duration_s = 10.0
+[mapping]
+methods = ["metric"]
+"""
+SWEEP = """command = "run"
+scenario = "base.toml"
+seeds = 2
+seed = 5
+[grid]
+"swarm.robots" = [10, 20]
+"""
+TIMING = ("wall_s", "worker", "summary.elapsed_s", "summary.simulation.wall_s", "summary.simulation.robot_steps_per_s",
+          "summary.evidence.seconds")
+
+
+@pytest.fixture
+def sweep_file(tmp_path):
+    (tmp_path / "base.toml").write_text(BASE)
+    (tmp_path / "s.toml").write_text(SWEEP)
+    return tmp_path / "s.toml"
+
+
+def _rows(out):
+    return [{k: v for k, v in r.items() if k not in TIMING} for r in pq.read_table(out / "results.parquet").to_pylist()]
+
+
+def test_trials_and_seeds_depend_only_on_the_parameters(sweep_file):
+    from swarmmap.sweep import load_sweep, trials
+
+    t = trials(load_sweep(sweep_file))
+    assert len(t) == 4 and len({x.id for x in t}) == 4 and len({x.seed for x in t}) == 4
+    other = sweep_file.with_name("o.toml")
+    other.write_text(SWEEP.replace("[10, 20]", "[20, 10, 30]"))
+    again = {x.id: x.seed for x in trials(load_sweep(other))}
+    assert all(again[x.id] == x.seed for x in t)  # the same point keeps its id and seed in another sweep
+
+
+def test_two_dask_workers_give_the_serial_rows_and_a_rerun_skips(sweep_file, tmp_path):
+    assert main(["-q", "sweep", str(sweep_file), "--out", str(tmp_path / "serial"), "--workers", "0"]) == 0
+    assert main(["-q", "sweep", str(sweep_file), "--out", str(tmp_path / "dask"), "--workers", "2"]) == 0
+    serial, dask = _rows(tmp_path / "serial"), _rows(tmp_path / "dask")
+    assert len(serial) == 4 and serial == dask
+    assert all(r["status"] == "ok" and r["summary.metric.mae"] >= 0 for r in serial)
+    s = json.loads((tmp_path / "dask" / "summary.json").read_text())
+    assert (s["trials"], s["completed"], s["failed"]) == (4, 4, 0)
+    stamps = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "serial" / "trials").iterdir()}
+    assert main(["-q", "sweep", str(sweep_file), "--out", str(tmp_path / "serial"), "--workers", "0"]) == 0
+    assert stamps == {p.name: p.stat().st_mtime_ns for p in (tmp_path / "serial" / "trials").iterdir()}
+
+
+def test_a_failing_trial_is_recorded_and_the_others_complete(sweep_file, tmp_path, monkeypatch):
+    import swarmmap.pipeline as pipeline
+
+    real = pipeline.run_scenario
+
+    def flaky(sc, writer, **kw):
+        if sc.swarm.robots == 20:
+            raise RuntimeError("the simulator broke")
+        return real(sc, writer, **kw)
+
+    monkeypatch.setattr(pipeline, "run_scenario", flaky)
+    out = tmp_path / "out"
+    assert main(["-q", "sweep", str(sweep_file), "--out", str(out), "--workers", "0"]) == 0
+    rows = _rows(out)
+    assert [r["status"] for r in rows] == ["ok", "ok", "failed", "failed"]
+    assert rows[2]["error"] == "RuntimeError: the simulator broke"
+    monkeypatch.setattr(pipeline, "run_scenario", real)
+    assert main(["-q", "sweep", str(sweep_file), "--out", str(out), "--workers", "0", "--retry-failed"]) == 0
+    assert [r["status"] for r in _rows(out)] == ["ok"] * 4
+
+
+@pytest.mark.parametrize("text, says", [
+    ('"swarm.robot" = [10]', "did you mean 'swarm.robots'"),
+    ('"swarm.robots" = []', "non-empty list"),
+    ('"swarm.robots" = ["many"]', "swarm.robots"),
+])
+def test_bad_grids_are_refused_naming_the_key(sweep_file, tmp_path, capsys, text, says):
+    sweep_file.write_text(SWEEP.split("[grid]")[0] + "[grid]\n" + text + "\n")
+    out = tmp_path / "out"
+    assert main(["-q", "sweep", str(sweep_file), "--out", str(out), "--workers", "0"]) == 2
+    err = capsys.readouterr().err
+    assert says in err and err.count("\n") == 1 and not out.exists()
+
+
+def test_unknown_command_and_unreachable_scheduler(sweep_file, tmp_path, capsys):
+    sweep_file.write_text(SWEEP.replace('command = "run"', 'command = "fly"'))
+    assert main(["-q", "sweep", str(sweep_file), "--out", str(tmp_path / "a")]) == 2
+    assert "command = 'fly'" in capsys.readouterr().err
+    sweep_file.write_text(SWEEP)
+    assert main(["-q", "sweep", str(sweep_file), "--out", str(tmp_path / "b"), "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err
+    assert "--scheduler" in err and err.count("\n") == 1 and not (tmp_path / "b").exists()
