@@ -13,6 +13,7 @@ import bench_maps  # noqa: E402
 import bench_pde  # noqa: E402
 import bench_plan  # noqa: E402
 import bench_sim  # noqa: E402
+import bench_sweep  # noqa: E402
 import reproduce_ch7  # noqa: E402
 import reproduce_thesis  # noqa: E402
 
@@ -26,3 +27,4 @@ if __name__ == "__main__":
     reproduce_ch7.main([])
     bench_field.main()
     bench_pde.main([])
+    bench_sweep.main([])

@@ -104,3 +104,56 @@ def test_unknown_command_and_unreachable_scheduler(sweep_file, tmp_path, capsys)
     assert main(["-q", "sweep", str(sweep_file), "--out", str(tmp_path / "b"), "--scheduler", "tcp://127.0.0.1:9"]) == 2
     err = capsys.readouterr().err
     assert "--scheduler" in err and err.count("\n") == 1 and not (tmp_path / "b").exists()
+
+
+@pytest.fixture
+def cluster(tmp_path):
+    """A Dask scheduler and two single-thread workers started as separate processes."""
+    import socket
+    import subprocess
+    import sys
+    import time
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    log = open(tmp_path / "cluster.log", "w")
+    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                               "--port", str(port), "--dashboard-address", ":0"], stdout=log, stderr=log)]
+    time.sleep(2.0)
+    procs += [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                                "--nworkers", "1"], stdout=log, stderr=log) for _ in range(2)]
+    from dask.distributed import Client
+
+    with Client(address, timeout="30s") as c:
+        c.wait_for_workers(2, timeout=30)
+    yield address, procs
+    for p in procs:
+        p.kill()
+        p.wait()
+    log.close()
+
+
+@pytest.mark.slow
+def test_a_sweep_on_a_separately_started_cluster_survives_a_killed_worker(sweep_file, tmp_path, cluster):
+    import threading
+    import time
+
+    address, procs = cluster
+    sweep_file.write_text(SWEEP.replace("seeds = 2", "seeds = 4"))
+    out = tmp_path / "out"
+    result = {}
+    run = threading.Thread(target=lambda: result.update(rc=main(["-q", "sweep", str(sweep_file), "--out", str(out),
+                                                                 "--scheduler", address])))
+    run.start()
+    time.sleep(3.0)
+    procs[1].kill()  # a worker dies mid-sweep: Dask retries its trial on the other
+    run.join(timeout=240)
+    assert result["rc"] == 0
+    rows = _rows(out)
+    assert len(rows) == 8 and len({r["trial"] for r in rows}) == 8 and all(r["status"] == "ok" for r in rows)
+    assert main(["-q", "sweep", str(sweep_file), "--out", str(tmp_path / "serial"), "--workers", "0"]) == 0
+    assert rows == _rows(tmp_path / "serial")
+    assert main(["-q", "sweep", "plot", str(out), "--x", "swarm.robots", "--y", "metric.mae"]) == 0
+    assert (out / "figures" / "metric.mae_vs_swarm.robots.png").stat().st_size > 1000

@@ -437,31 +437,53 @@ def explore(ctx: Ctx, scenario_file: str, out: Path, force: bool, seed, strategy
 
 
 @_command(cli)
-@click.argument("sweep_file", metavar="SWEEP")
-@click.option("--out", "out", type=click.Path(path_type=Path), required=True,
+@click.argument("args", nargs=-1, required=True, metavar="SWEEP | plot DIR")
+@click.option("--out", "out", type=click.Path(path_type=Path), default=None,
               help="Sweep folder (rerunning the same sweep into it resumes it).")
 @click.option("--workers", type=click.IntRange(min=0), default=2, show_default=True,
               help="Dask worker processes on this machine (0: run the trials in this process).")
 @click.option("--scheduler", default=None, help="Address of a running Dask scheduler to use instead.")
 @click.option("--keep-runs", is_flag=True, help="Keep every trial's run directory under runs/.")
 @click.option("--retry-failed", is_flag=True, help="Run the failed trials again.")
+@click.option("--x", "x", default=None, help="plot: the swept key on the x axis (e.g. swarm.robots).")
+@click.option("--y", "y", default=None, help="plot: the summary number on the y axis (e.g. metric.mae).")
+@click.option("--hue", default=None, help="plot: a swept key drawn as separate lines.")
+@click.option("--stat", type=click.Choice(["mean-ci95", "median-iqr"]), default="mean-ci95", show_default=True,
+              help="plot: mean with its 95 % confidence interval, or median with the 25/75 % quantiles.")
 @click.pass_obj
-def sweep(ctx: Ctx, sweep_file: str, out: Path, workers: int, scheduler, keep_runs: bool, retry_failed: bool):
+def sweep(ctx: Ctx, args, out, workers: int, scheduler, keep_runs: bool, retry_failed: bool, x, y, hue, stat):
     """Run a parameter sweep: one command over a grid of scenario keys, trial by trial on Dask.
 
     SWEEP is a TOML file naming command, scenario, seeds, seed and a [grid] (and [zip]) of
     dotted scenario keys. Writes results.parquet (one row per trial: parameters, seed, the
     flattened summary.json, status, wall time, worker), trials/*.json, sweep.toml and
-    summary.json {trials, completed, failed, wall_s}.
+    summary.json {trials, completed, failed, wall_s}. `swarmmap sweep plot DIR --x KEY --y KEY`
+    draws a summary number against a swept key into DIR/figures/.
 
     \b
     Example:
       swarmmap sweep robots.toml --out sweeps/robots --workers 2
+      swarmmap sweep plot sweeps/robots --x swarm.robots --y metric.mae
     """
+    if args[0] == "plot":
+        if len(args) != 2 or not x or not y:
+            raise click.UsageError("expected: swarmmap sweep plot DIR --x KEY --y KEY [--hue KEY] [--stat ...]")
+        from . import viz
+        from .io.atomic import write_png
+        from .sweep import plot_rows
+
+        rows, xc, yc, hc = plot_rows(args[1], x=x, y=y, hue=hue)
+        path = Path(args[1]) / "figures" / f"{y}_vs_{x}.png"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_png(path, viz.sweep_figure(rows, x=xc, y=yc, hue=hc, stat=stat))
+        _echo(ctx, f"sweep plot: {len(rows)} trials; wrote {path}")
+        return
+    if len(args) != 1 or out is None:
+        raise click.UsageError("expected: swarmmap sweep SWEEP --out DIR [--workers N | --scheduler ADDRESS]")
     from .progress import progress_reporter
     from .sweep import check_sweep_dir, load_sweep, run_sweep
 
-    sw = load_sweep(sweep_file)
+    sw = load_sweep(args[0])
     check_sweep_dir(sw, out)
     with progress_reporter(quiet=ctx.quiet) as progress:
         s = run_sweep(sw, out, workers=workers, scheduler=scheduler, keep_runs=keep_runs, retry_failed=retry_failed,

@@ -333,3 +333,29 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int = 2, scheduler: str
                "wall_s": time.perf_counter() - t0}
     atomic.write_json(out / "summary.json", summary)
     return summary
+
+
+def plot_rows(sweep_dir: str | Path, *, x: str, y: str, hue: str | None = None) -> tuple[list[dict], str, str, str | None]:
+    """The completed trials of a sweep folder and the columns of ``x`` and ``hue`` (swept keys:
+    ``swarm.robots`` or ``param.swarm.robots``) and ``y`` (a summary number: ``metric.mae`` or
+    ``summary.metric.mae``); refuses a missing column naming the choices."""
+    import pyarrow.parquet as pq
+
+    from .errors import LogFormatError
+
+    path = Path(sweep_dir) / "results.parquet"
+    if not path.is_file():
+        raise LogFormatError(f"{str(path)!r}: no results.parquet; expected a sweep folder (swarmmap sweep)")
+    rows = [r for r in pq.read_table(path).to_pylist() if r.get("status") == "ok"]
+    columns = sorted({k for r in rows for k in r})
+
+    def column(key, prefix, what):
+        for c in (key, f"{prefix}.{key}"):
+            if c in columns:
+                return c
+        choices = [c[len(prefix) + 1:] for c in columns if c.startswith(prefix + ".")]
+        near = difflib.get_close_matches(key, choices, n=1)
+        raise ScenarioError(f"--{what} {key!r}: not a column of the sweep" + (f" (did you mean {near[0]!r}?)" if near
+                                                                              else f"; expected one of {', '.join(choices[:8])}"))
+
+    return rows, column(x, "param", "x"), column(y, "summary", "y"), column(hue, "param", "hue") if hue else None

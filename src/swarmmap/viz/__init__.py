@@ -15,11 +15,12 @@ from .pde import plot_active_fraction, plot_feature_estimate
 from .maps import plot_agvd, plot_barcode, plot_free_probability, plot_metric_map, plot_segmentation
 from .swarm import animate_exploration, animate_swarm, plot_error_growth, plot_trajectories, save_gif
 from .figures import (detection_figure, domain_figure, exploration_figures, exploration_study_figures, feature_figures,
-                      field_analysis_figures, field_figures, map_figures, route_figure, simulation_figures)
+                      field_analysis_figures, field_figures, map_figures, route_figure, simulation_figures,
+                      sweep_figure)
 
 __all__ = ["new_figure", "ensure_axes", "plot_domain", "plot_trajectories", "plot_error_growth", "animate_swarm",
            "animate_exploration", "save_gif", "plot_free_probability", "plot_barcode", "plot_segmentation", "plot_agvd", "plot_metric_map",
            "plot_field_reconstruction", "plot_residuals", "plot_gramian_curves", "plot_energy",
            "plot_feature_estimate", "plot_active_fraction", "domain_figure", "simulation_figures", "map_figures",
            "route_figure", "feature_figures", "field_figures", "field_analysis_figures", "detection_figure",
-           "exploration_figures", "exploration_study_figures"]
+           "exploration_figures", "exploration_study_figures", "sweep_figure"]

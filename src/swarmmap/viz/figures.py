@@ -237,3 +237,30 @@ def exploration_study_figures(rows: list[dict], swarm_rows: list[dict], cave=Non
             ax.set_title(f"{r['env']}, {r['strategy']}: robot 0")
         out["ch7_maps.png"] = fig
     return out
+
+
+def sweep_figure(rows: list[dict], *, x: str, y: str, hue: str | None = None, stat: str = "mean-ci95"):
+    """A summary number ``y`` against a swept key ``x`` over a sweep's trials (``swarmmap sweep plot``):
+    per x the mean with its 95 % confidence interval (1.96 standard errors) or the median with the
+    25/75 % quantiles, one line per value of ``hue``."""
+    fig, ax = new_figure(size_in=(6.0, 4.0))
+    groups = sorted({r.get(hue) for r in rows}, key=str) if hue else [None]
+    for k, g in enumerate(groups):
+        sub = [r for r in rows if hue is None or r.get(hue) == g]
+        xs = sorted({r[x] for r in sub if r.get(y) is not None})
+        vals = [np.array([r[y] for r in sub if r[x] == v and r.get(y) is not None], float) for v in xs]
+        if stat == "median-iqr":
+            mid = np.array([np.median(v) for v in vals])
+            lo = mid - np.array([np.quantile(v, 0.25) for v in vals])
+            hi = np.array([np.quantile(v, 0.75) for v in vals]) - mid
+        else:
+            mid = np.array([v.mean() for v in vals])
+            lo = hi = np.array([1.96 * v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else 0.0 for v in vals])
+        ax.errorbar(xs, mid, yerr=[lo, hi], marker="o", ms=4, capsize=3, color=f"C{k}",
+                    label=f"{hue.split('.', 1)[-1]} = {g}" if hue else None)
+    ax.set_xlabel(x.split(".", 1)[-1])
+    ax.set_ylabel(y.split(".", 1)[-1])
+    ax.set_title(("mean, 95 % CI" if stat == "mean-ci95" else "median, 25-75 %") + f" over {len(rows)} trials")
+    if hue:
+        ax.legend(fontsize="small")
+    return fig
