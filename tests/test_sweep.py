@@ -157,3 +157,14 @@ def test_a_sweep_on_a_separately_started_cluster_survives_a_killed_worker(sweep_
     assert rows == _rows(tmp_path / "serial")
     assert main(["-q", "sweep", "plot", str(out), "--x", "swarm.robots", "--y", "metric.mae"]) == 0
     assert (out / "figures" / "metric.mae_vs_swarm.robots.png").stat().st_size > 1000
+
+
+def test_builtin_sweeps_are_the_thesis_studies(capsys):
+    from swarmmap.sweep import builtin_sweeps, load_sweep, trials
+
+    names = builtin_sweeps()
+    assert {"fig4-11-duration", "fig4-12-robots", "fig6-9-robots", "fig6-10-duration"} <= set(names)
+    sizes = {n: len(trials(load_sweep(n))) for n in names}
+    assert sizes["fig4-11-duration"] == 4 * 11 * 10 and sizes["fig6-9-robots"] == 5 * 5 * 10
+    assert main(["sweep", "list"]) == 0 and "fig6-10-duration" in capsys.readouterr().out
+    assert main(["sweep", "show", "fig6-9-robots"]) == 0 and '"swarm.robots" = [20, 30, 40, 50, 60]' in capsys.readouterr().out

@@ -437,7 +437,7 @@ def explore(ctx: Ctx, scenario_file: str, out: Path, force: bool, seed, strategy
 
 
 @_command(cli)
-@click.argument("args", nargs=-1, required=True, metavar="SWEEP | plot DIR")
+@click.argument("args", nargs=-1, required=True, metavar="SWEEP | plot DIR | list | show NAME")
 @click.option("--out", "out", type=click.Path(path_type=Path), default=None,
               help="Sweep folder (rerunning the same sweep into it resumes it).")
 @click.option("--workers", type=click.IntRange(min=0), default=2, show_default=True,
@@ -454,8 +454,8 @@ def explore(ctx: Ctx, scenario_file: str, out: Path, force: bool, seed, strategy
 def sweep(ctx: Ctx, args, out, workers: int, scheduler, keep_runs: bool, retry_failed: bool, x, y, hue, stat):
     """Run a parameter sweep: one command over a grid of scenario keys, trial by trial on Dask.
 
-    SWEEP is a TOML file naming command, scenario, seeds, seed and a [grid] (and [zip]) of
-    dotted scenario keys. Writes results.parquet (one row per trial: parameters, seed, the
+    SWEEP is a TOML file (or a built-in sweep: `swarmmap sweep list`, `swarmmap sweep show NAME`)
+    naming command, scenario, seeds, seed and a [grid] (and [zip]) of dotted scenario keys. Writes results.parquet (one row per trial: parameters, seed, the
     flattened summary.json, status, wall time, worker), trials/*.json, sweep.toml and
     summary.json {trials, completed, failed, wall_s}. `swarmmap sweep plot DIR --x KEY --y KEY`
     draws a summary number against a swept key into DIR/figures/.
@@ -465,6 +465,15 @@ def sweep(ctx: Ctx, args, out, workers: int, scheduler, keep_runs: bool, retry_f
       swarmmap sweep robots.toml --out sweeps/robots --workers 2
       swarmmap sweep plot sweeps/robots --x swarm.robots --y metric.mae
     """
+    if args[0] in ("list", "show"):
+        from .sweep import builtin_sweeps, sweep_text
+
+        if args[0] == "list" or len(args) != 2:
+            for name, line in builtin_sweeps().items():
+                click.echo(f"{name:<20} {line}")
+        else:
+            click.echo(sweep_text(args[1])[0], nl=False)
+        return
     if args[0] == "plot":
         if len(args) != 2 or not x or not y:
             raise click.UsageError("expected: swarmmap sweep plot DIR --x KEY --y KEY [--hue KEY] [--stat ...]")

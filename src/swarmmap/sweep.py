@@ -136,14 +136,35 @@ def parse_sweep(data: dict, *, base_dir: Path | None = None) -> Sweep:
     return sweep
 
 
-def load_sweep(path: str | Path) -> Sweep:
-    """Read and check a sweep file."""
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ScenarioError(f"sweep file {str(p)!r}: cannot read it ({exc.strerror})") from None
-    return parse_sweep(config.parse_toml(text, str(p)), base_dir=p.resolve().parent)
+def builtin_sweeps() -> dict[str, str]:
+    """The built-in sweeps (the thesis's parameter studies) by name, each with its first comment line."""
+    from importlib import resources
+
+    folder = Path(str(resources.files("swarmmap.sweeps")))
+    return {p.stem: p.read_text().splitlines()[0].lstrip("# ") for p in sorted(folder.glob("*.toml"))}
+
+
+def sweep_text(name_or_path: str | Path) -> tuple[str, Path]:
+    """(the TOML text, the folder its relative paths resolve against) of a sweep file or built-in name."""
+    from importlib import resources
+
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        try:
+            return p.read_text(), p.resolve().parent
+        except OSError as exc:
+            raise ScenarioError(f"sweep file {str(p)!r}: cannot read it ({exc.strerror})") from None
+    folder = Path(str(resources.files("swarmmap.sweeps")))
+    if not (folder / f"{p}.toml").is_file():
+        raise ScenarioError(f"sweep {str(p)!r}: neither a file nor a built-in sweep; expected one of "
+                            + ", ".join(builtin_sweeps()))
+    return (folder / f"{p}.toml").read_text(), folder
+
+
+def load_sweep(name_or_path: str | Path) -> Sweep:
+    """Read and check a sweep file or a built-in sweep."""
+    text, base = sweep_text(name_or_path)
+    return parse_sweep(config.parse_toml(text, str(name_or_path)), base_dir=base)
 
 
 def _seed_of(root: int, params: dict, replicate: int) -> int:

@@ -1,0 +1,1 @@
+"""Built-in sweep files: the thesis's parameter studies (``swarmmap sweep list``)."""
