@@ -148,7 +148,7 @@ def cubical(n: int = 30, seed: int = 2026) -> list[dict]:
     from swarmmap.explore import CommunicationConfig, ExplorationConfig, explore
     from swarmmap.occupancy import OccupancyConfig
     from swarmmap.sim.lidar import LidarConfig
-    from swarmmap.topology import cubical_persistence
+    from swarmmap.topology import occupancy_persistence
 
     cases = [(r.domain, r.betti1, "random") for r in
              (random_domain(np.random.default_rng([seed, k, 7]), width_m=(0.21, 0.45)) for k in range(n))]
@@ -161,7 +161,7 @@ def cubical(n: int = 30, seed: int = 2026) -> list[dict]:
                         lidar=LidarConfig(beams=36, range_max_m=0.6), occupancy=OccupancyConfig(model=model),
                         communication=CommunicationConfig(broadcast_range_m=1.0), rng=np.random.default_rng([seed, k]))
             p, obs = r.maps[0].occupancy()
-            pers = cubical_persistence(np.where(obs, p, 1.0), construction="V", value_range=(0.0, 1.0))
+            pers = occupancy_persistence(p, obs)
             row = {"kind": kind, "model": model}
             for rule in COUNT_RULES:
                 c = count_features(pers, rule=rule)

@@ -27,7 +27,7 @@ import numpy as np
 from swarmmap import domain as dm
 from swarmmap.explore import ExplorationConfig, explore
 from swarmmap.occupancy import OccupancyConfig
-from swarmmap.topology import count_features, cubical_persistence
+from swarmmap.topology import count_features, occupancy_persistence
 
 STAGE = Path(__file__).resolve().parents[2] / "shared" / "data" / "stage_bitmaps"
 STRATEGIES = ("levy", "mi-levy", "frontier")
@@ -138,7 +138,7 @@ def main(argv=None):
     truth = environment("cave")[0].topology()
     for r in cave:
         p, obs = r["map"]
-        c = count_features(cubical_persistence(np.where(obs, p, 1.0), construction="V", value_range=(0.0, 1.0)))
+        c = count_features(occupancy_persistence(p, obs))
         print(f"Fig. 7.10 cave, {r['strategy']}, seed 0: barcode b0={c.betti0} b1={c.betti1} at threshold "
               f"{c.delta_opt:.3g} (truth b0={truth.betti0} b1={truth.betti1})")
     if args.figures:

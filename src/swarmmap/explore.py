@@ -153,6 +153,9 @@ class _Frontiers:
         self.bumps = np.zeros(n, int)  # bumps on the way to the current goal
         self.stuck = np.zeros(n, bool)
         self.pending = np.ones(n, bool)
+        self.r = int(np.ceil(0.25 / min(grid.cell_m)))  # the blacklist's disc, in cells
+        yy, xx = np.mgrid[-self.r:self.r + 1, -self.r:self.r + 1]
+        self.disc = yy ** 2 + xx ** 2 <= self.r ** 2
 
     def _plan(self, i: int, m: OccupancyMap, xy) -> None:
         from .frontier import nearest_frontier
@@ -204,9 +207,7 @@ class _Frontiers:
 
     def moved(self, tried, ok) -> None:
         """After a step: robots not ``ok`` were blocked on the way to ``tried`` (n, 2) m."""
-        r = int(np.ceil(0.25 / min(self.grid.cell_m)))
-        yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
-        disc = yy ** 2 + xx ** 2 <= r * r
+        r, disc = self.r, self.disc
         ny, nx = self.grid.shape
         for i in np.flatnonzero(~ok):
             iy, ix, _ = self.grid.to_index(tried[i].reshape(1, 2), outside="mask")

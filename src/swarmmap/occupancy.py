@@ -241,22 +241,21 @@ class OccupancyMap:
         observed cells, and those of them misclassified: P >= ``threshold`` where ``free`` is True or
         P < ``threshold`` where it is False). ``cache``: a dict the caller keeps for this map, ``free``
         and ``threshold``; unchanged tiles are not recounted."""
+        n = self.config.tile_cells
         ny, nx = self.grid.shape
+        thesis = self.config.model == "thesis"
         totals = np.zeros(4)
         for key, t in self.tiles.items():
             hit = cache.get(key) if cache is not None else None
             if hit is None or hit[0] != t.version:
-                hit = (t.version, self._tile_metrics(t, *key, free, threshold))
+                ty, tx = key
+                part = free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n]
+                hit = (t.version, _tile_stats(t.values, t.observed, part, thesis, float(threshold)))
                 if cache is not None:
                     cache[key] = hit
             totals += hit[1]
         covered, bits, observed, wrong = totals
         return int(covered), float(bits + ny * nx - observed), int(observed), int(wrong)
-
-    def _tile_metrics(self, t: Tile, ty: int, tx: int, free: np.ndarray, threshold: float) -> np.ndarray:
-        n = self.config.tile_cells
-        return _tile_stats(t.values, t.observed, free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n],
-                           self.config.model == "thesis", float(threshold))
 
     def memory_bytes(self) -> int:
         return sum(t.values.nbytes + t.observed.nbytes for t in self.tiles.values())

@@ -189,7 +189,7 @@ def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False
                      communication=sc.communication, rng=np.random.default_rng(sc.seed),
                      frames=60 if animate else 0, progress=progress)
     p, obs = result.maps[0].occupancy()
-    pers = topology.cubical_persistence(np.where(obs, p, 1.0), construction="V", value_range=(0.0, 1.0))
+    pers = topology.occupancy_persistence(p, obs)
     count = topology.count_features(pers)
     threshold = count.delta_opt  # cells with P above it are occupied
     true_occ = domain.rasterize(result.maps[0].grid)

@@ -248,6 +248,12 @@ def cubical_persistence(values: np.ndarray, *, construction: Literal["V", "T"] =
     return Persistence(_clip_to_range(pairs, lo, hi), (lo, hi))
 
 
+def occupancy_persistence(p_occupied: np.ndarray, observed: np.ndarray) -> Persistence:
+    """The section-7.5.2 barcode of an occupancy map: sublevel persistence of P on the cubical
+    V-construction over [0, 1], unobserved cells at P = 1 (they enter last, as obstacles)."""
+    return cubical_persistence(np.where(observed, p_occupied, 1.0), construction="V", value_range=(0.0, 1.0))
+
+
 def flag_persistence(p_free: np.ndarray, *, delta_range=(0.1, 0.9)) -> Persistence:
     """The section-5.4.1 complex built literally: vertices at cell centres, 8-neighbour edges and
     every triangle, lower-star values f = 1 - p_f, in a GUDHI SimplexTree. Slower reference of
