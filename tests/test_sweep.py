@@ -57,6 +57,8 @@ def test_two_dask_workers_give_the_serial_rows_and_a_rerun_skips(sweep_file, tmp
     assert all(r["status"] == "ok" and r["summary.metric.mae"] >= 0 for r in serial)
     s = json.loads((tmp_path / "dask" / "summary.json").read_text())
     assert (s["trials"], s["completed"], s["failed"]) == (4, 4, 0)
+    report = (tmp_path / "dask" / "report.html").read_text()  # no [[plot]]: the headline number against N
+    assert "figures/plot1_metric_mae.png" in report and (tmp_path / "dask" / "figures" / "plot1_metric_mae.png").is_file()
     stamps = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "serial" / "trials").iterdir()}
     assert main(["-q", "sweep", str(sweep_file), "--out", str(tmp_path / "serial"), "--workers", "0"]) == 0
     assert stamps == {p.name: p.stat().st_mtime_ns for p in (tmp_path / "serial" / "trials").iterdir()}
@@ -94,6 +96,47 @@ def test_bad_grids_are_refused_naming_the_key(sweep_file, tmp_path, capsys, text
     assert main(["-q", "sweep", str(sweep_file), "--out", str(out), "--workers", "0"]) == 2
     err = capsys.readouterr().err
     assert says in err and err.count("\n") == 1 and not out.exists()
+
+
+def test_the_reduced_sweep_is_a_subset_of_the_full_one_with_the_same_seeds(sweep_file):
+    from swarmmap.sweep import load_sweep, trials
+
+    sweep_file.write_text(SWEEP.replace("[10, 20]", "[10, 20, 30]") + '[reduced]\nseeds = 1\n[reduced.grid]\n"swarm.robots" = [30]\n')
+    full = {t.id: t.seed for t in trials(load_sweep(sweep_file))}
+    small = trials(load_sweep(sweep_file, reduced=True))
+    assert len(full) == 6 and [t.params for t in small] == [{"swarm.robots": 30}]
+    assert full[small[0].id] == small[0].seed
+
+
+@pytest.mark.parametrize("extra, says", [
+    ('[reduced]\nseed = 3\n', "reduced.seed: unknown key"),
+    ('[reduced.grid]\n"swarm.speed_mps" = [0.1]\n', "not in the sweep's [grid]"),
+    ('[reduced]\n[[plot]]\nx = "swarm.robots"\ny = "metric.mae"\nstat = "mode"\n', "plot[0].stat = 'mode'"),
+    ('[reduced]\n[[plot]]\nx = "swarm.robots"\n', "plot[0].y"),
+])
+def test_bad_reduced_and_plot_tables_are_refused(sweep_file, tmp_path, capsys, extra, says):
+    sweep_file.write_text(SWEEP + extra)
+    out = tmp_path / "out"
+    assert main(["-q", "sweep", str(sweep_file), "--out", str(out), "--workers", "0", "--reduced"]) == 2
+    err = capsys.readouterr().err
+    assert says in err and err.count("\n") == 1 and not out.exists()
+
+
+def test_curves_are_kept_and_plotted_point_by_point():
+    import numpy as np
+
+    from swarmmap.sweep import flatten
+    from swarmmap.viz import sweep_figure
+
+    flat = flatten({"explore": {"series": {"t_s": [0, 10, 20], "entropy_bits": [9.0, 5.0, 1.0]}, "ok": True},
+                    "names": ["a", "b"]})
+    assert flat == {"explore.series.t_s": [0, 10, 20], "explore.series.entropy_bits": [9.0, 5.0, 1.0], "explore.ok": True}
+    rng = np.random.default_rng(3)
+    curves = rng.random((5, 3))
+    rows = [{"param.s": "levy", "summary.t": [0.0, 1.0, 2.0], "summary.e": list(c)} for c in curves]
+    fig = sweep_figure(rows, x="summary.t", y="summary.e", hue="param.s", stat="median-iqr")
+    line = fig.axes[0].lines[0]
+    assert np.allclose(line.get_xdata(), [0, 1, 2]) and np.allclose(line.get_ydata(), np.median(curves, axis=0))
 
 
 def test_unknown_command_and_unreachable_scheduler(sweep_file, tmp_path, capsys):
@@ -166,5 +209,8 @@ def test_builtin_sweeps_are_the_thesis_studies(capsys):
     assert {"fig4-11-duration", "fig4-12-robots", "fig6-9-robots", "fig6-10-duration"} <= set(names)
     sizes = {n: len(trials(load_sweep(n))) for n in names}
     assert sizes["fig4-11-duration"] == 4 * 11 * 10 and sizes["fig6-9-robots"] == 5 * 5 * 10
+    assert sizes["fig6-12-domains"] == 5 * 20 and sizes["fig7-8-strategies"] == 2 * 3 * 10
+    for n in names:  # every built-in has a reduced form for make reproduce, and plots for its report
+        assert load_sweep(n).plots and 0 < len(trials(load_sweep(n, reduced=True))) < sizes[n]
     assert main(["sweep", "list"]) == 0 and "fig6-10-duration" in capsys.readouterr().out
     assert main(["sweep", "show", "fig6-9-robots"]) == 0 and '"swarm.robots" = [20, 30, 40, 50, 60]' in capsys.readouterr().out

@@ -448,17 +448,21 @@ def explore(ctx: Ctx, scenario_file: str, out: Path, force: bool, seed, strategy
 @click.option("--x", "x", default=None, help="plot: the swept key on the x axis (e.g. swarm.robots).")
 @click.option("--y", "y", default=None, help="plot: the summary number on the y axis (e.g. metric.mae).")
 @click.option("--hue", default=None, help="plot: a swept key drawn as separate lines.")
+@click.option("--facet", default=None, help="plot: a swept key drawn as separate panels.")
 @click.option("--stat", type=click.Choice(["mean-ci95", "median-iqr"]), default="mean-ci95", show_default=True,
               help="plot: mean with its 95 % confidence interval, or median with the 25/75 % quantiles.")
+@click.option("--reduced", is_flag=True, help="Run the sweep's [reduced] form (fewer points and seeds).")
 @click.pass_obj
-def sweep(ctx: Ctx, args, out, workers: int, scheduler, keep_runs: bool, retry_failed: bool, x, y, hue, stat):
+def sweep(ctx: Ctx, args, out, workers: int, scheduler, keep_runs: bool, retry_failed: bool, x, y, hue, facet,
+          stat, reduced: bool):
     """Run a parameter sweep: one command over a grid of scenario keys, trial by trial on Dask.
 
     SWEEP is a TOML file (or a built-in sweep: `swarmmap sweep list`, `swarmmap sweep show NAME`)
-    naming command, scenario, seeds, seed and a [grid] (and [zip]) of dotted scenario keys. Writes results.parquet (one row per trial: parameters, seed, the
-    flattened summary.json, status, wall time, worker), trials/*.json, sweep.toml and
-    summary.json {trials, completed, failed, wall_s}. `swarmmap sweep plot DIR --x KEY --y KEY`
-    draws a summary number against a swept key into DIR/figures/.
+    naming command, scenario, seeds, seed and a [grid] (and [zip]) of dotted scenario keys.
+    Writes results.parquet (one row per trial: parameters, seed, the flattened summary.json,
+    status, wall time, worker), trials/*.json, sweep.toml, summary.json {trials, completed,
+    failed, wall_s}, figures/ and report.html. `swarmmap sweep plot DIR --x KEY --y KEY` draws a
+    summary number (or curve) against a swept key (or a summary curve) into DIR/figures/.
 
     \b
     Example:
@@ -479,12 +483,13 @@ def sweep(ctx: Ctx, args, out, workers: int, scheduler, keep_runs: bool, retry_f
             raise click.UsageError("expected: swarmmap sweep plot DIR --x KEY --y KEY [--hue KEY] [--stat ...]")
         from . import viz
         from .io.atomic import write_png
-        from .sweep import plot_rows
+        from .sweep import ok_rows, plot_columns
 
-        rows, xc, yc, hc = plot_rows(args[1], x=x, y=y, hue=hue)
+        rows = ok_rows(args[1])
+        cols = plot_columns(rows, x=x, y=y, hue=hue, facet=facet)
         path = Path(args[1]) / "figures" / f"{y}_vs_{x}.png"
         path.parent.mkdir(parents=True, exist_ok=True)
-        write_png(path, viz.sweep_figure(rows, x=xc, y=yc, hue=hc, stat=stat))
+        write_png(path, viz.sweep_figure(rows, **cols, stat=stat))
         _echo(ctx, f"sweep plot: {len(rows)} trials; wrote {path}")
         return
     if len(args) != 1 or out is None:
@@ -492,7 +497,7 @@ def sweep(ctx: Ctx, args, out, workers: int, scheduler, keep_runs: bool, retry_f
     from .progress import progress_reporter
     from .sweep import check_sweep_dir, load_sweep, run_sweep
 
-    sw = load_sweep(args[0])
+    sw = load_sweep(args[0], reduced=reduced)
     check_sweep_dir(sw, out)
     with progress_reporter(quiet=ctx.quiet) as progress:
         s = run_sweep(sw, out, workers=workers, scheduler=scheduler, keep_runs=keep_runs, retry_failed=retry_failed,

@@ -72,10 +72,12 @@ def office(rng: np.random.Generator | int | None = None, *, size_m: tuple[float,
                              f"{2 * corridor_m + room_m[1]:g} m x {2 * corridor_m + 8:g} m")
     grid = GridGeometry.covering((0.0, 0.0), size_m, cell_m)
     xy = grid.centres()
+    xs, ys = xy[0, :, 0], xy[:, 0, 1]
     occ = np.zeros(grid.shape, bool)
 
-    def box(x0, x1, y0, y1):
-        return (xy[..., 0] >= x0) & (xy[..., 0] < x1) & (xy[..., 1] >= y0) & (xy[..., 1] < y1)
+    def box(x0, x1, y0, y1):  # the cells whose centres lie in [x0, x1) x [y0, y1), as slices
+        return (slice(np.searchsorted(ys, y0), np.searchsorted(ys, y1)),
+                slice(np.searchsorted(xs, x0), np.searchsorted(xs, x1)))
 
     def splits(x0, x1):
         edges = [x0]
@@ -100,13 +102,16 @@ def office(rng: np.random.Generator | int | None = None, *, size_m: tuple[float,
         for a, b, c, d in ((x0 - half, x0 + half, y0, y1), (x1 - half, x1 + half, y0, y1),
                            (x0, x1, y0 - half, y0 + half), (x0, x1, y1 - half, y1 + half)):
             if not (b <= 0 or a >= w or d <= 0 or c >= h):
-                occ |= box(a - half if a > 0 else a, b + half if b < w else b, c, d)
+                occ[box(a - half if a > 0 else a, b + half if b < w else b, c, d)] = True
     for x0, x1, y0, y1, door_y in rooms:
         lo, hi = x0 + wall_m + 0.3, x1 - wall_m - 0.3 - door_m
         at = rng.uniform(lo, hi) if hi > lo else 0.5 * (x0 + x1 - door_m)
-        occ &= ~box(at, at + door_m, door_y - wall_m, door_y + wall_m)
+        occ[box(at, at + door_m, door_y - wall_m, door_y + wall_m)] = False
         if rng.random() < furniture and x1 - x0 >= 2.5 and y1 - y0 >= 2.5:
             cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
-            occ |= box(cx - 0.6, cx + 0.6, cy - 0.3, cy + 0.3)
-    occ &= ~(box(0.0, w, y_lo + half, y_hi - half) & ~box(ix0 - half, ix1 + half, iy0 - half, iy1 + half))  # corridor
+            occ[box(cx - 0.6, cx + 0.6, cy - 0.3, cy + 0.3)] = True
+    block = box(ix0 - half, ix1 + half, iy0 - half, iy1 + half)  # inside the corridor's band
+    kept = occ[block].copy()
+    occ[box(0.0, w, y_lo + half, y_hi - half)] = False  # the corridor
+    occ[block] = kept
     return grid, occ, f"{w:g} m x {h:g} m generated office: {len(rooms)} rooms, a ring corridor"

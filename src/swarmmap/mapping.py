@@ -145,6 +145,9 @@ class MapResult:
             out["truth"] = {"betti0": self.truth_topology.betti0, "betti1": self.truth_topology.betti1}
         if self.roadmap is not None:
             out["topology"] = {**count.to_dict(), "alpha_extent": self.extent}
+            if self.truth_topology is not None:  # the success of Figs. 6.9e-6.11e
+                out["topology"]["correct"] = (count.betti0, count.betti1) == (self.truth_topology.betti0,
+                                                                            self.truth_topology.betti1)
             out["segmentation"] = {"obstacles": seg.obstacles, "components": seg.n,
                                    "agrees_with_h1": seg.obstacles == count.betti1}
             g = self.roadmap
@@ -157,6 +160,9 @@ class MapResult:
         if self.rips is not None:
             out["rips"] = {"betti0": self.rips.betti(0), "betti1": self.rips.betti(1),
                            "covering_radius_m": self.rips_delta_m, "complex": self.config.rips_complex}
+            if self.truth_topology is not None:
+                out["rips"]["correct"] = (self.rips.betti(0), self.rips.betti(1)) == (self.truth_topology.betti0,
+                                                                                   self.truth_topology.betti1)
         return out
 
 

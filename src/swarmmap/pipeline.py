@@ -195,6 +195,7 @@ def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False
     true_occ = domain.rasterize(result.maps[0].grid)
     misclassified = float(np.mean((p[obs] >= threshold) != true_occ[obs])) if obs.any() else float("nan")
     reached = np.flatnonzero(result.coverage_union >= 0.9)
+    every = np.unique(np.linspace(0, len(result.times_s) - 1, 61).round().astype(int))  # Figs. 7.8-7.9's curves
     summary = {**_header(sc, python=False),
                "explore": {"strategy": sc.exploration.strategy, "robots": sc.exploration.robots,
                            "duration_s": sc.exploration.duration_s,
@@ -206,7 +207,11 @@ def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False
                            "exchanges": result.exchanges, "misclassified": misclassified, "threshold": threshold,
                            "fixed_threshold": result.threshold,
                            "misclassified_fixed_threshold": float(np.nanmean(result.misclassified[-1])),
-                           "betti0": count.betti0, "betti1": count.betti1},
+                           "betti0": count.betti0, "betti1": count.betti1,
+                           "series": {"t_s": result.times_s[every].tolist(),
+                                      "coverage": result.coverage[every].mean(axis=1).tolist(),
+                                      "coverage_union": result.coverage_union[every].tolist(),
+                                      "entropy_bits": result.entropy_bits[every].mean(axis=1).tolist()}},
                "truth": {"betti0": truth.betti0, "betti1": truth.betti1}}
     rundir.write_exploration(writer, result, threshold=threshold)
     _figures(writer, viz.exploration_figures(result, domain, pers))

@@ -12,6 +12,14 @@ a point) and ``[zip]`` maps keys to lists of equal length taken together::
     [grid]
     "swarm.robots" = [10, 30, 50]
     "domain.builtin" = ["one-obstacle", "two-obstacles"]
+    [[plot]]                       # figures of report.html (optional)
+    x = "swarm.robots"
+    y = "metric.mae"
+    hue = "domain.builtin"         # optional; so are facet (one panel per value) and stat
+    [reduced]                      # optional: the smaller sweep of ``--reduced`` (make reproduce)
+    seeds = 1
+    [reduced.grid]
+    "swarm.robots" = [10, 50]
 
 :func:`trials` expands it; each trial's seed is derived from the root seed and the trial's own
 parameters and replicate (a hash, never the scheduling order), so any number of workers gives the
@@ -64,6 +72,7 @@ class Sweep:
     seed: int
     grid: dict = field(default_factory=dict)
     zipped: dict = field(default_factory=dict)
+    plots: tuple = ()
     base_text: str = ""
     base_dir: Path | None = None
 
@@ -71,7 +80,7 @@ class Sweep:
         import tomli_w
 
         return tomli_w.dumps({"command": self.command, "scenario": self.scenario, "seeds": self.seeds,
-                              "seed": self.seed, "grid": self.grid, "zip": self.zipped})
+                              "seed": self.seed, "grid": self.grid, "zip": self.zipped, "plot": list(self.plots)})
 
 
 def _scenario_class(command: str):
@@ -84,16 +93,55 @@ def _valid_keys(command: str) -> list[str]:
     return [k for k, *_ in config.describe(_scenario_class(command)) if "[]" not in k]
 
 
-def parse_sweep(data: dict, *, base_dir: Path | None = None) -> Sweep:
+_PLOT_KEYS = {"x", "y", "hue", "facet", "stat"}
+STATS = ("mean-ci95", "median-iqr")
+
+
+def _reduce(data: dict) -> dict:
+    """The sweep table with its ``[reduced]`` table's seeds and grid or zip lists in place of the full ones."""
+    small = data.get("reduced")
+    if not isinstance(small, dict):
+        raise ScenarioError(f"reduced = {config.shown(small)}: --reduced needs a [reduced] table in the sweep")
+    for key in small:
+        if key not in ("seeds", "grid", "zip"):
+            raise ScenarioError(f"reduced.{key}: unknown key; expected seeds, grid or zip")
+    out = {**data, "seeds": small.get("seeds", data.get("seeds", 1))}
+    for table in ("grid", "zip"):
+        extra = small.get(table, {})
+        for key in extra:
+            if key not in data.get(table, {}):
+                raise ScenarioError(f"reduced.{table}.{key!r}: not in the sweep's [{table}]; expected one of its keys")
+        out[table] = {**data.get(table, {}), **extra}
+    return out
+
+
+def _check_plots(plots) -> tuple:
+    if not isinstance(plots, list) or not all(isinstance(p, dict) for p in plots):
+        raise ScenarioError(f"plot = {config.shown(plots)}: expected [[plot]] tables of x, y, hue, facet, stat")
+    for k, p in enumerate(plots):
+        for key in p:
+            if key not in _PLOT_KEYS:
+                raise ScenarioError(f"plot[{k}].{key}: unknown key; expected one of " + ", ".join(sorted(_PLOT_KEYS)))
+        for key in ("x", "y"):
+            if not isinstance(p.get(key), str):
+                raise ScenarioError(f"plot[{k}].{key} = {config.shown(p.get(key))}: expected a column name")
+        if p.get("stat", STATS[0]) not in STATS:
+            raise ScenarioError(f"plot[{k}].stat = {config.shown(p['stat'])}: expected one of " + ", ".join(STATS))
+    return tuple(plots)
+
+
+def parse_sweep(data: dict, *, base_dir: Path | None = None, reduced: bool = False) -> Sweep:
     """Check a sweep table (module docstring); refuse a bad one with a :class:`ScenarioError` naming
-    the key."""
+    the key. ``reduced``: the sweep of its ``[reduced]`` table (same points, fewer of them)."""
     from .scenario import _scenario_text
 
-    known = {"command", "scenario", "seeds", "seed", "grid", "zip"}
+    known = {"command", "scenario", "seeds", "seed", "grid", "zip", "plot", "reduced"}
     for key in data:
         if key not in known:
             raise ScenarioError(f"{key} = {config.shown(data[key])}: unknown key; expected one of "
                                 + ", ".join(sorted(known)))
+    if reduced:
+        data = _reduce(data)
     command = data.get("command")
     if command not in COMMANDS:
         raise ScenarioError(f"command = {config.shown(command)}: expected one of " + ", ".join(COMMANDS))
@@ -130,7 +178,8 @@ def parse_sweep(data: dict, *, base_dir: Path | None = None) -> Sweep:
     if overlap:
         raise ScenarioError(f"zip.{sorted(overlap)[0]!r}: also in [grid]; expected each key once")
     sweep = Sweep(command=command, scenario=scenario, seeds=seeds, seed=seed, grid=tables["grid"],
-                  zipped=tables["zip"], base_text=text, base_dir=scenario_dir)
+                  zipped=tables["zip"], plots=_check_plots(data.get("plot", [])), base_text=text,
+                  base_dir=scenario_dir)
     for t in trials(sweep):  # every value must make a valid scenario (wrong types, impossible values)
         scenario_for(sweep, t)
     return sweep
@@ -161,10 +210,10 @@ def sweep_text(name_or_path: str | Path) -> tuple[str, Path]:
     return (folder / f"{p}.toml").read_text(), folder
 
 
-def load_sweep(name_or_path: str | Path) -> Sweep:
-    """Read and check a sweep file or a built-in sweep."""
+def load_sweep(name_or_path: str | Path, *, reduced: bool = False) -> Sweep:
+    """Read and check a sweep file or a built-in sweep (``reduced``: its ``[reduced]`` form)."""
     text, base = sweep_text(name_or_path)
-    return parse_sweep(config.parse_toml(text, str(name_or_path)), base_dir=base)
+    return parse_sweep(config.parse_toml(text, str(name_or_path)), base_dir=base, reduced=reduced)
 
 
 def _seed_of(root: int, params: dict, replicate: int) -> int:
@@ -207,7 +256,8 @@ def scenario_for(sweep: Sweep, trial: Trial):
 
 
 def flatten(obj, prefix: str = "") -> dict:
-    """The numbers, strings and booleans of a nested dict with dotted names (lists are left out)."""
+    """The numbers, strings, booleans and lists of numbers (curves such as ``explore.series``) of a
+    nested dict with dotted names; other lists are left out."""
     out = {}
     for key, value in obj.items():
         name = f"{prefix}.{key}" if prefix else key
@@ -215,6 +265,9 @@ def flatten(obj, prefix: str = "") -> dict:
             out.update(flatten(value, name))
         elif isinstance(value, (int, float, str, bool)) or value is None:
             out[name] = value
+        elif (isinstance(value, list) and value and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                          for v in value)):
+            out[name] = [float(v) for v in value] if any(isinstance(v, float) for v in value) else list(value)
     return out
 
 
@@ -353,13 +406,29 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int = 2, scheduler: str
     summary = {"trials": len(todo_all), "completed": len(records) - failed, "failed": failed,
                "wall_s": time.perf_counter() - t0}
     atomic.write_json(out / "summary.json", summary)
+    write_report(sweep, out, summary)
     return summary
 
 
-def plot_rows(sweep_dir: str | Path, *, x: str, y: str, hue: str | None = None) -> tuple[list[dict], str, str, str | None]:
-    """The completed trials of a sweep folder and the columns of ``x`` and ``hue`` (swept keys:
-    ``swarm.robots`` or ``param.swarm.robots``) and ``y`` (a summary number: ``metric.mae`` or
-    ``summary.metric.mae``); refuses a missing column naming the choices."""
+_HEADLINE = {"run": ("metric.mae", "topology.correct", "rips.correct"), "pde": ("iou", "objective_final"),
+             "field": ("rmse", "relative_error"),
+             "explore": ("explore.coverage_union_final", "explore.entropy_final_bits")}
+
+
+def _column(columns: list[str], key: str, prefix: str, what: str) -> str:
+    """The column of ``key`` given with or without its ``param.``/``summary.`` prefix; refuses a
+    missing one naming the closest choice."""
+    for c in (key, f"{prefix}.{key}"):
+        if c in columns:
+            return c
+    choices = [c[len(prefix) + 1:] for c in columns if c.startswith(prefix + ".")]
+    near = difflib.get_close_matches(key, choices, n=1)
+    raise ScenarioError(f"--{what} {key!r}: not a column of the sweep" + (f" (did you mean {near[0]!r}?)" if near
+                                                                          else f"; expected one of {', '.join(choices[:8])}"))
+
+
+def ok_rows(sweep_dir: str | Path) -> list[dict]:
+    """The completed trials of a sweep folder's ``results.parquet``."""
     import pyarrow.parquet as pq
 
     from .errors import LogFormatError
@@ -367,16 +436,51 @@ def plot_rows(sweep_dir: str | Path, *, x: str, y: str, hue: str | None = None) 
     path = Path(sweep_dir) / "results.parquet"
     if not path.is_file():
         raise LogFormatError(f"{str(path)!r}: no results.parquet; expected a sweep folder (swarmmap sweep)")
-    rows = [r for r in pq.read_table(path).to_pylist() if r.get("status") == "ok"]
+    return [r for r in pq.read_table(path).to_pylist() if r.get("status") == "ok"]
+
+
+def plot_columns(rows: list[dict], *, x: str, y: str, hue: str | None = None, facet: str | None = None) -> dict:
+    """The columns of a plot: ``x``, ``hue`` and ``facet`` swept keys (``swarm.robots`` or
+    ``param.swarm.robots``) or, for ``x``, a summary curve (``explore.series.t_s``), ``y`` a summary
+    number or curve (``metric.mae`` or ``summary.metric.mae``)."""
     columns = sorted({k for r in rows for k in r})
+    try:
+        xc = _column(columns, x, "param", "x")
+    except ScenarioError:
+        xc = _column(columns, x, "summary", "x")
+    return {"x": xc, "y": _column(columns, y, "summary", "y"),
+            "hue": _column(columns, hue, "param", "hue") if hue else None,
+            "facet": _column(columns, facet, "param", "facet") if facet else None}
 
-    def column(key, prefix, what):
-        for c in (key, f"{prefix}.{key}"):
-            if c in columns:
-                return c
-        choices = [c[len(prefix) + 1:] for c in columns if c.startswith(prefix + ".")]
-        near = difflib.get_close_matches(key, choices, n=1)
-        raise ScenarioError(f"--{what} {key!r}: not a column of the sweep" + (f" (did you mean {near[0]!r}?)" if near
-                                                                              else f"; expected one of {', '.join(choices[:8])}"))
 
-    return rows, column(x, "param", "x"), column(y, "summary", "y"), column(hue, "param", "hue") if hue else None
+def default_plots(sweep: Sweep, rows: list[dict]) -> list[dict]:
+    """The plots of a sweep without ``[[plot]]``: its command's headline numbers against the first
+    key with several values, one line per value of the second."""
+    varied = [k for k, v in {**sweep.grid, **sweep.zipped}.items() if len({json.dumps(e) for e in v}) > 1]
+    if not varied:
+        return []
+    present = {k for r in rows for k in r}
+    return [{"x": varied[0], "y": y, **({"hue": varied[1]} if len(varied) > 1 else {})}
+            for y in _HEADLINE[sweep.command] if f"summary.{y}" in present]
+
+
+def write_report(sweep: Sweep, out: str | Path, summary: dict) -> list[str]:
+    """``figures/*.png`` of the sweep's plots (its ``[[plot]]`` tables, else :func:`default_plots`)
+    and ``report.html``; returns the figures' paths relative to ``out``."""
+    from . import viz
+    from .io import atomic
+    from .io.report import render_report
+
+    out = Path(out)
+    rows = ok_rows(out)
+    figures = []
+    for k, spec in enumerate(sweep.plots or default_plots(sweep, rows)):
+        if not rows:
+            break
+        cols = plot_columns(rows, **{key: spec.get(key) for key in ("x", "y", "hue", "facet")})
+        name = f"figures/plot{k + 1}_{cols['y'].split('.', 1)[-1].replace('.', '_')}.png"
+        atomic.write_png(out / name, viz.sweep_figure(rows, **cols, stat=spec.get("stat", STATS[0])))
+        figures.append(name)
+    atomic.write_text(out / "report.html", render_report(summary, figures, title=f"swarmmap sweep: {out.name}",
+                                                         scenario_toml=sweep.to_toml()))
+    return figures

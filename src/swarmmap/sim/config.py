@@ -80,6 +80,8 @@ class LocalizationConfig:
     fix_distance_m: float = option(0.1, check=positive, doc="Type I: fixes within this distance of the boundary, m")
     fix_std_m: float = option(0.01, check=positive, doc="Type I: std of the absolute fix, m")
     rssi_std: float = option(0.002, check=positive, doc="RSSI noise N_S (signal units)")
+    rssi_filter_std: float | None = option(None, check=positive,
+                                           doc="the N_S the filter assumes (default rssi_std; Fig. 6.15 mismatches them)")
     rssi_alpha: float = option(2.0, check=positive, doc="path-loss exponent alpha of eq. 6.2")
     velocity_std_mps: float = option(0.01, check=positive, doc="velocity measurement noise N_V, m/s")
     velocity_process_std_mps: float = option(0.15, check=positive, doc="std of W_v per step, m/s")

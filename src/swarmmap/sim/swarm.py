@@ -215,7 +215,7 @@ def step(state: SwarmState, world: World, swarm: SwarmConfig, loc: LocalizationC
         z_vel = vel + loc.velocity_std_mps * rng.standard_normal((n, 2))
         kernels.rssi_ekf_step(mean, cov, active, sc.dist > 0, z_signal, z_vel, tx_pos, tx_scale, loc.rssi_alpha, dt,
                               swarm.motion_noise_std_m ** 2, loc.velocity_process_std_mps ** 2,
-                              loc.rssi_std ** 2, loc.velocity_std_mps ** 2)
+                              (loc.rssi_filter_std or loc.rssi_std) ** 2, loc.velocity_std_mps ** 2)
     else:
         fresh = true_xy + loc.exact_std_m * rng.standard_normal((n, 2))
         mean, cov = np.where(active[:, None], fresh, state.mean), state.cov

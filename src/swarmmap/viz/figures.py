@@ -239,28 +239,53 @@ def exploration_study_figures(rows: list[dict], swarm_rows: list[dict], cave=Non
     return out
 
 
-def sweep_figure(rows: list[dict], *, x: str, y: str, hue: str | None = None, stat: str = "mean-ci95"):
+def _summary_stat(vals: list[np.ndarray], stat: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(middle, lower error, upper error) of each array: mean and 1.96 standard errors, or median
+    and the 25/75 % quantiles."""
+    if stat == "median-iqr":
+        mid = np.array([np.median(v) for v in vals])
+        return mid, mid - np.array([np.quantile(v, 0.25) for v in vals]), np.array([np.quantile(v, 0.75) for v in vals]) - mid
+    mid = np.array([v.mean() for v in vals])
+    half = np.array([1.96 * v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else 0.0 for v in vals])
+    return mid, half, half
+
+
+def sweep_figure(rows: list[dict], *, x: str, y: str, hue: str | None = None, facet: str | None = None,
+                 stat: str = "mean-ci95"):
     """A summary number ``y`` against a swept key ``x`` over a sweep's trials (``swarmmap sweep plot``):
     per x the mean with its 95 % confidence interval (1.96 standard errors) or the median with the
-    25/75 % quantiles, one line per value of ``hue``."""
-    fig, ax = new_figure(size_in=(6.0, 4.0))
+    25/75 % quantiles, one line per value of ``hue``, one panel per value of ``facet``. Where ``y``
+    is a curve (a list per trial, such as ``explore.series.entropy_bits``) and ``x`` the curve's
+    abscissa (``explore.series.t_s``), the statistic is taken at each point across the trials, with
+    a shaded band (Figs. 7.8-7.9)."""
+    panels = sorted({r.get(facet) for r in rows}, key=str) if facet else [None]
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(4.6 * len(panels) + 1.4, 4.0), layout="constrained")
+    axes = fig.subplots(1, len(panels), squeeze=False)[0]
     groups = sorted({r.get(hue) for r in rows}, key=str) if hue else [None]
-    for k, g in enumerate(groups):
-        sub = [r for r in rows if hue is None or r.get(hue) == g]
-        xs = sorted({r[x] for r in sub if r.get(y) is not None})
-        vals = [np.array([r[y] for r in sub if r[x] == v and r.get(y) is not None], float) for v in xs]
-        if stat == "median-iqr":
-            mid = np.array([np.median(v) for v in vals])
-            lo = mid - np.array([np.quantile(v, 0.25) for v in vals])
-            hi = np.array([np.quantile(v, 0.75) for v in vals]) - mid
-        else:
-            mid = np.array([v.mean() for v in vals])
-            lo = hi = np.array([1.96 * v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else 0.0 for v in vals])
-        ax.errorbar(xs, mid, yerr=[lo, hi], marker="o", ms=4, capsize=3, color=f"C{k}",
-                    label=f"{hue.split('.', 1)[-1]} = {g}" if hue else None)
-    ax.set_xlabel(x.split(".", 1)[-1])
-    ax.set_ylabel(y.split(".", 1)[-1])
-    ax.set_title(("mean, 95 % CI" if stat == "mean-ci95" else "median, 25-75 %") + f" over {len(rows)} trials")
-    if hue:
-        ax.legend(fontsize="small")
+    for ax, panel in zip(axes, panels):
+        for k, g in enumerate(groups):
+            sub = [r for r in rows if (hue is None or r.get(hue) == g) and (facet is None or r.get(facet) == panel)
+                   and r.get(y) is not None]
+            if not sub:
+                continue
+            label = f"{hue.split('.', 1)[-1]} = {g}" if hue else None
+            if isinstance(sub[0][y], (list, np.ndarray)):  # curves: the statistic at each point
+                n = min(len(r[y]) for r in sub)
+                xs = np.asarray(sub[0][x], float)[:n] if isinstance(sub[0][x], (list, np.ndarray)) else np.arange(n)
+                mid, lo, hi = _summary_stat(list(np.array([r[y][:n] for r in sub], float).T), stat)
+                ax.plot(xs, mid, color=f"C{k}", label=label)
+                ax.fill_between(xs, mid - lo, mid + hi, color=f"C{k}", alpha=0.2, lw=0)
+                continue
+            xs = sorted({r[x] for r in sub})
+            mid, lo, hi = _summary_stat([np.array([r[y] for r in sub if r[x] == v], float) for v in xs], stat)
+            ax.errorbar(xs, mid, yerr=[lo, hi], marker="o", ms=4, capsize=3, color=f"C{k}", label=label)
+        ax.set_xlabel(x.split(".", 1)[-1])
+        ax.set_ylabel(y.split(".", 1)[-1])
+        ax.set_title((f"{facet.split('.', 1)[-1]} = {panel}: " if facet else "")
+                     + ("mean, 95 % CI" if stat == "mean-ci95" else "median, 25-75 %")
+                     + f", {sum(facet is None or r.get(facet) == panel for r in rows)} trials", fontsize="small")
+        if hue:
+            ax.legend(fontsize="small")
     return fig
