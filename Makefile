@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test test-all bench figures docs clean
+.PHONY: demo test test-all bench reproduce figures docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,10 @@ test-all: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/run_all.py
+
+# the thesis's parameter studies, reduced (2 Dask workers), into runs/reproduce and docs/reproduction.md
+reproduce: $(VENV)/.installed
+	$(BIN)/python benchmarks/reproduce.py
 
 # the README's figures: the demo's, a field and a chapter-3 map, copied into docs/figures
 figures: demo

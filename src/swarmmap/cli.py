@@ -133,7 +133,8 @@ def demo(ctx: Ctx, out: Path, force: bool):
 
 
 def _map_line(summary: dict) -> str:
-    parts = [f"truth b0={summary['truth']['betti0']} b1={summary['truth']['betti1']}"]
+    truth = summary.get("truth")
+    parts = [f"truth b0={truth['betti0']} b1={truth['betti1']}" if truth else "no truth (an imported log)"]
     if "topology" in summary:
         t = summary["topology"]
         parts.append(f"barcode b0={t['betti0']} b1={t['betti1']} (alpha_opt {t['alpha_opt']:.2f})")
@@ -143,8 +144,10 @@ def _map_line(summary: dict) -> str:
         parts.append(f"roadmap {summary['roadmap']['nodes']} nodes / {summary['roadmap']['edges']} edges")
     if "rips" in summary:
         parts.append(f"rips b0={summary['rips']['betti0']} b1={summary['rips']['betti1']}")
-    if "metric" in summary:
+    if "metric" in summary and "mae" in summary["metric"]:
         parts.append(f"metric map error {summary['metric']['mae']:.3f}")
+    elif "metric" in summary:
+        parts.append(f"metric map threshold {summary['metric']['threshold']:.2f}")
     return ", ".join(parts)
 
 
@@ -205,14 +208,57 @@ def _seed(seed: int) -> int:
     return seed
 
 
+@_command(cli, "import")
+@click.argument("log", type=click.Path(path_type=Path))
+@click.option("--out", "out", type=click.Path(path_type=Path), required=True, help="Run directory to write.")
+@click.option("--force", is_flag=True, help="Replace a non-empty run directory.")
+@click.option("--format", "fmt", type=click.Choice(["auto", "rosbag", "carmen", "csv"]), default="auto",
+              show_default=True, help="The log's format (auto: from its name).")
+@click.option("--topic", "topics", multiple=True, help="rosbag: a pose or LaserScan topic (repeatable; default all).")
+@click.option("--columns", default=None, help="csv: our field=their header, comma-separated (robot,t,x,y,cxx,cxy,cyy).")
+@click.option("--sigma-m", type=float, default=None,
+              help="Position std (m) for logs without a covariance; replaces the log's covariances.")
+@click.pass_obj
+def import_cmd(ctx: Ctx, log: Path, out: Path, force: bool, fmt: str, topics, columns, sigma_m):
+    """Import a real robot log (ROS 1/2 bag, CARMEN log, CSV) into a run directory.
+
+    Writes poses.parquet (the PoseLog, times from 0), scans.parquet (laser scans, where the log
+    has them), summary.json {import}, figures/trajectories.png and report.html. Then
+    `swarmmap map OUT --method occupancy` maps the scans.
+
+    \b
+    Example:
+      swarmmap import intel-corrected.log.gz --out runs/intel --sigma-m 0.05
+      swarmmap import test1.bag --topic /husky_velocity_controller/odom --out runs/husky
+    """
+    from .pipeline import import_run
+
+    mapping = None
+    if columns:
+        pairs = [c.split("=", 1) for c in columns.split(",") if c.strip()]
+        if any(len(p) != 2 for p in pairs):
+            raise click.BadParameter(f"{columns!r}: expected field=header pairs, e.g. t=time,x=px", param_hint="--columns")
+        mapping = {k.strip(): v.strip() for k, v in pairs}
+    summary = _in_run_dir(ctx, out, force, lambda w, progress: import_run(
+        log, w, format=fmt, topics=list(topics) or None, columns=mapping, sigma_m=sigma_m))
+    i = summary["import"]
+    _echo(ctx, f"import: {i['format']}, {i['robots']} robot(s), {i['samples']} poses, {i['scans']} scans over "
+               f"{i['duration_s']:.2f} s, path {i['path_length_m']:.1f} m; wrote {out}")
+
+
 @_command(cli, "map")
 @click.argument("run_dir", type=click.Path(path_type=Path, file_okay=False))
-@click.option("--method", "method", default=None, help="Maps to make: topological,metric,rips (default: the scenario's).")
+@click.option("--method", "method", default=None,
+              help="Maps to make: topological,metric,rips (default: the scenario's); occupancy for an imported run.")
 @click.option("--out", "out", type=click.Path(path_type=Path), default=None,
               help="Write a new run directory instead of updating RUN_DIR.")
 @click.option("--force", is_flag=True, help="Replace a non-empty --out directory.")
+@click.option("--resolution-m", type=float, default=0.1, show_default=True, help="occupancy: the cell size, m.")
+@click.option("--model", type=click.Choice(["log-odds", "thesis"]), default="log-odds", show_default=True,
+              help="occupancy: the inverse sensor model (log-odds, or the chapter-7 heuristic).")
+@click.option("--range-cap-m", type=float, default=None, help="occupancy: beams are cut at this range, m.")
 @click.pass_obj
-def map_cmd(ctx: Ctx, run_dir: Path, method, out, force):
+def map_cmd(ctx: Ctx, run_dir: Path, method, out, force, resolution_m, model, range_cap_m):
     """Make maps from the PoseLog of a run: p_f grid, barcode, obstacles, roadmap, metric map.
 
     RUN_DIR holds scenario.toml and poses.parquet (from `swarmmap simulate`, or a PoseLog
@@ -225,12 +271,32 @@ def map_cmd(ctx: Ctx, run_dir: Path, method, out, force):
     from dataclasses import replace
 
     from .io.rundir import read_scenario
-    from .pipeline import remap_run
+    from .pipeline import occupancy_run, remap_run
 
-    scenario = read_scenario(run_dir)
+    if method == "occupancy":
+        from .occupancy import OccupancyConfig
+
+        if not (resolution_m > 0):
+            raise click.BadParameter(f"{resolution_m!r}: expected a positive cell size", param_hint="--resolution-m")
+        if range_cap_m is not None and not (range_cap_m > 0):
+            raise click.BadParameter(f"{range_cap_m!r}: expected a positive range", param_hint="--range-cap-m")
+        cfg = OccupancyConfig(model=model, resolution_m=resolution_m)
+        target = out or run_dir
+        summary = _in_run_dir(ctx, target, force or out is None, lambda w, progress: occupancy_run(
+            run_dir, w, config=cfg, range_cap_m=range_cap_m, progress=progress), keep=None if out else run_dir)
+        o = summary["occupancy"]
+        _echo(ctx, f"map: occupancy {o['width']} x {o['height']} cells of {o['resolution_m']:g} m, "
+                   f"{o['occupied_cells']} occupied, {o['free_cells']} free; wrote {target}")
+        return
     methods = _methods(method)
-    if methods:
-        scenario = replace(scenario, mapping=replace(scenario.mapping, methods=methods))
+    if (run_dir / "scenario.toml").is_file():
+        scenario = read_scenario(run_dir)
+        if methods:
+            scenario = replace(scenario, mapping=replace(scenario.mapping, methods=methods))
+    else:  # an imported log: the domain is its bounding box, the truth unknown
+        from .pipeline import imported_scenario
+
+        scenario = imported_scenario(run_dir, methods=methods)
     target = out or run_dir
     summary = _in_run_dir(ctx, target, force or out is None,
                           lambda w, progress: remap_run(run_dir, scenario, w, progress=progress),

@@ -87,7 +87,7 @@ def beam_cells(gx0, gy0, dx, dy, x, y, ux, uy, length, out_iy, out_ix, out_s):
 @njit(cache=True)
 def _thesis_l(s, z, range_max, sigma, p_free, p_far, p_hit):
     ramp = (p_far - p_free) / range_max * s + p_free
-    if z <= range_max - sigma:
+    if z < range_max - sigma:
         return ramp if s < z - sigma else p_hit
     return ramp if s < range_max - sigma else p_far
 
@@ -95,7 +95,7 @@ def _thesis_l(s, z, range_max, sigma, p_free, p_far, p_hit):
 def thesis_l(s: np.ndarray, z: float, *, range_max: float, sigma: float, p_free: float, p_far: float,
              p_hit: float) -> np.ndarray:
     """l of eqs. 7.10-7.12 for cells at distances ``s`` (m) from the sensor on a beam that measured ``z``:
-    l_r (reflected) for z <= s_max - sigma, else l_u."""
+    l_r (reflected) for z < s_max - sigma, else l_u."""
     return np.array([_thesis_l(float(v), float(z), range_max, sigma, p_free, p_far, p_hit)
                      for v in np.asarray(s, float).ravel()]).reshape(np.shape(s))
 
@@ -113,7 +113,7 @@ def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, range_max, 
         z = ranges[a]
         k = beam_cells(gx0, gy0, dx, dy, x, y, math.cos(th + angles[a]), math.sin(th + angles[a]),
                        min(z, range_max), iy_b, ix_b, s_b)
-        hit = z <= range_max - sigma
+        hit = z < range_max - sigma  # at or above: a no-return (with sigma 0, a range of exactly range_max)
         for c in range(k):
             iy, ix = iy_b[c], ix_b[c]
             wy, wx = iy - iy0, ix - ix0
@@ -364,3 +364,36 @@ def random_matching(positions: np.ndarray, broadcast_range_m: float, *,
             taken[i] = taken[j] = True
             out.append((int(i), int(j)))
     return out
+
+
+def map_scans(scans, *, config: OccupancyConfig, margin_m: float = 1.0, range_cap_m: float | None = None,
+              progress=None) -> OccupancyMap:
+    """One occupancy map of every row of a Scans table (:mod:`swarmmap.io.scans`; an imported log's
+    laser scans), over the box of the scan poses and the hit points with ``margin_m`` round it.
+
+    A beam at or above its scan's ``range_max`` is a no-return (a miss, not a hit). ``range_cap_m``
+    shortens every beam to at most that range and treats those it cuts as no-returns (a SICK's
+    81.83 m no-return reading then clears only the first ``range_cap_m``)."""
+    from .grid import GridGeometry
+
+    hx, hy = [scans["x"]], [scans["y"]]
+    for k in range(len(scans)):
+        r = scans.ranges[k]
+        hit = (r < scans["range_max"][k]) & (r > 0) & np.isfinite(r)
+        if range_cap_m is not None:
+            hit &= r < range_cap_m
+        a = scans["theta"][k] + scans.angles(k)[hit]
+        hx.append(scans["x"][k] + r[hit] * np.cos(a))
+        hy.append(scans["y"][k] + r[hit] * np.sin(a))
+    x, y = np.concatenate(hx), np.concatenate(hy)
+    lo = (float(x.min()) - margin_m, float(y.min()) - margin_m)
+    res = config.resolution_m  # whole cells, so that they stay square (a ROS map has one resolution)
+    size = tuple(math.ceil((float(v.max()) - o + margin_m) / res) * res for v, o in ((x, lo[0]), (y, lo[1])))
+    m = OccupancyMap(GridGeometry.covering(lo, size, config.resolution_m), config)
+    for k in range(len(scans)):
+        rmax = float(scans["range_max"][k]) if range_cap_m is None else min(float(scans["range_max"][k]), range_cap_m)
+        r = np.where(np.isfinite(scans.ranges[k]) & (scans.ranges[k] > 0), np.minimum(scans.ranges[k], rmax), rmax)
+        update(m, (scans["x"][k], scans["y"][k], scans["theta"][k]), scans.angles(k), r, range_max=rmax)
+        if progress is not None and k % 50 == 0:
+            progress("occupancy", (k + 1) / len(scans))
+    return m

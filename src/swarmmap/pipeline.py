@@ -8,8 +8,10 @@ assemble ``summary.json``. The CLI stays thin: it parses, loads the scenario and
 """
 from __future__ import annotations
 
+import math
 import platform
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -84,10 +86,12 @@ def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True
 
 
 def map_log(log, scenario: Scenario, domain, writer: RunWriter, *, progress: ProgressFn | None = None,
-            truth_topology=None) -> dict:
+            truth_topology=None, with_truth: bool = True) -> dict:
     """The maps of a PoseLog (:func:`~swarmmap.mapping.make_maps`) on the scenario's domain: writes
     ``evidence.npz``, ``roadmap.graphml``, ``map.yaml`` + ``map.pgm`` and the figures; returns the
-    summary sections (evidence, truth, topology, segmentation, roadmap, metric, rips)."""
+    summary sections (evidence, truth, topology, segmentation, roadmap, metric, rips).
+    ``with_truth`` False (an imported log): the domain is only the map's extent, no truth is
+    compared."""
     from . import viz
     from .mapping import make_maps
 
@@ -96,8 +100,9 @@ def map_log(log, scenario: Scenario, domain, writer: RunWriter, *, progress: Pro
         progress("map", 0.0)
     grid = GridGeometry.covering(domain.origin_m, domain.size_m, cfg.resolution_m)
     rips_rng = np.random.default_rng(np.random.SeedSequence(scenario.seed).spawn(2)[1])
-    maps = make_maps(log, grid, cfg, localization_model=scenario.localization.model, truth=domain.rasterize(grid),
-                     truth_topology=truth_topology or domain.topology(), rng=rips_rng)
+    maps = make_maps(log, grid, cfg, localization_model=scenario.localization.model,
+                     truth=domain.rasterize(grid) if with_truth else None,
+                     truth_topology=(truth_topology or domain.topology()) if with_truth else None, rng=rips_rng)
     rundir.write_maps(writer, maps)
     _figures(writer, viz.map_figures(maps))
     if progress is not None:
@@ -113,7 +118,10 @@ def remap_run(run_dir, scenario: Scenario, writer: RunWriter, *, progress: Progr
     summary = rundir.read_summary(run_dir)
     for key in ("evidence", "topology", "segmentation", "roadmap", "metric", "rips", "truth"):
         summary.pop(key, None)
-    summary.update(map_log(log, scenario, domain, writer, progress=progress))
+    imported = "import" in summary
+    summary.update(map_log(log, scenario, domain, writer, progress=progress, with_truth=not imported))
+    if imported:
+        summary["truth"] = None
     toml_text = rundir.write_scenario(writer, scenario)
     if not (writer.root / rundir.POSES).is_file():  # a new run directory, not the run updated in place
         rundir.write_poses(writer, log)
@@ -220,3 +228,77 @@ def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False
         writer.animation("explore.gif", lambda t: viz.save_gif(anim, t))
     rundir.finish_run(writer, summary, title=f"swarmmap explore: {sc.name}", scenario_toml=toml_text)
     return summary
+
+
+def import_run(source, writer: RunWriter, *, format: str = "auto", topics=None, columns=None,
+               sigma_m: float | None = None) -> dict:
+    """``swarmmap import``: a real robot log (ROS bag, CARMEN, CSV) to ``poses.parquet``,
+    ``scans.parquet`` (where it has laser scans), ``summary.json`` {import}, a trajectory figure and
+    the report."""
+    from . import viz
+    from .io.logs import read_log, summarise
+
+    t0 = time.perf_counter()
+    imported = read_log(source, format=format, topics=topics, columns=columns, sigma_m=sigma_m)
+    rundir.write_import(writer, imported)
+    summary = {"swarmmap": __version__, "import": summarise(imported), "truth": None}
+    fig, ax = viz.new_figure(size_in=(6.0, 6.0))
+    viz.plot_imported(imported.log, imported.scans, ax=ax, title=f"{summary['import']['format']}: "
+                      f"{summary['import']['samples']} poses, {summary['import']['scans']} scans")
+    writer.figure("trajectories.png", fig)
+    summary["elapsed_s"] = round(time.perf_counter() - t0, 3)
+    rundir.finish_run(writer, summary, title=f"swarmmap import: {summary['import']['source']}")
+    return summary
+
+
+def occupancy_run(run_dir, writer: RunWriter, *, config, range_cap_m: float | None = None, progress=None) -> dict:
+    """``swarmmap map DIR --method occupancy`` on an imported run: its laser scans into one
+    occupancy grid (:func:`swarmmap.occupancy.map_scans`), written as ``map.yaml`` + ``map.pgm``
+    (observed cells at or above the model's fixed threshold occupied, unobserved unknown), a
+    figure and ``summary.json`` {import, occupancy}."""
+    from . import metric, viz
+    from .io.rosmap import write_ros_map
+    from .occupancy import map_scans
+
+    t0 = time.perf_counter()
+    scans = rundir.read_scans(run_dir)
+    m = map_scans(scans, config=config, range_cap_m=range_cap_m, progress=progress)
+    p, obs = m.occupancy()
+    occupied = obs & (p >= config.fixed_threshold)
+    write_ros_map(writer.path(rundir.ROS_MAP), m.grid, metric.occupancy_for_ros(occupied, observed=obs))
+    fig, ax = viz.new_figure(size_in=(7.0, 6.0))
+    viz.plot_occupancy(p, obs, m.grid, ax=ax, title=f"occupancy ({config.model}, {config.resolution_m:g} m cells)")
+    writer.figure("occupancy.png", fig)
+    ny, nx = m.grid.shape
+    seconds = time.perf_counter() - t0
+    summary = {**rundir.read_summary(run_dir),
+               "occupancy": {"model": config.model, "resolution_m": config.resolution_m, "width": nx, "height": ny,
+                             "origin_m": list(m.grid.origin_m), "occupied_cells": int(occupied.sum()),
+                             "free_cells": int((obs & ~occupied).sum()), "unknown_cells": int((~obs).sum()),
+                             "threshold": config.fixed_threshold, "range_cap_m": range_cap_m,
+                             "scans_per_s": len(scans) / seconds, "seconds": round(seconds, 3)}}
+    rundir.finish_run(writer, summary, title=f"swarmmap map --method occupancy: {run_dir}")
+    return summary
+
+
+def imported_scenario(run_dir, *, methods=None, resolution_m: float | None = None, margin_m: float = 1.0) -> Scenario:
+    """The scenario ``swarmmap map`` gives an imported run (no scenario.toml): the domain is the box
+    of its poses and scans (``import.bbox_m``) with ``margin_m`` round it, without obstacles (the
+    truth is unknown); cells of ``resolution_m`` or, by default, the finer of 0.02 m and 1/500 of the
+    box's longer side (so that a 100 m log still maps in seconds)."""
+    from dataclasses import replace
+
+    from .errors import RunDirError
+    from .io.domains import DomainConfig
+
+    info = rundir.read_summary(run_dir).get("import")
+    if info is None:
+        raise RunDirError(f"run directory {str(run_dir)!r}: no scenario.toml and no import summary; expected a run "
+                          "of `swarmmap simulate`/`run` or of `swarmmap import`")
+    x0, x1, y0, y1 = info["bbox_m"]
+    size = (x1 - x0 + 2 * margin_m, y1 - y0 + 2 * margin_m)
+    base = Scenario(name=f"import: {Path(info['source']).name}")
+    cell = resolution_m or max(0.02, max(size) / 500.0)
+    size = tuple(math.ceil(v / cell) * cell for v in size)  # whole cells: square ones for the ROS map
+    mapping = replace(base.mapping, resolution_m=cell, **({"methods": tuple(methods)} if methods else {}))
+    return replace(base, domain=DomainConfig(size_m=size, origin_m=(x0 - margin_m, y0 - margin_m)), mapping=mapping)

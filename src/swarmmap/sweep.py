@@ -193,6 +193,16 @@ def builtin_sweeps() -> dict[str, str]:
     return {p.stem: p.read_text().splitlines()[0].lstrip("# ") for p in sorted(folder.glob("*.toml"))}
 
 
+def sweep_description(name_or_path: str | Path) -> str:
+    """The leading comment of a sweep file or built-in sweep, as one paragraph."""
+    head = []
+    for line in sweep_text(name_or_path)[0].splitlines():
+        if not line.startswith("#"):
+            break
+        head.append(line.lstrip("# ").strip())
+    return " ".join(h for h in head if h)
+
+
 def sweep_text(name_or_path: str | Path) -> tuple[str, Path]:
     """(the TOML text, the folder its relative paths resolve against) of a sweep file or built-in name."""
     from importlib import resources

@@ -36,6 +36,7 @@ FEATURE = "K.npz"
 FIELD = "field.npz"
 METRICS = "metrics.parquet"
 MAPS = "maps.npz"
+SCANS = "scans.parquet"
 
 
 def check_out_dir(out: str | Path, *, force: bool) -> Path:
@@ -313,3 +314,20 @@ def write_exploration(writer: RunWriter, result, *, threshold: float) -> None:
     writer.file(MAPS, lambda f: np.savez_compressed(f, p_occupied=np.array(ps), observed=np.array(obs),
                                                     origin_m=np.array(grid.origin_m), cell_m=np.array(grid.cell_m)))
     write_ros_map(writer.path(ROS_MAP), grid, metric.occupancy_for_ros(ps[0] >= threshold, observed=obs[0]))
+
+
+def write_import(writer: RunWriter, imported) -> None:
+    """``poses.parquet`` and, where the log has laser scans, ``scans.parquet`` of an imported log
+    (:class:`~swarmmap.io.logs.Imported`)."""
+    from . import scans as scans_io
+
+    write_poses(writer, imported.log)
+    if imported.scans is not None:
+        writer.file(SCANS, lambda f: scans_io.write_parquet(f, imported.scans))
+
+
+def read_scans(run_dir: str | Path):
+    """The Scans table of an imported run (``swarmmap import``)."""
+    from . import scans as scans_io
+
+    return scans_io.read_parquet(_need(run_dir, SCANS, "an imported log with laser scans: swarmmap import"))

@@ -278,9 +278,13 @@ def sweep_figure(rows: list[dict], *, x: str, y: str, hue: str | None = None, fa
                 ax.plot(xs, mid, color=f"C{k}", label=label)
                 ax.fill_between(xs, mid - lo, mid + hi, color=f"C{k}", alpha=0.2, lw=0)
                 continue
-            xs = sorted({r[x] for r in sub})
+            named = isinstance(sub[0][x], str)  # categories (domains) in the sweep's order, unjoined
+            xs = list(dict.fromkeys(r[x] for r in sub)) if named else sorted({r[x] for r in sub})
             mid, lo, hi = _summary_stat([np.array([r[y] for r in sub if r[x] == v], float) for v in xs], stat)
-            ax.errorbar(xs, mid, yerr=[lo, hi], marker="o", ms=4, capsize=3, color=f"C{k}", label=label)
+            ax.errorbar(xs, mid, yerr=[lo, hi], marker="o", ms=4, capsize=3, color=f"C{k}", label=label,
+                        ls="none" if named else "-")
+            if named:
+                ax.tick_params(axis="x", labelrotation=20)
         ax.set_xlabel(x.split(".", 1)[-1])
         ax.set_ylabel(y.split(".", 1)[-1])
         ax.set_title((f"{facet.split('.', 1)[-1]} = {panel}: " if facet else "")

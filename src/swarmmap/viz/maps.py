@@ -111,3 +111,16 @@ def plot_metric_map(occupied, grid, *, truth=None, axes=None, threshold=None):
         axes[1].imshow(err, origin="lower", extent=grid.bounds_m, cmap="Reds", vmin=0, vmax=1, interpolation="nearest")
         _frame(axes[1], grid, f"error: {err.mean():.3f} of the cells misclassified")
     return axes
+
+
+def plot_occupancy(p, observed, grid, *, ax=None, title=None):
+    """An occupancy grid: 1 - P in grey (white free, black occupied), unobserved cells light blue."""
+    ax = ensure_axes(ax, size_in=(6.0, 6.0))
+    ax.set_facecolor("#dde8f0")
+    ax.imshow(np.where(observed, 1 - p, np.nan), origin="lower", extent=grid.bounds_m, cmap="gray", vmin=0, vmax=1,
+              interpolation="nearest")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    if title:
+        ax.set_title(title)
+    return ax

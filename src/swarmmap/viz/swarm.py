@@ -131,3 +131,31 @@ def animate_exploration(result, domain, *, size_in=(9.0, 4.5)):
         return [dots, me, im]
 
     return fig, FuncAnimation(fig, draw, frames=len(result.frames), blit=False)
+
+
+def plot_imported(log, scans=None, *, ax=None, title: str = "imported log", hits_per_scan: int = 30):
+    """An imported log: every robot's path (m) and, where it has laser scans, a sample of their hit
+    points (``hits_per_scan`` beams of each scan), the floor plan a reader recognises."""
+    ax = ensure_axes(ax, size_in=(6.0, 6.0))
+    if scans is not None and len(scans):
+        xs, ys = [], []
+        for k in range(len(scans)):
+            r = scans.ranges[k]
+            pick = np.linspace(0, len(r) - 1, min(hits_per_scan, len(r))).astype(int)
+            pick = pick[(r[pick] < scans["range_max"][k]) & (r[pick] > 0)]
+            a = scans["theta"][k] + scans.angles(k)[pick]
+            xs.append(scans["x"][k] + r[pick] * np.cos(a))
+            ys.append(scans["y"][k] + r[pick] * np.sin(a))
+        ax.plot(np.concatenate(xs), np.concatenate(ys), ",", color="0.4", label="laser hits")
+    ids = np.unique(log["robot"])
+    for k, rid in enumerate(ids):
+        sel = log["robot"] == rid
+        order = np.argsort(log["t"][sel], kind="stable")
+        ax.plot(log["x"][sel][order], log["y"][sel][order], "-", color=f"C{k % 10}", lw=0.8,
+                label=f"robot {rid}" if len(ids) <= 8 else ("robots" if k == 0 else None))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
+    ax.legend(loc="upper right", fontsize="small")
+    return ax
