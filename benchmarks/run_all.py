@@ -8,6 +8,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_counting  # noqa: E402
 import bench_field  # noqa: E402
+import bench_import  # noqa: E402
 import bench_lidar  # noqa: E402
 import bench_maps  # noqa: E402
 import bench_pde  # noqa: E402
@@ -28,3 +29,4 @@ if __name__ == "__main__":
     bench_field.main()
     bench_pde.main([])
     bench_sweep.main([])
+    bench_import.main([])

@@ -546,7 +546,7 @@ def sweep(ctx: Ctx, args, out, workers: int, scheduler, keep_runs: bool, retry_f
         return
     if args[0] == "plot":
         if len(args) != 2 or not x or not y:
-            raise click.UsageError("expected: swarmmap sweep plot DIR --x KEY --y KEY [--hue KEY] [--stat ...]")
+            raise click.UsageError("expected: swarmmap sweep plot DIR --x KEY --y KEY [--hue KEY] [--facet KEY] [--stat ...]")
         from . import viz
         from .io.atomic import write_png
         from .sweep import ok_rows, plot_columns
