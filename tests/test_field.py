@@ -222,3 +222,34 @@ def test_shipped_salinity_excerpt_is_the_shared_data(shared_data):
     assert shipped.num_rows == int(sel.sum()) == 704
     for c in full.column_names:
         np.testing.assert_array_equal(shipped.column(c).to_numpy(), full.column(c).to_numpy()[sel])
+
+
+def test_measured_readings_reconstruct_as_the_simulated_ones(tmp_path):
+    """A simulated run's readings written as a CSV and read back as measured data give the same
+    reconstruction, with no truth compared; a gap in the readings is refused naming the node."""
+    import tomllib
+    from dataclasses import replace
+
+    import tomli_w
+
+    from swarmmap.cli import main
+    from swarmmap.field.experiment import estimate_field
+    from swarmmap.scenario import load_any_scenario, scenario_to_toml
+
+    sc = load_any_scenario("field-gaussian-grid")
+    sc = replace(sc, field=replace(sc.field, duration_s=5.0, rate_hz=4.0))
+    sim = estimate_field(sc.field, seed=sc.seed)
+    rows = [f"{float(t)!r},{int(n)},{float(v)!r}" for k, t in enumerate(sim.dynamics.s.times)
+            for n, v in zip(sim.accessible, sim.y_hat[k])]
+    (tmp_path / "r.csv").write_text("t_s,node,value\n" + "\n".join(rows) + "\n")
+    data = tomllib.loads(scenario_to_toml(sc))
+    data["field"]["readings"] = "r.csv"
+    (tmp_path / "s.toml").write_text(tomli_w.dumps(data))
+    assert main(["-q", "field", str(tmp_path / "s.toml"), "--out", str(tmp_path / "out")]) == 0
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert s["rmse"] is None and s["accessible"] == len(sim.accessible)
+    with np.load(tmp_path / "out" / "field.npz") as z:
+        assert np.allclose(z["x_estimate"], sim.reconstruction.x0, rtol=1e-9, atol=1e-12) and "x_true" not in z.files
+    (tmp_path / "r.csv").write_text("t_s,node,value\n" + "\n".join(rows[:-1]) + "\n")
+    assert main(["-q", "field", str(tmp_path / "s.toml"), "--out", str(tmp_path / "bad")]) == 2
+    assert not (tmp_path / "bad").exists()

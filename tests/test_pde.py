@@ -380,3 +380,37 @@ def test_deployments_that_miss_the_feature_are_a_clear_error(tmp_path, capsys):
     assert main(["-q", "pde", str(tmp_path / "p.toml"), "--out", str(tmp_path / "run")]) == 2
     err = capsys.readouterr().err
     assert "pde.min_transitions = 0.02" in err and "internal error" not in err and not (tmp_path / "run").exists()
+
+
+def test_measured_active_fractions_replace_the_simulated_ones(tmp_path):
+    """Deployments given as CSVs of g(t) (measured data) build the same model as the simulation
+    that wrote them; a bad file is refused naming its key."""
+    from dataclasses import replace
+
+    import tomllib
+
+    import tomli_w
+
+    from swarmmap.cli import main
+    from swarmmap.errors import LogFormatError
+    from swarmmap.pde.experiment import build_model, read_active_fraction
+    from swarmmap.scenario import build_domain, load_any_scenario, parse_pde_scenario, scenario_to_toml
+
+    sc = load_any_scenario("adr-corner-square")
+    sc = replace(sc, pde=replace(sc.pde, robots=200, deployments=sc.pde.deployments[:3]))
+    dom = build_domain(sc.domain)
+    simulated, _ = build_model(dom, sc.pde, seed=sc.seed)
+    for i, d in enumerate(simulated.deps):
+        (tmp_path / f"g{i}.csv").write_text("t_s,g\n" + "\n".join(f"{float(t)!r},{float(g)!r}" for t, g in zip(d.times, d.g)) + "\n")
+    data = tomllib.loads(scenario_to_toml(sc))
+    for i, d in enumerate(data["pde"]["deployments"]):
+        d["data"] = f"g{i}.csv"
+    measured = parse_pde_scenario(data, base_dir=tmp_path)
+    model, _ = build_model(dom, measured.pde, seed=sc.seed + 1)  # no random draw is made for measured data
+    assert all(np.array_equal(a, b) for a, b in zip(model.g, simulated.g))
+    (tmp_path / "g0.csv").write_text("t_s,g\n0.0,0.5\n1.0,1.5\n")
+    with pytest.raises(LogFormatError, match=r"pde.deployments\[0\].data = .*row 1 \(t_s = 1.0, g = 1.5\)"):
+        build_model(dom, measured.pde)
+    (tmp_path / "s.toml").write_text(tomli_w.dumps(data))
+    assert main(["-q", "pde", str(tmp_path / "s.toml"), "--out", str(tmp_path / "out")]) == 2
+    assert not (tmp_path / "out").exists()

@@ -342,9 +342,10 @@ def field(ctx: Ctx, scenario_file: str, out: Path, force: bool, solver):
     if solver:
         sc = replace(sc, field=replace(sc.field, solver=solver))
     s = _in_run_dir(ctx, out, force, lambda w, progress: field_run(sc, w, progress=progress))
-    _echo(ctx, f"field: {s['network']} of {s['n_nodes']} nodes, {s['accessible']} accessible: relative error "
-               f"{s['relative_error']:.4f} (baseline {s['baseline_relative_error']:.4f}), {s['iterations']} "
-               f"{sc.field.solver} iterations; wrote {out}")
+    error = ("measured readings, no truth" if s["relative_error"] is None else
+             f"relative error {s['relative_error']:.4f} (baseline {s['baseline_relative_error']:.4f})")
+    _echo(ctx, f"field: {s['network']} of {s['n_nodes']} nodes, {s['accessible']} accessible: {error}, "
+               f"{s['iterations']} {sc.field.solver} iterations; wrote {out}")
 
 
 @_command(cli)

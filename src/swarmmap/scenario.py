@@ -134,9 +134,14 @@ def parse_pde_scenario(data: dict, *, base_dir: Path | None = None) -> PdeScenar
                             "square domain with its lower-left corner at (0, 0)")
     if not sc.pde.deployments:
         raise ScenarioError("pde.deployments = []: expected at least one [[pde.deployments]] table")
+    deps = []
     for i, d in enumerate(sc.pde.deployments):
         if not dom.contains(np.asarray(d.start_m)):
             fail(f"pde.deployments[{i}].start_m", list(d.start_m), "a point inside the domain")
+        if d.data is not None:
+            d = replace(d, data=config.resolve_path(d.data, f"pde.deployments[{i}].data", base_dir=base_dir))
+        deps.append(d)
+    sc = replace(sc, pde=replace(sc.pde, deployments=tuple(deps)))
     check_multiple("pde.duration_s", sc.pde.duration_s, "pde.micro_dt_s", sc.pde.micro_dt_s)
     return sc
 
@@ -152,6 +157,9 @@ def parse_field_scenario(data: dict, *, base_dir: Path | None = None) -> FieldSc
         if f.csv is None or f.columns is None:
             raise ScenarioError("field.csv: source = 'csv' needs field.csv and field.columns = [x, y, value]")
         sc = replace(sc, field=replace(f, csv=config.resolve_path(f.csv, "field.csv", base_dir=base_dir)))
+    if sc.field.readings is not None:
+        sc = replace(sc, field=replace(sc.field, readings=config.resolve_path(sc.field.readings, "field.readings",
+                                                                              base_dir=base_dir)))
     if f.accessible == "list" and not f.accessible_nodes:
         raise ScenarioError("field.accessible_nodes = []: expected node indices with accessible = 'list'")
     n = f.nodes if f.network == "random" else f.side ** 2

@@ -26,6 +26,9 @@ class FieldConfig:
     csv: str | None = option(None, doc="gridded field file (relative to the scenario's folder)")
     columns: tuple[str, str, str] | None = option(None, doc="[x-column, y-column, value-column]")
     missing: Literal["error", "nearest"] = option("error", doc="nodes on missing data: refuse | nearest valid cell")
+    readings: str | None = option(None, doc="a CSV of measured readings, columns t_s, node, value (relative to the "
+                                  "scenario's folder): its nodes are the accessible ones, its times the samples; "
+                                  "no truth is compared")
     duration_s: float = option(50.0, check=positive, doc="observation horizon T, s")
     rate_hz: float = option(10.0, check=positive, doc="sampling rate of the accessible nodes, Hz")
     measurement_std: float = option(0.0, check=nonneg, doc="measurement noise std (field units)")

@@ -71,6 +71,16 @@ class Sampling:
     weights: np.ndarray
 
     @classmethod
+    def at(cls, times) -> "Sampling":
+        """Samples at given increasing times (s) from 0, with their trapezoid weights."""
+        t = np.asarray(times, float)
+        gaps = np.diff(t)
+        w = np.zeros(len(t))
+        w[:-1] += 0.5 * gaps
+        w[1:] += 0.5 * gaps
+        return cls(t, w)
+
+    @classmethod
     def uniform(cls, duration_s: float, rate_hz: float) -> "Sampling":
         k = int(round(duration_s * rate_hz))
         t = np.arange(k + 1) / rate_hz

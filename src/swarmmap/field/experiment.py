@@ -60,36 +60,89 @@ class FieldEstimate:
     def summary(self) -> dict:
         """The numbers of ``summary.json`` (docs/outputs.md)."""
         cfg, rec, x_true = self.config, self.reconstruction, self.x_true
-        spread = float(np.linalg.norm(x_true - x_true.mean())) or 1.0
+        errors = {"rmse": None, "relative_error": None, "baseline_relative_error": None}  # measured: no truth
+        if x_true is not None:
+            spread = float(np.linalg.norm(x_true - x_true.mean())) or 1.0
+            errors = {"rmse": float(np.sqrt(np.mean((rec.x0 - x_true) ** 2))),
+                      "relative_error": float(np.linalg.norm(rec.x0 - x_true)) / spread,
+                      "baseline_relative_error": float(np.linalg.norm(self.baseline - x_true)) / spread}
         out = {
             "network": self.network.kind, "n_nodes": self.network.n, "accessible": int(len(self.accessible)),
-            "rmse": float(np.sqrt(np.mean((rec.x0 - x_true) ** 2))),
-            "relative_error": float(np.linalg.norm(rec.x0 - x_true)) / spread,
-            "baseline_relative_error": float(np.linalg.norm(self.baseline - x_true)) / spread,
+            **errors,
             "iterations": rec.iterations, "solver": cfg.solver, "final_residual": float(rec.residuals[-1]),
             "objective_initial": rec.objective_initial, "objective_final": rec.objective_final,
             "reconstruction_s": round(self.reconstruction_s, 3),
         }
         basis = self.dynamics.basis
         if basis is not None:
-            lo, hi = trace_bounds(basis.lam, len(self.accessible), cfg.duration_s)
-            out.update(gramian_trace=gramian_trace(basis, self.accessible, cfg.duration_s), bound_lower=lo,
+            horizon = float(self.dynamics.s.times[-1])
+            lo, hi = trace_bounds(basis.lam, len(self.accessible), horizon)
+            out.update(gramian_trace=gramian_trace(basis, self.accessible, horizon), bound_lower=lo,
                        bound_upper=hi, laplacian_energy=laplacian_energy(basis.lam))
         return out
 
 
+def read_readings(path: str, n_nodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Measured readings of accessible nodes: a CSV with columns ``t_s`` (s, from 0), ``node`` (a
+    network index) and ``value``, every node read at every time. Returns (the nodes, sorted; the
+    times, sorted; the values (times, nodes)); refuses a bad file naming the row or the gap."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    from ..errors import LogFormatError
+
+    where = f"field.readings = {path!r}"
+    try:
+        table = pacsv.read_csv(path)
+    except (OSError, pa.ArrowException) as exc:
+        raise LogFormatError(f"{where}: cannot read it as CSV ({str(exc).splitlines()[0]})") from None
+    missing = [c for c in ("t_s", "node", "value") if c not in table.column_names]
+    if missing:
+        raise LogFormatError(f"{where}: no column {missing[0]!r}; expected t_s, node, value (it has "
+                             + ", ".join(table.column_names) + ")")
+    try:
+        t, node, value = (np.asarray(table.column(c).to_numpy(zero_copy_only=False), float)
+                          for c in ("t_s", "node", "value"))
+    except (ValueError, TypeError, pa.ArrowException):
+        raise LogFormatError(f"{where}: t_s, node and value must be numbers") from None
+    bad = np.flatnonzero(~np.isfinite(t) | ~np.isfinite(value) | (node != np.round(node)) | (node < 0)
+                         | (node >= n_nodes) | (t < 0))
+    if bad.size:
+        k = int(bad[0])
+        raise LogFormatError(f"{where}: row {k} (t_s = {t[k]}, node = {node[k]}, value = {value[k]}): expected "
+                             f"t_s >= 0, a node index in [0, {n_nodes}) and a finite value")
+    nodes, times = np.unique(node.astype(int)), np.unique(t)
+    if times[0] != 0.0 or len(times) < 2:
+        raise LogFormatError(f"{where}: times from {times[0]} ({len(times)} of them); expected at least two, from 0")
+    y = np.full((len(times), len(nodes)), np.nan)
+    y[np.searchsorted(times, t), np.searchsorted(nodes, node.astype(int))] = value
+    gap = np.argwhere(np.isnan(y))
+    if gap.size:
+        i, j = gap[0]
+        raise LogFormatError(f"{where}: node {nodes[j]} has no reading at t_s = {times[i]}; expected every node "
+                             "read at every time")
+    return nodes, times, y
+
+
 def estimate_field(config: FieldConfig, *, seed: int | np.random.SeedSequence = 0, progress=None) -> FieldEstimate:
     """Chapter 8 on a :class:`FieldConfig`: one child of ``seed`` draws a random network, another the
-    process and measurement noise."""
+    process and measurement noise. With ``readings`` the data are measured (:func:`read_readings`):
+    its nodes are the accessible ones, its times the samples, and the truth is unknown (``x_true``
+    None)."""
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     net_seed, noise_seed = seq.spawn(2)
     net = build_network(config, rng=np.random.default_rng(net_seed))
-    spec = list(config.accessible_nodes) if config.accessible == "list" else config.accessible
-    acc = accessible_nodes(net, spec, config.k, side=config.accessible_side)
-    x_true = field_values(config, net.positions)
-    dyn = Dynamics(net, acc, Sampling.uniform(config.duration_s, config.rate_hz))
-    y_hat = dyn.simulate(x_true, process_std=config.process_std, measurement_std=config.measurement_std,
-                         rng=np.random.default_rng(noise_seed))
+    if config.readings is not None:
+        acc, times, y_hat = read_readings(config.readings, net.n)
+        x_true = None
+        dyn = Dynamics(net, acc, Sampling.at(times))
+    else:
+        spec = list(config.accessible_nodes) if config.accessible == "list" else config.accessible
+        acc = accessible_nodes(net, spec, config.k, side=config.accessible_side)
+        x_true = field_values(config, net.positions)
+        dyn = Dynamics(net, acc, Sampling.uniform(config.duration_s, config.rate_hz))
+        y_hat = dyn.simulate(x_true, process_std=config.process_std, measurement_std=config.measurement_std,
+                             rng=np.random.default_rng(noise_seed))
     if progress is not None:
         progress("field", 0.2)
     t0 = time.perf_counter()

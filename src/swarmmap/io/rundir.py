@@ -280,10 +280,12 @@ def read_feature(run_dir: str | Path) -> dict[str, np.ndarray]:
 
 def write_field(writer: RunWriter, result) -> None:
     """``field.npz`` of a :class:`~swarmmap.field.experiment.FieldEstimate`: node positions,
-    accessible nodes, true, estimated and baseline fields, and the sampled data."""
+    accessible nodes, true (absent for measured readings), estimated and baseline fields, and the
+    sampled data with their times (s)."""
+    truth = {} if result.x_true is None else {"x_true": result.x_true}
     writer.file(FIELD, lambda t: np.savez_compressed(
-        t, positions=result.network.positions, accessible=result.accessible, x_true=result.x_true,
-        x_estimate=result.reconstruction.x0, x_baseline=result.baseline, y_hat=result.y_hat))
+        t, positions=result.network.positions, accessible=result.accessible, x_estimate=result.reconstruction.x0,
+        x_baseline=result.baseline, y_hat=result.y_hat, times_s=result.dynamics.s.times, **truth))
 
 
 def read_field(run_dir: str | Path) -> dict[str, np.ndarray]:

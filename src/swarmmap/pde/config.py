@@ -17,6 +17,8 @@ class DeploymentConfig:
 
     start_m: tuple[float, float] = option(doc="swarm centre at t = 0, metres")
     heading_deg: float = option(doc="constant heading, degrees from +x (counter-clockwise)")
+    data: str | None = option(None, doc="a CSV of the measured active fraction g_i(t), columns t_s and g "
+                              "(relative to the scenario's folder), instead of simulating the robots")
 
 
 @dataclass(frozen=True)

@@ -43,10 +43,42 @@ def feature_sensor(domain, config: PdeConfig) -> Callable[[np.ndarray], np.ndarr
     return raster_sensor(feature, size)
 
 
+def read_active_fraction(path: str, *, duration_s: float, where: str = "data") -> tuple[np.ndarray, np.ndarray]:
+    """A deployment's measured active fraction g(t): a CSV with columns ``t_s`` (s, increasing,
+    from 0 to at least ``duration_s``) and ``g`` (in [0, 1]). Refuses a bad file naming ``where``,
+    the row and what is expected."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    from ..errors import LogFormatError
+
+    try:
+        table = pacsv.read_csv(path)
+    except (OSError, pa.ArrowException) as exc:
+        raise LogFormatError(f"{where} = {path!r}: cannot read it as CSV ({str(exc).splitlines()[0]})") from None
+    for c in ("t_s", "g"):
+        if c not in table.column_names:
+            raise LogFormatError(f"{where} = {path!r}: no column {c!r}; expected columns t_s, g (it has "
+                                 + ", ".join(table.column_names) + ")")
+    try:
+        t, g = (np.asarray(table.column(c).to_numpy(zero_copy_only=False), float) for c in ("t_s", "g"))
+    except (ValueError, TypeError, pa.ArrowException):
+        raise LogFormatError(f"{where} = {path!r}: t_s and g must be numbers") from None
+    bad = np.flatnonzero(~np.isfinite(t) | ~np.isfinite(g) | (g < 0) | (g > 1))
+    if bad.size:
+        k = int(bad[0])
+        raise LogFormatError(f"{where} = {path!r}: row {k} (t_s = {t[k]}, g = {g[k]}): expected finite t_s and g in [0, 1]")
+    if t.size < 2 or np.any(np.diff(t) <= 0) or t[0] > 0 or t[-1] < duration_s:
+        raise LogFormatError(f"{where} = {path!r}: t_s from {t[0] if t.size else None} to {t[-1] if t.size else None}: "
+                             f"expected increasing times from 0 to at least pde.duration_s = {duration_s:g}")
+    return t, g
+
+
 def build_model(domain, config: PdeConfig, *, seed: int | np.random.SeedSequence = 0,
                 progress=None) -> tuple[ADRModel, np.ndarray]:
     """The ADR model of the deployments with every deployment's data simulated by the microscopic
-    model (one child of ``seed`` per deployment), and the true feature (n, n) on the macro grid."""
+    model (one child of ``seed`` per deployment) or, where a deployment names ``data``, measured
+    (:func:`read_active_fraction`), and the true feature (n, n) on the macro grid."""
     size = domain.size_m[0]
     senses = feature_sensor(domain, config)
     grid = square_grid(config.macro_grid, size)
@@ -57,10 +89,13 @@ def build_model(domain, config: PdeConfig, *, seed: int | np.random.SeedSequence
     for i, (d, child) in enumerate(zip(config.deployments, seq.spawn(len(config.deployments)))):
         a = np.deg2rad(d.heading_deg)
         vel = (config.speed_mps * float(np.cos(a)), config.speed_mps * float(np.sin(a)))
-        t, g, _ = simulate_encounters(senses, start_m=d.start_m, velocity_mps=vel, sigma0_m=config.sigma0_m,
-                                      robots=config.robots, diffusion_m2_per_s=config.diffusion_m2_per_s,
-                                      duration_s=config.duration_s, dt_s=config.micro_dt_s, rate_per_s=rate,
-                                      size_m=size, rng=np.random.default_rng(child))
+        if d.data is not None:  # measured: the robots were real
+            t, g = read_active_fraction(d.data, duration_s=config.duration_s, where=f"pde.deployments[{i}].data")
+        else:
+            t, g, _ = simulate_encounters(senses, start_m=d.start_m, velocity_mps=vel, sigma0_m=config.sigma0_m,
+                                          robots=config.robots, diffusion_m2_per_s=config.diffusion_m2_per_s,
+                                          duration_s=config.duration_s, dt_s=config.micro_dt_s, rate_per_s=rate,
+                                          size_m=size, rng=np.random.default_rng(child))
         deps.append(Deployment(tuple(d.start_m), vel, config.sigma0_m, t, g, robots=config.robots))
         if progress is not None:
             progress("deployments", (i + 1) / len(config.deployments))

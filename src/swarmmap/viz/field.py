@@ -8,10 +8,21 @@ from .axes import ensure_axes
 
 def plot_field_reconstruction(positions, x_true, x_est, accessible, *, region=None, axes=None):
     """Three panels of filled contours over the nodes: actual, estimated, |error| (Figs. 8.2-8.4);
-    accessible nodes marked. Returns the axes."""
+    accessible nodes marked. Without a truth (``x_true`` None: measured readings) the estimate
+    alone. Returns the axes."""
     from matplotlib.figure import Figure
     from matplotlib.tri import Triangulation
 
+    if x_true is None:
+        if axes is None:
+            axes = [Figure(figsize=(5.5, 4.5), layout="constrained").subplots()]
+        tri = Triangulation(positions[:, 0], positions[:, 1])
+        cs = axes[0].tricontourf(tri, x_est, levels=15, cmap="viridis")
+        axes[0].figure.colorbar(cs, ax=axes[0], shrink=0.85)
+        axes[0].set_title("estimated field (measured readings)")
+        axes[0].plot(positions[accessible, 0], positions[accessible, 1], "o", ms=3, mfc="none", mec="w", mew=0.8)
+        axes[0].set_aspect("equal")
+        return axes
     if axes is None:
         fig = Figure(figsize=(13.0, 4.0), layout="constrained")
         axes = fig.subplots(1, 3)
