@@ -2,7 +2,8 @@
 against the bag's length, and scans per second into the occupancy grid on the Intel log.
 
 1. Synthetic ROS 1 and ROS 2 bags of 1e5 and 1e6 ``nav_msgs/Odometry`` messages (10 robots,
-   ``swarmmap.io.logs.write_rosbag``) are read by ``read_rosbag`` in a fresh process each; the
+   ``swarmmap.io.logs.write_rosbag``) are imported by ``import_rosbag`` (what ``swarmmap import``
+   runs: streamed to Parquet in row groups) in a fresh process each; the
    rate (goal at least 1e5 messages/s) beside rosbags' own iteration over the same bag (the
    ceiling: reading without decoding), and each process's peak resident memory (goal: the same at
    both lengths).
@@ -27,16 +28,16 @@ INTEL = Path(__file__).resolve().parents[2] / "shared" / "data" / "carmen_logs" 
 CHILD = """
 import resource, sys, time
 from rosbags.highlevel import AnyReader
-from swarmmap.io.logs import read_rosbag
+from swarmmap.io.logs import import_rosbag
 path = sys.argv[1]
 t0 = time.perf_counter()
-imp = read_rosbag(path)
-rate = len(imp.log) / (time.perf_counter() - t0)
+imp = import_rosbag(path, sys.argv[2])
+rate = imp.info["samples"] / (time.perf_counter() - t0)
 with AnyReader([__import__("pathlib").Path(path)]) as r:
     t0 = time.perf_counter()
     n = sum(1 for _ in r.messages())
     ceiling = n / (time.perf_counter() - t0)
-print(len(imp.log), rate, ceiling, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+print(imp.info["samples"], rate, ceiling, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
 """
 
 
@@ -63,8 +64,8 @@ def main(argv=None):
                 t0 = time.perf_counter()
                 path = _bag(Path(tmp) / (f"b{n}.bag" if version == 1 else f"b{n}"), n, version)
                 written = time.perf_counter() - t0
-                out = subprocess.run([sys.executable, "-c", CHILD, str(path)], capture_output=True, text=True,
-                                     check=True).stdout.split()
+                out = subprocess.run([sys.executable, "-c", CHILD, str(path), str(Path(tmp) / "poses.parquet")],
+                                     capture_output=True, text=True, check=True).stdout.split()
                 got, rate, ceiling, peak = int(out[0]), float(out[1]), float(out[2]), float(out[3])
                 print(f"ROS {version} bag of {got:.0e} Odometry messages (written in {written:.0f} s): "
                       f"{rate:,.0f} messages/s imported (goal >= 1e5; rosbags iterates {ceiling:,.0f}/s without "

@@ -226,3 +226,22 @@ def test_a_simulated_log_through_csv_maps_without_its_scenario(tmp_path):
     s = json.loads((tmp_path / "imp" / "summary.json").read_text())
     assert s["truth"] is None and "mae" not in s["metric"] and s["topology"]["betti1"] == 2
     assert (tmp_path / "imp" / "map.yaml").is_file() and (tmp_path / "imp" / "roadmap.graphml").is_file()
+
+
+def test_the_streamed_import_writes_the_in_memory_log_and_its_numbers(tmp_path):
+    from swarmmap.io.logs import import_rosbag, summarise
+    from swarmmap.poselog import read_parquet
+
+    log = _log(n=300, robots=3)
+    log.columns["t"][5] = log.columns["t"][4]  # a repeated stamp, counted the same way by both
+    bag = write_rosbag(tmp_path / "b.bag", log)
+    whole = read_rosbag(bag)
+    streamed = import_rosbag(bag, tmp_path / "poses.parquet", chunk_rows=37, preview_rows=50)
+    written = read_parquet(tmp_path / "poses.parquet")
+    assert all(np.array_equal(written[k], whole.log[k]) for k in ("robot", "t", "x", "y", "cxx", "cxy", "cyy"))
+    a, b = summarise(streamed), summarise(whole)
+    assert a.pop("preview_every") == 6 and a.keys() == b.keys()
+    assert all(
+        a[k] == b[k] if isinstance(b[k], (str, list)) and k != "bbox_m" else a[k] == pytest.approx(b[k], rel=1e-12)
+        for k in a)
+    assert len(streamed.log) == 50 and not (tmp_path / "poses.parquet.stamps").exists()

@@ -236,11 +236,14 @@ def import_run(source, writer: RunWriter, *, format: str = "auto", topics=None, 
     ``scans.parquet`` (where it has laser scans), ``summary.json`` {import}, a trajectory figure and
     the report."""
     from . import viz
-    from .io.logs import read_log, summarise
+    from .io.logs import detect_format, read_log, summarise
 
     t0 = time.perf_counter()
-    imported = read_log(source, format=format, topics=topics, columns=columns, sigma_m=sigma_m)
-    rundir.write_import(writer, imported)
+    if (format if format != "auto" else detect_format(source)) == "rosbag":  # streamed: flat in memory
+        imported = rundir.write_bag_import(writer, source, topics=topics, sigma_m=sigma_m)
+    else:
+        imported = read_log(source, format=format, topics=topics, columns=columns, sigma_m=sigma_m)
+        rundir.write_import(writer, imported)
     summary = {"swarmmap": __version__, "import": summarise(imported), "truth": None}
     fig, ax = viz.new_figure(size_in=(6.0, 6.0))
     viz.plot_imported(imported.log, imported.scans, ax=ax, title=f"{summary['import']['format']}: "

@@ -55,23 +55,15 @@ def _check_times(t: np.ndarray) -> dict:
 
 def summarise(imp: Imported) -> dict:
     """The summary's ``import`` section: the reader's info and robots, samples, scans, duration_s,
-    path_length_m (summed over the robots) and bbox_m [xmin, xmax, ymin, ymax] of poses and scan poses."""
+    path_length_m (summed over the robots, each path in the log's order) and bbox_m [xmin, xmax,
+    ymin, ymax] of poses and scan poses (a streamed import has them in its info already)."""
     log = imp.log
-    length = 0.0
-    for r in np.unique(log["robot"]):
-        k = log["robot"] == r
-        order = np.argsort(log["t"][k], kind="stable")
-        xy = log.means[k][order]
-        length += float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
-    xs, ys = [log["x"]], [log["y"]]
-    if imp.scans is not None and len(imp.scans):
-        xs.append(imp.scans["x"])
-        ys.append(imp.scans["y"])
-    x, y = np.concatenate(xs), np.concatenate(ys)
-    return {**imp.info, "robots": int(np.unique(log["robot"]).size), "samples": len(log),
-            "scans": len(imp.scans) if imp.scans is not None else 0,
-            "duration_s": float(log["t"].max() - log["t"].min()), "path_length_m": length,
-            "bbox_m": [float(x.min()), float(x.max()), float(y.min()), float(y.max())]}
+    if "samples" in imp.info:
+        return dict(imp.info)
+    track = _Track()
+    track.add(np.column_stack([log["robot"], log["t"], log["x"], log["y"]]))
+    info = track.info(imp.scans)
+    return {**imp.info, **{k: info[k] for k in ("robots", "samples", "scans", "duration_s", "path_length_m", "bbox_m")}}
 
 
 # ---- CARMEN --------------------------------------------------------------------------------------
@@ -244,20 +236,12 @@ def _namespace(topic: str) -> str:
     return parts[0] if len(parts) > 1 else ""
 
 
-def read_rosbag(path: str | Path, *, topics: list[str] | None = None, sigma_m: float | None = None) -> Imported:
-    """A ROS 1 bag or ROS 2 bag folder, through ``rosbags`` (no ROS installation).
-
-    Pose topics (``nav_msgs/Odometry``, ``geometry_msgs/PoseWithCovarianceStamped``,
-    ``geometry_msgs/PoseStamped``) are one robot each, in the order of their names; a
-    ``sensor_msgs/LaserScan`` topic belongs to the robot of the pose topic in its namespace (the
-    only robot if there is one), its pose that robot's nearest earlier pose. Times are the header
-    stamps. The covariance is the x-y block of the 6 x 6 row-major pose covariance; a zero, NaN
-    or non-positive-definite one is refused naming the topic and the message index unless
-    ``sigma_m`` (m) replaces every covariance. Messages are streamed, one at a time."""
+def _open_bag(path: Path, topics: list[str] | None):
+    """(an open AnyReader, the topics to read, the pose topics, robot of every topic), refusing a
+    broken bag or a topic it lacks."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
-    path = Path(path)
     try:
         reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS1_NOETIC))
         reader.open()
@@ -286,60 +270,192 @@ def read_rosbag(path: str | Path, *, topics: list[str] | None = None, sigma_m: f
                     raise LogFormatError(f"--topic {t!r}: no pose topic in its namespace; expected one of "
                                          + ", ".join(pose_topics) + " to share it")
                 robot_of[t] = robot_of[(same or pose_topics)[0]]
-        flat = array("d")  # rows of (robot, t, x, y, theta, cxx, cxy, cyy), 8 bytes a value
-        scan_rows, scan_ranges, index = [], [], {t: 0 for t in wanted}
-        conns = [c for c in reader.connections if c.topic in wanted]
-        ros2 = reader.is2
-        for conn, _, raw in reader.messages(connections=conns):
-            k = index[conn.topic]
-            index[conn.topic] += 1
-            if conn.msgtype == SCAN_TYPE:
-                msg = reader.deserialize(raw, conn.msgtype)
-                stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-                scan_rows.append((robot_of[conn.topic], stamp, msg.angle_min, msg.angle_increment, msg.range_max))
-                scan_ranges.append(np.array(msg.ranges, float))
-                continue
-            try:
-                stamp, x, y, yaw, *c = _pose_fields(raw, conn.msgtype, ros2)
-            except struct.error:
-                raise LogFormatError(f"--topic {conn.topic!r} message {k}: truncated; expected a whole "
-                                     f"{conn.msgtype}") from None
-            if sigma_m is not None:
-                c = (sigma_m ** 2, 0.0, sigma_m ** 2)
-            elif conn.msgtype == POSE_TYPES[2]:
-                raise LogFormatError(f"--topic {conn.topic!r}: geometry_msgs/PoseStamped has no covariance; "
-                                     "expected --sigma-m (the position std, m)")
-            elif not (c[0] > 0 and c[2] > 0 and c[0] * c[2] - c[1] ** 2 > 0):  # NaN fails too
-                raise LogFormatError(f"--topic {conn.topic!r} message {k}: covariance x-y block "
-                                     f"[[{c[0]:g}, {c[1]:g}], [{c[1]:g}, {c[2]:g}]] m^2; expected positive "
-                                     "definite (or --sigma-m to replace it)")
-            values = (robot_of[conn.topic], stamp, x, y, yaw, *c)
-            if not math.isfinite(sum(values)):
-                raise LogFormatError(f"--topic {conn.topic!r} message {k}: a NaN or infinite pose; expected "
-                                     "finite numbers")
-            flat.extend(values)
+    except BaseException:
+        reader.close()
+        raise
+    return reader, wanted, pose_topics, robot_of
+
+
+ROW = ("robot", "t", "x", "y", "theta", "cxx", "cxy", "cyy")
+"""The columns of the pose rows read from a bag (t: the absolute header stamp, s)."""
+
+
+def _bag_rows(reader, wanted, robot_of, sigma_m, scans: list, *, chunk_rows: int = 65536):
+    """The pose rows of the bag's ``wanted`` topics in chunks of (at most ``chunk_rows``, 8) arrays
+    (columns ``ROW``), one message at a time; LaserScan messages go to ``scans`` as (robot, stamp,
+    angle_min, angle_increment, range_max, ranges)."""
+    flat = array("d")
+    index = {t: 0 for t in wanted}
+    ros2 = reader.is2
+    for conn, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic in wanted]):
+        k = index[conn.topic]
+        index[conn.topic] += 1
+        if conn.msgtype == SCAN_TYPE:
+            msg = reader.deserialize(raw, conn.msgtype)
+            scans.append((robot_of[conn.topic], msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec,
+                          msg.angle_min, msg.angle_increment, msg.range_max, np.array(msg.ranges, float)))
+            continue
+        try:
+            stamp, x, y, yaw, *c = _pose_fields(raw, conn.msgtype, ros2)
+        except struct.error:
+            raise LogFormatError(f"--topic {conn.topic!r} message {k}: truncated; expected a whole "
+                                 f"{conn.msgtype}") from None
+        if sigma_m is not None:
+            c = (sigma_m ** 2, 0.0, sigma_m ** 2)
+        elif conn.msgtype == POSE_TYPES[2]:
+            raise LogFormatError(f"--topic {conn.topic!r}: geometry_msgs/PoseStamped has no covariance; "
+                                 "expected --sigma-m (the position std, m)")
+        elif not (c[0] > 0 and c[2] > 0 and c[0] * c[2] - c[1] ** 2 > 0):  # NaN fails too
+            raise LogFormatError(f"--topic {conn.topic!r} message {k}: covariance x-y block "
+                                 f"[[{c[0]:g}, {c[1]:g}], [{c[1]:g}, {c[2]:g}]] m^2; expected positive "
+                                 "definite (or --sigma-m to replace it)")
+        values = (robot_of[conn.topic], stamp, x, y, yaw, *c)
+        if not math.isfinite(sum(values)):
+            raise LogFormatError(f"--topic {conn.topic!r} message {k}: a NaN or infinite pose; expected "
+                                 "finite numbers")
+        flat.extend(values)
+        if len(flat) >= 8 * chunk_rows:
+            yield np.frombuffer(flat).reshape(-1, 8).copy()
+            flat = array("d")
+    if flat:
+        yield np.frombuffer(flat).reshape(-1, 8).copy()
+
+
+def _poselog(rows: np.ndarray, t0: float, source: str) -> PoseLog:
+    return PoseLog.from_arrays(robot=rows[:, 0].astype(int), t=rows[:, 1] - t0, x=rows[:, 2], y=rows[:, 3],
+                               cxx=rows[:, 5], cxy=rows[:, 6], cyy=rows[:, 7]).validate(source=source)
+
+
+class _Track:
+    """What the summary's ``import`` section needs, accumulated chunk by chunk (rows in bag order):
+    per robot its last time and position, the path length, and the times that run backwards or
+    repeat; the box and span of all rows."""
+
+    def __init__(self):
+        self.last: dict[int, tuple[float, float, float]] = {}
+        self.length, self.samples, self.backwards, self.repeated = 0.0, 0, 0, 0
+        self.box = [math.inf, -math.inf, math.inf, -math.inf]
+        self.tmin, self.tmax = math.inf, -math.inf
+
+    def add(self, rows: np.ndarray) -> None:
+        self.samples += len(rows)
+        r, t, x, y = rows[:, 0].astype(int), rows[:, 1], rows[:, 2], rows[:, 3]
+        for rid in np.unique(r):
+            k = r == rid
+            tk, xk, yk = t[k], x[k], y[k]
+            if rid in self.last:
+                pt, px, py = self.last[rid]
+                tk, xk, yk = np.r_[pt, tk], np.r_[px, xk], np.r_[py, yk]
+            d = np.diff(tk)
+            self.backwards += int(np.sum(d < 0))
+            self.repeated += int(np.sum(d == 0))
+            self.length += float(np.sum(np.hypot(np.diff(xk), np.diff(yk))))
+            self.last[rid] = (float(tk[-1]), float(xk[-1]), float(yk[-1]))
+        self.box = [min(self.box[0], float(x.min())), max(self.box[1], float(x.max())),
+                    min(self.box[2], float(y.min())), max(self.box[3], float(y.max()))]
+        self.tmin, self.tmax = min(self.tmin, float(t.min())), max(self.tmax, float(t.max()))
+
+    def info(self, scans: Scans | None) -> dict:
+        box = list(self.box)
+        if scans is not None and len(scans):
+            box = [min(box[0], float(scans["x"].min())), max(box[1], float(scans["x"].max())),
+                   min(box[2], float(scans["y"].min())), max(box[3], float(scans["y"].max()))]
+        return {"robots": len(self.last), "samples": self.samples, "scans": len(scans) if scans is not None else 0,
+                "duration_s": self.tmax - self.tmin, "path_length_m": self.length, "bbox_m": box,
+                "backwards_timestamps": self.backwards, "repeated_timestamps": self.repeated}
+
+
+def _scan_table(scans: list, poses: np.ndarray, t0: float) -> Scans | None:
+    """The Scans of a bag's LaserScan messages, each at its robot's latest pose (rows ``ROW``)."""
+    if not scans:
+        return None
+    rows = []
+    for robot, stamp, amin, inc, rmax, _ in scans:
+        k = poses[:, 0] == robot
+        tk = poses[k, 1]
+        j = max(int(np.searchsorted(tk, stamp, side="right")) - 1, 0)
+        rows.append((robot, stamp - t0, poses[k, 2][j], poses[k, 3][j], poses[k, 4][j], amin, inc, rmax))
+    return Scans.from_rows(rows, [s[5] for s in scans])
+
+
+def read_rosbag(path: str | Path, *, topics: list[str] | None = None, sigma_m: float | None = None) -> Imported:
+    """A ROS 1 bag or ROS 2 bag folder, through ``rosbags`` (no ROS installation), into memory
+    (:func:`import_rosbag` streams a long bag to Parquet instead).
+
+    Pose topics (``nav_msgs/Odometry``, ``geometry_msgs/PoseWithCovarianceStamped``,
+    ``geometry_msgs/PoseStamped``) are one robot each, in the order of their names; a
+    ``sensor_msgs/LaserScan`` topic belongs to the robot of the pose topic in its namespace (the
+    only robot if there is one), its pose that robot's nearest earlier pose. Times are the header
+    stamps. The covariance is the x-y block of the 6 x 6 row-major pose covariance; a zero, NaN
+    or non-positive-definite one is refused naming the topic and the message index unless
+    ``sigma_m`` (m) replaces every covariance. Messages are read one at a time."""
+    path = Path(path)
+    reader, wanted, _, robot_of = _open_bag(path, topics)
+    scans: list = []
+    try:
+        rows = np.concatenate(list(_bag_rows(reader, wanted, robot_of, sigma_m, scans)) or [np.zeros((0, 8))])
     finally:
         reader.close()
-    rows_ = np.frombuffer(flat).reshape(-1, 8)
-    a = {k: rows_[:, j] for j, k in enumerate(("robot", "t", "x", "y", "theta", "cxx", "cxy", "cyy"))}
-    t0 = float(a["t"].min())
-    log = PoseLog.from_arrays(robot=a["robot"].astype(int), t=a["t"] - t0, x=a["x"], y=a["y"], cxx=a["cxx"],
-                              cxy=a["cxy"], cyy=a["cyy"]).validate(source=path.name)
-    scans = None
-    if scan_rows:
-        rows = []
-        for robot, stamp, amin, inc, rmax in scan_rows:  # the robot's nearest earlier pose
-            k = a["robot"] == robot
-            tk = a["t"][k]
-            j = max(int(np.searchsorted(tk, stamp, side="right")) - 1, 0)
-            rows.append((robot, stamp - t0, a["x"][k][j], a["y"][k][j], a["theta"][k][j], amin, inc, rmax))
-        scans = Scans.from_rows(rows, scan_ranges)
-    backwards = {t: 0 for t in pose_topics}
-    for t in pose_topics:
-        backwards[t] = _check_times(a["t"][a["robot"] == robot_of[t]])
-    return Imported(log, scans, {"format": "rosbag", "source": str(path), "topics": wanted, "start_time_s": t0,
-                                 "backwards_timestamps": sum(v["backwards_timestamps"] for v in backwards.values()),
-                                 "repeated_timestamps": sum(v["repeated_timestamps"] for v in backwards.values())})
+    if not len(rows):
+        raise LogFormatError(f"ROS bag {path.name}: no pose message on {', '.join(wanted)}; expected at least one")
+    t0 = float(rows[:, 1].min())
+    track = _Track()
+    track.add(rows)
+    table = _scan_table(scans, rows, t0)
+    return Imported(_poselog(rows, t0, path.name), table, {"format": "rosbag", "source": str(path), "topics": wanted,
+                                                           "start_time_s": t0, **track.info(table)})
+
+
+def import_rosbag(path: str | Path, poses_path: str | Path, *, topics: list[str] | None = None,
+                  sigma_m: float | None = None, chunk_rows: int = 65536, preview_rows: int = 20000) -> Imported:
+    """:func:`read_rosbag` streamed: the PoseLog is written to ``poses_path`` (Parquet) in row groups
+    of ``chunk_rows``, so that memory does not grow with the bag's length; the returned
+    :class:`Imported` holds every k-th row of it (at most about ``preview_rows``, for figures) and
+    the whole log's numbers in its info. Two passes: the first finds the first stamp (times start at
+    0) and keeps the rows with their stamps in a temporary file beside ``poses_path``. A bag with
+    LaserScan topics keeps its poses in memory to place the scans."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path, poses_path = Path(path), Path(poses_path)
+    reader, wanted, _, robot_of = _open_bag(path, topics)
+    scans: list = []
+    raw_path = poses_path.with_name(poses_path.name + ".stamps")
+    schema = pa.schema([(c, pa.float64()) for c in ROW])
+    t0, kept = math.inf, []
+    has_scans = any(c.msgtype == SCAN_TYPE for c in reader.connections if c.topic in wanted)
+    try:
+        with pq.ParquetWriter(raw_path, schema) as raw:
+            for rows in _bag_rows(reader, wanted, robot_of, sigma_m, scans, chunk_rows=chunk_rows):
+                t0 = min(t0, float(rows[:, 1].min()))
+                raw.write_table(pa.table({c: rows[:, j] for j, c in enumerate(ROW)}, schema=schema))
+                if has_scans:
+                    kept.append(rows[:, :5].copy())
+    finally:
+        reader.close()
+    try:
+        if not math.isfinite(t0):
+            raise LogFormatError(f"ROS bag {path.name}: no pose message on {', '.join(wanted)}; expected at least one")
+        source = pq.ParquetFile(raw_path)
+        total = source.metadata.num_rows
+        every = max(1, -(-total // preview_rows))
+        track, preview, seen = _Track(), [], 0
+        log_schema = pa.schema([("robot", pa.int64())] + [(c, pa.float64()) for c in ("t", "x", "y", "cxx", "cxy",
+                                                                                         "cyy")])
+        with pq.ParquetWriter(poses_path, log_schema, compression="zstd") as out:
+            for batch in source.iter_batches(batch_size=chunk_rows):
+                rows = np.column_stack([batch.column(c).to_numpy() for c in ROW])
+                track.add(rows)
+                out.write_table(_poselog(rows, t0, path.name).to_arrow())
+                pick = (seen + np.arange(len(rows))) % every == 0
+                preview.append(rows[pick])
+                seen += len(rows)
+    finally:
+        raw_path.unlink(missing_ok=True)
+    table = _scan_table(scans, np.concatenate(kept) if kept else np.zeros((0, 5)), t0)
+    return Imported(_poselog(np.concatenate(preview), t0, path.name), table,
+                    {"format": "rosbag", "source": str(path), "topics": wanted, "start_time_s": t0,
+                     **track.info(table), **({"preview_every": every} if every > 1 else {})})
 
 
 def write_rosbag(path: str | Path, log: PoseLog, *, version: int = 1, topic: str = "/robot{robot}/odom",

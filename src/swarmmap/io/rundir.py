@@ -328,6 +328,18 @@ def write_import(writer: RunWriter, imported) -> None:
         writer.file(SCANS, lambda f: scans_io.write_parquet(f, imported.scans))
 
 
+def write_bag_import(writer: RunWriter, bag, *, topics=None, sigma_m=None):
+    """``poses.parquet`` streamed from a ROS bag (:func:`~swarmmap.io.logs.import_rosbag`) and
+    ``scans.parquet`` where it has laser scans; returns the import (its log a preview)."""
+    from . import scans as scans_io
+    from .logs import import_rosbag
+
+    imported = import_rosbag(bag, writer.path(POSES), topics=topics, sigma_m=sigma_m)
+    if imported.scans is not None:
+        writer.file(SCANS, lambda f: scans_io.write_parquet(f, imported.scans))
+    return imported
+
+
 def read_scans(run_dir: str | Path):
     """The Scans table of an imported run (``swarmmap import``)."""
     from . import scans as scans_io
