@@ -101,12 +101,23 @@ def _synthetic_pf(n: int, rng) -> tuple[np.ndarray, GridGeometry]:
     return p, grid
 
 
+def _gudhi_cubical(p):
+    """The section-5.4.1 barcode by GUDHI's cubical complex (what grid_persistence used before
+    CubicalRipser): the reference of the persistence timing."""
+    import gudhi
+
+    cc = gudhi.CubicalComplex(top_dimensional_cells=1.0 - p)
+    cc.compute_persistence(homology_coeff_field=2, min_persistence=0.0)
+    return cc.persistence_intervals_in_dimension(1)
+
+
 def grid_rows(sizes=(250, 500, 1000)):
     rng = np.random.default_rng(0)
     rows = []
     for n in sizes:
         p, grid = _synthetic_pf(n, rng)
         pers, t_p = _timed(lambda: topology.grid_persistence(p))
+        _, t_gudhi = _timed(lambda: _gudhi_cubical(p))
         ref, t_ref = _timed(lambda: topology.flag_persistence(p)) if n <= 500 else (None, float("nan"))
         if ref is not None:
             assert (ref.betti(0), ref.betti(1)) == (pers.betti(0), pers.betti(1))
@@ -117,7 +128,8 @@ def grid_rows(sizes=(250, 500, 1000)):
             return roadmap.roadmap_graph(vd)
 
         g, t_a = _timed(road)
-        rows.append({"cells": n * n, "side": n, "persistence_s": t_p, "flag_reference_s": t_ref, "agvd_s": t_a,
+        rows.append({"cells": n * n, "side": n, "persistence_s": t_p, "gudhi_s": t_gudhi, "flag_reference_s": t_ref,
+                     "agvd_s": t_a,
                      "betti": (pers.betti(0), pers.betti(1)), "nodes": g.number_of_nodes()})
     return rows
 
@@ -145,15 +157,16 @@ def main():
     print("goal: >= 2e7 diagonal and >= 5e6 correlated cell integrals/s")
     rows = grid_rows()
     t = Table(title="persistence threshold and AGVD roadmap on synthetic p_f grids")
-    for col in ("grid", "persistence (s)", "flag SimplexTree ref (s)", "AGVD + graph (s)", "b0, b1", "roadmap nodes"):
+    for col in ("grid", "persistence (s)", "GUDHI cubical ref (s)", "flag SimplexTree ref (s)", "AGVD + graph (s)",
+                "b0, b1", "roadmap nodes"):
         t.add_column(col, justify="right")
     for r in rows:
         ref = f"{r['flag_reference_s']:.3f}" if np.isfinite(r["flag_reference_s"]) else "(skipped: memory)"
-        t.add_row(f"{r['side']}^2", f"{r['persistence_s']:.3f}", ref, f"{r['agvd_s']:.3f}",
+        t.add_row(f"{r['side']}^2", f"{r['persistence_s']:.3f}", f"{r['gudhi_s']:.3f}", ref, f"{r['agvd_s']:.3f}",
                   str(r["betti"]), str(r["nodes"]))
     console.print(t)
     print(f"exponent in cells: persistence {_exponent(rows, 'persistence_s'):.2f}, AGVD {_exponent(rows, 'agvd_s'):.2f}; "
-          "goal: under 3 s and 2 s at 1000^2")
+          "goal: under 3 s and 2 s at 1000^2 (issue 21: persistence under 0.5 s)")
 
 
 if __name__ == "__main__":

@@ -205,3 +205,38 @@ def test_hysteresis_keeps_only_obstacles_that_reach_below_the_threshold():
     seg = segment.segment_obstacles(p, 0.1, extent=0.4)
     assert seg.n == 1 and np.count_nonzero(seg.labels) == 130
     assert segment.segment_obstacles(p, 0.4).n == 2
+
+
+def _gudhi_pairs(values, construction):
+    import gudhi
+
+    cc = (gudhi.CubicalComplex(vertices=values) if construction == "V"
+          else gudhi.CubicalComplex(top_dimensional_cells=values))
+    cc.compute_persistence(homology_coeff_field=2, min_persistence=0.0)
+    return {d: cc.persistence_intervals_in_dimension(d) for d in (0, 1)}
+
+
+def _same_diagram(a, b):
+    key = lambda p: sorted(map(tuple, np.round(np.asarray(p, float).reshape(-1, 2), 12)))  # noqa: E731
+    return all(key(a[d]) == key(b[d]) for d in (0, 1))
+
+
+@pytest.mark.parametrize("construction", ["T", "V"])
+def test_cubicalripser_gives_gudhis_diagrams(construction):
+    """CubicalRipser (our cubical persistence) against GUDHI's cubical complex: the same pairs on
+    random grids, smoothed ones, grids with ties, and the p_f-like rasters of the thesis domains."""
+    from scipy import ndimage
+
+    from swarmmap import domain as dm
+    from swarmmap.grid import GridGeometry
+    from swarmmap.topology import cubical_pairs
+
+    rng = np.random.default_rng(11)
+    grids = [rng.random((30, 41)), ndimage.gaussian_filter(rng.random((64, 64)), 2.0),
+             np.round(ndimage.gaussian_filter(rng.random((50, 40)), 1.0), 2)]
+    for name in ("one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles"):
+        d = dm.builtin(name)
+        occ = d.rasterize(GridGeometry.covering(d.origin_m, d.size_m, 0.04)).astype(float)
+        grids.append(ndimage.gaussian_filter(occ, 1.5) + 0.01 * rng.random(occ.shape))
+    for g in grids:
+        assert _same_diagram(cubical_pairs(g, construction=construction), _gudhi_pairs(g, construction))

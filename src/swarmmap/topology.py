@@ -219,33 +219,44 @@ def _range_values(p_free: np.ndarray, delta_range) -> tuple[np.ndarray, float, f
     return f, lo, hi
 
 
+def cubical_pairs(values: np.ndarray, *, construction: Literal["V", "T"]) -> dict[int, np.ndarray]:
+    """Sublevel-set persistence pairs (birth, death; death inf for an essential class) in
+    dimensions 0 and 1 of a 2-D array on a cubical complex: the T-construction (values on the
+    pixels, 8-connected: the section-5.4.1 filtration) or the V-construction (values on the
+    vertices, 4-connected: section 7.5.2). Computed by CubicalRipser (``cripser`` / ``tcripser``),
+    about six times faster than GUDHI's cubical complex on 1000 x 1000 grids with the same
+    diagrams (a test compares them; ``benchmarks/bench_maps.py`` times both)."""
+    import cripser
+    import tcripser
+
+    module = cripser if construction == "V" else tcripser
+    r = module.computePH(np.ascontiguousarray(values, dtype=np.float64), maxdim=1)
+    out = {}
+    for d in (0, 1):
+        pairs = r[r[:, 0] == d][:, 1:3].copy()
+        pairs[pairs[:, 1] > 1e300, 1] = np.inf  # CubicalRipser's DBL_MAX: never dies
+        out[d] = pairs
+    return out
+
+
 def grid_persistence(p_free: np.ndarray, *, delta_range=(0.1, 0.9)) -> Persistence:
     """H0 and H1 barcodes of the section-5.4.1 filtration of a p_f grid (ny, nx).
 
-    Implements the filtration delta = 1 - alpha of section 5.4.1 (8-connectivity).
+    Implements the filtration delta = 1 - alpha of section 5.4.1 (8-connectivity: the cubical
+    T-construction, :func:`cubical_pairs`).
     """
-    import gudhi
-
     f, lo, hi = _range_values(p_free, delta_range)
-    cc = gudhi.CubicalComplex(top_dimensional_cells=f)
-    cc.compute_persistence(homology_coeff_field=2, min_persistence=0.0)
-    pairs = {d: cc.persistence_intervals_in_dimension(d) for d in (0, 1)}
-    return Persistence(_clip_to_range(pairs, lo, hi), (lo, hi))
+    return Persistence(_clip_to_range(cubical_pairs(f, construction="T"), lo, hi), (lo, hi))
 
 
 def cubical_persistence(values: np.ndarray, *, construction: Literal["V", "T"] = "V",
                         value_range=(0.1, 0.9)) -> Persistence:
     """Sublevel persistence of ``values`` on a cubical complex (section 7.5.2 uses the V-construction:
     values on vertices, a square present when its four corners are)."""
-    import gudhi
-
     lo, hi = (float(v) for v in value_range)
     v = np.asarray(values, dtype=float)
     v = np.where(v > hi, 2.0, np.maximum(v, lo))
-    cc = gudhi.CubicalComplex(vertices=v) if construction == "V" else gudhi.CubicalComplex(top_dimensional_cells=v)
-    cc.compute_persistence(homology_coeff_field=2, min_persistence=0.0)
-    pairs = {d: cc.persistence_intervals_in_dimension(d) for d in (0, 1)}
-    return Persistence(_clip_to_range(pairs, lo, hi), (lo, hi))
+    return Persistence(_clip_to_range(cubical_pairs(v, construction=construction), lo, hi), (lo, hi))
 
 
 def occupancy_persistence(p_occupied: np.ndarray, observed: np.ndarray) -> Persistence:
