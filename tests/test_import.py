@@ -162,7 +162,7 @@ def test_bad_logs_are_refused_in_one_line_writing_nothing(tmp_path, capsys, case
     assert says in err and err.count("\n") == 1 and not out.exists()
 
 
-@pytest.mark.skipif(not BAG.is_file(), reason="../shared/data absent")
+@pytest.mark.skipif(not BAG.is_file(), reason="../shared/data is absent")
 def test_the_shared_bag_odometry_imports_to_3952_samples_over_395_30_s(tmp_path):
     imp = read_rosbag(BAG, topics=["/husky_velocity_controller/odom"])
     assert len(imp.log) == 3952 and imp.log["t"].max() == pytest.approx(395.30, abs=0.005)
@@ -196,7 +196,7 @@ def _reference_occupied(scans, grid, *, l_occ=0.85, l_free=-0.4, l_min=-2.0, l_m
     return int((L > 0).sum())
 
 
-@pytest.mark.skipif(not INTEL.is_file(), reason="../shared/data absent")
+@pytest.mark.skipif(not INTEL.is_file(), reason="../shared/data is absent")
 def test_the_intel_log_imports_to_910_scans_and_its_map_agrees_with_a_reference():
     from swarmmap.occupancy import OccupancyConfig, map_scans
 
