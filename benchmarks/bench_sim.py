@@ -1,14 +1,16 @@
 """Simulator throughput: robot-steps per second with avoidance and the odometry EKF.
 
 Domains are empty squares scaled with N so the density stays at the thesis's (50 robots in
-4 m^2); robots start uniformly. Each figure is printed beside the plain vectorised NumPy +
-k-d tree reference (benchmarks/reference_sim.py) measured in the same run.
+4 m^2); robots start uniformly. Each one-thread figure is printed beside the plain vectorised
+NumPy + k-d tree reference (benchmarks/reference_sim.py) measured in the same run, and beside the
+same step on every thread (the parallel motion and EKF kernels).
 """
 from __future__ import annotations
 
 import math
 import time
 
+import numba
 import numpy as np
 
 from swarmmap import domain as dm
@@ -47,7 +49,10 @@ def run(sizes=SIZES, budget_s: float = 1.5) -> list[dict]:
             box["k"] += 1
 
         fast()  # compile
+        numba.set_num_threads(1)
         t_fast = _time(fast, budget_s)
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        t_par = _time(fast, budget_s)
         ref = {"pos": state.true_xy.copy(), "heading": state.heading.copy(), "mean": state.mean.copy(),
                "cov": state.cov.copy()}
 
@@ -58,6 +63,7 @@ def run(sizes=SIZES, budget_s: float = 1.5) -> list[dict]:
 
         t_ref = _time(slow, budget_s)
         rows.append({"robots": n, "domain_m": round(side, 1), "swarmmap_steps_per_s": n / t_fast,
+                     "parallel_steps_per_s": n / t_par, "threads": numba.config.NUMBA_NUM_THREADS,
                      "reference_steps_per_s": n / t_ref, "speedup": t_ref / t_fast, "t_step_s": t_fast})
     return rows
 
@@ -74,17 +80,20 @@ def main():
     from rich.table import Table
 
     rows = run()
-    table = Table(title="simulator: robot-steps/s (avoidance + odometry EKF, one core)")
-    for col in ("robots", "domain (m)", "swarmmap", "numpy + k-d tree reference", "speedup"):
+    table = Table(title="simulator: robot-steps/s (avoidance + odometry EKF)")
+    for col in ("robots", "domain (m)", "swarmmap, 1 thread", "numpy + k-d tree reference", "speedup",
+                "all threads", "threads", "over 1 thread"):
         table.add_column(col, justify="right")
     for r in rows:
         table.add_row(f"{r['robots']:,}", f"{r['domain_m']} x {r['domain_m']}", f"{r['swarmmap_steps_per_s']:.3g}",
-                      f"{r['reference_steps_per_s']:.3g}", f"{r['speedup']:.1f}x")
+                      f"{r['reference_steps_per_s']:.3g}", f"{r['speedup']:.1f}x", f"{r['parallel_steps_per_s']:.3g}",
+                      str(r["threads"]), f"{r['parallel_steps_per_s'] / r['swarmmap_steps_per_s']:.2f}x")
     Console(width=150).print(table)
     for r in rows:
         r["t_ref_s"] = r["robots"] / r["reference_steps_per_s"]
     print(f"cost exponent (time per step ~ N^k, N >= 1000): swarmmap k = {exponent(rows):.3f}, "
-          f"reference k = {exponent(rows, 't_ref_s'):.3f}; goal: >= 3e6 robot-steps/s at N >= 1000, k <= 1.1")
+          f"reference k = {exponent(rows, 't_ref_s'):.3f}; goal: >= 3e6 robot-steps/s at N >= 1000, k <= 1.1; "
+          "issue 21: all threads >= 1.8x one at 10,000 and 100,000 robots on 2 threads")
     return rows
 
 

@@ -203,3 +203,18 @@ def test_poselog_without_truth_round_trips_through_parquet(tmp_path):
     np.testing.assert_array_equal(back.means, log.means)
     with pytest.raises(KeyError):
         back.errors()
+
+
+def test_the_poselog_is_the_same_at_any_thread_count(tmp_path):
+    """The parallel motion and estimator kernels give the serial loop's bytes (issue 21)."""
+    import numba
+
+    from swarmmap.cli import main
+
+    paths = []
+    for threads in (1, 2):
+        out = tmp_path / f"t{threads}"
+        assert main(["-q", "--threads", str(threads), "simulate", "demo", "--out", str(out)]) == 0
+        paths.append(out / "poses.parquet")
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    assert paths[0].read_bytes() == paths[1].read_bytes()

@@ -50,9 +50,11 @@ def _command(group, *args, **kwargs):
 
 @click.group(context_settings=CONTEXT)
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors; no progress bars.")
+@click.option("--threads", type=click.IntRange(min=1), default=None,
+              help="Threads of the parallel kernels (default: every core); results do not depend on it.")
 @click.version_option(package_name="swarmmap")
 @click.pass_context
-def cli(click_ctx, quiet):
+def cli(click_ctx, quiet, threads):
     """Maps from what resource-constrained robot swarms can sense.
 
     Simulate a swarm in a domain you describe (or map a PoseLog of real robots) and get
@@ -64,6 +66,10 @@ def cli(click_ctx, quiet):
       swarmmap domains
       swarmmap scenario show demo > my.toml && swarmmap scenario check my.toml
     """
+    if threads is not None:
+        import numba
+
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     click_ctx.obj = Ctx(quiet)
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 FREE = -2
 OBSTACLE = -1
@@ -114,7 +114,7 @@ def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def motion_step(pos, heading, active, collision, motion, draws, cells, out):
     """Advance every robot one step of the correlated random walk with avoidance (eq. 4.1 / 5.1).
 
@@ -136,8 +136,10 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out):
         (:func:`build_cell_list`).
     out : (out_pos, out_heading, out_dist, out_dphi), written: new positions and headings, the
         commanded distance travelled (0 when waiting) and the heading change (wrapped to [-pi, pi)).
-    Robots are visited in cell-list order (memory locality); the result does not depend on the
-    order except through which robot takes which pool entry.
+    Two phases, so that the robots move in parallel (numba ``prange``) with the result of the serial
+    loop at any thread count: every robot's moves up to its first pool draw in parallel (they read
+    only the step's start positions), then the robots that need pool headings in cell-list order,
+    which decides which robot takes which pool entry.
     Returns the number of robots that waited.
     """
     clearance, coarse, gx0, gy0, gdx, gdy = collision
@@ -147,18 +149,18 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out):
     out_pos, out_heading, out_dist, out_dphi = out
     n = pos.shape[0]
     r2 = radius_m * radius_m
-    k = 0
-    waited = 0
-    for ii in range(n):
+    state = np.zeros(n, np.int64)  # 0 moved, 1 gave up (waits), 2 needs a pool heading after attempt[i]
+    attempt_at = np.zeros(n, np.int64)
+    for ii in prange(n):
         i = order[ii]
         x = pos[i, 0]
         y = pos[i, 1]
         th0 = heading[i]
+        out_pos[i, 0] = x
+        out_pos[i, 1] = y
+        out_dist[i] = 0.0
         if not active[i]:
-            out_pos[i, 0] = x
-            out_pos[i, 1] = y
             out_heading[i] = th0
-            out_dist[i] = 0.0
             out_dphi[i] = 0.0
             continue
         th = th0
@@ -166,7 +168,7 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out):
             th = (2.0 * u_heading[i] - 1.0) * math.pi
         wx = noise_xy[i, 0]
         wy = noise_xy[i, 1]
-        moved = False
+        state[i] = 1
         for attempt in range(max_retries + 1):
             ux = math.cos(th)
             uy = math.sin(th)
@@ -175,7 +177,10 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out):
             hit = _check_move(i, x, y, px, py, spos, clearance, coarse, gx0, gy0, gdx, gdy, r2, start, order,
                               cx0, cy0, csize, ncx, ncy)
             if hit == FREE:
-                moved = True
+                out_pos[i, 0] = px
+                out_pos[i, 1] = py
+                out_dist[i] = step_m
+                state[i] = 0
                 break
             if attempt == max_retries:
                 break
@@ -197,25 +202,49 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out):
                     fy = -uy if (by or not bx) else uy
                     th = math.atan2(fy, fx)
                     continue
-            if k >= pool.shape[0]:
-                break
-            th = (2.0 * pool[k] - 1.0) * math.pi
-            k += 1
-        if moved:
-            out_pos[i, 0] = px
-            out_pos[i, 1] = py
-            out_dist[i] = step_m
-        else:
-            out_pos[i, 0] = x
-            out_pos[i, 1] = y
-            out_dist[i] = 0.0
-            waited += 1
+            state[i] = 2  # the next heading comes from the shared pool: phase two
+            attempt_at[i] = attempt
+            break
         out_heading[i] = th
         out_dphi[i] = _wrap(th - th0)
+    k = 0
+    for ii in range(n):  # phase two, serial: the pool's headings in cell-list order
+        i = order[ii]
+        if state[i] != 2:
+            continue
+        x = pos[i, 0]
+        y = pos[i, 1]
+        wx = noise_xy[i, 0]
+        wy = noise_xy[i, 1]
+        th = out_heading[i]
+        attempt = attempt_at[i]
+        state[i] = 1
+        while k < pool.shape[0]:
+            th = (2.0 * pool[k] - 1.0) * math.pi
+            k += 1
+            attempt += 1
+            px = x + step_m * math.cos(th) + wx
+            py = y + step_m * math.sin(th) + wy
+            hit = _check_move(i, x, y, px, py, spos, clearance, coarse, gx0, gy0, gdx, gdy, r2, start, order,
+                              cx0, cy0, csize, ncx, ncy)
+            if hit == FREE:
+                out_pos[i, 0] = px
+                out_pos[i, 1] = py
+                out_dist[i] = step_m
+                state[i] = 0
+                break
+            if attempt == max_retries:
+                break
+        out_heading[i] = th
+        out_dphi[i] = _wrap(th - heading[i])
+    waited = 0
+    for i in range(n):
+        if active[i] and state[i] != 0:
+            waited += 1
     return waited
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def odometry_ekf_step(mean, cov, active, dist, dphi, heading, true_xy, normals, q_xy, q_phi,
                       std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax,
                       mean_out, cov_out):
@@ -239,7 +268,7 @@ def odometry_ekf_step(mean, cov, active, dist, dphi, heading, true_xy, normals, 
     vp = std_dphi * std_dphi
     vc = std_compass * std_compass
     vf = std_fix * std_fix
-    for i in range(n):
+    for i in prange(n):  # robots are independent: the same result at any thread count
         if not active[i]:
             for a in range(3):
                 mean_out[i, a] = mean[i, a]
