@@ -205,16 +205,20 @@ def test_poselog_without_truth_round_trips_through_parquet(tmp_path):
         back.errors()
 
 
-def test_the_poselog_is_the_same_at_any_thread_count(tmp_path):
+@pytest.mark.parametrize("model", ["odometry", "rssi"])
+def test_the_poselog_is_the_same_at_any_thread_count(tmp_path, model):
     """The parallel motion and estimator kernels give the serial loop's bytes (issue 21)."""
     import numba
 
     from swarmmap.cli import main
 
+    (tmp_path / "s.toml").write_text(f'name = "t"\nseed = 3\n[domain]\nbuiltin = "two-obstacles"\n[swarm]\n'
+                                     f'robots = 60\nduration_s = 40.0\nstart = "wall"\n[localization]\n'
+                                     f'model = "{model}"\n')
     paths = []
     for threads in (1, 2):
         out = tmp_path / f"t{threads}"
-        assert main(["-q", "--threads", str(threads), "simulate", "demo", "--out", str(out)]) == 0
+        assert main(["-q", "--threads", str(threads), "simulate", str(tmp_path / "s.toml"), "--out", str(out)]) == 0
         paths.append(out / "poses.parquet")
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     assert paths[0].read_bytes() == paths[1].read_bytes()

@@ -337,7 +337,7 @@ def _scalar_update(m, P, K, axis, innov, var, dim):
             P[a, b] -= K[a] * K[b] * S
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def rssi_ekf_step(mean, cov, active, moved, z_signal, z_vel, tx_pos, tx_scale, alpha, dt, q_x, q_v, var_signal, var_vel):
     """EKF on the linear [X, V] model (eq. 6.1) with RSSI and velocity outputs (eq. 6.2), in place.
 
@@ -349,14 +349,14 @@ def rssi_ekf_step(mean, cov, active, moved, z_signal, z_vel, tx_pos, tx_scale, a
     """
     n = mean.shape[0]
     nt = tx_pos.shape[0]
-    P = np.empty((4, 4))
-    prior = np.empty(4)
-    H = np.empty(4)
-    PH = np.empty(4)
-    K = np.empty(4)
-    for i in range(n):
+    for i in prange(n):  # robots are independent: the same result at any thread count
         if not active[i]:
             continue
+        P = np.empty((4, 4))  # per robot: scratch of its own thread
+        prior = np.empty(4)
+        H = np.empty(4)
+        PH = np.empty(4)
+        K = np.empty(4)
         m = mean[i]
         m[0] += dt * m[2]
         m[1] += dt * m[3]
