@@ -7,7 +7,8 @@
   (:func:`~swarmmap.pde.invert.noise_objective`), which initial guess won, iterations and PDE solves.
 * The thesis's qualitative findings (section 3.7), checked on each seed's rows, for both IoUs.
 * ``--candidates SCENARIO SEED``: every candidate indicator map of one run, its fit and IoU.
-* The cost of one gradient (objective + adjoint) in forward-solve units.
+* One forward and one adjoint sweep on 51 x 51: the fused numba sweeps against the sparse-matrix
+  step loop (the reference), and the cost of one gradient (objective + adjoint) in forward-solve units.
 * L-BFGS-B against projected gradient descent: PDE solves to reach the same objectives
   (10 %, 1 % and 0.5 % of the initial one), and what projected gradient would spend if its
   rejected trial steps computed J alone.
@@ -129,6 +130,44 @@ def gradient_cost(name="adr-rectangle", reps=5):
     return t_g / t_f, t_f
 
 
+def sweep_speed(name="adr-rectangle", reps=5):
+    """One forward and one adjoint sweep on the scenario's 51 x 51 grid: the fused numba sweeps
+    (:func:`~swarmmap.pde.model.forward_sweep`, :func:`~swarmmap.pde.model.adjoint_sweep`) against
+    the sparse-matrix step loop they replaced, in seconds; and the largest relative difference of
+    the gradients."""
+    model, truth = _model(load_any_scenario(name))
+    K = np.full(truth.size, 0.5)
+    A = model.step_matrix(0)
+    At = A.T.tocsr()
+    E = np.exp(-model.k * K * model.dt)
+    w_t = np.full(model.steps + 1, model.dt)
+
+    def sparse():
+        m, states = model.m0[0].copy(), [model.m0[0]]
+        for _ in range(model.steps):
+            m = E * (A @ m)
+            states.append(m)
+        states = np.array(states)
+        r = states.sum(axis=1) - model.g[0]
+        lam = w_t[-1] * r[-1] * np.ones_like(K)
+        acc = lam * states[-1]
+        for n in range(model.steps - 1, 0, -1):
+            lam = w_t[n] * r[n] + At @ (E * lam)
+            acc += lam * states[n]
+        return -model.k * model.dt * acc
+
+    model.objective_and_gradient(K, use=[0])  # compile
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        fused = model.objective_and_gradient(K, use=[0])[1]
+    t_fused = (time.perf_counter() - t0) / reps
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        ref = sparse()
+    t_sparse = (time.perf_counter() - t0) / reps
+    return t_fused, t_sparse, float(np.max(np.abs(fused - ref)) / np.max(np.abs(ref)))
+
+
 TARGETS = (0.1, 0.01, 0.005)
 
 
@@ -228,6 +267,9 @@ def main(argv=None):
                       f"over seeds {args.seeds}")
     if args.no_cost:
         return
+    t_fused, t_sparse, diff = sweep_speed()
+    print(f"one forward + one adjoint sweep on 51 x 51: fused {t_fused * 1e3:.1f} ms, sparse-matrix step loop "
+          f"{t_sparse * 1e3:.1f} ms ({t_sparse / t_fused:.1f}x; goal >= 10x); gradients differ by {diff:.1e} (relative)")
     ratio, t_f = gradient_cost()
     print(f"one gradient = {ratio:.2f} forward solves (one forward solve on 51 x 51: {t_f * 1e3:.1f} ms); goal <= 3")
     o = optimisers()

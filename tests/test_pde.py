@@ -414,3 +414,44 @@ def test_measured_active_fractions_replace_the_simulated_ones(tmp_path):
     (tmp_path / "s.toml").write_text(tomli_w.dumps(data))
     assert main(["-q", "pde", str(tmp_path / "s.toml"), "--out", str(tmp_path / "out")]) == 2
     assert not (tmp_path / "out").exists()
+
+
+def _sparse_objective_and_gradient(model, K, i):
+    """The sparse-matrix step loop the fused sweeps replaced: the reference."""
+    A = model.step_matrix(i)
+    E = np.exp(-model.k * K * model.dt)
+    m = model.m0[i].copy()
+    states = [m]
+    for _ in range(model.steps):
+        m = E * (A @ m)
+        states.append(m)
+    states = np.array(states)
+    G = states.sum(axis=1)
+    w_t = np.full(model.steps + 1, model.dt)
+    r = G - model.g[i]
+    lam = w_t[-1] * r[-1] * np.ones_like(K)
+    acc = lam * states[-1]
+    At = A.T.tocsr()
+    for n in range(model.steps - 1, 0, -1):
+        lam = w_t[n] * r[n] + At @ (E * lam)
+        acc += lam * states[n]
+    return G, 0.5 * float(np.sum(w_t * r * r)), -model.k * model.dt * acc
+
+
+def test_the_fused_sweeps_equal_the_sparse_matrix_loop():
+    """forward_sweep / adjoint_sweep against the sparse step matrix: the same G, J and gradient to
+    round-off, for advection in every direction (upwind on both sides) and a random K."""
+    from swarmmap.pde.model import square_grid
+
+    rng = np.random.default_rng(5)
+    grid = square_grid(21, 1.0)
+    deps = [Deployment((0.3, 0.6), (0.012 * np.cos(a), 0.012 * np.sin(a)), 0.05) for a in (0.3, 2.0, 3.9, 5.5)]
+    model = ADRModel(grid, deps, diffusion_m2_per_s=5e-4, rate_per_s=20.0, duration_s=20.0)
+    K = rng.random(21 * 21)
+    for i in range(len(deps)):
+        model.g[i] = model.forward(np.zeros_like(K), i)[0] * 0.9
+        G_ref, J_ref, g_ref = _sparse_objective_and_gradient(model, K, i)
+        G, _ = model.forward(K, i)
+        J, g = model.objective_and_gradient(K, use=[i])
+        assert np.allclose(G, G_ref, rtol=1e-12, atol=1e-15) and J == pytest.approx(J_ref, rel=1e-10)
+        assert np.allclose(g, g_ref, rtol=1e-9, atol=1e-15 * np.abs(g_ref).max())

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 
 from ..errors import ParameterError
 from ..grid import GridGeometry
@@ -48,35 +49,127 @@ def stable_dt(grid: GridGeometry, diffusion_m2_per_s: float, velocity_mps, *, cf
     return cfl / (4.0 * diffusion_m2_per_s / h ** 2 + (vx + vy) / h)
 
 
+def face_fractions(grid: GridGeometry, diffusion_m2_per_s: float, velocity_mps, dt_s: float, *,
+                   correct_numerical_diffusion: bool = True) -> tuple[float, float, float, float]:
+    """(x_a, x_b, y_a, y_b): the fractions of a cell's mass that cross one face per step, from the
+    cell on the left (below) into its right (upper) neighbour (``_a``) and back (``_b``): central
+    diffusion plus upwind advection, the numerical diffusion subtracted (module docstring)."""
+    _, h = _square(grid)
+    dt = dt_s
+    vx, vy = float(velocity_mps[0]), float(velocity_mps[1])
+    dx_num = abs(vx) * h / 2 * (1 - abs(vx) * dt / h) if correct_numerical_diffusion else 0.0
+    dy_num = abs(vy) * h / 2 * (1 - abs(vy) * dt / h) if correct_numerical_diffusion else 0.0
+    # where the grid is too coarse for the full correction, the physical diffusion is dropped entirely
+    dxe, dye = max(diffusion_m2_per_s - dx_num, 0.0), max(diffusion_m2_per_s - dy_num, 0.0)
+    out = []
+    for d_coef, v in ((dxe, vx), (dye, vy)):
+        cd = d_coef * dt / h ** 2
+        out += [cd + max(v, 0.0) * dt / h, cd + max(-v, 0.0) * dt / h]
+    return tuple(out)
+
+
 def step_matrix(grid: GridGeometry, diffusion_m2_per_s: float, velocity_mps, dt_s: float, *,
                 correct_numerical_diffusion: bool = True) -> sp.csr_matrix:
-    """The sparse advection-diffusion step A (cells flattened row-major), no-flux boundaries."""
-    n, h = _square(grid)
-    dt = dt_s
-    diffusion = diffusion_m2_per_s
-    vx, vy = float(velocity_mps[0]), float(velocity_mps[1])
+    """The sparse advection-diffusion step A (cells flattened row-major), no-flux boundaries: the
+    reference of the fused sweeps (:func:`forward_sweep`, :func:`adjoint_sweep`)."""
+    n, _ = _square(grid)
+    xa, xb, ya, yb = face_fractions(grid, diffusion_m2_per_s, velocity_mps, dt_s,
+                                    correct_numerical_diffusion=correct_numerical_diffusion)
     idx = np.arange(n * n).reshape(n, n)
     rows, cols, vals = [], [], []
 
-    def face(a, b, d_coef, v):
+    def face(a, b, out_a, out_b):
         # flux from cell a to its right/upper neighbour b across one face, per unit mass in a and b
-        cd = d_coef * dt / h ** 2
-        out_a = cd + (max(v, 0.0) * dt / h)  # leaves a
-        out_b = cd + (max(-v, 0.0) * dt / h)  # leaves b
         rows.extend([b.ravel(), a.ravel(), a.ravel(), b.ravel()])
         cols.extend([a.ravel(), a.ravel(), b.ravel(), b.ravel()])
         vals.extend([np.full(a.size, out_a), np.full(a.size, -out_a), np.full(a.size, out_b), np.full(a.size, -out_b)])
 
-    dx_num = abs(vx) * h / 2 * (1 - abs(vx) * dt / h) if correct_numerical_diffusion else 0.0
-    dy_num = abs(vy) * h / 2 * (1 - abs(vy) * dt / h) if correct_numerical_diffusion else 0.0
-    # where the grid is too coarse for the full correction, the physical diffusion is dropped entirely
-    dxe, dye = max(diffusion - dx_num, 0.0), max(diffusion - dy_num, 0.0)
-    face(idx[:, :-1], idx[:, 1:], dxe, vx)
-    face(idx[:-1, :], idx[1:, :], dye, vy)
+    face(idx[:, :-1], idx[:, 1:], xa, xb)
+    face(idx[:-1, :], idx[1:, :], ya, yb)
     rows.append(idx.ravel())
     cols.append(idx.ravel())
     vals.append(np.ones(n * n))
     return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n * n, n * n))
+
+
+@njit(cache=True, inline="always")
+def _diagonal(iy, ix, n, xa, xb, ya, yb):
+    """A's diagonal at cell (iy, ix): what stays, 1 minus what leaves through its inner faces."""
+    d = 1.0
+    if ix + 1 < n:
+        d -= xa
+    if ix > 0:
+        d -= xb
+    if iy + 1 < n:
+        d -= ya
+    if iy > 0:
+        d -= yb
+    return d
+
+
+@njit(cache=True)
+def forward_sweep(m0, E, n, steps, xa, xb, ya, yb, keep, states, G):
+    """The forward solve m^{k+1} = E (A m^k), k < steps, of one deployment in place: the five-point
+    stencil of :func:`step_matrix` applied cell by cell with the exact reaction E = exp(-k K dt),
+    no matrix and no Python call per step. Writes G[k] = sum(m^k) and, with ``keep``, every state
+    to ``states`` (steps + 1, n * n); without, ``states`` (2, n * n) is the double buffer."""
+    nn = n * n
+    cur = states[0]
+    for c in range(nn):
+        cur[c] = m0[c]
+    G[0] = m0.sum()
+    for k in range(steps):
+        nxt = states[k + 1] if keep else states[(k + 1) % 2]
+        cur = states[k] if keep else states[k % 2]
+        total = 0.0
+        for iy in range(n):
+            for ix in range(n):
+                c = iy * n + ix
+                acc = 0.0
+                if iy > 0:
+                    acc += ya * cur[c - n]
+                if ix > 0:
+                    acc += xa * cur[c - 1]
+                acc += _diagonal(iy, ix, n, xa, xb, ya, yb) * cur[c]
+                if ix + 1 < n:
+                    acc += xb * cur[c + 1]
+                if iy + 1 < n:
+                    acc += yb * cur[c + n]
+                v = E[c] * acc
+                nxt[c] = v
+                total += v
+        G[k + 1] = total
+
+
+@njit(cache=True)
+def adjoint_sweep(states, E, n, steps, xa, xb, ya, yb, weight, residual_w):
+    """The discrete adjoint of :func:`forward_sweep` (module docstring): lambda^N = w r^N 1,
+    lambda^k = w r^k 1 + A^T E lambda^{k+1}, and returns sum_{k >= 1} lambda^k * m^k (n * n,), the
+    gradient's sum. ``residual_w`` (steps + 1,): w_t r^k per step; ``weight`` the deployment's w."""
+    nn = n * n
+    lam = np.full(nn, weight * residual_w[steps])
+    acc = lam * states[steps]
+    v = np.empty(nn)
+    for k in range(steps - 1, 0, -1):
+        for c in range(nn):
+            v[c] = E[c] * lam[c]
+        base = weight * residual_w[k]
+        for iy in range(n):
+            for ix in range(n):
+                c = iy * n + ix
+                a = 0.0
+                if iy > 0:
+                    a += yb * v[c - n]
+                if ix > 0:
+                    a += xb * v[c - 1]
+                a += _diagonal(iy, ix, n, xa, xb, ya, yb) * v[c]
+                if ix + 1 < n:
+                    a += xa * v[c + 1]
+                if iy + 1 < n:
+                    a += ya * v[c + n]
+                lam[c] = base + a
+                acc[c] += lam[c] * states[k, c]
+    return acc
 
 
 def gaussian_initial(grid: GridGeometry, centre_m, sigma_m: float) -> np.ndarray:
@@ -117,8 +210,9 @@ class ADRModel:
         self.steps = int(np.ceil(duration_s / dt))
         self.dt = duration_s / self.steps
         self.times = np.arange(self.steps + 1) * self.dt
-        self.A = [step_matrix(grid, diffusion_m2_per_s, d.velocity_mps, self.dt,
-                              correct_numerical_diffusion=correct_numerical_diffusion) for d in deployments]
+        self.faces = [face_fractions(grid, diffusion_m2_per_s, d.velocity_mps, self.dt,
+                                     correct_numerical_diffusion=correct_numerical_diffusion) for d in deployments]
+        self.correct_numerical_diffusion = correct_numerical_diffusion
         self.m0 = [gaussian_initial(grid, d.start_m, d.sigma0_m).ravel() for d in deployments]
         self.g = [np.interp(self.times, d.times, d.g) if d.g is not None else None for d in deployments]
         self.solves = 0
@@ -126,20 +220,16 @@ class ADRModel:
     def forward(self, K: np.ndarray, i: int, *, keep: bool = False):
         """Masses of deployment i: the integral G (steps+1,) and, with ``keep``, every state (steps+1, n*n)."""
         self.solves += 1
-        E = np.exp(-self.k * K.ravel() * self.dt)
-        m = self.m0[i].copy()
+        E = np.exp(-self.k * np.asarray(K, float).ravel() * self.dt)
         G = np.empty(self.steps + 1)
-        G[0] = m.sum()
-        states = np.empty((self.steps + 1, m.size)) if keep else None
-        if keep:
-            states[0] = m
-        A = self.A[i]
-        for n in range(self.steps):
-            m = E * (A @ m)
-            G[n + 1] = m.sum()
-            if keep:
-                states[n + 1] = m
-        return G, states
+        states = np.empty((self.steps + 1 if keep else 2, self.n * self.n))
+        forward_sweep(self.m0[i], E, self.n, self.steps, *self.faces[i], keep, states, G)
+        return G, states if keep else None
+
+    def step_matrix(self, i: int) -> sp.csr_matrix:
+        """Deployment i's step A as a sparse matrix (the reference of the fused sweeps)."""
+        return step_matrix(self.grid, self.D, self.deps[i].velocity_mps, self.dt,
+                           correct_numerical_diffusion=self.correct_numerical_diffusion)
 
     def objective(self, K: np.ndarray, *, weights=None, regularization: float = 0.0, use=None) -> float:
         """J (eq. 3.10, discretised) alone: one forward solve per deployment, no adjoint."""
@@ -164,11 +254,6 @@ class ADRModel:
             r = G - self.g[i]
             J += 0.5 * wi * float(np.sum(w_t * r * r))
             self.solves += 1  # the adjoint sweep costs one more solve
-            lam = wi * w_t[-1] * r[-1] * np.ones_like(K)
-            acc = lam * states[-1]
-            At = self.A[i].T.tocsr()
-            for n in range(self.steps - 1, 0, -1):
-                lam = wi * w_t[n] * r[n] + At @ (E * lam)
-                acc += lam * states[n]
+            acc = adjoint_sweep(states, E, self.n, self.steps, *self.faces[i], wi, w_t * r)
             grad += -self.k * self.dt * acc
         return J, grad
