@@ -93,50 +93,64 @@ def step_matrix(grid: GridGeometry, diffusion_m2_per_s: float, velocity_mps, dt_
 
 
 @njit(cache=True, inline="always")
-def _diagonal(iy, ix, n, xa, xb, ya, yb):
-    """A's diagonal at cell (iy, ix): what stays, 1 minus what leaves through its inner faces."""
-    d = 1.0
-    if ix + 1 < n:
-        d -= xa
-    if ix > 0:
-        d -= xb
-    if iy + 1 < n:
-        d -= ya
-    if iy > 0:
-        d -= yb
-    return d
+def _stencil_row(src, iy, n, wd, wl, wr, wu, xa, xb, ya, yb, out):
+    """One grid row of the five-point step: out[ix] = the sum over cell (iy, ix) and its neighbours
+    of src times their weights (``wd``, ``wl``, ``wr``, ``wu``: below, left, right, above), the
+    cell's own weight A's diagonal, 1 minus what leaves through its inner faces (``xa`` right,
+    ``xb`` left, ``ya`` up, ``yb`` down). The interior of an inner row has no branch, so that
+    LLVM keeps it tight."""
+    base = iy * n
+    down, up = iy > 0, iy + 1 < n
+    dy = (ya if up else 0.0) + (yb if down else 0.0)
+    for ix in (0, n - 1):  # the row's two ends
+        c = base + ix
+        a = (1.0 - dy - (xa if ix + 1 < n else 0.0) - (xb if ix > 0 else 0.0)) * src[c]
+        if ix > 0:
+            a += wl * src[c - 1]
+        if ix + 1 < n:
+            a += wr * src[c + 1]
+        if down:
+            a += wd * src[c - n]
+        if up:
+            a += wu * src[c + n]
+        out[ix] = a
+    dd = 1.0 - xa - xb - dy
+    if down and up:
+        for ix in range(1, n - 1):
+            c = base + ix
+            out[ix] = wd * src[c - n] + wl * src[c - 1] + dd * src[c] + wr * src[c + 1] + wu * src[c + n]
+    else:
+        for ix in range(1, n - 1):
+            c = base + ix
+            a = wl * src[c - 1] + dd * src[c] + wr * src[c + 1]
+            if down:
+                a += wd * src[c - n]
+            if up:
+                a += wu * src[c + n]
+            out[ix] = a
 
 
 @njit(cache=True)
 def forward_sweep(m0, E, n, steps, xa, xb, ya, yb, keep, states, G):
     """The forward solve m^{k+1} = E (A m^k), k < steps, of one deployment in place: the five-point
-    stencil of :func:`step_matrix` applied cell by cell with the exact reaction E = exp(-k K dt),
+    stencil of :func:`step_matrix` applied row by row with the exact reaction E = exp(-k K dt),
     no matrix and no Python call per step. Writes G[k] = sum(m^k) and, with ``keep``, every state
     to ``states`` (steps + 1, n * n); without, ``states`` (2, n * n) is the double buffer."""
     nn = n * n
-    cur = states[0]
+    row = np.empty(n)
     for c in range(nn):
-        cur[c] = m0[c]
+        states[0, c] = m0[c]
     G[0] = m0.sum()
     for k in range(steps):
-        nxt = states[k + 1] if keep else states[(k + 1) % 2]
         cur = states[k] if keep else states[k % 2]
+        nxt = states[k + 1] if keep else states[(k + 1) % 2]
         total = 0.0
         for iy in range(n):
+            _stencil_row(cur, iy, n, ya, xa, xb, yb, xa, xb, ya, yb, row)  # (A m)[c]: A[c, c-n] = ya, ...
+            base = iy * n
             for ix in range(n):
-                c = iy * n + ix
-                acc = 0.0
-                if iy > 0:
-                    acc += ya * cur[c - n]
-                if ix > 0:
-                    acc += xa * cur[c - 1]
-                acc += _diagonal(iy, ix, n, xa, xb, ya, yb) * cur[c]
-                if ix + 1 < n:
-                    acc += xb * cur[c + 1]
-                if iy + 1 < n:
-                    acc += yb * cur[c + n]
-                v = E[c] * acc
-                nxt[c] = v
+                v = E[base + ix] * row[ix]
+                nxt[base + ix] = v
                 total += v
         G[k + 1] = total
 
@@ -150,24 +164,17 @@ def adjoint_sweep(states, E, n, steps, xa, xb, ya, yb, weight, residual_w):
     lam = np.full(nn, weight * residual_w[steps])
     acc = lam * states[steps]
     v = np.empty(nn)
+    row = np.empty(n)
     for k in range(steps - 1, 0, -1):
         for c in range(nn):
             v[c] = E[c] * lam[c]
-        base = weight * residual_w[k]
+        base_r = weight * residual_w[k]
         for iy in range(n):
+            _stencil_row(v, iy, n, yb, xb, xa, ya, xa, xb, ya, yb, row)  # (A^T v)[c]: A[c-n, c] = yb, ...
+            base = iy * n
             for ix in range(n):
-                c = iy * n + ix
-                a = 0.0
-                if iy > 0:
-                    a += yb * v[c - n]
-                if ix > 0:
-                    a += xb * v[c - 1]
-                a += _diagonal(iy, ix, n, xa, xb, ya, yb) * v[c]
-                if ix + 1 < n:
-                    a += xa * v[c + 1]
-                if iy + 1 < n:
-                    a += ya * v[c + n]
-                lam[c] = base + a
+                c = base + ix
+                lam[c] = base_r + row[ix]
                 acc[c] += lam[c] * states[k, c]
     return acc
 
