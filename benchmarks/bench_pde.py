@@ -54,6 +54,7 @@ def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None, keep=
     a process pool; with ``keep`` (a folder) the run folders are kept there as NAME-seedN."""
     import dataclasses
     from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
 
     runs = []
     override = {"optimizer": optimizer or None, "initial_guesses": tuple(starts) if starts else None,
@@ -66,7 +67,7 @@ def reproduction(names=SCENARIOS, seeds=None, optimizer=None, starts=None, keep=
         runs += [(dataclasses.replace(base, seed=seed), keep) for seed in seeds or [base.seed]]
     if jobs <= 1:
         return [_one_run(r) for r in runs]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:  # numba threads: no fork
         return list(pool.map(_one_run, runs))
 
 

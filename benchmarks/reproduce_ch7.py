@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import time
 from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -70,7 +71,7 @@ def _run(args):
 def runs(jobs: list[tuple], workers: int) -> list[dict]:
     if workers <= 1:
         return [_run(j) for j in jobs]
-    with ProcessPoolExecutor(workers) as pool:
+    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:  # numba threads: no fork
         return list(pool.map(_run, jobs))
 
 

@@ -15,13 +15,15 @@ shortest boundary (:func:`perimeter`).
 """
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from multiprocessing import get_context
 from typing import Literal
 
 import numpy as np
 from scipy import optimize
+from threadpoolctl import threadpool_limits
 
 from ..errors import ParameterError
 from ..grid import GridGeometry
@@ -118,7 +120,7 @@ def _evaluate(model: ADRModel, K, used, regularization, pool):
     """J and its gradient, summed over the deployments in the same order serially and in the pool
     (so ``workers`` never changes a result, not even by round-off)."""
     if pool is None:
-        parts = [model.objective_and_gradient(K, use=[i], regularization=0.0) for i in used]
+        parts = model.parts(K, used)  # the deployments together, on numba's threads
     else:
         parts = list(pool.map(_one, [(model, K, i) for i in used]))
         model.solves += 2 * len(parts)
@@ -195,8 +197,13 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
     noise = None if discrepancy is None else noise_objective(model, used)
     stop_below = -np.inf if noise is None else discrepancy * noise
     solves_before = model.solves  # the model's counter is the caller's: count this call's solves from it
-    pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
+    # spawned, not forked: a fork after numba's threads have started can crash the child
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) if workers > 1 else None
     runs = {}
+    # BLAS on one thread: L-BFGS-B's small vector products gain nothing from threads, and threaded
+    # OpenBLAS competes with numba's threads over the deployments (measured: 35 s against 21 s for
+    # adr-center-square-8, docs/benchmarks.md)
+    blas = threadpool_limits(limits=1, user_api="blas")
     try:
         for name, K0 in guesses.items():
             runs[name] = _minimise(model, np.clip(K0.ravel(), *k_bounds), used, regularization, pool, method=method,
@@ -206,6 +213,7 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
                 break
             stop_below = -np.inf  # the noise level was out of reach: the later starts run to convergence
     finally:
+        blas.restore_original_limits()
         if pool is not None:
             pool.shutdown()
     best = min(runs, key=lambda name: runs[name][1][-1])

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from numba import njit
+from numba import njit, prange
 
 from ..errors import ParameterError
 from ..grid import GridGeometry
@@ -179,6 +179,18 @@ def adjoint_sweep(states, E, n, steps, xa, xb, ya, yb, weight, residual_w):
     return acc
 
 
+@njit(cache=True, parallel=True)
+def _deployment_gradients(m0s, E, n, steps, faces, gs, w_t, G, acc):
+    """Every deployment's forward and adjoint sweeps at once, in parallel over the deployments
+    (numba ``prange``; each writes only its own rows): G[j] the integrals of deployment j, acc[j]
+    its gradient's sum sum_k lambda^k * m^k with unit weight."""
+    for j in prange(m0s.shape[0]):
+        states = np.empty((steps + 1, n * n))
+        forward_sweep(m0s[j], E, n, steps, faces[j, 0], faces[j, 1], faces[j, 2], faces[j, 3], True, states, G[j])
+        rw = w_t * (G[j] - gs[j])
+        acc[j] = adjoint_sweep(states, E, n, steps, faces[j, 0], faces[j, 1], faces[j, 2], faces[j, 3], 1.0, rw)
+
+
 def gaussian_initial(grid: GridGeometry, centre_m, sigma_m: float) -> np.ndarray:
     """Cell masses (n, n) of a Gaussian swarm of total mass 1 (eq. 3.5), exact cell integrals, renormalised."""
     from scipy.special import ndtr
@@ -247,20 +259,33 @@ class ADRModel:
             J += 0.5 * (1.0 if weights is None else weights[i]) * self.dt * float(r @ r)
         return J
 
+    def parts(self, K: np.ndarray, use) -> list[tuple[float, np.ndarray]]:
+        """(J_i, dJ_i/dK) of each deployment in ``use`` without the regularisation, the deployments
+        solved together (:func:`_deployment_gradients`: numba threads over the deployments); the
+        same numbers at any thread count, each deployment's alone."""
+        K = np.asarray(K, float).reshape(-1)
+        use = list(use)
+        E = np.exp(-self.k * K * self.dt)
+        w_t = np.full(self.steps + 1, self.dt)
+        G = np.empty((len(use), self.steps + 1))
+        acc = np.empty((len(use), self.n * self.n))
+        _deployment_gradients(np.array([self.m0[i] for i in use]), E, self.n, self.steps,
+                              np.array([self.faces[i] for i in use]), np.array([self.g[i] for i in use]), w_t, G, acc)
+        self.solves += 2 * len(use)  # a forward and an adjoint sweep each
+        out = []
+        for j, i in enumerate(use):
+            r = G[j] - self.g[i]
+            out.append((0.5 * float(np.sum(w_t * r * r)), -self.k * self.dt * acc[j]))
+        return out
+
     def objective_and_gradient(self, K: np.ndarray, *, weights=None, regularization: float = 0.0, use=None):
         """J (eq. 3.10, discretised) and its exact gradient with respect to the cell values of K."""
         K = np.asarray(K, float).reshape(-1)
         use = range(len(self.deps)) if use is None else use
-        w_t = np.full(self.steps + 1, self.dt)
-        E = np.exp(-self.k * K * self.dt)
         J = 0.5 * regularization * self.h ** 2 * float(K @ K)
         grad = regularization * self.h ** 2 * K
-        for i in use:
+        for i, (Ji, gi) in zip(use, self.parts(K, use)):
             wi = 1.0 if weights is None else weights[i]
-            G, states = self.forward(K, i, keep=True)
-            r = G - self.g[i]
-            J += 0.5 * wi * float(np.sum(w_t * r * r))
-            self.solves += 1  # the adjoint sweep costs one more solve
-            acc = adjoint_sweep(states, E, self.n, self.steps, *self.faces[i], wi, w_t * r)
-            grad += -self.k * self.dt * acc
+            J += wi * Ji
+            grad += wi * gi
         return J, grad
