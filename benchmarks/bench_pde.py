@@ -15,6 +15,7 @@
 """
 from __future__ import annotations
 
+import tempfile
 import time
 from typing import get_args
 
@@ -268,6 +269,12 @@ def main(argv=None):
                       f"over seeds {args.seeds}")
     if args.no_cost:
         return
+    with tempfile.TemporaryDirectory() as tmp:
+        from swarmmap.cli import main as cli
+
+        t0 = time.perf_counter()
+        cli(["-q", "pde", "adr-center-square-8", "--out", f"{tmp}/run"])
+        print(f"swarmmap pde adr-center-square-8 end to end: {time.perf_counter() - t0:.1f} s (goal under 30 s)")
     t_fused, t_sparse, diff = sweep_speed()
     print(f"one forward + one adjoint sweep on 51 x 51: fused {t_fused * 1e3:.1f} ms, sparse-matrix step loop "
           f"{t_sparse * 1e3:.1f} ms ({t_sparse / t_fused:.1f}x; goal >= 10x); gradients differ by {diff:.1e} (relative)")
