@@ -5,7 +5,7 @@ against the bag's length, and scans per second into the occupancy grid on the In
    ``swarmmap.io.logs.write_rosbag``) are imported by ``import_rosbag`` (what ``swarmmap import``
    runs: streamed to Parquet in row groups) in a fresh process each; the
    rate (goal at least 1e5 messages/s) beside rosbags' own iteration over the same bag (the
-   ceiling: reading without decoding), and each process's peak resident memory (goal: the same at
+   ceiling: reading without decoding), and each process's peak resident memory, VmHWM (goal: the same at
    both lengths).
 2. The Intel CARMEN log (``../shared/data``, skipped where absent): its 910 scans into a 0.1 m
    log-odds grid, scans per second (``map_scans``).
@@ -26,18 +26,25 @@ import numpy as np
 INTEL = Path(__file__).resolve().parents[2] / "shared" / "data" / "carmen_logs" / "intel-corrected.log.gz"
 
 CHILD = """
-import resource, sys, time
+import sys, time
+
+def peak_mb():  # VmHWM: this process's own high-water mark (ru_maxrss would count the parent's at fork)
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024.0
+
 from rosbags.highlevel import AnyReader
 from swarmmap.io.logs import import_rosbag
 path = sys.argv[1]
 t0 = time.perf_counter()
 imp = import_rosbag(path, sys.argv[2])
 rate = imp.info["samples"] / (time.perf_counter() - t0)
+peak = peak_mb()  # the import's, before rosbags' own pass
 with AnyReader([__import__("pathlib").Path(path)]) as r:
     t0 = time.perf_counter()
     n = sum(1 for _ in r.messages())
     ceiling = n / (time.perf_counter() - t0)
-print(imp.info["samples"], rate, ceiling, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+print(imp.info["samples"], rate, ceiling, peak)
 """
 
 

@@ -245,3 +245,24 @@ def test_the_streamed_import_writes_the_in_memory_log_and_its_numbers(tmp_path):
         a[k] == b[k] if isinstance(b[k], (str, list)) and k != "bbox_m" else a[k] == pytest.approx(b[k], rel=1e-12)
         for k in a)
     assert len(streamed.log) == 50 and not (tmp_path / "poses.parquet.stamps").exists()
+
+
+def test_the_ros1_walker_reads_what_rosbags_reads(tmp_path):
+    """The chunk-by-chunk ROS 1 reader against rosbags' AnyReader: the same connections and the same
+    messages in the same order, on a synthetic bag and (where present) on the shared bz2 bag."""
+    from rosbags.highlevel import AnyReader
+
+    from swarmmap.io.logs import _Ros1Walker
+
+    bags = [write_rosbag(tmp_path / "b.bag", _log(n=200, robots=2))] + ([BAG] if BAG.is_file() else [])
+    for bag in bags:
+        walker = _Ros1Walker(bag)
+        try:
+            with AnyReader([bag]) as ref:
+                assert sorted((c.topic, c.msgtype) for c in walker.connections) == sorted(
+                    (c.topic, c.msgtype) for c in ref.connections)
+                ours = [(c.topic, t, bytes(raw)) for c, t, raw in walker.messages(walker.connections)]
+                theirs = [(c.topic, t, bytes(raw)) for c, t, raw in ref.messages()]
+        finally:
+            walker.close()
+        assert ours == theirs and len(ours) > 0

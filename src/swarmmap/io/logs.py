@@ -236,15 +236,124 @@ def _namespace(topic: str) -> str:
     return parts[0] if len(parts) > 1 else ""
 
 
+@dataclass(frozen=True)
+class _Connection:
+    topic: str
+    msgtype: str
+
+
+class _Ros1Walker:
+    """A ROS 1 bag (format 2.0) read front to back one chunk at a time: the part of an AnyReader
+    that :func:`_bag_rows` uses (``connections``, ``messages``, ``deserialize``, ``is2``). Written
+    by hand because rosbags' ROS 1 reader holds the bag's whole message index (196 MB after opening
+    a 1e6-message bag against 44 MB for 1e5, docs/benchmarks.md), and a long bag must import in
+    flat memory. Only the records needed are parsed: the bag header, the connection records at its
+    index position, and the message data records inside the (none, bz2 or lz4) chunks."""
+
+    is2 = False
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.f = open(path, "rb")
+        try:
+            self._open()
+        except BaseException:
+            self.f.close()
+            raise
+
+    def _open(self) -> None:
+        if self.f.read(13) != b"#ROSBAG V2.0\n":
+            raise ValueError("not a ROS 1 bag of format 2.0")
+        head, _ = self._record()
+        self.data_start = self.f.tell()
+        self.index_pos = struct.unpack("<Q", head[b"index_pos"])[0]
+        count = struct.unpack("<I", head[b"conn_count"])[0]
+        self.f.seek(self.index_pos)
+        self.conns: dict[int, _Connection] = {}
+        while len(self.conns) < count:
+            head, data = self._record()
+            if head[b"op"] == b"\x07":
+                fields = self._fields(data)
+                msgtype = fields[b"type"].decode()
+                pkg, _, name = msgtype.partition("/")
+                self.conns[struct.unpack("<I", head[b"conn"])[0]] = _Connection(head[b"topic"].decode(),
+                                                                                 f"{pkg}/msg/{name}")
+        self.connections = list(self.conns.values())
+
+    @staticmethod
+    def _fields(buf: bytes) -> dict:
+        out, k = {}, 0
+        while k < len(buf):
+            n = struct.unpack_from("<I", buf, k)[0]
+            name, _, value = buf[k + 4:k + 4 + n].partition(b"=")
+            out[name] = value
+            k += 4 + n
+        if k != len(buf):
+            raise struct.error("a record header runs past its end")
+        return out
+
+    def _record(self, src=None):
+        f = src or self.f
+        n = struct.unpack("<I", f.read(4))[0]
+        head = self._fields(f.read(n))
+        size = struct.unpack("<I", f.read(4))[0]
+        data = f.read(size)
+        if len(data) != size:
+            raise struct.error("the bag ends inside a record")
+        return head, data
+
+    def messages(self, connections=()):
+        """(connection, receive time ns, raw message bytes) of the messages on ``connections``, in
+        the bag's order."""
+        import bz2
+        import io
+
+        wanted = {id_ for id_, c in self.conns.items() if c in connections}
+        self.f.seek(self.data_start)
+        while self.f.tell() < self.index_pos:
+            head, data = self._record()
+            if head[b"op"] != b"\x05":  # only chunks hold messages; index data and others are skipped
+                continue
+            kind = head.get(b"compression", b"none")
+            if kind == b"bz2":
+                data = bz2.decompress(data)
+            elif kind == b"lz4":
+                import lz4.frame
+
+                data = lz4.frame.decompress(data)
+            elif kind != b"none":
+                raise ValueError(f"chunk compression {kind.decode()!r}")
+            chunk = io.BytesIO(data)
+            while chunk.tell() < len(data):
+                h, raw = self._record(chunk)
+                if h[b"op"] == b"\x02":
+                    conn = struct.unpack("<I", h[b"conn"])[0]
+                    if conn in wanted:
+                        sec, nsec = struct.unpack("<II", h[b"time"])
+                        yield self.conns[conn], sec * 10 ** 9 + nsec, raw
+
+    def deserialize(self, raw, msgtype):
+        from rosbags.typesys import Stores, get_typestore
+
+        return get_typestore(Stores.ROS1_NOETIC).deserialize_ros1(raw, msgtype)
+
+    def close(self):
+        self.f.close()
+
+
 def _open_bag(path: Path, topics: list[str] | None):
-    """(an open AnyReader, the topics to read, the pose topics, robot of every topic), refusing a
-    broken bag or a topic it lacks."""
+    """(an open reader, the topics to read, the pose topics, robot of every topic), refusing a
+    broken bag or a topic it lacks. A ROS 1 bag file is walked chunk by chunk
+    (:class:`_Ros1Walker`), a ROS 2 bag through rosbags' AnyReader."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
     try:
-        reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS1_NOETIC))
-        reader.open()
+        if path.is_file() and path.suffix == ".bag":
+            reader = _Ros1Walker(path)
+        else:
+            reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS1_NOETIC))
+            reader.open()
     except Exception as exc:  # rosbags raises its own classes for every kind of broken bag
         raise LogFormatError(f"ROS bag {str(path)!r}: cannot read it ({type(exc).__name__}: "
                              f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
@@ -280,6 +389,21 @@ ROW = ("robot", "t", "x", "y", "theta", "cxx", "cxy", "cyy")
 """The columns of the pose rows read from a bag (t: the absolute header stamp, s)."""
 
 
+def _messages(reader, connections):
+    """``reader.messages`` with a broken bag's error (a truncated chunk, say) as one line."""
+    it = reader.messages(connections=connections)
+    while True:
+        try:
+            item = next(it)
+        except StopIteration:
+            return
+        except Exception as exc:  # rosbags and the ROS 1 walker raise their own classes
+            name = getattr(reader, "path", None) or reader.paths[0]
+            raise LogFormatError(f"ROS bag {Path(name).name!r}: cannot read it ({type(exc).__name__}: "
+                                 f"{str(exc).splitlines()[0] if str(exc) else 'broken'})") from None
+        yield item
+
+
 def _bag_rows(reader, wanted, robot_of, sigma_m, scans: list, *, chunk_rows: int = 65536):
     """The pose rows of the bag's ``wanted`` topics in chunks of (at most ``chunk_rows``, 8) arrays
     (columns ``ROW``), one message at a time; LaserScan messages go to ``scans`` as (robot, stamp,
@@ -287,7 +411,7 @@ def _bag_rows(reader, wanted, robot_of, sigma_m, scans: list, *, chunk_rows: int
     flat = array("d")
     index = {t: 0 for t in wanted}
     ros2 = reader.is2
-    for conn, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic in wanted]):
+    for conn, _, raw in _messages(reader, [c for c in reader.connections if c.topic in wanted]):
         k = index[conn.topic]
         index[conn.topic] += 1
         if conn.msgtype == SCAN_TYPE:
@@ -443,7 +567,8 @@ def import_rosbag(path: str | Path, poses_path: str | Path, *, topics: list[str]
         log_schema = pa.schema([("robot", pa.int64())] + [(c, pa.float64()) for c in ("t", "x", "y", "cxx", "cxy",
                                                                                          "cyy")])
         with pq.ParquetWriter(poses_path, log_schema, compression="zstd") as out:
-            for batch in source.iter_batches(batch_size=chunk_rows):
+            for g in range(source.num_row_groups):  # one row group at a time
+                batch = source.read_row_group(g)
                 rows = np.column_stack([batch.column(c).to_numpy() for c in ROW])
                 track.add(rows)
                 out.write_table(_poselog(rows, t0, path.name).to_arrow())
