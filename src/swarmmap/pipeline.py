@@ -287,7 +287,7 @@ def occupancy_run(run_dir, writer: RunWriter, *, config, range_cap_m: float | No
 def imported_scenario(run_dir, *, methods=None, resolution_m: float | None = None, margin_m: float = 1.0) -> Scenario:
     """The scenario ``swarmmap map`` gives an imported run (no scenario.toml): the domain is the box
     of its poses and scans (``import.bbox_m``) with ``margin_m`` round it, without obstacles (the
-    truth is unknown); cells of ``resolution_m`` or, by default, the finer of 0.02 m and 1/500 of the
+    truth is unknown); cells of ``resolution_m`` or, by default, the coarser of 0.02 m and 1/500 of the
     box's longer side (so that a 100 m log still maps in seconds)."""
     from dataclasses import replace
 
