@@ -266,3 +266,15 @@ def test_the_ros1_walker_reads_what_rosbags_reads(tmp_path):
         finally:
             walker.close()
         assert ours == theirs and len(ours) > 0
+
+
+def test_invalid_ranges_are_left_out_and_inf_is_a_no_return():
+    """REP 117: NaN, -inf and 0 carry nothing (the beam is dropped), +inf is a no-return."""
+    from swarmmap.occupancy import OccupancyConfig, map_scans
+
+    cfg = OccupancyConfig(model="log-odds", resolution_m=0.05)
+    row = (0, 0.0, 0.0, 0.0, 0.0, -0.5, 0.25, 2.0)  # 5 beams from -0.5 rad
+    dirty = Scans.from_rows([row, row], [[1.0, np.nan, 0.0, -np.inf, np.inf], [1.5, 1.5, 1.5, 1.5, 1.5]])
+    clean = Scans.from_rows([row[:5] + (-0.5, 1.0, 2.0), row], [[1.0, 2.0], [1.5] * 5])  # beams 0 and 4 only
+    a, b = map_scans(dirty, config=cfg), map_scans(clean, config=cfg)
+    assert a.grid == b.grid and all(np.array_equal(x, y) for x, y in zip(a.occupancy(), b.occupancy()))

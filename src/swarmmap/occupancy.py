@@ -371,7 +371,8 @@ def map_scans(scans, *, config: OccupancyConfig, margin_m: float = 1.0, range_ca
     """One occupancy map of every row of a Scans table (:mod:`swarmmap.io.scans`; an imported log's
     laser scans), over the box of the scan poses and the hit points with ``margin_m`` round it.
 
-    A beam at or above its scan's ``range_max`` is a no-return (a miss, not a hit). ``range_cap_m``
+    A beam at or above its scan's ``range_max`` (or +inf) is a no-return (a miss, not a hit); a
+    NaN, -inf or non-positive range is left out (REP 117's invalid readings). ``range_cap_m``
     shortens every beam to at most that range and treats those it cuts as no-returns (a SICK's
     81.83 m no-return reading then clears only the first ``range_cap_m``)."""
     from .grid import GridGeometry
@@ -392,8 +393,10 @@ def map_scans(scans, *, config: OccupancyConfig, margin_m: float = 1.0, range_ca
     m = OccupancyMap(GridGeometry.covering(lo, size, config.resolution_m), config)
     for k in range(len(scans)):
         rmax = float(scans["range_max"][k]) if range_cap_m is None else min(float(scans["range_max"][k]), range_cap_m)
-        r = np.where(np.isfinite(scans.ranges[k]) & (scans.ranges[k] > 0), np.minimum(scans.ranges[k], rmax), rmax)
-        update(m, (scans["x"][k], scans["y"][k], scans["theta"][k]), scans.angles(k), r, range_max=rmax)
+        r = scans.ranges[k]
+        keep = (r > 0) & ~np.isnan(r)  # REP 117: +inf is a no-return; NaN, -inf and 0 carry nothing
+        update(m, (scans["x"][k], scans["y"][k], scans["theta"][k]), scans.angles(k)[keep],
+               np.minimum(r[keep], rmax), range_max=rmax)
         if progress is not None and k % 50 == 0:
             progress("occupancy", (k + 1) / len(scans))
     return m
