@@ -114,12 +114,9 @@ class PoseLog:
 
 def write_parquet(path: str | Path, log: PoseLog) -> Path:
     """Atomically write ``log`` as Parquet (deterministic bytes for the same data)."""
-    import pyarrow.parquet as pq
+    from .io.atomic import write_parquet as write_table
 
-    from .io.atomic import write_atomic
-
-    table = log.to_arrow()
-    return write_atomic(path, lambda t: pq.write_table(table, t, compression="zstd"))
+    return write_table(path, log.to_arrow())
 
 
 def read_parquet(path: str | Path) -> PoseLog:

@@ -416,7 +416,7 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int = 2, scheduler: str
     summary = {"trials": len(todo_all), "completed": len(records) - failed, "failed": failed,
                "wall_s": time.perf_counter() - t0}
     atomic.write_json(out / "summary.json", summary)
-    write_report(sweep, out, summary)
+    write_report(sweep, out, summary, rows=[r for r in records if r["status"] == "ok"])
     return summary
 
 
@@ -474,15 +474,16 @@ def default_plots(sweep: Sweep, rows: list[dict]) -> list[dict]:
             for y in _HEADLINE[sweep.command] if f"summary.{y}" in present]
 
 
-def write_report(sweep: Sweep, out: str | Path, summary: dict) -> list[str]:
+def write_report(sweep: Sweep, out: str | Path, summary: dict, *, rows: list[dict] | None = None) -> list[str]:
     """``figures/*.png`` of the sweep's plots (its ``[[plot]]`` tables, else :func:`default_plots`)
-    and ``report.html``; returns the figures' paths relative to ``out``."""
+    and ``report.html``; returns the figures' paths relative to ``out``. ``rows``: the completed
+    trials' records (default: read from ``results.parquet``)."""
     from . import viz
     from .io import atomic
     from .io.report import render_report
 
     out = Path(out)
-    rows = ok_rows(out)
+    rows = ok_rows(out) if rows is None else rows
     figures = []
     for k, spec in enumerate(sweep.plots or default_plots(sweep, rows)):
         if not rows:

@@ -39,6 +39,13 @@ def write_text(path: str | Path, text: str) -> Path:
     return write_atomic(path, lambda t: t.write_text(text, encoding="utf-8"))
 
 
+def write_parquet(path: str | Path, table) -> Path:
+    """Atomically write a pyarrow ``table`` as zstd-compressed Parquet (the same bytes for the same data)."""
+    import pyarrow.parquet as pq
+
+    return write_atomic(path, lambda t: pq.write_table(table, t, compression="zstd"))
+
+
 def write_png(path: str | Path, fig, *, dpi: int = 120) -> Path:
     """Atomically save a matplotlib figure as PNG."""
     return write_atomic(path, lambda t: fig.savefig(t, format="png", dpi=dpi))

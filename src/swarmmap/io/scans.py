@@ -52,12 +52,9 @@ class Scans:
 
 def write_parquet(path: str | Path, scans: Scans) -> Path:
     """Atomically write the table as Parquet."""
-    import pyarrow.parquet as pq
+    from .atomic import write_parquet as write_table
 
-    from .atomic import write_atomic
-
-    table = scans.to_arrow()
-    return write_atomic(path, lambda t: pq.write_table(table, t, compression="zstd"))
+    return write_table(path, scans.to_arrow())
 
 
 def read_parquet(path: str | Path) -> Scans:
