@@ -11,6 +11,7 @@ import bench_field  # noqa: E402
 import bench_import  # noqa: E402
 import bench_lidar  # noqa: E402
 import bench_maps  # noqa: E402
+import bench_memory  # noqa: E402
 import bench_pde  # noqa: E402
 import bench_plan  # noqa: E402
 import bench_sim  # noqa: E402
@@ -21,6 +22,7 @@ import reproduce_thesis  # noqa: E402
 if __name__ == "__main__":
     bench_sim.main()
     bench_maps.main()
+    bench_memory.main([])
     reproduce_thesis.main()
     bench_counting.main([])
     bench_plan.main([])

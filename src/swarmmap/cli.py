@@ -711,8 +711,9 @@ def scenario_check(ctx: Ctx, file: Path):
     if not ctx.quiet:
         click.echo(f"# {file}: valid")
         if estimate is not None:
-            click.echo(f"# a run takes {estimate['steps']} steps and records at most {estimate['samples']} samples, "
-                       f"about {estimate['peak_bytes'] / 2**20:.0f} MiB at its peak")
+            click.echo(f"# a run takes {estimate['steps']} steps and records at most {estimate['samples']} samples "
+                       f"(poses.parquet of at most {estimate['disk_bytes'] / 2**20:.0f} MiB), about "
+                       f"{estimate['peak_bytes'] / 2**20:.0f} MiB of memory at its peak")
         click.echo(scenario_to_toml(s), nl=False)
 
 

@@ -287,7 +287,8 @@ def free_probability(log: PoseLog, grid: GridGeometry, *,
 
     Parameters
     ----------
-    log : the samples (validated); only ``x, y, cxx, cxy, cyy`` are used.
+    log : the samples (a validated PoseLog or a :class:`~swarmmap.poselog.PoseLogFile`, read chunk
+        by chunk); only ``x, y, cxx, cxy, cyy`` are used.
     score : ``"sum"`` (eq. 4.3 / 5.2), ``"mean-above-rho"`` (eq. 6.3) or ``"mean-above-rho-relative"``
         (eq. 6.3 relative to each sample's largest cell integral; see the module docstring).
     rho : the tolerance of eq. 6.3 (thesis: 0.05).
@@ -298,14 +299,15 @@ def free_probability(log: PoseLog, grid: GridGeometry, *,
     """
     if score not in ("sum", "mean-above-rho", "mean-above-rho-relative"):
         raise ParameterError("score", score, "'sum', 'mean-above-rho' or 'mean-above-rho-relative'")
-    means = np.ascontiguousarray(log.means)
-    covs = np.ascontiguousarray(log.covariances)
     ny, nx = grid.shape
     s = np.zeros((ny, nx))
     count = np.zeros((ny, nx), np.int64)
     mode = {"sum": 0, "mean-above-rho": 1, "mean-above-rho-relative": 2}[score]
-    n = _accumulate(means, covs, grid.origin_m[0], grid.origin_m[1], grid.cell_m[0], grid.cell_m[1], nx, ny,
-                    window_sigma, rho, mode, s, count, GL_X, GL_W, GL_N)
+    n = 0
+    for c in log.chunks(columns=("x", "y", "cxx", "cxy", "cyy")):  # the same sums, in the same order, as at once
+        n += _accumulate(np.ascontiguousarray(c.means), np.ascontiguousarray(c.covariances), grid.origin_m[0],
+                         grid.origin_m[1], grid.cell_m[0], grid.cell_m[1], nx, ny, window_sigma, rho, mode, s, count,
+                         GL_X, GL_W, GL_N)
     if score == "sum":
         top = s.max()
         sc = s * (scale_c / top) if top > 0 else s

@@ -80,9 +80,45 @@ def resolve_score(score: EvidenceScore, localization_model: str | None, *, sigma
     return "mean-above-rho-relative" if sigma_m > cell_m else "mean-above-rho"
 
 
-def median_sigma(log: PoseLog) -> float:
-    """The median position sigma of a PoseLog's samples, m."""
-    return float(np.median(np.sqrt(0.5 * (log["cxx"] + log["cyy"]))))
+def streamed_median(pieces, *, hold: int = 1 << 20) -> float:
+    """``np.median`` of the values that the arrays of ``pieces()`` hold together, exactly, holding
+    at most ``hold`` of them at once: the two middle ranks are narrowed down by histograms over
+    repeated passes (``pieces`` is called once per pass). A quantile sketch (t-digest) would need one
+    pass but is approximate; the median decides the score and the warnings, so it must equal the
+    in-memory one."""
+    n, lo, hi = 0, math.inf, -math.inf
+    for a in pieces():
+        if a.size:
+            n, lo, hi = n + a.size, min(lo, float(a.min())), max(hi, float(a.max()))
+    if n == 0:
+        return math.nan
+    if n <= hold:
+        return float(np.median(np.concatenate(list(pieces()))))
+    return 0.5 * (_kth_smallest(pieces, (n - 1) // 2, lo, hi, hold) + _kth_smallest(pieces, n // 2, lo, hi, hold))
+
+
+def _kth_smallest(pieces, k: int, lo: float, hi: float, hold: int) -> float:
+    below = 0  # values known to lie below [lo, hi]; the k-th smallest lies inside it
+    while True:
+        if lo == hi:  # every value left is this one (a fixed sigma, say): nothing to collect
+            return lo
+        counts = np.zeros(1024, np.int64)
+        edges = np.linspace(lo, hi, 1025)
+        for a in pieces():
+            a = a[(a >= lo) & (a <= hi)]
+            counts += np.histogram(a, bins=edges)[0]
+        if counts.sum() <= hold:
+            vals = np.sort(np.concatenate([a[(a >= lo) & (a <= hi)] for a in pieces()]))
+            return float(vals[k - below])
+        c = np.cumsum(counts)
+        j = int(np.searchsorted(c, k - below, side="right"))
+        below += int(c[j - 1]) if j else 0
+        lo, hi = float(edges[j]), float(np.nextafter(edges[j + 1], -math.inf)) if j < 1023 else hi
+
+
+def median_sigma(log) -> float:
+    """The median position sigma of a PoseLog's samples (in memory or a file), m."""
+    return streamed_median(lambda: (np.sqrt(0.5 * (c["cxx"] + c["cyy"])) for c in log.chunks(columns=("cxx", "cyy"))))
 
 
 def discarded_samples(sigma: float, grid: GridGeometry, rho: float) -> str | None:
@@ -171,8 +207,9 @@ def check_log_in_grid(log: PoseLog, grid: GridGeometry, *, max_outside_fraction:
     positions outside ``grid`` (a log in another frame, or shifted, maps into nonsense)."""
     if len(log) == 0:
         raise LogFormatError("the pose log has no rows; expected at least one sample")
-    _, _, inside = grid.to_index(log.means, outside="mask")
-    n_out = int(np.count_nonzero(~inside))
+    n_out = 0
+    for c in log.chunks(columns=("x", "y")):
+        n_out += int(np.count_nonzero(~grid.to_index(c.means, outside="mask")[2]))
     if n_out > max_outside_fraction * len(log):
         xmin, xmax, ymin, ymax = grid.bounds_m
         raise LogFormatError(
@@ -188,18 +225,58 @@ def dotted_evidence(log: PoseLog, grid: GridGeometry, sigma: float) -> str | Non
     between them get no evidence and read as obstacles (Type I odometry, 0.08 m between samples and
     sigma about 0.01 m, counts no run right on 0.02 m cells and every run on 0.05 m cells; Type II,
     sigma about 0.04 m, maps well on 0.02 m cells: docs/benchmarks.md)."""
-    order = np.lexsort((log["t"], log["robot"]))
-    robot, xy = log["robot"][order], log.means[order]
-    same = robot[1:] == robot[:-1]
-    if not same.any():
+    steps = _robot_steps(log)
+    if steps is None:
         return None
-    spacing = float(np.median(np.linalg.norm(np.diff(xy, axis=0), axis=1)[same]))
+    spacing = streamed_median(steps)
     cell = max(grid.cell_m)
     if cell < spacing / 2 and 4 * sigma < spacing:
         return (f"mapping.resolution_m = {cell:g}: samples lie {spacing:.3g} m apart along a robot's path with sigma "
                 f"{sigma:.3g} m, so the sum score leaves free cells between them empty; expected cells of at least "
                 f"{spacing / 2:.3g} m (or more frequent samples, swarm.record_every_s)")
     return None
+
+
+class _OutOfOrder(Exception):
+    pass
+
+
+def _robot_steps(log):
+    """``pieces`` for :func:`streamed_median`: the distances between consecutive samples of each
+    robot in time order, chunk by chunk, a chunk's first sample of a robot joined to the robot's
+    last one before it; None when no robot has two samples. Where a robot's samples do not come in
+    time order across chunks (a log sorted otherwise), the whole log's robot, t, x, y are sorted
+    at once instead."""
+    cols = ("robot", "t", "x", "y")
+
+    def steps(chunks):
+        prev = {k: np.empty(0, np.int64 if k == "robot" else float) for k in cols}
+        for c in chunks():
+            robot, t, x, y = (np.concatenate([prev[k], c[k]]) for k in cols)
+            held = np.arange(robot.size) < prev["robot"].size
+            o = np.lexsort((~held, t, robot))  # by robot, then time; a held sample first among ties
+            robot, t, x, y, held = robot[o], t[o], x[o], y[o], held[o]
+            same = robot[1:] == robot[:-1]
+            if np.any(held[1:] & same):  # a robot's sample earlier than one of a previous chunk
+                raise _OutOfOrder
+            dx, dy = np.diff(x), np.diff(y)
+            yield np.sqrt(dx * dx + dy * dy)[same]
+            last = np.append(~same, True)
+            prev = {"robot": robot[last], "t": t[last], "x": x[last], "y": y[last]}
+
+    def chunks():
+        return log.chunks(columns=cols)
+
+    try:
+        n = sum(a.size for a in steps(chunks))
+    except _OutOfOrder:
+        whole = PoseLog({k: np.concatenate([c[k] for c in log.chunks(columns=cols)]) for k in cols})
+
+        def chunks():
+            return iter([whole])
+
+        n = sum(a.size for a in steps(chunks))
+    return (lambda: steps(chunks)) if n else None
 
 
 def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, localization_model: str | None = None,
@@ -209,7 +286,8 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
 
     Parameters
     ----------
-    log : the samples (validated PoseLog); estimated means and covariances are used.
+    log : the samples (a validated PoseLog, or a :class:`~swarmmap.poselog.PoseLogFile`, read chunk
+        by chunk); estimated means and covariances are used.
     grid : the map's grid, usually ``GridGeometry.covering(domain.origin_m, domain.size_m, resolution_m)``.
     config : the ``[mapping]`` options.
     localization_model : decides ``score = "auto"`` (:func:`resolve_score`).
@@ -240,14 +318,15 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
         vd = roadmap.agvd(~occupied, seg.labels, grid)
         graph = roadmap.roadmap_graph(vd, prune_m=config.prune_m, prune_clearance_m=config.prune_clearance_m)
     if "metric" in config.methods:
-        sig = np.sqrt(np.linalg.eigvalsh(log.covariances)[:, 1])
+        sig_max = math.sqrt(max(float(np.linalg.eigvalsh(c.covariances)[:, 1].max())
+                                for c in log.chunks(columns=("cxx", "cxy", "cyy"))))
         covered = ev.count > 0
         n_pi = int(np.median(ev.count[covered])) if covered.any() else 0
         met = {"threshold": count.alpha_opt, "extent_threshold": extent}
         if truth is not None:
             met["mae"] = metric.misclassification(occupied, truth)
-        met.update(bound_6_27=metric.bound_6_27(float(sig.max()), min(grid.cell_m), n_pi),
-                   sigma_max_m=float(sig.max()), median_P_i=n_pi)
+        met.update(bound_6_27=metric.bound_6_27(sig_max, min(grid.cell_m), n_pi), sigma_max_m=sig_max,
+                   median_P_i=n_pi)
     if "rips" in config.methods:
         rp, marks, delta = topology.rips_persistence(
             ev.p_free, grid, samples=config.rips_samples, threshold=config.rips_threshold,

@@ -30,8 +30,11 @@ FIELD_KEYS = {"radius": "field.radius", "spec": "field.accessible_nodes", "k": "
 
 
 def _figures(writer: RunWriter, figures: dict) -> None:
-    for name, fig in figures.items():
+    """Save each figure and let it go (emptying ``figures``): rendered canvases of big maps add up."""
+    for name in list(figures):
+        fig = figures.pop(name)
         writer.figure(name, fig)
+        fig.clear()
 
 
 def _header(scenario, *, python: bool = True) -> dict:
@@ -48,7 +51,8 @@ def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True
     """Run ``scenario``, write its artefacts, figures, ``summary.json`` and ``report.html``.
 
     Stages: the domain (figure, true topology), then with ``simulate`` the swarm
-    (``poses.parquet``, trajectory and error figures, and with ``animate`` ``figures/swarm.gif``),
+    (``poses.parquet``, streamed as it is recorded, trajectory and error figures, and with
+    ``animate`` ``figures/swarm.gif``),
     then with ``map_`` the maps of :func:`map_log`. Returns the summary dict (also written as
     ``summary.json``).
     """
@@ -58,7 +62,7 @@ def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True
     t0 = time.perf_counter()
     domain = build_domain(scenario.domain)
     if simulate:
-        check_run_fits(scenario, domain=domain)
+        check_run_fits(scenario, domain=domain, out_dir=writer.root)
     toml_text = rundir.write_scenario(writer, scenario)
     truth = domain.topology()
     writer.figure("domain.png", viz.domain_figure(domain))
@@ -70,8 +74,7 @@ def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True
         (sim_seed,) = np.random.SeedSequence(scenario.seed).spawn(1)
         with scenario_keys({"transmitters": "domain.transmitters"}):
             sim = run_swarm(domain, scenario.swarm, scenario.localization, rng=np.random.default_rng(sim_seed),
-                            progress=progress)
-        rundir.write_poses(writer, sim.log)
+                            progress=progress, poses_path=writer.path(rundir.POSES))
         _figures(writer, viz.simulation_figures(sim.log, domain,
                                                 show_transmitters=scenario.localization.model == "rssi"))
         if animate:
@@ -113,7 +116,7 @@ def map_log(log, scenario: Scenario, domain, writer: RunWriter, *, progress: Pro
 def remap_run(run_dir, scenario: Scenario, writer: RunWriter, *, progress: ProgressFn | None = None) -> dict:
     """``swarmmap map``: the maps of a run's PoseLog into ``writer`` (a copy of the run or a new one),
     its summary's map sections replaced."""
-    log = rundir.read_poses(run_dir)
+    log = rundir.open_poses(run_dir)
     domain = build_domain(scenario.domain)
     summary = rundir.read_summary(run_dir)
     for key in ("evidence", "topology", "segmentation", "roadmap", "metric", "rips", "truth"):

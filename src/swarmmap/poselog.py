@@ -2,6 +2,12 @@
 
 Columns: ``robot`` (int), ``t`` (s), ``x``, ``y`` (estimated mean, m), ``cxx``, ``cxy``, ``cyy``
 (position covariance, m^2) and, in simulation, ``true_x``, ``true_y`` (m).
+
+A log is held in memory (:class:`PoseLog`) or read from Parquet one row group at a time
+(:class:`PoseLogFile`, which :class:`PoseLogWriter` fills as a run records). Both offer ``len``,
+``has_truth`` and ``chunks()``; the stages that read every sample (the evidence grid, the
+simulation summary, the figures) go through ``chunks()``, so that their memory does not grow with
+the number of samples.
 """
 from __future__ import annotations
 
@@ -14,6 +20,9 @@ from .errors import LogFormatError
 
 REQUIRED = ("robot", "t", "x", "y", "cxx", "cxy", "cyy")
 OPTIONAL = ("true_x", "true_y")
+CHUNK_ROWS = 1 << 16
+"""Rows per chunk of :meth:`PoseLog.chunks`, and per Parquet row group of the files written here
+(4.7 MB of the nine columns)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,7 +45,15 @@ class PoseLog:
         return cls({k: np.concatenate([lg.columns[k] for lg in logs]) for k in names})
 
     def __len__(self) -> int:
-        return len(self.columns["t"])
+        return len(next(iter(self.columns.values()))) if self.columns else 0
+
+    def chunks(self, *, columns=None, rows: int | None = None):
+        """The log in consecutive pieces of at most ``rows`` rows (views, no copy; default
+        :data:`CHUNK_ROWS`); ``columns`` keeps only those (all by default)."""
+        rows = rows or CHUNK_ROWS
+        names = [k for k in self.columns if columns is None or k in columns]
+        for a in range(0, max(len(self), 1), rows):
+            yield PoseLog({k: self.columns[k][a:a + rows] for k in names})
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name]
@@ -70,9 +87,9 @@ class PoseLog:
         det = a * c - b * b
         return (c * e[:, 0] ** 2 - 2 * b * e[:, 0] * e[:, 1] + a * e[:, 1] ** 2) / det
 
-    def validate(self, *, source: str = "pose log") -> "PoseLog":
+    def validate(self, *, source: str = "pose log", first_row: int = 0) -> "PoseLog":
         """Check the schema: columns present, at least one row, equal lengths, finite values, covariances
-        positive definite."""
+        positive definite. Rows are named counting from ``first_row`` (a chunk of a longer log)."""
         for name in REQUIRED:
             if name not in self.columns:
                 raise LogFormatError(f"{source}: column {name!r} is missing; expected columns {', '.join(REQUIRED)}")
@@ -84,13 +101,14 @@ class PoseLog:
                 raise LogFormatError(f"{source}: column {name!r} has shape {col.shape}, expected ({n},)")
             if col.dtype.kind == "f" and not np.all(np.isfinite(col)):
                 k = int(np.flatnonzero(~np.isfinite(col))[0])
-                raise LogFormatError(f"{source}: column {name!r} row {k} = {col[k]}: expected a finite number")
+                raise LogFormatError(f"{source}: column {name!r} row {first_row + k} = {col[k]}: "
+                                     "expected a finite number")
         a, b, c = self["cxx"], self["cxy"], self["cyy"]
         bad = ~((a > 0) & (c > 0) & (a * c - b * b > 0))
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
             raise LogFormatError(
-                f"{source}: row {k} covariance [[{a[k]:g}, {b[k]:g}], [{b[k]:g}, {c[k]:g}]] m^2: "
+                f"{source}: row {first_row + k} covariance [[{a[k]:g}, {b[k]:g}], [{b[k]:g}, {c[k]:g}]] m^2: "
                 "expected symmetric positive definite"
             )
         return self
@@ -101,7 +119,7 @@ class PoseLog:
         return pa.table({k: self.columns[k] for k in REQUIRED + OPTIONAL if k in self.columns})
 
     @classmethod
-    def from_arrow(cls, table, *, source: str = "pose log") -> "PoseLog":
+    def from_arrow(cls, table, *, source: str = "pose log", validate: bool = True, first_row: int = 0) -> "PoseLog":
         cols = {}
         for name in table.column_names:
             if name in REQUIRED + OPTIONAL:
@@ -109,14 +127,175 @@ class PoseLog:
                 if arr.dtype.kind not in "iuf":
                     raise LogFormatError(f"{source}: column {name!r} has type {table.schema.field(name).type}, expected numbers")
                 cols[name] = arr
-        return cls.from_arrays(**cols).validate(source=source)
+        log = cls.from_arrays(**cols)
+        return log.validate(source=source, first_row=first_row) if validate else log
+
+
+class PoseLogFile:
+    """A PoseLog Parquet file, read one row group at a time by :meth:`chunks` (a streamed run's log).
+
+    Opening reads only the file's metadata; :meth:`validate` checks every row group as
+    :meth:`PoseLog.validate` does, :meth:`read` loads the whole log. Files written here have row
+    groups of :data:`CHUNK_ROWS` rows; another writer's row groups are read as they are.
+    """
+
+    def __init__(self, path: str | Path):
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        self.path = Path(path)
+        self.source = f"pose log {self.path.name}"
+        try:
+            meta = pq.ParquetFile(self.path).metadata
+        except (OSError, pa.ArrowException) as exc:
+            raise LogFormatError(f"pose log {str(self.path)!r}: cannot read it as Parquet ({exc})") from None
+        self.num_rows = meta.num_rows
+        self.names = tuple(meta.schema.names)
+
+    def __len__(self) -> int:
+        return self.num_rows
+
+    @property
+    def has_truth(self) -> bool:
+        return "true_x" in self.names and "true_y" in self.names
+
+    def chunks(self, *, columns=None, validate: bool = False):
+        """The log one row group at a time, as PoseLogs of the ``columns`` asked for (all by default)."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        f = pq.ParquetFile(self.path)
+        cols = None if columns is None else [c for c in self.names if c in columns]
+        first = 0
+        try:
+            for g in range(f.num_row_groups):
+                table = f.read_row_group(g, columns=cols, use_threads=False)
+                yield PoseLog.from_arrow(table, source=self.source, validate=validate, first_row=first)
+                first += table.num_rows
+        finally:
+            pa.default_memory_pool().release_unused()  # Arrow's allocator keeps a pass's pages otherwise (60 MB)
+
+    def validate(self) -> "PoseLogFile":
+        """Check the schema and every row (raises LogFormatError naming the first bad one)."""
+        if self.num_rows == 0:
+            raise LogFormatError(f"{self.source}: the pose log has no rows; expected at least one sample")
+        for _ in self.chunks(validate=True):
+            pass
+        return self
+
+    def read(self) -> PoseLog:
+        """The whole log in memory."""
+        return PoseLog.concat(list(self.chunks()))
+
+
+class PoseLogWriter:
+    """Appends PoseLogs to a Parquet file in row groups of :data:`CHUNK_ROWS` rows, holding at most
+    one row group in memory. The file appears at ``path`` on :meth:`close` (atomically; nothing is
+    left on an exception inside ``with``) and has the bytes :func:`write_parquet` gives the same rows."""
+
+    def __init__(self, path: str | Path):
+        from .io.atomic import atomic_path
+
+        self.path = Path(path)
+        self._target = atomic_path(self.path)
+        self._tmp = self._target.__enter__()
+        self._writer = None
+        self._pending: list[PoseLog] = []
+        self._rows = 0
+
+    def append(self, log: PoseLog) -> None:
+        self._pending.append(log)
+        self._rows += len(log)
+        if self._rows >= CHUNK_ROWS:
+            self._flush(final=False)
+
+    def _flush(self, *, final: bool) -> None:
+        import pyarrow.parquet as pq
+
+        if not self._pending:
+            return
+        log = PoseLog.concat(self._pending)
+        whole = len(log) if final else len(log) - len(log) % CHUNK_ROWS
+        table = log.to_arrow()
+        if self._writer is None:
+            self._writer = pq.ParquetWriter(self._tmp, table.schema, compression="zstd")
+        if whole:
+            self._writer.write_table(table.slice(0, whole), row_group_size=CHUNK_ROWS)
+        rest = PoseLog({k: v[whole:] for k, v in log.columns.items()})
+        self._pending, self._rows = ([rest], len(rest)) if len(rest) else ([], 0)
+
+    def close(self) -> PoseLogFile:
+        """Write what is pending, close the file and move it into place."""
+        import pyarrow as pa
+
+        self._flush(final=True)
+        if self._writer is None:
+            raise LogFormatError(f"pose log {self.path.name}: nothing was recorded; expected at least one sample")
+        self._writer.close()
+        self._target.__exit__(None, None, None)
+        pa.default_memory_pool().release_unused()
+        return PoseLogFile(self.path)
+
+    def abort(self) -> None:
+        """Discard the file."""
+        if self._writer is not None:
+            self._writer.close()
+        stop = RuntimeError("pose log writer aborted")
+        self._target.__exit__(RuntimeError, stop, None)  # atomic_path deletes the temporary
+
+    def __enter__(self) -> "PoseLogWriter":
+        return self
+
+    def __exit__(self, kind, exc, tb) -> None:
+        if kind is not None:
+            self.abort()
+
+
+def unique_values(log, column: str) -> np.ndarray:
+    """The sorted distinct values of one column of a PoseLog or PoseLogFile (``robot``, ``t``)."""
+    out = np.empty(0, np.int64 if column == "robot" else float)
+    for c in log.chunks(columns=(column,)):
+        out = np.union1d(out, c[column])
+    return out
+
+
+def select(log, *, robots=None, times=None) -> PoseLog:
+    """The rows of a PoseLog or PoseLogFile whose robot is in ``robots`` and whose t is in ``times``
+    (either None: every one), in memory."""
+    parts = []
+    for c in log.chunks():
+        keep = np.ones(len(c), bool)
+        if robots is not None:
+            keep &= np.isin(c["robot"], robots)
+        if times is not None:
+            keep &= np.isin(c["t"], times)
+        parts.append(PoseLog({k: v[keep] for k, v in c.columns.items()}))
+    return PoseLog.concat(parts)
+
+
+def time_means(log) -> dict[str, np.ndarray]:
+    """Per recorded time: ``t_s`` (the distinct times, s) and the mean over the samples at each of
+    ``sigma_m`` (sqrt of the mean of the covariance's diagonal, m) and, with the truth, ``error_m``
+    (|estimate - truth|, m) and ``nees``."""
+    ts = unique_values(log, "t")
+    n = np.zeros(ts.size)
+    sums = {k: np.zeros(ts.size) for k in (("sigma_m", "error_m", "nees") if log.has_truth else ("sigma_m",))}
+    for c in log.chunks():
+        k = np.searchsorted(ts, c["t"])
+        n += np.bincount(k, minlength=ts.size)
+        sums["sigma_m"] += np.bincount(k, np.sqrt(0.5 * (c["cxx"] + c["cyy"])), minlength=ts.size)
+        if log.has_truth:
+            sums["error_m"] += np.bincount(k, np.linalg.norm(c.errors(), axis=1), minlength=ts.size)
+            sums["nees"] += np.bincount(k, c.nees(), minlength=ts.size)
+    return {"t_s": ts, **{name: v / n for name, v in sums.items()}}
 
 
 def write_parquet(path: str | Path, log: PoseLog) -> Path:
-    """Atomically write ``log`` as Parquet (deterministic bytes for the same data)."""
+    """Atomically write ``log`` as Parquet in row groups of :data:`CHUNK_ROWS` rows (deterministic
+    bytes for the same data)."""
     from .io.atomic import write_parquet as write_table
 
-    return write_table(path, log.to_arrow())
+    return write_table(path, log.to_arrow(), row_group_rows=CHUNK_ROWS)
 
 
 def read_parquet(path: str | Path) -> PoseLog:

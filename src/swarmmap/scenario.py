@@ -14,6 +14,7 @@ the package's ``scenarios/`` folder).
 from __future__ import annotations
 
 import os
+import shutil
 import tomllib
 from dataclasses import dataclass, replace
 from importlib import resources
@@ -262,26 +263,36 @@ def reference_markdown() -> str:
     return "\n".join(out)
 
 
-# bytes per recorded sample: 9 float64/int64 columns, held by the frames, their concatenation and Arrow
-_BYTES_PER_SAMPLE = 3 * 9 * 8
+# bytes per sample: 9 float64/int64 columns (zstd leaves the PoseLog's floats at about 67 bytes a sample);
+# held in the writer's pending frames, their concatenation and Arrow
+_BYTES_PER_SAMPLE = 9 * 8
 
 
 def run_estimate(scenario: Scenario, *, domain=None) -> dict:
     """What a run of ``scenario`` will record and roughly need, before it starts (``domain``: the
     scenario's domain when already built).
 
-    ``samples`` is an upper bound (robots x recorded frames, no losses); ``peak_bytes`` adds the
-    PoseLog's copies, the collision map and the evidence grid.
+    ``samples`` is an upper bound (robots x recorded frames, no losses), ``disk_bytes`` the size
+    of its ``poses.parquet`` at most. ``peak_bytes`` and its
+    ``parts``: the PoseLog is streamed to disk, so at most two row groups of samples are held
+    (``samples``), beside the swarm's state (``robots``), the collision map (``collision``) and
+    the evidence grid with its persistence (``map``, about 250 bytes a cell: CubicalRipser's
+    T-construction needs 170, measured on a 1580 x 1580 grid) and the libraries (``libraries``:
+    about 240 MB of imports, numba's kernels and Parquet's first use, measured by
+    ``benchmarks/bench_memory.py``'s runs).
     """
+    from .poselog import CHUNK_ROWS
+
     sw, mp = scenario.swarm, scenario.mapping
     samples = sw.robots * sw.records
     dom = build_domain(scenario.domain) if domain is None else domain
     w, h = dom.size_m
     res = sw.collision_resolution_m or (sw.sensing_radius_m / 4.0 if sw.sensing_radius_m > 0 else 0.01)
-    collision_cells = (w / res) * (h / res)
-    map_cells = (w / mp.resolution_m) * (h / mp.resolution_m)
-    peak = samples * _BYTES_PER_SAMPLE + 24 * collision_cells + 64 * map_cells
-    return {"steps": sw.steps, "samples": samples, "peak_bytes": float(peak)}
+    parts = {"samples": 3 * min(samples, 2 * CHUNK_ROWS) * _BYTES_PER_SAMPLE, "robots": 400 * sw.robots,
+             "collision": 24 * (w / res) * (h / res), "map": 250 * (w / mp.resolution_m) * (h / mp.resolution_m),
+             "libraries": 240e6}
+    return {"steps": sw.steps, "samples": samples, "disk_bytes": float(samples * _BYTES_PER_SAMPLE),
+            "peak_bytes": float(sum(parts.values())), "parts": {k: float(v) for k, v in parts.items()}}
 
 
 def machine_memory_bytes() -> float:
@@ -289,14 +300,32 @@ def machine_memory_bytes() -> float:
     return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
 
 
-def check_run_fits(scenario: Scenario, *, domain=None, memory_bytes: float | None = None) -> dict:
-    """:func:`run_estimate`, refused with a :class:`ScenarioError` when it exceeds the machine's memory."""
+def check_run_fits(scenario: Scenario, *, domain=None, memory_bytes: float | None = None,
+                   out_dir: str | Path = ".") -> dict:
+    """:func:`run_estimate`, refused with a :class:`ScenarioError` when its PoseLog would not fit
+    the disk that holds ``out_dir`` (or its nearest existing parent) or its peak the machine's memory."""
     est = run_estimate(scenario, domain=domain)
-    have = machine_memory_bytes() if memory_bytes is None else memory_bytes
-    if est["peak_bytes"] > have:
+    where = Path(out_dir).resolve()
+    while not where.exists():
+        where = where.parent
+    free = float(shutil.disk_usage(where).free)
+    if est["disk_bytes"] > free:
         sw = scenario.swarm
         raise ScenarioError(
             f"swarm.duration_s = {sw.duration_s:g}: {sw.robots} robots recorded every {sw.record_every_s:g} s make "
-            f"{est['samples']:.3g} samples, about {est['peak_bytes'] / 2**30:.3g} GiB, more than this machine's "
-            f"{have / 2**30:.3g} GiB; expected a shorter run, fewer robots or a longer swarm.record_every_s")
+            f"{est['samples']:.3g} samples, a poses.parquet of about {est['disk_bytes'] / 2**30:.3g} GiB, more than "
+            f"the {free / 2**30:.3g} GiB free on {where}; expected a shorter run, fewer robots or a longer "
+            "swarm.record_every_s")
+    have = machine_memory_bytes() if memory_bytes is None else memory_bytes
+    if est["peak_bytes"] > have:
+        sw, mp = scenario.swarm, scenario.mapping
+        key, value, hint = max([("swarm.robots", sw.robots, "fewer robots", est["parts"]["robots"]),
+                                ("swarm.collision_resolution_m", sw.collision_resolution_m or "sensing_radius_m / 4",
+                                 "a coarser collision map",
+                                 est["parts"]["collision"]),
+                                ("mapping.resolution_m", mp.resolution_m, "coarser map cells", est["parts"]["map"])],
+                               key=lambda part: part[3])[:3]
+        raise ScenarioError(
+            f"{key} = {value}: the run needs about {est['peak_bytes'] / 2**30:.3g} GiB, more than this machine's "
+            f"{have / 2**30:.3g} GiB; expected {hint}")
     return est

@@ -1,6 +1,7 @@
 """Atomic file writes: write to a temporary file in the same folder, then rename over the target."""
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
@@ -11,8 +12,10 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 
-def write_atomic(path: str | Path, writer: Callable[[Path], None]) -> Path:
-    """Call ``writer(tmp_path)`` and rename the result to ``path``; on failure nothing is left behind."""
+@contextlib.contextmanager
+def atomic_path(path: str | Path):
+    """Yield a temporary path beside ``path``; on a clean exit it is renamed to ``path``, on an
+    exception deleted (for writers that fill a file piece by piece)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     # the temporary keeps the real extension last: writers that infer the format from it work
@@ -20,13 +23,19 @@ def write_atomic(path: str | Path, writer: Callable[[Path], None]) -> Path:
     os.close(fd)
     tmp = Path(tmp)
     try:
-        writer(tmp)
+        yield tmp
         os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp creates files private to the owner
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
-    return path
+
+
+def write_atomic(path: str | Path, writer: Callable[[Path], None]) -> Path:
+    """Call ``writer(tmp_path)`` and rename the result to ``path``; on failure nothing is left behind."""
+    with atomic_path(path) as tmp:
+        writer(tmp)
+    return Path(path)
 
 
 def write_bytes(path: str | Path, data: bytes) -> Path:
@@ -39,11 +48,12 @@ def write_text(path: str | Path, text: str) -> Path:
     return write_atomic(path, lambda t: t.write_text(text, encoding="utf-8"))
 
 
-def write_parquet(path: str | Path, table) -> Path:
-    """Atomically write a pyarrow ``table`` as zstd-compressed Parquet (the same bytes for the same data)."""
+def write_parquet(path: str | Path, table, *, row_group_rows: int | None = None) -> Path:
+    """Atomically write a pyarrow ``table`` as zstd-compressed Parquet (the same bytes for the same
+    data), in row groups of ``row_group_rows`` rows (pyarrow's default when None)."""
     import pyarrow.parquet as pq
 
-    return write_atomic(path, lambda t: pq.write_table(table, t, compression="zstd"))
+    return write_atomic(path, lambda t: pq.write_table(table, t, compression="zstd", row_group_size=row_group_rows))
 
 
 def write_png(path: str | Path, fig, *, dpi: int = 120) -> Path:

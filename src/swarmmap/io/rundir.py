@@ -187,17 +187,27 @@ def read_scenario(run_dir: str | Path):
 # ---- poses ---------------------------------------------------------------------------------------
 
 def write_poses(writer: RunWriter, log) -> Path:
-    """``poses.parquet``: the PoseLog."""
-    from ..poselog import write_parquet
+    """``poses.parquet``: the PoseLog (a PoseLogFile is copied)."""
+    from ..poselog import PoseLogFile, write_parquet
 
+    if isinstance(log, PoseLogFile):
+        return writer.file(POSES, lambda t: shutil.copyfile(log.path, t))
     return write_parquet(writer.path(POSES), log)
 
 
 def read_poses(run_dir: str | Path):
-    """The validated PoseLog of a run."""
+    """The validated PoseLog of a run, in memory."""
     from ..poselog import read_parquet
 
     return read_parquet(_need(run_dir, POSES, "make one with `swarmmap simulate`"))
+
+
+def open_poses(run_dir: str | Path):
+    """The validated PoseLog of a run as a :class:`~swarmmap.poselog.PoseLogFile`, read chunk by
+    chunk (so mapping a long run does not hold its samples)."""
+    from ..poselog import PoseLogFile
+
+    return PoseLogFile(_need(run_dir, POSES, "make one with `swarmmap simulate`")).validate()
 
 
 # ---- maps ----------------------------------------------------------------------------------------

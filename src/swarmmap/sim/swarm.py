@@ -15,6 +15,7 @@ the positions at the start of the step for every robot (order-independent).
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass, replace
@@ -24,7 +25,7 @@ from scipy import ndimage
 
 from ..domain import Domain
 from ..errors import ParameterError
-from ..poselog import PoseLog
+from ..poselog import PoseLog, PoseLogFile, PoseLogWriter
 from . import kernels
 from .config import LocalizationConfig, SwarmConfig
 from .world import CollisionMap
@@ -239,38 +240,50 @@ def sort_by_cell(state: SwarmState, world: World) -> SwarmState:
 
 @dataclass(frozen=True, eq=False)
 class Simulation:
-    """Result of :func:`simulate`: the recorded ``log``, the ``final_state``, the number of
-    ``steps`` of ``dt_s`` seconds, and the wall-clock time of the loop, s."""
+    """Result of :func:`simulate`: the recorded ``log`` (a PoseLog, or the PoseLogFile it was
+    streamed to), the ``final_state``, the number of ``steps`` of ``dt_s`` seconds, and the
+    wall-clock time of the loop, s."""
 
-    log: PoseLog
+    log: PoseLog | PoseLogFile
     final_state: SwarmState
     steps: int
     dt_s: float
     wall_s: float
 
     def summary(self) -> dict:
-        """The ``simulation`` section of ``summary.json``: errors (m), NEES, final sigma (m), throughput."""
+        """The ``simulation`` section of ``summary.json``: errors (m), NEES, final sigma (m), throughput
+        (the log read chunk by chunk)."""
         log = self.log
-        t_end = float(log["t"].max())
-        sigma = np.sqrt(0.5 * (log["cxx"] + log["cyy"]))
+        t_end, end_sigma, end_n, err_sum, err_max, nees_sum = -math.inf, 0.0, 0, 0.0, 0.0, 0.0
+        for c in log.chunks():
+            t, sigma = c["t"], np.sqrt(0.5 * (c["cxx"] + c["cyy"]))
+            if t.max() > t_end:
+                t_end, end_sigma, end_n = float(t.max()), 0.0, 0
+            at = t == t_end
+            end_sigma, end_n = end_sigma + float(sigma[at].sum()), end_n + int(at.sum())
+            if log.has_truth:
+                err = np.linalg.norm(c.errors(), axis=1)
+                err_sum, err_max, nees_sum = err_sum + float(err.sum()), max(err_max, float(err.max())), \
+                    nees_sum + float(c.nees().sum())
         out = {"robots": int(self.final_state.robot.size), "samples": len(log), "duration_s": t_end}
         if log.has_truth:
-            err = np.linalg.norm(log.errors(), axis=1)
-            out.update(mean_error_m=float(err.mean()), max_error_m=float(err.max()),
-                       mean_nees=float(log.nees().mean()))
-        out.update(final_mean_sigma_m=float(sigma[log["t"] == t_end].mean()), wall_s=round(self.wall_s, 3),
+            out.update(mean_error_m=err_sum / len(log), max_error_m=err_max, mean_nees=nees_sum / len(log))
+        out.update(final_mean_sigma_m=end_sigma / end_n, wall_s=round(self.wall_s, 3),
                    robot_steps_per_s=float(self.final_state.robot.size * self.steps / max(self.wall_s, 1e-9)))
         return out
 
 
 def simulate(domain: Domain, swarm: SwarmConfig, loc: LocalizationConfig, *,
-             rng: np.random.Generator | int | None = None, progress=None) -> Simulation:
+             rng: np.random.Generator | int | None = None, progress=None, poses_path=None) -> Simulation:
     """Run the swarm for ``swarm.duration_s`` and return the recorded PoseLog and the final state.
 
     Every ``record_every_s`` each active robot records (t, estimated mean, covariance, true
-    position); t = 0 (the accurate start) is recorded too. ``progress(task, fraction)`` is
-    called about a hundred times. RSSI localization refuses transmitter layouts it cannot
-    observe (:meth:`~swarmmap.domain.Domain.check_transmitters`).
+    position); t = 0 (the accurate start) is recorded too. With ``poses_path`` the samples are
+    streamed to that Parquet file as they are recorded (:class:`~swarmmap.poselog.PoseLogWriter`,
+    written atomically when the run ends) and the result's log is the file: memory then does not
+    grow with the run's duration. ``progress(task, fraction)`` is called about a hundred times.
+    RSSI localization refuses transmitter layouts it cannot observe
+    (:meth:`~swarmmap.domain.Domain.check_transmitters`).
     """
     rng = np.random.default_rng(rng)
     if loc.model == "rssi":
@@ -281,18 +294,22 @@ def simulate(domain: Domain, swarm: SwarmConfig, loc: LocalizationConfig, *,
     n_steps = swarm.steps
     every = max(1, int(round(swarm.record_every_s / swarm.dt_s)))
     sc = _Scratch(world, swarm.robots)
-    frames = [_frame(state)]
-    tick = max(1, n_steps // 100)
-    for k in range(n_steps):
-        if k % 16 == 0:
-            state = sort_by_cell(state, world)
-        state = step(state, world, swarm, loc, rng, scratch=sc)
-        if (k + 1) % every == 0 or k + 1 == n_steps:
-            frames.append(_frame(state))
-        if progress is not None and (k % tick == 0 or k + 1 == n_steps):
-            progress("simulate", (k + 1) / n_steps)
-    return Simulation(log=PoseLog.concat(frames), final_state=state, steps=n_steps, dt_s=swarm.dt_s,
-                      wall_s=time.perf_counter() - t0)
+    frames: list[PoseLog] = []
+    with contextlib.ExitStack() as stack:
+        sink = stack.enter_context(PoseLogWriter(poses_path)) if poses_path is not None else None
+        record = frames.append if sink is None else sink.append
+        record(_frame(state))
+        tick = max(1, n_steps // 100)
+        for k in range(n_steps):
+            if k % 16 == 0:
+                state = sort_by_cell(state, world)
+            state = step(state, world, swarm, loc, rng, scratch=sc)
+            if (k + 1) % every == 0 or k + 1 == n_steps:
+                record(_frame(state))
+            if progress is not None and (k % tick == 0 or k + 1 == n_steps):
+                progress("simulate", (k + 1) / n_steps)
+        log = PoseLog.concat(frames) if sink is None else sink.close()
+    return Simulation(log=log, final_state=state, steps=n_steps, dt_s=swarm.dt_s, wall_s=time.perf_counter() - t0)
 
 
 def _frame(state: SwarmState) -> PoseLog:

@@ -40,9 +40,9 @@ class CollisionMap:
         if cached is None:
             padded = np.pad(self.blocked == 0, 1, constant_values=False)
             dy, dx = self.grid.cell_m[1], self.grid.cell_m[0]
-            dist = ndimage.distance_transform_edt(padded, sampling=(dy, dx))[1:-1, 1:-1]
-            cells = np.floor(dist / min(dx, dy))
-            cached = np.ascontiguousarray(np.clip(cells, 0, 255).astype(np.uint8))
+            dist = ndimage.distance_transform_edt(padded, sampling=(dy, dx))
+            np.floor(np.divide(dist, min(dx, dy), out=dist), out=dist)  # in place: a copy is 35 MB at 2000 x 2000 cells
+            cached = np.ascontiguousarray(np.clip(dist[1:-1, 1:-1], 0, 255, out=dist[1:-1, 1:-1]).astype(np.uint8))
             cached[self.blocked != 0] = 0
             cached[(self.blocked == 0) & (cached == 0)] = 1
             object.__setattr__(self, "_clearance", cached)
@@ -76,7 +76,7 @@ class CollisionMap:
         xc, yc = grid.x_centres(), grid.y_centres()
         xe, ye = grid.x_edges(), grid.y_edges()
         occ = np.empty((ny, nx), dtype=bool)
-        rows = max(1, 2_000_000 // (nx + 1))  # rasterise in row blocks to bound memory on big grids
+        rows = max(1, 250_000 // (nx + 1))  # rasterise in row blocks to bound memory on big grids
         for r0 in range(0, ny, rows):
             r1 = min(ny, r0 + rows)
             centres = np.stack(np.meshgrid(xc, yc[r0:r1]), axis=-1)

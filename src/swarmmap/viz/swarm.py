@@ -5,6 +5,7 @@ import numpy as np
 
 from matplotlib.patches import Ellipse
 
+from ..poselog import select, time_means, unique_values
 from .axes import ensure_axes
 from .domain import plot_domain
 
@@ -22,7 +23,8 @@ def plot_trajectories(log, domain, *, ax=None, robots: int = 4, nsigma: float = 
     with the ``nsigma`` covariance ellipse of each robot's last estimate; the radio transmitters
     with ``show_transmitters`` (an RSSI run). Returns the axes."""
     ax = plot_domain(domain, ax=ax, show_transmitters=show_transmitters, title=f"{domain.name}: trajectories")
-    ids = np.unique(log["robot"])[:robots]
+    ids = unique_values(log, "robot")[:robots]
+    log = select(log, robots=ids)
     colors = [f"C{k % 10}" for k in range(len(ids))]
     for rid, col in zip(ids, colors):
         sel = log["robot"] == rid
@@ -40,18 +42,15 @@ def plot_trajectories(log, domain, *, ax=None, robots: int = 4, nsigma: float = 
 def plot_error_growth(log, *, ax=None):
     """Mean position error and mean sigma (m) against time (s), with the mean NEES on a twin axis."""
     ax = ensure_axes(ax, size_in=(6.0, 3.5))
-    t = log["t"]
-    ts, inv = np.unique(t, return_inverse=True)
-    err = np.linalg.norm(log.errors(), axis=1)
-    sigma = np.sqrt(0.5 * (log["cxx"] + log["cyy"]))
-    counts = np.bincount(inv)
-    ax.plot(ts, np.bincount(inv, err) / counts, label="mean |error|")
-    ax.plot(ts, np.bincount(inv, sigma) / counts, label="mean sigma")
+    m = time_means(log)
+    ts = m["t_s"]
+    ax.plot(ts, m["error_m"], label="mean |error|")
+    ax.plot(ts, m["sigma_m"], label="mean sigma")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("m")
     ax.legend(loc="upper left", fontsize="small")
     ax2 = ax.twinx()
-    ax2.plot(ts, np.bincount(inv, log.nees()) / counts, color="0.5", lw=0.8, label="mean NEES")
+    ax2.plot(ts, m["nees"], color="0.5", lw=0.8, label="mean NEES")
     ax2.axhline(2.0, color="0.5", ls=":", lw=0.8)
     ax2.set_ylabel("NEES (2 if consistent)")
     return ax
@@ -68,8 +67,9 @@ def animate_swarm(log, domain, *, frames: int = 40, nsigma: float = 2.0, size_in
 
     fig, ax = new_figure(size_in=size_in)
     plot_domain(domain, ax=ax, show_transmitters=False)
-    times = np.unique(log["t"])
+    times = unique_values(log, "t")
     picks = times[np.linspace(0, len(times) - 1, min(frames, len(times))).round().astype(int)]
+    log = select(log, times=picks)
     dots = ax.plot([], [], "o", ms=3, color="tab:blue")[0]
     patches: list = []
 
