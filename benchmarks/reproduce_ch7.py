@@ -13,7 +13,10 @@ The thesis's floor plans are Stage's bitmaps in ``../shared/data/stage_bitmaps``
 is absent the generated built-ins of the same sizes stand in (``cave-16m``, ``office-40x30m``, and a
 90 m x 80 m generated office for Freiburg). The default is the reduced form of ``make bench`` (3
 seeds, the thesis's model, Freiburg for 600 s); ``--full`` is the thesis's (10 seeds, both models,
-Freiburg for 3600 s); ``--figures DIR`` writes the figures.
+Freiburg for 3600 s); ``--figures DIR`` writes the figures. ``--consensus R [R ...]`` runs only
+Fig. 7.11a, once per broadcast range R (m; the thesis gives none, the default is 2 m), and says
+why the norms differ: how many distinct maps the swarm holds (robots whose maps have met share
+one) and the spread of the robots' own coverage.
 """
 from __future__ import annotations
 
@@ -26,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from swarmmap import domain as dm
-from swarmmap.explore import ExplorationConfig, explore
+from swarmmap.explore import CommunicationConfig, ExplorationConfig, explore
 from swarmmap.occupancy import OccupancyConfig
 from swarmmap.topology import count_features, occupancy_persistence
 
@@ -54,17 +57,21 @@ CASES = {"cave": (5, 1200.0), "autolab": (20, 900.0), "plain": (5, 1200.0)}
 
 
 def _run(args):
-    env, strategy, model, seed, robots, duration, resolution = args
+    env, strategy, model, seed, robots, duration, resolution, *rest = args
+    broadcast_m = rest[0] if rest else CommunicationConfig().broadcast_range_m
     d, _ = environment(env)
     t0 = time.perf_counter()
     r = explore(d, exploration=ExplorationConfig(robots=robots, duration_s=duration, strategy=strategy),
-                occupancy=OccupancyConfig(model=model, resolution_m=resolution), rng=np.random.default_rng([seed, 7]))
+                occupancy=OccupancyConfig(model=model, resolution_m=resolution),
+                communication=CommunicationConfig(broadcast_range_m=broadcast_m), rng=np.random.default_rng([seed, 7]))
     reached = np.flatnonzero(r.coverage_union >= 0.9)
     norms = r.consensus_spread()
     return {"env": env, "strategy": strategy, "model": model, "seed": seed, "robots": robots, "t": r.times_s,
             "coverage": r.coverage_union, "entropy": r.entropy_bits.mean(axis=1),
             "misclassified": float(np.nanmean(r.misclassified[-1])),
             "t90": float(r.times_s[reached[0]]) if reached.size else None, "norms": norms,
+            "own_coverage": r.coverage[-1], "exchanges": r.exchanges,
+            "distinct_maps": len({m.occupancy()[0].tobytes() for m in r.maps}) if robots == 50 else None,
             "wall_s": time.perf_counter() - t0, "map": r.maps[0].occupancy() if env == "cave" and seed == 0 else None}
 
 
@@ -91,7 +98,12 @@ def main(argv=None):
     ap.add_argument("--full", action="store_true", help="the thesis's form: 10 seeds, both models, Freiburg 3600 s")
     ap.add_argument("--workers", type=int, default=2, help="processes")
     ap.add_argument("--figures", metavar="DIR", help="write the figures here")
+    ap.add_argument("--consensus", type=float, nargs="+", metavar="R",
+                    help="only Fig. 7.11a, at these broadcast ranges (m)")
+    ap.add_argument("--seconds", type=float, default=3600.0, help="--consensus: the run's duration, s")
     args = ap.parse_args(argv)
+    if args.consensus:
+        return consensus(args.consensus, args.seconds, args.workers)
     seeds = range(10 if args.full else 3)
     models = ("thesis", "log-odds") if args.full else ("thesis",)
     freiburg_s = 3600.0 if args.full else 600.0
@@ -151,6 +163,19 @@ def main(argv=None):
         for name, fig in exploration_study_figures(rows, big, environment("cave")[0]).items():
             write_png(out / name, fig)
     print(f"{len(rows) + len(big)} runs in {time.perf_counter() - t_all:.0f} s ({args.workers} processes)")
+
+
+def consensus(ranges, duration_s: float, workers: int) -> list[dict]:
+    """Fig. 7.11a (50 robots, mi-levy, the thesis's model, Freiburg) at each broadcast range."""
+    source = environment("freiburg")[1]
+    rows = runs([("freiburg", "mi-levy", "thesis", 0, 50, duration_s, 0.1, b) for b in ranges], workers)
+    for b, r in zip(ranges, rows):
+        own = r["own_coverage"]
+        print(f"Fig. 7.11a ({source} Freiburg, 50 robots, mi-levy, {duration_s:g} s, broadcast range {b:g} m): "
+              f"normalised map norms from {r['norms'].min():.4f} to 1 (spread {1 - r['norms'].min():.2%}); "
+              f"{r['distinct_maps']} distinct maps; the robots' own coverage {own.min():.3f}-{own.max():.3f} "
+              f"(the swarm's {r['coverage'][-1]:.3f}); {r['exchanges']} exchanges; {r['wall_s']:.0f} s")
+    return rows
 
 
 if __name__ == "__main__":

@@ -112,6 +112,10 @@ def test_tile_tracked_exchange_equals_full_map_averaging(rng):
         np.testing.assert_array_equal(L, 0.5 * (La + Lb))
         np.testing.assert_array_equal(o, oa | ob)
     assert exchange(a, b) == 0  # the maps agree now: no tile is touched
+    key = next(iter(a.tiles))
+    a.tiles[key].values[0, 0] += 1.0
+    a.tiles[key].touch()
+    assert exchange(a, b) == 1 and a.tiles[key].values[0, 0] == b.tiles[key].values[0, 0]  # only the changed one
 
 
 def test_consensus_converges_to_the_geometric_mean(rng):

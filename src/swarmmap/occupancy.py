@@ -13,15 +13,15 @@ holds the stored quantity and an observed mask. Two inverse sensor models (``[oc
 
 :func:`update` applies one scan, from the simulator's lidar or from a log, the same way.
 :func:`exchange` is one step of the consensus protocol (eq. 7.13 with weights 1/2): two robots
-average their maps, L <- (L_a + L_b) / 2, tile by tile, touching only the tiles whose contents differ
-(a digest per tile, recomputed when the tile changes), which gives the same maps as averaging the
-whole grids. :func:`random_matching` pairs robots within broadcast range, each with at most one
+average their maps, L <- (L_a + L_b) / 2, tile by tile, skipping the tiles whose contents are known
+to agree (a content id per tile: fresh on every change, shared by the two tiles an exchange
+averages), which gives the same maps as averaging the whole grids. :func:`random_matching` pairs robots within broadcast range, each with at most one
 partner (a random maximal matching, so the averaging stays doubly stochastic), without using
 identities.
 """
 from __future__ import annotations
 
-import hashlib
+import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Literal
@@ -147,25 +147,26 @@ def _tile_stats(values, observed, free, thesis, threshold):
     return np.array([covered, bits, seen, wrong])
 
 
+_CONTENTS = itertools.count(1)
+
+
 @dataclass(eq=False)
 class Tile:
-    """One tile: the stored quantity (T, T) and the observed mask; ``digest`` caches a hash of both and
-    ``version`` counts the changes (:meth:`touch` after every change)."""
+    """One tile: the stored quantity (T, T) and the observed mask; ``version`` counts the changes
+    (:meth:`touch` after every change) and ``content`` names the contents: tiles with the same
+    content hold the same values (0: untouched, all zero). Comparing ids instead of hashing the
+    contents keeps an exchange O(1) per tile: with 50 robots in range of each other every second,
+    hashing both maps' tiles took most of an hour's run."""
 
     values: np.ndarray
     observed: np.ndarray
-    digest: bytes | None = None
     version: int = 0
+    content: int = 0
 
     def touch(self) -> None:
         """Mark the tile changed."""
-        self.digest = None
         self.version += 1
-
-    def stamp(self) -> bytes:
-        if self.digest is None:
-            self.digest = hashlib.blake2b(self.values.tobytes() + self.observed.tobytes(), digest_size=16).digest()
-        return self.digest
+        self.content = next(_CONTENTS)
 
 
 @dataclass(eq=False)
@@ -331,12 +332,12 @@ def _apply_window(values, observed, win, iy0, ix0, cy0, cx0, ny, nx, thesis, l_o
 
 def exchange(a: OccupancyMap, b: OccupancyMap) -> int:
     """One consensus exchange between two maps (eq. 7.13, weights 1/2): both become the average of
-    the two, tile by tile (a tile one map lacks counts as untouched: L = 0, unobserved). Tiles whose
-    contents already agree are skipped. Returns the number of tiles averaged."""
+    the two, tile by tile (a tile one map lacks counts as untouched: L = 0, unobserved). Tiles known to
+    agree (the same content id) are skipped. Returns the number of tiles averaged."""
     done = 0
     for key in set(a.tiles) | set(b.tiles):
         ta, tb = a.tile(*key), b.tile(*key)
-        if ta.stamp() == tb.stamp():
+        if ta.content == tb.content:
             continue
         avg = 0.5 * (ta.values + tb.values)
         obs = ta.observed | tb.observed
@@ -344,6 +345,7 @@ def exchange(a: OccupancyMap, b: OccupancyMap) -> int:
         ta.observed, tb.observed = obs, obs.copy()
         ta.touch()
         tb.touch()
+        tb.content = ta.content
         done += 1
     return done
 
