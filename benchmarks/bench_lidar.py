@@ -11,6 +11,8 @@
 4. One consensus exchange between two maps of a 90 m x 80 m domain at 0.1 m cells that differ in a
    few tiles (the common case late in a run: neighbours have already agreed) with tile tracking,
    against averaging the two full grids.
+5. 50 robots with lidar, MI headings and consensus on Freiburg (90 m x 80 m) for 3600 simulated
+   seconds (``--freiburg-seconds``): the real-time factor (goal at least 20x on the 2-core machine).
 """
 from __future__ import annotations
 
@@ -148,7 +150,7 @@ def information_speed(beams: int = 20000, seed: int = 0) -> dict:
             "max_diff_bits": float(np.abs(ref - fast[:n_ref]).max())}
 
 
-def freiburg_realtime(duration_s: float = 600.0, robots: int = 50) -> dict:
+def freiburg_realtime(duration_s: float = 3600.0, robots: int = 50) -> dict:
     """50 robots with lidar, information-driven headings and consensus on the Freiburg plan (Stage's
     bitmap, 90 m x 80 m; a generated 90 m x 80 m office without ../shared/data) at 0.1 m cells:
     simulated seconds per wall second, and the maps' memory in tiles against dense grids."""
@@ -195,6 +197,11 @@ def exchange_cost(seed: int = 0) -> dict:
 
 
 def main(argv=None):
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--freiburg-seconds", type=float, default=3600.0, help="the Freiburg run's simulated time, s")
+    args = ap.parse_args(argv)
     r = rays()
     print(f"ray casting: {r['rays_per_s']:.3g} rays/s on one core (goal >= 5e6), a NumPy ray march "
           f"{r['numpy_rays_per_s']:.3g} rays/s ({r['rays_per_s'] / r['numpy_rays_per_s']:.0f}x); against a 0.5 mm march "
@@ -212,8 +219,9 @@ def main(argv=None):
     i = information_speed()
     print(f"beam information: {i['beams_per_s']:.3g} beams/s of 40 cells (numba) against {i['numpy_beams_per_s']:.3g} "
           f"for NumPy ({i['beams_per_s'] / i['numpy_beams_per_s']:.0f}x); they agree within {i['max_diff_bits']:.1e} bits")
-    f = freiburg_realtime()
-    print(f"50 robots on the {f['source']} Freiburg plan (90 m x 80 m, 0.1 m cells, mi-levy, lidar, consensus), 600 s: "
+    f = freiburg_realtime(args.freiburg_seconds)
+    print(f"50 robots on the {f['source']} Freiburg plan (90 m x 80 m, 0.1 m cells, mi-levy, lidar, consensus), "
+          f"{args.freiburg_seconds:g} s: "
           f"{f['realtime']:.0f}x real time (goal >= 20x; Stage about 1x), {f['wall_s']:.0f} s; maps {f['tiles_mib']:.0f} MiB "
           f"in tiles against {f['dense_mib']:.0f} MiB as dense grids (goal: well under 1 GB); coverage {f['coverage']:.3f}, "
           f"map norms within {f['spread']:.1%}")

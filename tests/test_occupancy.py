@@ -151,17 +151,16 @@ def test_memory_grows_with_the_explored_area():
 
 
 def test_cached_metrics_equal_a_fresh_count(rng):
-    """The exploration's per-tile cache of coverage, entropy and misclassified cells must follow every
-    update and exchange."""
+    """The exploration's per-tile counts of coverage, entropy and misclassified cells, kept on the
+    tiles and shared by the two tiles of an exchange, must follow every update and exchange."""
     d = dm.builtin("two-obstacles")
     maps = [OccupancyMap.over(d, OccupancyConfig(resolution_m=0.05, tile_cells=8)) for _ in range(2)]
     free = ~d.rasterize(maps[0].grid)
-    caches = [{}, {}]
     angles = np.linspace(-np.pi, np.pi, 36, endpoint=False)
     for _ in range(15):
-        for m, c in zip(maps, caches):
+        for m in maps:
             update(m, (*rng.uniform(0.1, 1.9, 2), 0.0), angles, rng.uniform(0.1, 2.0, 36), range_max=2.0)
-            assert m.metrics(free, threshold=0.8, cache=c) == m.metrics(free, threshold=0.8)
+            assert m.metrics(free, threshold=0.8, cache="k") == m.metrics(free, threshold=0.8)
         exchange(*maps)
-        for m, c in zip(maps, caches):
-            assert m.metrics(free, threshold=0.8, cache=c) == m.metrics(free, threshold=0.8)
+        for m in maps:
+            assert m.metrics(free, threshold=0.8, cache="k") == m.metrics(free, threshold=0.8)

@@ -288,7 +288,6 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     n_free = true_free.sum()
     frontiers = _Frontiers(n, maps_grid, free_below=occupancy.free_below, replan_every=max(1, int(round(1.0 / ex.dt_s)))) \
         if ex.strategy == "frontier" else None
-    caches = [{} for _ in maps]
     union, union_seen = np.zeros(true_free.shape, bool), [{} for _ in maps]
     exchanges = 0
     for k in range(steps + 1):
@@ -302,8 +301,8 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
             for m, pose, z in zip(maps, poses, ranges):
                 update(m, pose, angles, z, range_max=lidar.range_max_m, sigma=lidar.range_std_m)
         if k % record_every == 0 or k == steps:
-            covered, bits, seen, bad = np.array([m.metrics(true_free, threshold=threshold, cache=c)
-                                                 for m, c in zip(maps, caches)]).T
+            covered, bits, seen, bad = np.array([m.metrics(true_free, threshold=threshold, cache="explore")
+                                                 for m in maps]).T
             tc = occupancy.tile_cells
             for m, seen_versions in zip(maps, union_seen):  # the swarm's observed cells (they only grow)
                 for key, t in m.tiles.items():

@@ -162,11 +162,13 @@ class Tile:
     observed: np.ndarray
     version: int = 0
     content: int = 0
+    memo: dict = field(default_factory=dict)  # what OccupancyMap.metrics counted in this content
 
     def touch(self) -> None:
         """Mark the tile changed."""
         self.version += 1
         self.content = next(_CONTENTS)
+        self.memo = {}
 
 
 @dataclass(eq=False)
@@ -236,26 +238,27 @@ class OccupancyMap:
         p = np.exp(-vals) if self.config.model == "thesis" else 1.0 / (1.0 + np.exp(-vals))
         return p, obs
 
-    def metrics(self, free: np.ndarray, *, threshold: float, cache: dict | None = None) -> tuple[int, float, int, int]:
+    def metrics(self, free: np.ndarray, *, threshold: float, cache=None) -> tuple[int, float, int, int]:
         """From the tiles alone: (the observed cells that are True in ``free`` (ny, nx), the map's
         entropy in bits (eq. 7.1 with its minus sign, unobserved cells at p = 0.5, 1 bit each), the
         observed cells, and those of them misclassified: P >= ``threshold`` where ``free`` is True or
-        P < ``threshold`` where it is False). ``cache``: a dict the caller keeps for this map, ``free``
-        and ``threshold``; unchanged tiles are not recounted."""
+        P < ``threshold`` where it is False). ``cache``: a key the caller keeps for ``free`` and
+        ``threshold`` (the same for every map of one exploration); each tile's counts are kept on
+        the tile under it until the tile changes, and the two tiles an exchange averages share
+        them, so a tile is counted once for both robots."""
         n = self.config.tile_cells
         ny, nx = self.grid.shape
         thesis = self.config.model == "thesis"
-        totals = np.zeros(4)
+        covered = bits = observed = wrong = 0.0
         for key, t in self.tiles.items():
-            hit = cache.get(key) if cache is not None else None
-            if hit is None or hit[0] != t.version:
+            hit = t.memo.get(cache) if cache is not None else None
+            if hit is None:
                 ty, tx = key
                 part = free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n]
-                hit = (t.version, _tile_stats(t.values, t.observed, part, thesis, float(threshold)))
+                hit = tuple(float(v) for v in _tile_stats(t.values, t.observed, part, thesis, float(threshold)))
                 if cache is not None:
-                    cache[key] = hit
-            totals += hit[1]
-        covered, bits, observed, wrong = totals
+                    t.memo[cache] = hit
+            covered, bits, observed, wrong = covered + hit[0], bits + hit[1], observed + hit[2], wrong + hit[3]
         return int(covered), float(bits + ny * nx - observed), int(observed), int(wrong)
 
     def memory_bytes(self) -> int:
@@ -345,7 +348,7 @@ def exchange(a: OccupancyMap, b: OccupancyMap) -> int:
         ta.observed, tb.observed = obs, obs.copy()
         ta.touch()
         tb.touch()
-        tb.content = ta.content
+        tb.content, tb.memo = ta.content, ta.memo  # the same contents: counted once for both
         done += 1
     return done
 
