@@ -256,6 +256,8 @@ class Simulation:
         log = self.log
         t_end, end_sigma, end_n, err_sum, err_max, nees_sum = -math.inf, 0.0, 0, 0.0, 0.0, 0.0
         for c in log.chunks():
+            if not len(c):
+                continue
             t, sigma = c["t"], np.sqrt(0.5 * (c["cxx"] + c["cyy"]))
             if t.max() > t_end:
                 t_end, end_sigma, end_n = float(t.max()), 0.0, 0
@@ -263,8 +265,9 @@ class Simulation:
             end_sigma, end_n = end_sigma + float(sigma[at].sum()), end_n + int(at.sum())
             if log.has_truth:
                 err = np.linalg.norm(c.errors(), axis=1)
-                err_sum, err_max, nees_sum = err_sum + float(err.sum()), max(err_max, float(err.max())), \
-                    nees_sum + float(c.nees().sum())
+                err_sum += float(err.sum())
+                err_max = max(err_max, float(err.max()))
+                nees_sum += float(c.nees().sum())
         out = {"robots": int(self.final_state.robot.size), "samples": len(log), "duration_s": t_end}
         if log.has_truth:
             out.update(mean_error_m=err_sum / len(log), max_error_m=err_max, mean_nees=nees_sum / len(log))
