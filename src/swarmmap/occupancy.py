@@ -15,9 +15,9 @@ holds the stored quantity and an observed mask. Two inverse sensor models (``[oc
 :func:`exchange` is one step of the consensus protocol (eq. 7.13 with weights 1/2): two robots
 average their maps, L <- (L_a + L_b) / 2, tile by tile, skipping the tiles whose contents are known
 to agree (a content id per tile: fresh on every change, shared by the two tiles an exchange
-averages), which gives the same maps as averaging the whole grids. :func:`random_matching` pairs robots within broadcast range, each with at most one
-partner (a random maximal matching, so the averaging stays doubly stochastic), without using
-identities.
+averages), which gives the same maps as averaging the whole grids. :func:`random_matching` pairs
+robots within broadcast range, each with at most one partner (a random maximal matching, so the
+averaging stays doubly stochastic), without using identities.
 """
 from __future__ import annotations
 

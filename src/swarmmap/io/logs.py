@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LogFormatError
-from ..poselog import PoseLog
+from ..poselog import PoseLog, PoseLogWriter
 from .scans import Scans
 
 FORMATS = ("auto", "rosbag", "carmen", "csv")
@@ -532,8 +532,9 @@ def read_rosbag(path: str | Path, *, topics: list[str] | None = None, sigma_m: f
 
 def import_rosbag(path: str | Path, poses_path: str | Path, *, topics: list[str] | None = None,
                   sigma_m: float | None = None, chunk_rows: int = 65536, preview_rows: int = 20000) -> Imported:
-    """:func:`read_rosbag` streamed: the PoseLog is written to ``poses_path`` (Parquet) in row groups
-    of ``chunk_rows``, so that memory does not grow with the bag's length; the returned
+    """:func:`read_rosbag` streamed: the PoseLog is written to ``poses_path`` (Parquet, by
+    :class:`~swarmmap.poselog.PoseLogWriter`; the bag is read in pieces of ``chunk_rows`` rows), so
+    that memory does not grow with the bag's length; the returned
     :class:`Imported` holds every k-th row of it (at most about ``preview_rows``, for figures) and
     the whole log's numbers in its info. Two passes: the first finds the first stamp (times start at
     0) and keeps the rows with their stamps in a temporary file beside ``poses_path``. A bag with
@@ -564,17 +565,16 @@ def import_rosbag(path: str | Path, poses_path: str | Path, *, topics: list[str]
         total = source.metadata.num_rows
         every = max(1, -(-total // preview_rows))
         track, preview, seen = _Track(), [], 0
-        log_schema = pa.schema([("robot", pa.int64())] + [(c, pa.float64()) for c in ("t", "x", "y", "cxx", "cxy",
-                                                                                         "cyy")])
-        with pq.ParquetWriter(poses_path, log_schema, compression="zstd") as out:
+        with PoseLogWriter(poses_path) as out:  # atomic, in the PoseLog's row groups
             for g in range(source.num_row_groups):  # one row group at a time
                 batch = source.read_row_group(g)
                 rows = np.column_stack([batch.column(c).to_numpy() for c in ROW])
                 track.add(rows)
-                out.write_table(_poselog(rows, t0, path.name).to_arrow())
+                out.append(_poselog(rows, t0, path.name))
                 pick = (seen + np.arange(len(rows))) % every == 0
                 preview.append(rows[pick])
                 seen += len(rows)
+            out.close()
     finally:
         raw_path.unlink(missing_ok=True)
     table = _scan_table(scans, np.concatenate(kept) if kept else np.zeros((0, 5)), t0)

@@ -156,19 +156,20 @@ def forward_sweep(m0, E, n, steps, xa, xb, ya, yb, keep, states, G):
 
 
 @njit(cache=True)
-def adjoint_sweep(states, E, n, steps, xa, xb, ya, yb, weight, residual_w):
-    """The discrete adjoint of :func:`forward_sweep` (module docstring): lambda^N = w r^N 1,
-    lambda^k = w r^k 1 + A^T E lambda^{k+1}, and returns sum_{k >= 1} lambda^k * m^k (n * n,), the
-    gradient's sum. ``residual_w`` (steps + 1,): w_t r^k per step; ``weight`` the deployment's w."""
+def adjoint_sweep(states, E, n, steps, xa, xb, ya, yb, residual_w):
+    """The discrete adjoint of :func:`forward_sweep` (module docstring) with unit deployment
+    weight: lambda^N = r^N 1, lambda^k = r^k 1 + A^T E lambda^{k+1}, and returns
+    sum_{k >= 1} lambda^k * m^k (n * n,), the gradient's sum. ``residual_w`` (steps + 1,): w_t r^k
+    per step; the deployment's weight w scales the result (:meth:`ADRModel.objective_and_gradient`)."""
     nn = n * n
-    lam = np.full(nn, weight * residual_w[steps])
+    lam = np.full(nn, residual_w[steps])
     acc = lam * states[steps]
     v = np.empty(nn)
     row = np.empty(n)
     for k in range(steps - 1, 0, -1):
         for c in range(nn):
             v[c] = E[c] * lam[c]
-        base_r = weight * residual_w[k]
+        base_r = residual_w[k]
         for iy in range(n):
             _stencil_row(v, iy, n, yb, xb, xa, ya, xa, xb, ya, yb, row)  # (A^T v)[c]: A[c-n, c] = yb, ...
             base = iy * n
@@ -188,7 +189,7 @@ def _deployment_gradients(m0s, E, n, steps, faces, gs, w_t, G, acc):
         states = np.empty((steps + 1, n * n))
         forward_sweep(m0s[j], E, n, steps, faces[j, 0], faces[j, 1], faces[j, 2], faces[j, 3], True, states, G[j])
         rw = w_t * (G[j] - gs[j])
-        acc[j] = adjoint_sweep(states, E, n, steps, faces[j, 0], faces[j, 1], faces[j, 2], faces[j, 3], 1.0, rw)
+        acc[j] = adjoint_sweep(states, E, n, steps, faces[j, 0], faces[j, 1], faces[j, 2], faces[j, 3], rw)
 
 
 def gaussian_initial(grid: GridGeometry, centre_m, sigma_m: float) -> np.ndarray:
