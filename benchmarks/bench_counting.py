@@ -26,7 +26,7 @@ from swarmmap.grid import GridGeometry
 from swarmmap.mapping import MappingConfig, make_maps
 from swarmmap.segment import segment_obstacles
 from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
-from swarmmap.testbed import random_domain
+from swarmmap.testbed import random_domain, visited_topology
 from swarmmap.topology import COUNT_RULES, count_features
 
 MODELS = {"odometry": ("boundary", 160.0), "odometry+boundary-fix": ("boundary", 160.0), "rssi": ("wall", 300.0)}
@@ -176,17 +176,19 @@ def cubical(n: int = 30, seed: int = 2026) -> list[dict]:
 
 def scale() -> list[dict]:
     """The thesis's 20 m cases: Fig. 5.9's failure case (300 robots, 200 s, Type II, 0.02 m cells,
-    seeds 1-2) and Fig. 6.8 (200 robots, 1200 s, RSSI, seed 1; the default score, which is relative to
-    each sample's peak where sigma exceeds a cell) at 0.2, 0.1, 0.05 and the default 0.02 m cells:
-    (b0, b1) per rule, the score used and the metric map's error."""
+    seeds 1-2) and Fig. 6.8 (200 robots, 1200 s, RSSI; the default score, which is relative to each
+    sample's peak where sigma exceeds a cell) on the default 0.02 m cells for seeds 1-3, and on 0.2,
+    0.1 and 0.05 m cells for seed 1: (b0, b1) per rule, the topology of the free space the robots
+    truly visited (:func:`swarmmap.testbed.visited_topology`), the score used and the metric map's
+    error."""
     d = dm.builtin("complex-20m")
     rows = []
-    for label, model, robots, duration, start, cells, seeds in (
-            ("Fig. 5.9", "odometry", 300, 200.0, "boundary", (0.02,), (1, 2)),
-            ("Fig. 6.8", "rssi", 200, 1200.0, "boundary", (0.2, 0.1, 0.05, 0.02), (1,))):
-        for seed in seeds:
-            sim = simulate(d, SwarmConfig(robots=robots, duration_s=duration, start=start),
-                           LocalizationConfig(model=model), rng=seed)
+    for label, model, robots, duration, start, runs in (
+            ("Fig. 5.9", "odometry", 300, 200.0, "boundary", {1: (0.02,), 2: (0.02,)}),
+            ("Fig. 6.8", "rssi", 200, 1200.0, "boundary", {1: (0.2, 0.1, 0.05, 0.02), 2: (0.02,), 3: (0.02,)})):
+        for seed, cells in runs.items():
+            swarm = SwarmConfig(robots=robots, duration_s=duration, start=start)
+            sim = simulate(d, swarm, LocalizationConfig(model=model), rng=seed)
             for cell in cells:
                 grid = GridGeometry.covering(d.origin_m, d.size_m, cell)
                 t0 = time.perf_counter()
@@ -194,8 +196,10 @@ def scale() -> list[dict]:
                                  localization_model=model, truth=d.rasterize(grid))
                 counts = {rule: (c.betti0, c.betti1) for rule in COUNT_RULES
                           for c in [count_features(maps.persistence, rule=rule)]}
+                seen = visited_topology(sim.log, d, grid, radius_m=swarm.speed_mps * swarm.record_every_s / 2)
                 rows.append({"case": label, "seed": seed, "cells_m": cell, **counts, "mae": maps.metric["mae"],
-                             "score": maps.score, "map_s": time.perf_counter() - t0})
+                             "visited": (seen.betti0, seen.betti1), "score": maps.score,
+                             "map_s": time.perf_counter() - t0})
     return rows
 
 
@@ -219,7 +223,8 @@ def main(argv=None):
         for r in scale():
             print(f"{r['case']} seed {r['seed']}, {r['cells_m']:g} m cells: " + ", ".join(
                 f"{rule} b0={r[rule][0]} b1={r[rule][1]}" for rule in COUNT_RULES)
-                + f"; metric error {r['mae']:.3f}; score {r['score']}; mapping {r['map_s']:.0f} s (truth: b0=1 b1=6)")
+                + f"; metric error {r['mae']:.3f}; score {r['score']}; mapping {r['map_s']:.0f} s (truth: b0=1 b1=6; "
+                f"the free space the robots visited: b0={r['visited'][0]} b1={r['visited'][1]})")
         return
     if args.cubical:
         t0 = time.perf_counter()

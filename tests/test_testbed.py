@@ -53,3 +53,41 @@ def test_true_clearance_and_boundary_error_closed_forms():
     shrunk[truth] = False
     shrunk[45:55, 45:55] = True  # a 0.2 m square estimated for the 0.4 m one
     assert boundary_error(shrunk, grid, d) == pytest.approx(0.1 * 2 ** 0.5, abs=0.03)  # corner to corner
+
+
+def test_visited_topology_merges_obstacles_whose_gap_nobody_crossed():
+    """Two squares 0.2 m apart: a ring of true positions round both sees one hole, one more path
+    through the gap two; a log without truth is refused."""
+    import numpy as np
+
+    from swarmmap import domain as dm
+    from swarmmap.poselog import PoseLog
+    from swarmmap.testbed import visited_topology
+
+    sq = lambda x0: [(x0, 0.8), (x0 + 0.4, 0.8), (x0 + 0.4, 1.2), (x0, 1.2)]  # noqa: E731
+    d = dm.from_shapes((2.0, 2.0), obstacles=[sq(0.5), sq(1.1)])
+    grid = GridGeometry.covering((0, 0), (2.0, 2.0), 0.02)
+    s = np.linspace(0, 1, 2000, endpoint=False)
+    ring = np.concatenate([np.column_stack([0.2 + 1.6 * s, np.full_like(s, 0.3)]),
+                           np.column_stack([np.full_like(s, 1.8), 0.3 + 1.4 * s]),
+                           np.column_stack([1.8 - 1.6 * s, np.full_like(s, 1.7)]),
+                           np.column_stack([np.full_like(s, 0.2), 1.7 - 1.4 * s])])
+    gap = np.column_stack([np.full(400, 1.0), np.linspace(0.3, 1.7, 400)])
+
+    def log(xy):
+        n = len(xy)
+        return PoseLog.from_arrays(robot=np.zeros(n, np.int64), t=np.arange(n, dtype=float), x=xy[:, 0], y=xy[:, 1],
+                                   cxx=np.full(n, 1e-4), cxy=np.zeros(n), cyy=np.full(n, 1e-4),
+                                   true_x=xy[:, 0], true_y=xy[:, 1])
+
+    assert d.topology(grid).betti1 == 2
+    one = visited_topology(log(ring), d, grid, radius_m=0.35)
+    assert (one.betti0, one.betti1) == (1, 1)  # the squares are one hole, the unvisited middle no extra one
+    two = visited_topology(log(np.concatenate([ring, gap])), d, grid, radius_m=0.35)
+    assert (two.betti0, two.betti1) == (1, 2)
+    half = gap[gap[:, 1] < 1.0]  # into the gap and back, never through
+    assert visited_topology(log(np.concatenate([ring, half])), d, grid, radius_m=0.35).betti1 == 1
+    bare = PoseLog.from_arrays(robot=np.zeros(1, np.int64), t=np.zeros(1), x=[1.0], y=[0.3], cxx=[1e-4], cxy=[0.0],
+                               cyy=[1e-4])
+    with pytest.raises(ParameterError, match="true positions"):
+        visited_topology(bare, d, grid, radius_m=0.1)
