@@ -196,7 +196,7 @@ def scale() -> list[dict]:
                                  localization_model=model, truth=d.rasterize(grid))
                 counts = {rule: (c.betti0, c.betti1) for rule in COUNT_RULES
                           for c in [count_features(maps.persistence, rule=rule)]}
-                seen = visited_topology(sim.log, d, grid, radius_m=swarm.speed_mps * swarm.record_every_s / 2)
+                seen = visited_topology(sim.log, d, grid, step_m=swarm.speed_mps * swarm.record_every_s)
                 rows.append({"case": label, "seed": seed, "cells_m": cell, **counts, "mae": maps.metric["mae"],
                              "visited": (seen.betti0, seen.betti1), "score": maps.score,
                              "map_s": time.perf_counter() - t0})

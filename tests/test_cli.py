@@ -73,7 +73,9 @@ def test_demo_end_to_end(tmp_path, capsys):
     out = tmp_path / "demo"
     assert main(["--quiet", "demo", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
+    visited = summary["truth"].pop("visited")
     assert summary["truth"] == {"betti0": 1, "betti1": 2}
+    assert (visited["betti0"], visited["betti1"]) == (1, 2)  # 50 robots for 160 s cross every gap
     # the barcode counts the two obstacles, and the segmentation finds them
     assert (summary["topology"]["betti0"], summary["topology"]["betti1"]) == (1, 2)
     assert summary["segmentation"]["obstacles"] == 2 and summary["metric"]["mae"] < 0.03

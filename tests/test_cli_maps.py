@@ -36,7 +36,7 @@ def test_run_writes_every_artefact(run_dir):
     s = json.loads((run_dir / "summary.json").read_text())
     for key in ("simulation", "evidence", "topology", "segmentation", "roadmap", "metric", "rips", "truth"):
         assert key in s
-    assert s["truth"] == {"betti0": 1, "betti1": 1}
+    assert s["truth"] == {"betti0": 1, "betti1": 1, "visited": {"betti0": 1, "betti1": 1}}
     # the barcode and the Rips barcode count the one obstacle (the segmentation at alpha_opt also keeps a
     # noise blob here: it counts 2)
     assert (s["topology"]["betti0"], s["topology"]["betti1"]) == (1, 1)

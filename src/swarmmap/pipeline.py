@@ -97,6 +97,7 @@ def map_log(log, scenario: Scenario, domain, writer: RunWriter, *, progress: Pro
     compared."""
     from . import viz
     from .mapping import make_maps
+    from .testbed import visited_topology
 
     cfg = scenario.mapping
     if progress is not None:
@@ -108,9 +109,14 @@ def map_log(log, scenario: Scenario, domain, writer: RunWriter, *, progress: Pro
                      truth_topology=(truth_topology or domain.topology()) if with_truth else None, rng=rips_rng)
     rundir.write_maps(writer, maps)
     _figures(writer, viz.map_figures(maps))
+    out = maps.summary()
+    if with_truth and log.has_truth:  # what the robots' data can at best show (the count's ceiling)
+        step = scenario.swarm.speed_mps * scenario.swarm.record_every_s
+        seen = visited_topology(log, domain, grid, step_m=step)
+        out["truth"]["visited"] = {"betti0": seen.betti0, "betti1": seen.betti1}
     if progress is not None:
         progress("map", 1.0)
-    return maps.summary()
+    return out
 
 
 def remap_run(run_dir, scenario: Scenario, writer: RunWriter, *, progress: ProgressFn | None = None) -> dict:

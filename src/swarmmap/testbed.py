@@ -156,17 +156,18 @@ def boundary_error(occupied: np.ndarray, grid: GridGeometry, domain: dm.Domain) 
     return float(d[truth].max()) if truth.any() else 0.0
 
 
-def visited_topology(log, domain: dm.Domain, grid: GridGeometry, *, radius_m: float) -> dm.Topology:
+def visited_topology(log, domain: dm.Domain, grid: GridGeometry, *, step_m: float) -> dm.Topology:
     """The topology of the free space a simulated swarm truly visited: what a count from its log can
     at best recover.
 
-    A free cell of ``domain`` on ``grid`` is visited when a true position of ``log`` (a PoseLog or
-    PoseLogFile with truth, read chunk by chunk) lies within ``radius_m`` of it (half the distance a
-    robot moves between two samples joins a robot's samples into its path). ``betti0`` counts
-    the visited free cells' 4-connected components, ``betti1`` the bounded components of the rest
-    that hold a true obstacle: two obstacles whose gap no robot crossed end to end are one hole, and
-    a pocket of free space nobody entered is none. Where this differs from
-    :meth:`~swarmmap.domain.Domain.topology`, the data, not the counting rule, decides the count.
+    A free cell of ``domain`` on ``grid`` is visited when it lies within (``step_m`` + a cell's
+    diagonal) / 2 of a cell that holds a true position of ``log`` (a PoseLog or PoseLogFile with
+    truth, read chunk by chunk): with ``step_m`` the distance a robot moves between two samples,
+    a robot's consecutive samples then join into its path. ``betti0`` counts the visited free
+    cells' 4-connected components, ``betti1`` the bounded components of the rest that hold a true
+    obstacle: two obstacles whose gap no robot crossed end to end are one hole, and a pocket of
+    free space nobody entered is none. Where this differs from
+    :meth:`~swarmmap.domain.Domain.topology`, the data, not the counting rule, decide the count.
     """
     if not log.has_truth:
         raise ParameterError("log", "a PoseLog without true_x/true_y", "a simulated log with true positions")
@@ -175,8 +176,9 @@ def visited_topology(log, domain: dm.Domain, grid: GridGeometry, *, radius_m: fl
     for c in log.chunks(columns=("true_x", "true_y")):
         iy, ix, inside = grid.to_index(np.column_stack([c["true_x"], c["true_y"]]), outside="mask")
         hit[iy[inside], ix[inside]] = True
-    # cells within radius_m of a visited cell: scipy's exact distance transform of the unvisited cells
-    near = ndimage.distance_transform_edt(~hit, sampling=(grid.cell_m[1], grid.cell_m[0])) <= radius_m
+    radius = 0.5 * (step_m + float(np.hypot(*grid.cell_m)))
+    # cells within that radius of a visited cell: scipy's exact distance transform of the unvisited cells
+    near = ndimage.distance_transform_edt(~hit, sampling=(grid.cell_m[1], grid.cell_m[0])) <= radius
     visited = near & ~truth
     _, b0 = ndimage.label(visited, structure=ndimage.generate_binary_structure(2, 1))
     rest, _ = ndimage.label(np.pad(~visited, 1, constant_values=True), structure=ndimage.generate_binary_structure(2, 2))
