@@ -3,8 +3,7 @@
 Domains are empty squares scaled with N so the density stays at the thesis's (50 robots in
 4 m^2); robots start uniformly. Each one-thread figure is printed beside the plain vectorised
 NumPy + k-d tree reference (benchmarks/reference_sim.py) measured in the same run, and beside the
-same step on every thread (the parallel motion and EKF kernels, each step's random numbers drawn
-ahead on a helper thread as :func:`swarmmap.sim.simulate` does, and without that).
+same step on every thread (the parallel motion and EKF kernels).
 """
 from __future__ import annotations
 
@@ -16,7 +15,7 @@ import numpy as np
 
 from swarmmap import domain as dm
 from swarmmap.sim.config import LocalizationConfig, SwarmConfig
-from swarmmap.sim import Prefetch, World, init_state, sort_by_cell, step
+from swarmmap.sim import World, init_state, sort_by_cell, step
 
 from reference_sim import reference_step
 
@@ -43,20 +42,17 @@ def run(sizes=SIZES, budget_s: float = 1.5) -> list[dict]:
         state = init_state(world, swarm, loc, rng)
         box = {"state": state, "k": 0}
 
-        def fast(draws=None):
+        def fast():
             if box["k"] % 16 == 0:
                 box["state"] = sort_by_cell(box["state"], world)
-            box["state"] = step(box["state"], world, swarm, loc, rng, draws=draws() if draws else None)
+            box["state"] = step(box["state"], world, swarm, loc, rng)
             box["k"] += 1
 
         fast()  # compile
         numba.set_num_threads(1)
         t_fast = _time(fast, budget_s)
-        threads = numba.config.NUMBA_NUM_THREADS
-        numba.set_num_threads(threads)
-        t_inline = _time(fast, budget_s)
-        with Prefetch(rng, n, loc, 0, steps=1 << 40, threads=threads) as ahead:  # as simulate() steps
-            t_par = _time(lambda: fast(ahead), budget_s)
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        t_par = _time(fast, budget_s)
         ref = {"pos": state.true_xy.copy(), "heading": state.heading.copy(), "mean": state.mean.copy(),
                "cov": state.cov.copy()}
 
@@ -67,7 +63,7 @@ def run(sizes=SIZES, budget_s: float = 1.5) -> list[dict]:
 
         t_ref = _time(slow, budget_s)
         rows.append({"robots": n, "domain_m": round(side, 1), "swarmmap_steps_per_s": n / t_fast,
-                     "parallel_steps_per_s": n / t_par, "inline_steps_per_s": n / t_inline, "threads": threads,
+                     "parallel_steps_per_s": n / t_par, "threads": numba.config.NUMBA_NUM_THREADS,
                      "reference_steps_per_s": n / t_ref, "speedup": t_ref / t_fast, "t_step_s": t_fast})
     return rows
 
@@ -86,13 +82,12 @@ def main():
     rows = run()
     table = Table(title="simulator: robot-steps/s (avoidance + odometry EKF)")
     for col in ("robots", "domain (m)", "swarmmap, 1 thread", "numpy + k-d tree reference", "speedup",
-                "all threads", "threads", "over 1 thread", "draws not ahead", "over 1 thread"):
+                "all threads", "threads", "over 1 thread"):
         table.add_column(col, justify="right")
     for r in rows:
         table.add_row(f"{r['robots']:,}", f"{r['domain_m']} x {r['domain_m']}", f"{r['swarmmap_steps_per_s']:.3g}",
                       f"{r['reference_steps_per_s']:.3g}", f"{r['speedup']:.1f}x", f"{r['parallel_steps_per_s']:.3g}",
-                      str(r["threads"]), f"{r['parallel_steps_per_s'] / r['swarmmap_steps_per_s']:.2f}x",
-                      f"{r['inline_steps_per_s']:.3g}", f"{r['inline_steps_per_s'] / r['swarmmap_steps_per_s']:.2f}x")
+                      str(r["threads"]), f"{r['parallel_steps_per_s'] / r['swarmmap_steps_per_s']:.2f}x")
     Console(width=150).print(table)
     for r in rows:
         r["t_ref_s"] = r["robots"] / r["reference_steps_per_s"]

@@ -222,23 +222,3 @@ def test_the_poselog_is_the_same_at_any_thread_count(tmp_path, model):
         paths.append(out / "poses.parquet")
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     assert paths[0].read_bytes() == paths[1].read_bytes()
-
-
-@pytest.mark.parametrize("model", ["odometry", "odometry+boundary-fix", "rssi", "exact"])
-def test_prefetched_draws_keep_the_stream(model):
-    """On two threads each step's draws are made ahead on a helper thread (issue 21): the same
-    samples as one thread, and the caller's generator left where the serial run leaves it."""
-    import numba
-
-    d = dm.builtin("two-obstacles")
-    swarm, loc = SwarmConfig(robots=40, duration_s=8.0, start="wall"), LocalizationConfig(model=model)
-    runs = []
-    for threads in (1, 2):
-        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-        rng = np.random.default_rng(11)
-        runs.append((simulate(d, swarm, loc, rng=rng).log, rng.random()))
-    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    (a, next_a), (b, next_b) = runs
-    for col in a.columns:
-        np.testing.assert_array_equal(a[col], b[col])
-    assert next_a == next_b

@@ -20,7 +20,6 @@ import math
 import time
 from dataclasses import dataclass, replace
 
-import numba
 import numpy as np
 from scipy import ndimage
 
@@ -172,76 +171,16 @@ class _Scratch:
         self.dphi = np.empty(n)
 
 
-def step_draws(rng: np.random.Generator, n: int, loc: LocalizationConfig, n_tx: int) -> tuple[np.ndarray, ...]:
-    """One step's random numbers for ``n`` robots, in the order :func:`step` consumes them: uniforms
-    (turn tests, new headings, then the avoidance pool), normals (W, then the sensors' noise), and
-    for RSSI (``n_tx`` transmitters) the signal and velocity noise, for exact localization its noise."""
-    u = rng.random(2 * n + n // 4 + 64)
-    normals = rng.standard_normal((n, 2 + _N_SENSOR_NORMALS[loc.model]))
-    if loc.model == "rssi":
-        return u, normals, rng.standard_normal((n, n_tx)), rng.standard_normal((n, 2))
-    if loc.model == "exact":
-        return u, normals, rng.standard_normal((n, 2))
-    return u, normals
-
-
-class Prefetch:
-    """Each step's :func:`step_draws`, made one step ahead on a helper thread while that step runs.
-
-    NumPy's generators fill arrays without the GIL and numba's parallel kernels run without it, so
-    the draws (about a sixth of a step on one thread, and serial) overlap the kernels instead of
-    idling the other threads. It is the one generator making the same calls in the same order, so the
-    stream, and every result, is the serial one; ``steps`` bounds the draws, so the generator is not
-    advanced past the last step. With ``threads`` = 1 the draws are made in the caller's thread
-    (no helper: one thread means one core).
-    """
-
-    def __init__(self, rng: np.random.Generator, n: int, loc: LocalizationConfig, n_tx: int, *, steps: int,
-                 threads: int):
-        self._draw = lambda: step_draws(rng, n, loc, n_tx)
-        self._left = steps
-        self._pool = self._next = None
-        if threads > 1 and steps > 0:
-            from concurrent.futures import ThreadPoolExecutor
-
-            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="swarmmap-draws")
-            self._next = self._pool.submit(self._draw)
-
-    def __call__(self) -> tuple[np.ndarray, ...]:
-        self._left -= 1
-        if self._next is None:  # one thread, or past ``steps``: drawn here, in the same order
-            return self._draw()
-        draws = self._next.result()
-        self._next = self._pool.submit(self._draw) if self._left > 0 else None
-        return draws
-
-    def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-
-    def __enter__(self) -> "Prefetch":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-
 def step(state: SwarmState, world: World, swarm: SwarmConfig, loc: LocalizationConfig,
-         rng: np.random.Generator, *, scratch: _Scratch | None = None,
-         draws: tuple[np.ndarray, ...] | None = None) -> SwarmState:
-    """Advance the swarm one time step ``swarm.dt_s``; returns the new state (inputs are not modified).
-
-    ``draws``: this step's :func:`step_draws` when made ahead (:class:`Prefetch`); else drawn from ``rng``.
-    """
+         rng: np.random.Generator, *, scratch: _Scratch | None = None) -> SwarmState:
+    """Advance the swarm one time step ``swarm.dt_s``; returns the new state (inputs are not modified)."""
     n = state.true_xy.shape[0]
     sc = scratch or _Scratch(world, n)
     dt = swarm.dt_s
     true_xy, heading = np.empty((n, 2)), np.empty(n)  # the new state's arrays, written by the kernels
     active = state.active & (state.lost_at_s > state.t_s)
-    if draws is None:
-        draws = step_draws(rng, n, loc, len(world.domain.transmitters))
-    u, normals = draws[:2]
+    u = rng.random(2 * n + n // 4 + 64)  # turn tests, new headings, then the avoidance pool
+    normals = rng.standard_normal((n, 2 + _N_SENSOR_NORMALS[loc.model]))  # W (2), then the sensors' noise
     noise = swarm.motion_noise_std_m * normals[:, :2]
     g = world.collision.grid
     x0, _, y0, _ = world.domain.bounds_m
@@ -271,15 +210,15 @@ def step(state: SwarmState, world: World, swarm: SwarmConfig, loc: LocalizationC
         tx_pos = np.array([t.position_m for t in tx], dtype=float)
         tx_scale = np.array([t.gain * t.power for t in tx], dtype=float)
         r = np.linalg.norm(true_xy[:, None, :] - tx_pos[None], axis=-1)
-        z_signal = tx_scale * r ** (-loc.rssi_alpha) + loc.rssi_std * draws[2]
+        z_signal = tx_scale * r ** (-loc.rssi_alpha) + loc.rssi_std * rng.standard_normal((n, len(tx)))
         moving = (sc.dist > 0)[:, None]
         vel = np.where(moving, swarm.speed_mps * np.column_stack([np.cos(heading), np.sin(heading)]), 0.0)
-        z_vel = vel + loc.velocity_std_mps * draws[3]
+        z_vel = vel + loc.velocity_std_mps * rng.standard_normal((n, 2))
         kernels.rssi_ekf_step(mean, cov, active, sc.dist > 0, z_signal, z_vel, tx_pos, tx_scale, loc.rssi_alpha, dt,
                               swarm.motion_noise_std_m ** 2, loc.velocity_process_std_mps ** 2,
                               (loc.rssi_filter_std or loc.rssi_std) ** 2, loc.velocity_std_mps ** 2)
     else:
-        fresh = true_xy + loc.exact_std_m * draws[2]
+        fresh = true_xy + loc.exact_std_m * rng.standard_normal((n, 2))
         mean, cov = np.where(active[:, None], fresh, state.mean), state.cov
     return replace(state, t_s=(state.step + 1) * dt, step=state.step + 1, true_xy=true_xy, heading=heading,
                    mean=mean, cov=cov, active=active, waited=int(waited))
@@ -361,15 +300,13 @@ def simulate(domain: Domain, swarm: SwarmConfig, loc: LocalizationConfig, *,
     frames: list[PoseLog] = []
     with contextlib.ExitStack() as stack:
         sink = stack.enter_context(PoseLogWriter(poses_path)) if poses_path is not None else None
-        draws = stack.enter_context(Prefetch(rng, len(state.robot), loc, len(domain.transmitters), steps=n_steps,
-                                             threads=numba.get_num_threads()))
         record = frames.append if sink is None else sink.append
         record(_frame(state))
         tick = max(1, n_steps // 100)
         for k in range(n_steps):
             if k % 16 == 0:
                 state = sort_by_cell(state, world)
-            state = step(state, world, swarm, loc, rng, scratch=sc, draws=draws())
+            state = step(state, world, swarm, loc, rng, scratch=sc)
             if (k + 1) % every == 0 or k + 1 == n_steps:
                 record(_frame(state))
             if progress is not None and (k % tick == 0 or k + 1 == n_steps):
