@@ -38,13 +38,13 @@ first is the acceptance bed (every obstacle at least 4 final Type II sigmas, 0.2
 go down to 0.1 m."""
 
 
-def one_run(domain, betti1: int, model: str, seed: int, *, resolution_m: float = 0.02) -> dict:
+def one_run(domain, betti1: int, model: str, seed: int, *, resolution_m: float = 0.02, score: str = "auto") -> dict:
     """Simulate one run and count its barcode by every rule: {rule: counted right}, the final sigma."""
     start, duration = MODELS[model]
     sim = simulate(domain, SwarmConfig(robots=50, duration_s=duration, start=start), LocalizationConfig(model=model),
                    rng=np.random.default_rng(seed))
     grid = GridGeometry.covering(domain.origin_m, domain.size_m, resolution_m)
-    maps = make_maps(sim.log, grid, replace(MappingConfig(resolution_m=resolution_m), methods=()),
+    maps = make_maps(sim.log, grid, replace(MappingConfig(resolution_m=resolution_m, score=score), methods=()),
                      localization_model=model)
     out = {}
     for rule in COUNT_RULES:
@@ -55,21 +55,22 @@ def one_run(domain, betti1: int, model: str, seed: int, *, resolution_m: float =
     return out
 
 
-def bed(n: int, model: str, *, seed: int = 2026, resolution_m: float = 0.02, width_m=(0.1, 0.45)) -> list[dict]:
+def bed(n: int, model: str, *, seed: int = 2026, resolution_m: float = 0.02, width_m=(0.1, 0.45),
+        score: str = "auto") -> list[dict]:
     rows = []
     for k in range(n):
         r = random_domain(np.random.default_rng([seed, k, int(1000 * width_m[0])]), width_m=width_m)
-        res = one_run(r.domain, r.betti1, model, seed * 1000 + k, resolution_m=resolution_m)
+        res = one_run(r.domain, r.betti1, model, seed * 1000 + k, resolution_m=resolution_m, score=score)
         rows.append({**res, "obstacles": r.betti1, "thinnest_m": min(r.widths_m)})
     return rows
 
 
-def thesis(model: str = "odometry", seeds=range(10)) -> list[dict]:
+def thesis(model: str = "odometry", seeds=range(10), score: str = "auto") -> list[dict]:
     rows = []
     for name in ("one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles"):
         d = dm.builtin(name)
         for s in seeds:
-            rows.append({**one_run(d, d.topology().betti1, model, s), "domain": name})
+            rows.append({**one_run(d, d.topology().betti1, model, s, score=score), "domain": name})
     return rows
 
 
@@ -203,6 +204,32 @@ def scale() -> list[dict]:
     return rows
 
 
+def open_square(side_m: float = 15.0, robots: int = 2500, duration_s: float = 600.0, cell_m: float = 0.05,
+                seed: int = 1) -> list[dict]:
+    """A large empty square nobody tuned for: the thesis's density (50 robots in 4 m^2), started
+    uniformly, under each odometry model and exact localization, mapped with eq. 5.2's ``sum`` and
+    with ``visits``: the counts (truth b0 = 1, b1 = 0), the metric error and the mean sigma near the
+    walls and away from them (Type I's fixes make it vary across the domain)."""
+    d = dm.from_shapes((side_m, side_m))
+    grid = GridGeometry.covering(d.origin_m, d.size_m, cell_m)
+    rows = []
+    for model in ("odometry", "odometry+boundary-fix", "exact"):
+        sim = simulate(d, SwarmConfig(robots=robots, duration_s=duration_s, start="uniform"),
+                       LocalizationConfig(model=model), rng=seed)
+        log = sim.log
+        sigma = np.sqrt(0.5 * (log["cxx"] + log["cyy"]))
+        wall = np.minimum.reduce([log["true_x"], side_m - log["true_x"], log["true_y"], side_m - log["true_y"]]) < 0.5
+        for score in ("sum", "visits"):
+            t0 = time.perf_counter()
+            maps = make_maps(log, grid, MappingConfig(resolution_m=cell_m, score=score, methods=("metric",)),
+                             localization_model=model, truth=d.rasterize(grid))
+            rows.append({"side_m": side_m, "robots": robots, "duration_s": duration_s, "model": model, "cells_m": cell_m,
+                         "score": score, "b0": maps.count.betti0, "b1": maps.count.betti1, "mae": maps.metric["mae"],
+                         "sigma_wall_m": float(sigma[wall].mean()), "sigma_middle_m": float(sigma[~wall].mean()),
+                         "map_s": time.perf_counter() - t0})
+    return rows
+
+
 def _share(rows, rule):
     return f"{sum(r[rule] for r in rows)}/{len(rows)}" if rows else "-"
 
@@ -218,7 +245,16 @@ def main(argv=None):
     ap.add_argument("--rips", action="store_true", help="only: the rules on the chapter-4 Rips path")
     ap.add_argument("--scale", action="store_true", help="only: the thesis's 20 m cases (Figs. 5.9 and 6.8)")
     ap.add_argument("--cubical", action="store_true", help="only: the rules on explored occupancy maps (chapter 7)")
+    ap.add_argument("--open", action="store_true", help="only: a large empty square under each localization model")
+    ap.add_argument("--score", default="auto", help="[mapping] score of the beds (default auto)")
     args = ap.parse_args(argv)
+    if args.open:
+        for r in open_square():
+            print(f"empty {r['side_m']:g} m square, {r['robots']} robots, {r['duration_s']:g} s, {r['model']}, "
+                  f"{r['cells_m']:g} m cells, score {r['score']}: b0={r['b0']} b1={r['b1']} (truth 1 and 0), metric "
+                  f"error {r['mae']:.3f}; sigma {r['sigma_wall_m']:.3f} m within 0.5 m of a wall, "
+                  f"{r['sigma_middle_m']:.3f} m elsewhere; mapping {r['map_s']:.0f} s")
+        return
     if args.scale:
         for r in scale():
             print(f"{r['case']} seed {r['seed']}, {r['cells_m']:g} m cells: " + ", ".join(
@@ -282,7 +318,7 @@ def main(argv=None):
     t0 = time.perf_counter()
     for model, resolution, share, width in BEDS:
         n = max(1, round(args.runs * share))
-        rows = bed(n, model, seed=args.seed, resolution_m=resolution, width_m=width)
+        rows = bed(n, model, seed=args.seed, resolution_m=resolution, width_m=width, score=args.score)
         sigma = float(np.mean([r["sigma_m"] for r in rows]))
         t.add_row(f"random {width[0]:g}-{width[1]:g} m, {model}, {resolution:g} m cells", str(n), f"{sigma:.3f}",
                   *[_share(rows, rule) for rule in COUNT_RULES])
@@ -294,7 +330,7 @@ def main(argv=None):
         wide = [r for r in rows if r["thinnest_m"] >= 4 * r["sigma_m"]]
         t.add_row("  every obstacle >= 4 sigma", str(len(wide)), "", *[_share(wide, rule) for rule in COUNT_RULES])
     bed_s = time.perf_counter() - t0
-    rows = thesis()
+    rows = thesis(score=args.score)
     t.add_row("thesis's four domains, odometry", str(len(rows)), f"{np.mean([r['sigma_m'] for r in rows]):.3f}",
               *[_share(rows, rule) for rule in COUNT_RULES])
     for name in ("one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles"):

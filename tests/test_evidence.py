@@ -128,3 +128,34 @@ def test_relative_score_is_eq_6_3_on_integrals_over_their_peak(rng):
     ref = np.where(c > 0, -np.expm1(-s / np.maximum(c, 1)), 0.0)
     np.testing.assert_allclose(res.p_free, ref, atol=1e-10)
     np.testing.assert_array_equal(res.count, c)
+
+
+def test_visits_score_is_the_sum_of_integrals_and_ignores_sigma(rng):
+    """``visits``: s is the sum of the dense cell integrals (the slow reference), and a uniform
+    lattice of samples gives the same evidence in its sharp (sigma 0.01 m) and blurred (0.06 m)
+    halves, where eq. 5.2's sum weighs the sharp half about 1.8 times as much."""
+    grid = GridGeometry.covering((0.0, 0.0), (1.0, 1.0), 0.05)
+    n = 30
+    means = rng.uniform(0.2, 0.8, (n, 2))
+    sig = rng.uniform(0.01, 0.03, n)  # 6 sigma inside the grid: the whole mass on it
+    log = PoseLog.from_arrays(robot=np.arange(n), t=np.zeros(n), x=means[:, 0], y=means[:, 1], cxx=sig ** 2,
+                              cxy=np.zeros(n), cyy=sig ** 2)
+    ny, nx = grid.shape
+    p = ev.cell_integrals(np.ascontiguousarray(log.means), np.ascontiguousarray(log.covariances), 0.0, 0.0,
+                          0.05, 0.05, nx, ny, 6.0, ev.GL_X, ev.GL_W, ev.GL_N)
+    res = ev.free_probability(log, grid, score="visits")
+    np.testing.assert_allclose(res.score, p.sum(axis=0), rtol=1e-12, atol=1e-15)
+    assert res.score.sum() == pytest.approx(n, rel=1e-6)  # every sample adds its own mass, 1
+    # a lattice 0.01 m apart: sharp samples left of x = 2 m, blurred ones right of it
+    side = np.arange(0.005, 4.0, 0.01)
+    xx, yy = np.meshgrid(side, side[:100])
+    sigma = np.where(xx < 2.0, 0.01, 0.06).ravel()
+    lattice = PoseLog.from_arrays(robot=np.arange(xx.size), t=np.zeros(xx.size), x=xx.ravel(), y=yy.ravel(),
+                                  cxx=sigma ** 2, cxy=np.zeros(xx.size), cyy=sigma ** 2)
+    g = GridGeometry(origin_m=(0.0, 0.0), cell_m=(0.05, 0.05), shape=(20, 80))
+    rows = slice(6, 14)  # away from the lattice's lower and upper edge
+    sharp, blurred = (slice(8, 32), slice(48, 72))  # cells 0.4-1.6 m and 2.4-3.6 m
+    for score, ratio in (("visits", (0.999, 1.001)), ("sum", (1.5, np.inf))):
+        s = ev.free_probability(lattice, g, score=score).score
+        r = s[rows, sharp].mean() / s[rows, blurred].mean()
+        assert ratio[0] < r < ratio[1], (score, r)

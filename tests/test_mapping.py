@@ -13,8 +13,9 @@ from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
 @pytest.mark.parametrize("score, model, sigma, expected", [
     ("auto", "rssi", 0.008, "mean-above-rho"), ("auto", "rssi", 0.13, "mean-above-rho-relative"),
     ("auto", "odometry", 0.05, "sum"), ("auto", "exact", 0.5, "sum"), ("auto", None, 0.0, "sum"),
+    ("auto", "odometry+boundary-fix", 0.012, "visits"), ("sum", "odometry+boundary-fix", 0.012, "sum"),
     ("sum", "rssi", 0.13, "sum"), ("mean-above-rho", "odometry", 0.13, "mean-above-rho")])
-def test_score_auto_is_eq_6_3_for_rssi_only_relative_when_sigma_exceeds_a_cell(score, model, sigma, expected):
+def test_score_auto_is_eq_6_3_for_rssi_visits_for_type_i_else_sum(score, model, sigma, expected):
     assert resolve_score(score, model, sigma_m=sigma, cell_m=0.1) == expected
 
 

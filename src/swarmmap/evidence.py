@@ -8,6 +8,13 @@ are evaluated; outside, p < 1e-9. The integrals are folded into a score per cell
 
 * ``"sum"`` (eq. 4.3 / 5.2): s_i = sum log(1 / (1 - p_ijk)), linearly rescaled by its maximum to
   [0, C] (``scale_c``, default 5: 1 - e^-5 = 0.993) and p_f = 1 - exp(-s^C);
+* ``"visits"``: s_i = sum p_ijk, the expected number of samples in the cell, rescaled and turned
+  into p_f as ``"sum"``. The two agree where a sample spreads over many cells (p small), but
+  eq. 5.2 weighs a sample by how sharply it is localised (up to log(1e16) = 36.8 for one that
+  fills a cell), so where sigma varies across the domain (Type I odometry: fixed at the walls,
+  drifting in the middle) the well-localised band reads as freer than the rest, and a large open
+  domain's interior reads as an obstacle enclosed by that band. Each sample adds exactly its own
+  mass here, whatever its sigma;
 * ``"mean-above-rho"`` (eq. 6.3): s_i = mean of log(1 / (1 - p)) over P_i = {p_ijk > rho},
   p_f = 1 - exp(-s), then the 3 x 3 moving average of section 6.2.1 (``filter_size``);
 * ``"mean-above-rho-relative"``: eq. 6.3 on each sample's integrals divided by its largest one
@@ -165,8 +172,9 @@ def _accumulate(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, rho, mode, sc
                 gl_x, gl_w, gl_n):
     """Add every sample's cell integrals to ``score`` (and ``count``); returns the number of integrals.
 
-    mode 0: score += -log1p(-p) for every cell; mode 1: only where p > rho. In both modes
-    count += 1 where p > rho (|P_i| of eq. 6.3).
+    mode 0: score += -log1p(-p) for every cell; mode 1 (and 2, on relative integrals): only where
+    p > rho; mode 3: score += p for every cell. In every mode count += 1 where p > rho (|P_i| of
+    eq. 6.3).
     """
     total = 0
     px = np.empty(nx + 1)  # per-column x-interval probabilities (diagonal case)
@@ -244,7 +252,11 @@ def _add(score, count, iy, ix, p, rho, mode):
             p = 1.0 - 1e-3
     elif p >= 1.0:
         p = 1.0 - 1e-16
-    if p > rho:
+    if mode == 3:
+        score[iy, ix] += p
+        if p > rho:
+            count[iy, ix] += 1
+    elif p > rho:
         count[iy, ix] += 1
         score[iy, ix] += -math.log1p(-p)
     elif mode == 0:
@@ -280,7 +292,7 @@ class EvidenceGrid:
 
 
 def free_probability(log: PoseLog, grid: GridGeometry, *,
-                     score: Literal["sum", "mean-above-rho", "mean-above-rho-relative"] = "sum",
+                     score: Literal["sum", "visits", "mean-above-rho", "mean-above-rho-relative"] = "sum",
                      rho: float = 0.05, scale_c: float = 5.0, filter_size: int | None = None,
                      window_sigma: float = 6.0) -> EvidenceGrid:
     """The probability p_f that each cell of ``grid`` is free, from a PoseLog.
@@ -289,26 +301,27 @@ def free_probability(log: PoseLog, grid: GridGeometry, *,
     ----------
     log : the samples (a validated PoseLog or a :class:`~swarmmap.poselog.PoseLogFile`, read chunk
         by chunk); only ``x, y, cxx, cxy, cyy`` are used.
-    score : ``"sum"`` (eq. 4.3 / 5.2), ``"mean-above-rho"`` (eq. 6.3) or ``"mean-above-rho-relative"``
-        (eq. 6.3 relative to each sample's largest cell integral; see the module docstring).
+    score : ``"sum"`` (eq. 4.3 / 5.2), ``"visits"`` (the expected samples per cell), ``"mean-above-rho"``
+        (eq. 6.3) or ``"mean-above-rho-relative"`` (eq. 6.3 relative to each sample's largest cell
+        integral; see the module docstring).
     rho : the tolerance of eq. 6.3 (thesis: 0.05).
-    scale_c : C of the linear rescale of the ``sum`` score to [0, C] (1 - e^-C close to one).
+    scale_c : C of the linear rescale of the ``sum`` and ``visits`` scores to [0, C] (1 - e^-C close to one).
     filter_size : side of the moving-average filter; default 3 for the eq. 6.3 scores
-        (section 6.2.1), none (1) for ``sum``.
+        (section 6.2.1), none (1) for ``sum`` and ``visits``.
     window_sigma : cells within this many standard deviations of the mean are integrated.
     """
-    if score not in ("sum", "mean-above-rho", "mean-above-rho-relative"):
-        raise ParameterError("score", score, "'sum', 'mean-above-rho' or 'mean-above-rho-relative'")
+    if score not in ("sum", "visits", "mean-above-rho", "mean-above-rho-relative"):
+        raise ParameterError("score", score, "'sum', 'visits', 'mean-above-rho' or 'mean-above-rho-relative'")
     ny, nx = grid.shape
     s = np.zeros((ny, nx))
     count = np.zeros((ny, nx), np.int64)
-    mode = {"sum": 0, "mean-above-rho": 1, "mean-above-rho-relative": 2}[score]
+    mode = {"sum": 0, "mean-above-rho": 1, "mean-above-rho-relative": 2, "visits": 3}[score]
     n = 0
     for c in log.chunks(columns=("x", "y", "cxx", "cxy", "cyy")):  # the same sums, in the same order, as at once
         n += _accumulate(np.ascontiguousarray(c.means), np.ascontiguousarray(c.covariances), grid.origin_m[0],
                          grid.origin_m[1], grid.cell_m[0], grid.cell_m[1], nx, ny, window_sigma, rho, mode, s, count,
                          GL_X, GL_W, GL_N)
-    if score == "sum":
+    if score in ("sum", "visits"):
         top = s.max()
         sc = s * (scale_c / top) if top > 0 else s
         p = -np.expm1(-sc)

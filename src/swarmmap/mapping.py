@@ -26,7 +26,7 @@ MapMethod = Literal["topological", "metric", "rips"]
 MAP_METHODS: tuple[str, ...] = get_args(MapMethod)
 """Every map :func:`make_maps` can make, in the order it makes them."""
 
-EvidenceScore = Literal["auto", "sum", "mean-above-rho", "mean-above-rho-relative"]
+EvidenceScore = Literal["auto", "sum", "visits", "mean-above-rho", "mean-above-rho-relative"]
 ObstacleExtent = Literal["auto", "threshold", "steepest"]
 
 
@@ -36,10 +36,11 @@ class MappingConfig:
 
     resolution_m: float = option(0.02, check=positive, doc="grid cell size, metres")
     score: EvidenceScore = option(
-        "auto", doc="eq. 4.3/5.2 sum | eq. 6.3 mean above rho | eq. 6.3 relative to each sample's largest cell "
-        "integral | auto (for rssi eq. 6.3, relative where the median sigma exceeds a cell; else sum)")
+        "auto", doc="eq. 4.3/5.2 sum | visits (the expected samples per cell: sigma-blind) | eq. 6.3 mean above "
+        "rho | eq. 6.3 relative to each sample's largest cell integral | auto (for rssi eq. 6.3, relative where the "
+        "median sigma exceeds a cell; for odometry+boundary-fix visits; else sum)")
     rho: float = option(0.05, check=probability, doc="tolerance rho of eq. 6.3")
-    scale_c: float = option(5.0, check=positive, doc="C of the sum score's rescale to [0, C]")
+    scale_c: float = option(5.0, check=positive, doc="C of the sum and visits scores' rescale to [0, C]")
     filter_size: int | None = option(None, check=positive, doc="moving-average side (default 3 for eq. 6.3, else 1)")
     window_sigma: float = option(6.0, check=positive, doc="cells within this many sigma are integrated")
     delta_range: tuple[float, float] = option((0.1, 0.9), doc="filtration range of delta = 1 - alpha")
@@ -71,10 +72,14 @@ def resolve_score(score: EvidenceScore, localization_model: str | None, *, sigma
     """``"auto"``: for RSSI localization (chapter 6) eq. 6.3's mean above rho, relative to each
     sample's largest cell integral where the median position sigma ``sigma_m`` exceeds the cell
     ``cell_m`` (then eq. 6.3 as printed discards the samples: the thesis's 20 m Fig. 6.8 maps right
-    only on 0.2 m cells, the relative score on 0.05-0.2 m cells; docs/benchmarks.md); else eq. 5.2's
-    sum."""
+    only on 0.2 m cells, the relative score on 0.05-0.2 m cells; docs/benchmarks.md); for Type I
+    odometry, whose boundary fixes make sigma small at the walls and large in the middle,
+    ``"visits"`` (eq. 5.2 weighs the sharp samples more, and a large open domain's interior then
+    reads as one obstacle; docs/benchmarks.md, "Open domains"); else eq. 5.2's sum."""
     if score != "auto":
         return score
+    if localization_model == "odometry+boundary-fix":
+        return "visits"
     if localization_model != "rssi":
         return "sum"
     return "mean-above-rho-relative" if sigma_m > cell_m else "mean-above-rho"
@@ -300,7 +305,7 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
     check_log_in_grid(log, grid, max_outside_fraction=config.max_outside_fraction)
     sigma = median_sigma(log)
     score = resolve_score(config.score, localization_model, sigma_m=sigma, cell_m=max(grid.cell_m))
-    warning = (dotted_evidence(log, grid, sigma) if score == "sum" else
+    warning = (dotted_evidence(log, grid, sigma) if score in ("sum", "visits") else
                discarded_samples(sigma, grid, config.rho) if score == "mean-above-rho" else None)
     t0 = time.perf_counter()
     ev = evidence.free_probability(log, grid, score=score, rho=config.rho, scale_c=config.scale_c,
