@@ -36,7 +36,7 @@ class MappingConfig:
 
     resolution_m: float = option(0.02, check=positive, doc="grid cell size, metres")
     score: EvidenceScore = option(
-        "auto", doc="eq. 4.3/5.2 sum | visits (the expected samples per cell: sigma-blind) | eq. 6.3 mean above "
+        "auto", doc="eq. 4.3/5.2 sum | visits (the expected samples per cell, whatever their sigma) | eq. 6.3 mean above "
         "rho | eq. 6.3 relative to each sample's largest cell integral | auto (for rssi eq. 6.3, relative where the "
         "median sigma exceeds a cell; for odometry+boundary-fix visits; else sum)")
     rho: float = option(0.05, check=probability, doc="tolerance rho of eq. 6.3")
