@@ -207,13 +207,17 @@ def test_poselog_without_truth_round_trips_through_parquet(tmp_path):
 
 @pytest.mark.parametrize("model", ["odometry", "rssi"])
 def test_the_poselog_is_the_same_at_any_thread_count(tmp_path, model):
-    """The parallel motion and estimator kernels give the serial loop's bytes (issue 21)."""
+    """The parallel motion and estimator kernels give the serial loop's bytes (issue 21); 240 robots,
+    so that two threads do run them."""
     import numba
 
     from swarmmap.cli import main
+    from swarmmap.sim.swarm import PARALLEL_MIN_ROBOTS
+
+    assert 240 >= PARALLEL_MIN_ROBOTS
 
     (tmp_path / "s.toml").write_text(f'name = "t"\nseed = 3\n[domain]\nbuiltin = "two-obstacles"\n[swarm]\n'
-                                     f'robots = 60\nduration_s = 40.0\nstart = "wall"\n[localization]\n'
+                                     f'robots = 240\nduration_s = 40.0\nstart = "wall"\n[localization]\n'
                                      f'model = "{model}"\n')
     paths = []
     for threads in (1, 2):
@@ -222,3 +226,25 @@ def test_the_poselog_is_the_same_at_any_thread_count(tmp_path, model):
         paths.append(out / "poses.parquet")
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     assert paths[0].read_bytes() == paths[1].read_bytes()
+
+
+def test_small_swarms_step_on_one_thread_and_restore_the_count(monkeypatch):
+    """Below PARALLEL_MIN_ROBOTS the loop runs on one thread (shared cores made idle OpenMP threads
+    spin), and the caller's thread count comes back, also after an error."""
+    import numba
+
+    from swarmmap.sim import swarm as sw
+
+    seen = []
+    real_step = sw.step
+    monkeypatch.setattr(sw, "step", lambda *a, **k: (seen.append(numba.get_num_threads()), real_step(*a, **k))[1])
+    numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+    before = numba.get_num_threads()
+    d = dm.builtin("two-obstacles")
+    simulate(d, SwarmConfig(robots=20, duration_s=1.0), LocalizationConfig(), rng=0)
+    assert set(seen) == {1} and numba.get_num_threads() == before
+    monkeypatch.setattr(sw, "step", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("boom")))
+    with pytest.raises(RuntimeError, match="boom"):
+        simulate(d, SwarmConfig(robots=20, duration_s=1.0), LocalizationConfig(), rng=0)
+    assert numba.get_num_threads() == before
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)

@@ -20,6 +20,7 @@ import math
 import time
 from dataclasses import dataclass, replace
 
+import numba
 import numpy as np
 from scipy import ndimage
 
@@ -156,6 +157,13 @@ def init_state(world: World, swarm: SwarmConfig, loc: LocalizationConfig, rng: n
     return SwarmState(t_s=0.0, step=0, robot=np.arange(n), true_xy=pos, heading=heading, mean=mean, cov=cov,
                       active=np.ones(n, bool), lost_at_s=lost)
 
+
+PARALLEL_MIN_ROBOTS = 200
+"""Smaller swarms are simulated on one thread. A step of 100 robots gains nothing from a second
+thread (0.98x, 1.07x at 200 robots, 1.38x at 1000: ``bench_sim.run``), and when the cores are
+shared (two runs at once on two cores) the idle OpenMP threads spin between the step's parallel
+regions: two such 50-robot runs took 65 times as long as on one thread each (docs/simulator.md).
+The results are the same at any thread count."""
 
 _N_SENSOR_NORMALS = {"odometry": 3, "odometry+boundary-fix": 5, "rssi": 0, "exact": 0}
 
@@ -299,6 +307,9 @@ def simulate(domain: Domain, swarm: SwarmConfig, loc: LocalizationConfig, *,
     sc = _Scratch(world, swarm.robots)
     frames: list[PoseLog] = []
     with contextlib.ExitStack() as stack:
+        if swarm.robots < PARALLEL_MIN_ROBOTS:
+            stack.callback(numba.set_num_threads, numba.get_num_threads())
+            numba.set_num_threads(1)
         sink = stack.enter_context(PoseLogWriter(poses_path)) if poses_path is not None else None
         record = frames.append if sink is None else sink.append
         record(_frame(state))
