@@ -159,11 +159,10 @@ def init_state(world: World, swarm: SwarmConfig, loc: LocalizationConfig, rng: n
 
 
 PARALLEL_MIN_ROBOTS = 200
-"""Smaller swarms are simulated on one thread. A step of 100 robots gains nothing from a second
-thread (0.98x, 1.07x at 200 robots, 1.38x at 1000: ``bench_sim.run``), and when the cores are
-shared (two runs at once on two cores) the idle OpenMP threads spin between the step's parallel
-regions: two such 50-robot runs took 65 times as long as on one thread each (docs/simulator.md).
-The results are the same at any thread count."""
+"""Smaller swarms are simulated on one thread. A second thread gains little at this size
+(``bench_sim.run`` prints both), and where several runs share the cores the idle OpenMP threads
+spin between a step's short parallel regions and slow every run many times over
+(docs/simulator.md). The results are the same at any thread count."""
 
 _N_SENSOR_NORMALS = {"odometry": 3, "odometry+boundary-fix": 5, "rssi": 0, "exact": 0}
 
