@@ -204,8 +204,11 @@ def scale() -> list[dict]:
     return rows
 
 
+OPEN_MODELS = ("odometry", "odometry+boundary-fix", "exact")
+
+
 def open_square(side_m: float = 15.0, robots: int = 2500, duration_s: float = 600.0, cell_m: float = 0.05,
-                seed: int = 1) -> list[dict]:
+                seed: int = 1, models=OPEN_MODELS) -> list[dict]:
     """A large empty square nobody tuned for: the thesis's density (50 robots in 4 m^2), started
     uniformly, under each odometry model and exact localization, mapped with eq. 5.2's ``sum`` and
     with ``visits``: the counts (truth b0 = 1, b1 = 0), the metric error and the mean sigma near the
@@ -213,7 +216,7 @@ def open_square(side_m: float = 15.0, robots: int = 2500, duration_s: float = 60
     d = dm.from_shapes((side_m, side_m))
     grid = GridGeometry.covering(d.origin_m, d.size_m, cell_m)
     rows = []
-    for model in ("odometry", "odometry+boundary-fix", "exact"):
+    for model in models:
         sim = simulate(d, SwarmConfig(robots=robots, duration_s=duration_s, start="uniform"),
                        LocalizationConfig(model=model), rng=seed)
         log = sim.log
@@ -246,10 +249,13 @@ def main(argv=None):
     ap.add_argument("--scale", action="store_true", help="only: the thesis's 20 m cases (Figs. 5.9 and 6.8)")
     ap.add_argument("--cubical", action="store_true", help="only: the rules on explored occupancy maps (chapter 7)")
     ap.add_argument("--open", action="store_true", help="only: a large empty square under each localization model")
+    ap.add_argument("--side", type=float, default=15.0, help="--open: the square's side, m")
+    ap.add_argument("--robots", type=int, default=2500, help="--open: robots")
+    ap.add_argument("--models", nargs="+", default=OPEN_MODELS, choices=OPEN_MODELS, help="--open: localization models")
     ap.add_argument("--score", default="auto", help="[mapping] score of the beds (default auto)")
     args = ap.parse_args(argv)
     if args.open:
-        for r in open_square():
+        for r in open_square(args.side, args.robots, models=args.models):
             print(f"empty {r['side_m']:g} m square, {r['robots']} robots, {r['duration_s']:g} s, {r['model']}, "
                   f"{r['cells_m']:g} m cells, score {r['score']}: b0={r['b0']} b1={r['b1']} (truth 1 and 0), metric "
                   f"error {r['mae']:.3f}; sigma {r['sigma_wall_m']:.3f} m within 0.5 m of a wall, "
