@@ -39,10 +39,11 @@ go down to 0.1 m."""
 
 
 def one_run(domain, betti1: int, model: str, seed: int, *, resolution_m: float = 0.02, score: str = "auto") -> dict:
-    """Simulate one run and count its barcode by every rule: {rule: counted right}, the final sigma."""
+    """Simulate one run and count its barcode by every rule: {rule: counted right}, whether the free
+    space the robots visited has the true topology, the final sigma."""
     start, duration = MODELS[model]
-    sim = simulate(domain, SwarmConfig(robots=50, duration_s=duration, start=start), LocalizationConfig(model=model),
-                   rng=np.random.default_rng(seed))
+    swarm = SwarmConfig(robots=50, duration_s=duration, start=start)
+    sim = simulate(domain, swarm, LocalizationConfig(model=model), rng=np.random.default_rng(seed))
     grid = GridGeometry.covering(domain.origin_m, domain.size_m, resolution_m)
     maps = make_maps(sim.log, grid, replace(MappingConfig(resolution_m=resolution_m, score=score), methods=()),
                      localization_model=model)
@@ -50,6 +51,8 @@ def one_run(domain, betti1: int, model: str, seed: int, *, resolution_m: float =
     for rule in COUNT_RULES:
         c = count_features(maps.persistence, rule=rule)
         out[rule] = c.betti0 == 1 and c.betti1 == betti1
+    seen = visited_topology(sim.log, domain, grid, step_m=swarm.speed_mps * swarm.record_every_s)
+    out["visited"] = seen.betti0 == 1 and seen.betti1 == betti1
     last = sim.log["t"] == sim.log["t"].max()
     out["sigma_m"] = float(np.sqrt(0.5 * (sim.log["cxx"][last] + sim.log["cyy"][last])).mean())
     return out
@@ -321,27 +324,28 @@ def main(argv=None):
     t.add_column("final sigma (m)", justify="right")
     for rule in COUNT_RULES:
         t.add_column(rule + (" (default)" if rule == MappingConfig().count_rule else ""), justify="right")
+    t.add_column("visited = truth", justify="right")
     t0 = time.perf_counter()
     for model, resolution, share, width in BEDS:
         n = max(1, round(args.runs * share))
         rows = bed(n, model, seed=args.seed, resolution_m=resolution, width_m=width, score=args.score)
         sigma = float(np.mean([r["sigma_m"] for r in rows]))
         t.add_row(f"random {width[0]:g}-{width[1]:g} m, {model}, {resolution:g} m cells", str(n), f"{sigma:.3f}",
-                  *[_share(rows, rule) for rule in COUNT_RULES])
+                  *[_share(rows, rule) for rule in (*COUNT_RULES, "visited")])
         for lo, hi in ((0, 4), (4, 5), (5, 6), (6, 8), (8, 1000)):
             sub = [r for r in rows if lo <= r["thinnest_m"] / r["sigma_m"] < hi]
             label = f"  thinnest obstacle {lo}-{hi} sigma" if hi < 1000 else f"  thinnest obstacle >= {lo} sigma"
             if sub:
-                t.add_row(label, str(len(sub)), "", *[_share(sub, rule) for rule in COUNT_RULES])
+                t.add_row(label, str(len(sub)), "", *[_share(sub, rule) for rule in (*COUNT_RULES, "visited")])
         wide = [r for r in rows if r["thinnest_m"] >= 4 * r["sigma_m"]]
-        t.add_row("  every obstacle >= 4 sigma", str(len(wide)), "", *[_share(wide, rule) for rule in COUNT_RULES])
+        t.add_row("  every obstacle >= 4 sigma", str(len(wide)), "", *[_share(wide, rule) for rule in (*COUNT_RULES, "visited")])
     bed_s = time.perf_counter() - t0
     rows = thesis(score=args.score)
     t.add_row("thesis's four domains, odometry", str(len(rows)), f"{np.mean([r['sigma_m'] for r in rows]):.3f}",
-              *[_share(rows, rule) for rule in COUNT_RULES])
+              *[_share(rows, rule) for rule in (*COUNT_RULES, "visited")])
     for name in ("one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles"):
         sub = [r for r in rows if r["domain"] == name]
-        t.add_row(f"  {name}", str(len(sub)), "", *[_share(sub, rule) for rule in COUNT_RULES])
+        t.add_row(f"  {name}", str(len(sub)), "", *[_share(sub, rule) for rule in (*COUNT_RULES, "visited")])
     console.print(t)
     print(f"the random beds took {bed_s:.0f} s ({sum(max(1, round(args.runs * b[2])) for b in BEDS)} runs, one core)")
 
