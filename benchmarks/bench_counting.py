@@ -208,6 +208,8 @@ def scale() -> list[dict]:
 
 
 OPEN_MODELS = ("odometry", "odometry+boundary-fix", "exact")
+BED_COLUMNS = (*COUNT_RULES, "visited")
+"""The bed table's shares: one per rule, then the runs whose visited free space has the true topology."""
 
 
 def open_square(side_m: float = 15.0, robots: int = 2500, duration_s: float = 600.0, cell_m: float = 0.05,
@@ -324,28 +326,28 @@ def main(argv=None):
     t.add_column("final sigma (m)", justify="right")
     for rule in COUNT_RULES:
         t.add_column(rule + (" (default)" if rule == MappingConfig().count_rule else ""), justify="right")
-    t.add_column("visited = truth", justify="right")
+    t.add_column("visited = truth", justify="right")  # the data held the truth (visited_topology)
     t0 = time.perf_counter()
     for model, resolution, share, width in BEDS:
         n = max(1, round(args.runs * share))
         rows = bed(n, model, seed=args.seed, resolution_m=resolution, width_m=width, score=args.score)
         sigma = float(np.mean([r["sigma_m"] for r in rows]))
         t.add_row(f"random {width[0]:g}-{width[1]:g} m, {model}, {resolution:g} m cells", str(n), f"{sigma:.3f}",
-                  *[_share(rows, rule) for rule in (*COUNT_RULES, "visited")])
+                  *[_share(rows, rule) for rule in BED_COLUMNS])
         for lo, hi in ((0, 4), (4, 5), (5, 6), (6, 8), (8, 1000)):
             sub = [r for r in rows if lo <= r["thinnest_m"] / r["sigma_m"] < hi]
             label = f"  thinnest obstacle {lo}-{hi} sigma" if hi < 1000 else f"  thinnest obstacle >= {lo} sigma"
             if sub:
-                t.add_row(label, str(len(sub)), "", *[_share(sub, rule) for rule in (*COUNT_RULES, "visited")])
+                t.add_row(label, str(len(sub)), "", *[_share(sub, rule) for rule in BED_COLUMNS])
         wide = [r for r in rows if r["thinnest_m"] >= 4 * r["sigma_m"]]
-        t.add_row("  every obstacle >= 4 sigma", str(len(wide)), "", *[_share(wide, rule) for rule in (*COUNT_RULES, "visited")])
+        t.add_row("  every obstacle >= 4 sigma", str(len(wide)), "", *[_share(wide, rule) for rule in BED_COLUMNS])
     bed_s = time.perf_counter() - t0
     rows = thesis(score=args.score)
     t.add_row("thesis's four domains, odometry", str(len(rows)), f"{np.mean([r['sigma_m'] for r in rows]):.3f}",
-              *[_share(rows, rule) for rule in (*COUNT_RULES, "visited")])
+              *[_share(rows, rule) for rule in BED_COLUMNS])
     for name in ("one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles"):
         sub = [r for r in rows if r["domain"] == name]
-        t.add_row(f"  {name}", str(len(sub)), "", *[_share(sub, rule) for rule in (*COUNT_RULES, "visited")])
+        t.add_row(f"  {name}", str(len(sub)), "", *[_share(sub, rule) for rule in BED_COLUMNS])
     console.print(t)
     print(f"the random beds took {bed_s:.0f} s ({sum(max(1, round(args.runs * b[2])) for b in BEDS)} runs, one core)")
 
