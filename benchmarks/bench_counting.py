@@ -51,7 +51,7 @@ def one_run(domain, betti1: int, model: str, seed: int, *, resolution_m: float =
     for rule in COUNT_RULES:
         c = count_features(maps.persistence, rule=rule)
         out[rule] = c.betti0 == 1 and c.betti1 == betti1
-    seen = visited_topology(sim.log, domain, grid, step_m=swarm.speed_mps * swarm.record_every_s)
+    seen = visited_topology(sim.log, domain.rasterize(grid), grid, step_m=swarm.speed_mps * swarm.record_every_s)
     out["visited"] = seen.betti0 == 1 and seen.betti1 == betti1
     last = sim.log["t"] == sim.log["t"].max()
     out["sigma_m"] = float(np.sqrt(0.5 * (sim.log["cxx"][last] + sim.log["cyy"][last])).mean())
@@ -195,12 +195,13 @@ def scale() -> list[dict]:
             sim = simulate(d, swarm, LocalizationConfig(model=model), rng=seed)
             for cell in cells:
                 grid = GridGeometry.covering(d.origin_m, d.size_m, cell)
+                truth = d.rasterize(grid)
                 t0 = time.perf_counter()
                 maps = make_maps(sim.log, grid, MappingConfig(resolution_m=cell, methods=("metric",)),
-                                 localization_model=model, truth=d.rasterize(grid))
+                                 localization_model=model, truth=truth)
                 counts = {rule: (c.betti0, c.betti1) for rule in COUNT_RULES
                           for c in [count_features(maps.persistence, rule=rule)]}
-                seen = visited_topology(sim.log, d, grid, step_m=swarm.speed_mps * swarm.record_every_s)
+                seen = visited_topology(sim.log, truth, grid, step_m=swarm.speed_mps * swarm.record_every_s)
                 rows.append({"case": label, "seed": seed, "cells_m": cell, **counts, "mae": maps.metric["mae"],
                              "visited": (seen.betti0, seen.betti1), "score": maps.score,
                              "map_s": time.perf_counter() - t0})
@@ -220,6 +221,7 @@ def open_square(side_m: float = 15.0, robots: int = 2500, duration_s: float = 60
     walls and away from them (Type I's fixes make it vary across the domain)."""
     d = dm.from_shapes((side_m, side_m))
     grid = GridGeometry.covering(d.origin_m, d.size_m, cell_m)
+    truth = d.rasterize(grid)
     rows = []
     for model in models:
         sim = simulate(d, SwarmConfig(robots=robots, duration_s=duration_s, start="uniform"),
@@ -230,7 +232,7 @@ def open_square(side_m: float = 15.0, robots: int = 2500, duration_s: float = 60
         for score in ("sum", "visits"):
             t0 = time.perf_counter()
             maps = make_maps(log, grid, MappingConfig(resolution_m=cell_m, score=score, methods=("metric",)),
-                             localization_model=model, truth=d.rasterize(grid))
+                             localization_model=model, truth=truth)
             rows.append({"side_m": side_m, "robots": robots, "duration_s": duration_s, "model": model, "cells_m": cell_m,
                          "score": score, "b0": maps.count.betti0, "b1": maps.count.betti1, "mae": maps.metric["mae"],
                          "sigma_wall_m": float(sigma[wall].mean()), "sigma_middle_m": float(sigma[~wall].mean()),

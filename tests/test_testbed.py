@@ -81,13 +81,14 @@ def test_visited_topology_merges_obstacles_whose_gap_nobody_crossed():
                                    true_x=xy[:, 0], true_y=xy[:, 1])
 
     assert d.topology(grid).betti1 == 2
-    one = visited_topology(log(ring), d, grid, step_m=0.01)
+    occ = d.rasterize(grid)
+    one = visited_topology(log(ring), occ, grid, step_m=0.01)
     assert (one.betti0, one.betti1) == (1, 1)  # the squares are one hole, the unvisited middle no extra one
-    two = visited_topology(log(np.concatenate([ring, gap])), d, grid, step_m=0.01)
+    two = visited_topology(log(np.concatenate([ring, gap])), occ, grid, step_m=0.01)
     assert (two.betti0, two.betti1) == (1, 2)
     half = gap[gap[:, 1] < 1.0]  # into the gap and back, never through
-    assert visited_topology(log(np.concatenate([ring, half])), d, grid, step_m=0.01).betti1 == 1
+    assert visited_topology(log(np.concatenate([ring, half])), occ, grid, step_m=0.01).betti1 == 1
     bare = PoseLog.from_arrays(robot=np.zeros(1, np.int64), t=np.zeros(1), x=[1.0], y=[0.3], cxx=[1e-4], cxy=[0.0],
                                cyy=[1e-4])
     with pytest.raises(ParameterError, match="true positions"):
-        visited_topology(bare, d, grid, step_m=0.1)
+        visited_topology(bare, occ, grid, step_m=0.1)

@@ -112,7 +112,7 @@ def map_log(log, scenario: Scenario, domain, writer: RunWriter, *, progress: Pro
     out = maps.summary()
     if with_truth and log.has_truth:  # what the robots' data can at best show (the count's ceiling)
         step = scenario.swarm.speed_mps * scenario.swarm.record_every_s
-        seen = visited_topology(log, domain, grid, step_m=step)
+        seen = visited_topology(log, maps.truth, grid, step_m=step)
         out["truth"]["visited"] = {"betti0": seen.betti0, "betti1": seen.betti1}
     if progress is not None:
         progress("map", 1.0)

@@ -156,11 +156,12 @@ def boundary_error(occupied: np.ndarray, grid: GridGeometry, domain: dm.Domain) 
     return float(d[truth].max()) if truth.any() else 0.0
 
 
-def visited_topology(log, domain: dm.Domain, grid: GridGeometry, *, step_m: float) -> dm.Topology:
+def visited_topology(log, occupied: np.ndarray, grid: GridGeometry, *, step_m: float) -> dm.Topology:
     """The topology of the free space a simulated swarm truly visited: what a count from its log can
     at best recover.
 
-    A free cell of ``domain`` on ``grid`` is visited when it lies within (``step_m`` + a cell's
+    ``occupied`` is the true occupancy on ``grid`` (``domain.rasterize(grid)``, the raster the
+    metric map's error is taken against). A free cell is visited when it lies within (``step_m`` + a cell's
     diagonal) / 2 of a cell that holds a true position of ``log`` (a PoseLog or PoseLogFile with
     truth, read chunk by chunk): with ``step_m`` the distance a robot moves between two samples,
     a robot's consecutive samples then join into its path. ``betti0`` counts the visited free
@@ -171,7 +172,7 @@ def visited_topology(log, domain: dm.Domain, grid: GridGeometry, *, step_m: floa
     """
     if not log.has_truth:
         raise ParameterError("log", "a PoseLog without true_x/true_y", "a simulated log with true positions")
-    truth = domain.rasterize(grid)
+    truth = np.asarray(occupied, bool)
     hit = np.zeros(grid.shape, bool)
     for c in log.chunks(columns=("true_x", "true_y")):
         iy, ix, inside = grid.to_index(np.column_stack([c["true_x"], c["true_y"]]), outside="mask")
