@@ -97,8 +97,11 @@ def _stencil_row(src, iy, n, wd, wl, wr, wu, xa, xb, ya, yb, out):
     """One grid row of the five-point step: out[ix] = the sum over cell (iy, ix) and its neighbours
     of src times their weights (``wd``, ``wl``, ``wr``, ``wu``: below, left, right, above), the
     cell's own weight A's diagonal, 1 minus what leaves through its inner faces (``xa`` right,
-    ``xb`` left, ``ya`` up, ``yb`` down). The interior of an inner row has no branch, so that
-    LLVM keeps it tight."""
+    ``xb`` left, ``ya`` up, ``yb`` down). The interior of a row reads the three rows it needs
+    through slices indexed from 0, so that numba drops its negative-index wraparound and LLVM
+    vectorises the loop (1.5x the flat-index form, the same bits; ``benchmarks/bench_pde.py``).
+    Measured: the same body with the slices named ``below``/``above`` compiled to the slow form,
+    so keep an eye on the benchmark when editing it."""
     base = iy * n
     down, up = iy > 0, iy + 1 < n
     dy = (ya if up else 0.0) + (yb if down else 0.0)
@@ -115,19 +118,17 @@ def _stencil_row(src, iy, n, wd, wl, wr, wu, xa, xb, ya, yb, out):
             a += wu * src[c + n]
         out[ix] = a
     dd = 1.0 - xa - xb - dy
+    md = src[base:base + n]
     if down and up:
+        dn = src[base - n:base]
+        upr = src[base + n:base + 2 * n]
         for ix in range(1, n - 1):
-            c = base + ix
-            out[ix] = wd * src[c - n] + wl * src[c - 1] + dd * src[c] + wr * src[c + 1] + wu * src[c + n]
-    else:
+            out[ix] = wd * dn[ix] + wl * md[ix - 1] + dd * md[ix] + wr * md[ix + 1] + wu * upr[ix]
+    else:  # the first or the last row: one neighbour row
+        oth = src[base - n:base] if down else src[base + n:base + 2 * n]
+        wo = wd if down else wu
         for ix in range(1, n - 1):
-            c = base + ix
-            a = wl * src[c - 1] + dd * src[c] + wr * src[c + 1]
-            if down:
-                a += wd * src[c - n]
-            if up:
-                a += wu * src[c + n]
-            out[ix] = a
+            out[ix] = wl * md[ix - 1] + dd * md[ix] + wr * md[ix + 1] + wo * oth[ix]
 
 
 @njit(cache=True)
@@ -142,15 +143,15 @@ def forward_sweep(m0, E, n, steps, xa, xb, ya, yb, keep, states, G):
         states[0, c] = m0[c]
     G[0] = m0.sum()
     for k in range(steps):
-        cur = states[k] if keep else states[k % 2]
-        nxt = states[k + 1] if keep else states[(k + 1) % 2]
+        kc, kn = (k, k + 1) if keep else (k % 2, (k + 1) % 2)
+        cur, nxt = states[kc], states[kn]
         total = 0.0
         for iy in range(n):
             _stencil_row(cur, iy, n, ya, xa, xb, yb, xa, xb, ya, yb, row)  # (A m)[c]: A[c, c-n] = ya, ...
-            base = iy * n
+            e, out = E[iy * n:(iy + 1) * n], nxt[iy * n:(iy + 1) * n]
             for ix in range(n):
-                v = E[base + ix] * row[ix]
-                nxt[base + ix] = v
+                v = e[ix] * row[ix]
+                out[ix] = v
                 total += v
         G[k + 1] = total
 
@@ -172,11 +173,11 @@ def adjoint_sweep(states, E, n, steps, xa, xb, ya, yb, residual_w):
         base_r = residual_w[k]
         for iy in range(n):
             _stencil_row(v, iy, n, yb, xb, xa, ya, xa, xb, ya, yb, row)  # (A^T v)[c]: A[c-n, c] = yb, ...
-            base = iy * n
+            rows = slice(iy * n, (iy + 1) * n)
+            lam_r, acc_r, m_r = lam[rows], acc[rows], states[k, rows]
             for ix in range(n):
-                c = base + ix
-                lam[c] = base_r + row[ix]
-                acc[c] += lam[c] * states[k, c]
+                lam_r[ix] = base_r + row[ix]
+                acc_r[ix] += lam_r[ix] * m_r[ix]
     return acc
 
 
