@@ -165,19 +165,19 @@ def adjoint_sweep(states, E, n, steps, xa, xb, ya, yb, residual_w):
     nn = n * n
     lam = np.full(nn, residual_w[steps])
     acc = lam * states[steps]
-    v = np.empty(nn)
+    v, v_next = E * lam, np.empty(nn)  # E lambda^{k+1}, the stencil's input, and the next one
     row = np.empty(n)
     for k in range(steps - 1, 0, -1):
-        for c in range(nn):
-            v[c] = E[c] * lam[c]
         base_r = residual_w[k]
         for iy in range(n):
             _stencil_row(v, iy, n, yb, xb, xa, ya, xa, xb, ya, yb, row)  # (A^T v)[c]: A[c-n, c] = yb, ...
             rows = slice(iy * n, (iy + 1) * n)
-            lam_r, acc_r, m_r = lam[rows], acc[rows], states[k, rows]
+            acc_r, m_r, e_r, vn_r = acc[rows], states[k, rows], E[rows], v_next[rows]
             for ix in range(n):
-                lam_r[ix] = base_r + row[ix]
-                acc_r[ix] += lam_r[ix] * m_r[ix]
+                lam_c = base_r + row[ix]  # lambda^k
+                acc_r[ix] += lam_c * m_r[ix]
+                vn_r[ix] = e_r[ix] * lam_c
+        v, v_next = v_next, v
     return acc
 
 
