@@ -132,11 +132,11 @@ def gradient_cost(name="adr-rectangle", reps=5):
     return t_g / t_f, t_f
 
 
-def sweep_speed(name="adr-rectangle", reps=5):
+def sweep_speed(name="adr-rectangle", reps=10):
     """One forward and one adjoint sweep on the scenario's 51 x 51 grid: the fused numba sweeps
     (:func:`~swarmmap.pde.model.forward_sweep`, :func:`~swarmmap.pde.model.adjoint_sweep`) against
-    the sparse-matrix step loop they replaced, in seconds; and the largest relative difference of
-    the gradients."""
+    the sparse-matrix step loop they replaced, the fastest of ``reps`` each, in seconds; and the
+    largest relative difference of the gradients."""
     model, truth = _model(load_any_scenario(name))
     K = np.full(truth.size, 0.5)
     A = model.step_matrix(0)
@@ -158,15 +158,17 @@ def sweep_speed(name="adr-rectangle", reps=5):
             acc += lam * states[n]
         return -model.k * model.dt * acc
 
+    def best(fn):  # the fastest of the repetitions: this machine's neighbours add noise to the rest
+        times = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            out = fn()
+            times.append(time.perf_counter() - t0)
+        return min(times), out
+
     model.objective_and_gradient(K, use=[0])  # compile
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        fused = model.objective_and_gradient(K, use=[0])[1]
-    t_fused = (time.perf_counter() - t0) / reps
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        ref = sparse()
-    t_sparse = (time.perf_counter() - t0) / reps
+    t_fused, fused = best(lambda: model.objective_and_gradient(K, use=[0])[1])
+    t_sparse, ref = best(sparse)
     return t_fused, t_sparse, float(np.max(np.abs(fused - ref)) / np.max(np.abs(ref)))
 
 

@@ -68,6 +68,29 @@ def run(sizes=SIZES, budget_s: float = 1.5) -> list[dict]:
     return rows
 
 
+@numba.njit(parallel=True, cache=True)
+def _independent(x, reps):
+    out = np.empty(x.shape[0])
+    for i in numba.prange(x.shape[0]):
+        v = x[i]
+        for _ in range(reps):
+            v = v * 1.0000001 + 1e-9
+        out[i] = v
+    return out
+
+
+def thread_ceiling(budget_s: float = 1.5) -> float:
+    """What all threads give over one on this machine for work with no serial part and no memory
+    traffic (independent arithmetic chains, one per element): the ceiling of the simulator's
+    thread scaling here (a VM's cores may share a physical core, or be shared with other jobs)."""
+    x = np.random.default_rng(0).random(4096)
+    _independent(x, 10)
+    numba.set_num_threads(1)
+    t1 = _time(lambda: _independent(x, 20000), budget_s)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return t1 / _time(lambda: _independent(x, 20000), budget_s)
+
+
 def exponent(rows, key="t_step_s", min_n=1000) -> float:
     """Least-squares slope of log(time per step) against log(N) for N >= min_n."""
     pts = [(math.log(r["robots"]), math.log(r[key])) for r in rows if r["robots"] >= min_n]
@@ -94,6 +117,8 @@ def main():
     print(f"cost exponent (time per step ~ N^k, N >= 1000): swarmmap k = {exponent(rows):.3f}, "
           f"reference k = {exponent(rows, 't_ref_s'):.3f}; goal: >= 3e6 robot-steps/s at N >= 1000, k <= 1.1; "
           "issue 21: all threads >= 1.8x one at 10,000 and 100,000 robots on 2 threads")
+    print(f"this machine's ceiling: {numba.config.NUMBA_NUM_THREADS} threads give {thread_ceiling():.2f}x one on "
+          "independent arithmetic (no serial part, no memory traffic)")
     return rows
 
 
