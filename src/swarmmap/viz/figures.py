@@ -183,15 +183,10 @@ def exploration_figures(result, domain, persistence=None) -> dict:
     return out
 
 
-def exploration_study_figures(rows: list[dict], swarm_rows: list[dict], cave=None) -> dict:
-    """The figures of ``benchmarks/reproduce_ch7.py``: entropy and coverage against time per environment
-    and strategy (median and 25-75 % band, Figs. 7.8-7.9), the consensus norms and coverage against
-    swarm size on Freiburg (Fig. 7.11), and the cave's final maps (Fig. 7.4)."""
+def _entropy_coverage_figure(rows: list[dict], envs: list, strategies: list):
+    """Figs. 7.8-7.9: entropy and coverage against time, one column per environment."""
     from matplotlib.figure import Figure
 
-    out = {}
-    envs = list(dict.fromkeys(r["env"] for r in rows))
-    strategies = list(dict.fromkeys(r["strategy"] for r in rows))
     fig = Figure(figsize=(4.0 * len(envs), 6.5), layout="constrained")
     axes = np.atleast_2d(fig.subplots(2, len(envs)))
     for j, env in enumerate(envs):
@@ -209,7 +204,22 @@ def exploration_study_figures(rows: list[dict], swarm_rows: list[dict], cave=Non
         axes[1, j].set_ylabel("swarm coverage")
         axes[1, j].set_xlabel("t (s)")
     axes[0, 0].legend(fontsize="small")
-    out["ch7_entropy_coverage.png"] = fig
+    return fig
+
+
+def exploration_study_figures(rows: list[dict], swarm_rows: list[dict], cave=None, *,
+                              coverage_at=(1 / 6, 1 / 3, 1.0)) -> dict:
+    """The figures of ``benchmarks/reproduce_ch7.py``: entropy and coverage against time per environment
+    and strategy (median and 25-75 % band, Figs. 7.8-7.9), the consensus norms and coverage against
+    swarm size on Freiburg at the fractions ``coverage_at`` of the run (Fig. 7.11), and the cave's
+    final maps (Fig. 7.4)."""
+    from matplotlib.figure import Figure
+
+    out = {}
+    envs = list(dict.fromkeys(r["env"] for r in rows))
+    strategies = list(dict.fromkeys(r["strategy"] for r in rows))
+    if envs:
+        out["ch7_entropy_coverage.png"] = _entropy_coverage_figure(rows, envs, strategies)
     fig = Figure(figsize=(10.0, 3.8), layout="constrained")
     a1, a2 = fig.subplots(1, 2)
     fifty = [r for r in swarm_rows if r["robots"] == max(x["robots"] for x in swarm_rows)][0]
@@ -219,11 +229,15 @@ def exploration_study_figures(rows: list[dict], swarm_rows: list[dict], cave=Non
     a1.set_ylabel("normalised 2-norm of P")
     a1.set_title(f"Fig. 7.11a: {fifty['robots']} robots")
     sizes = sorted({r["robots"] for r in swarm_rows})
-    q = np.array([np.quantile([r["coverage"][-1] for r in swarm_rows if r["robots"] == n], [0.25, 0.5, 0.75])
-                  for n in sizes])
-    a2.errorbar(sizes, q[:, 1], yerr=[q[:, 1] - q[:, 0], q[:, 2] - q[:, 1]], marker="o", capsize=3)
+    t = fifty["t"]
+    for at in sorted({min(int(np.searchsorted(t, f * t[-1])), len(t) - 1) for f in coverage_at}):
+        q = np.array([np.quantile([r["coverage"][at] for r in swarm_rows if r["robots"] == n], [0.25, 0.5, 0.75])
+                      for n in sizes])
+        a2.errorbar(sizes, q[:, 1], yerr=[q[:, 1] - q[:, 0], q[:, 2] - q[:, 1]], marker="o", capsize=3,
+                    label=f"{t[at]:g} s")
+    a2.legend(fontsize="small")
     a2.set_xlabel("robots")
-    a2.set_ylabel("coverage at the end")
+    a2.set_ylabel("swarm coverage")
     a2.set_title("Fig. 7.11b")
     out["ch7_freiburg.png"] = fig
     maps = [r for r in rows if r.get("map") is not None and r["model"] == "thesis"]
