@@ -14,10 +14,11 @@ The thesis's floor plans are Stage's bitmaps in ``../shared/data/stage_bitmaps``
 is absent the generated built-ins of the same sizes stand in (``cave-16m``, ``office-40x30m``, and a
 90 m x 80 m generated office for Freiburg). The default is the reduced form of ``make bench`` (3
 seeds, the thesis's model, Freiburg for 600 s); ``--full`` is the thesis's (10 seeds, both models,
-Freiburg for 3600 s); ``--freiburg`` runs Fig. 7.11 alone; ``--figures DIR`` writes the figures. ``--consensus R [R ...]`` runs only
-Fig. 7.11a, once per broadcast range R (m; the thesis gives none, the default is 2 m), and says
-why the norms differ: how many distinct maps the swarm holds (robots whose maps have met share
-one) and the spread of the robots' own coverage.
+Freiburg for 3600 s); ``--freiburg`` runs Fig. 7.11 alone; ``--figures DIR`` writes the figures.
+``--consensus R [R ...] [--seeds S ...]`` runs only Fig. 7.11a, once per broadcast range R (m; the
+thesis gives none, the default is 2 m) and seed, and says why the norms differ: how many distinct
+maps the swarm holds (robots whose maps have met share one) and the spread of the robots' own
+coverage.
 """
 from __future__ import annotations
 

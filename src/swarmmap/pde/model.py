@@ -100,8 +100,8 @@ def _stencil_row(src, iy, n, wd, wl, wr, wu, xa, xb, ya, yb, out):
     ``xb`` left, ``ya`` up, ``yb`` down). The interior of a row reads the three rows it needs
     through slices indexed from 0, so that numba drops its negative-index wraparound and LLVM
     vectorises the loop (1.5x the flat-index form, the same bits; ``benchmarks/bench_pde.py``).
-    Measured: the same body with the slices named ``below``/``above`` compiled to the slow form,
-    so keep an eye on the benchmark when editing it."""
+    The code generated is fragile: a copy that differed only in two local names (``below`` and
+    ``above``) measured at the slow speed, so time an edit with the benchmark."""
     base = iy * n
     down, up = iy > 0, iy + 1 < n
     dy = (ya if up else 0.0) + (yb if down else 0.0)
@@ -143,8 +143,8 @@ def forward_sweep(m0, E, n, steps, xa, xb, ya, yb, keep, states, G):
         states[0, c] = m0[c]
     G[0] = m0.sum()
     for k in range(steps):
-        kc, kn = (k, k + 1) if keep else (k % 2, (k + 1) % 2)
-        cur, nxt = states[kc], states[kn]
+        cur = states[k] if keep else states[k % 2]
+        nxt = states[k + 1] if keep else states[(k + 1) % 2]
         total = 0.0
         for iy in range(n):
             _stencil_row(cur, iy, n, ya, xa, xb, yb, xa, xb, ya, yb, row)  # (A m)[c]: A[c, c-n] = ya, ...
