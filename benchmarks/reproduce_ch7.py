@@ -59,6 +59,12 @@ CASES = {"cave": (5, 1200.0), "autolab": (20, 900.0), "plain": (5, 1200.0)}
 FIG_711B_AT = (1 / 6, 1 / 3, 1.0)  # Fig. 7.11b's coverage at these fractions of the Freiburg run
 
 
+def _first_time(r, share: float) -> float | None:
+    """The first recorded time (s) at which the swarm's coverage reaches ``share``; None if never."""
+    reached = np.flatnonzero(r.coverage_union >= share)
+    return float(r.times_s[reached[0]]) if reached.size else None
+
+
 def _run(args):
     env, strategy, model, seed, robots, duration, resolution, *rest = args
     broadcast_m = rest[0] if rest else CommunicationConfig().broadcast_range_m
@@ -67,13 +73,11 @@ def _run(args):
     r = explore(d, exploration=ExplorationConfig(robots=robots, duration_s=duration, strategy=strategy),
                 occupancy=OccupancyConfig(model=model, resolution_m=resolution),
                 communication=CommunicationConfig(broadcast_range_m=broadcast_m), rng=np.random.default_rng([seed, 7]))
-    reached, nearly = np.flatnonzero(r.coverage_union >= 0.9), np.flatnonzero(r.coverage_union >= 0.99)
     norms = r.consensus_spread()
     return {"env": env, "strategy": strategy, "model": model, "seed": seed, "robots": robots, "t": r.times_s,
             "coverage": r.coverage_union, "entropy": r.entropy_bits.mean(axis=1),
             "misclassified": float(np.nanmean(r.misclassified[-1])),
-            "t90": float(r.times_s[reached[0]]) if reached.size else None,
-            "t99": float(r.times_s[nearly[0]]) if nearly.size else None, "norms": norms,
+            "t90": _first_time(r, 0.9), "t99": _first_time(r, 0.99), "norms": norms,
             "own_coverage": r.coverage[-1], "exchanges": r.exchanges,
             "distinct_maps": len({m.occupancy()[0].tobytes() for m in r.maps}) if robots == 50 else None,
             "wall_s": time.perf_counter() - t0, "map": r.maps[0].occupancy() if env == "cave" and seed == 0 else None}

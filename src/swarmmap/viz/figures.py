@@ -207,8 +207,7 @@ def _entropy_coverage_figure(rows: list[dict], envs: list, strategies: list):
     return fig
 
 
-def exploration_study_figures(rows: list[dict], swarm_rows: list[dict], cave=None, *,
-                              coverage_at=(1 / 6, 1 / 3, 1.0)) -> dict:
+def exploration_study_figures(rows: list[dict], swarm_rows: list[dict], cave=None, *, coverage_at) -> dict:
     """The figures of ``benchmarks/reproduce_ch7.py``: entropy and coverage against time per environment
     and strategy (median and 25-75 % band, Figs. 7.8-7.9), the consensus norms and coverage against
     swarm size on Freiburg at the fractions ``coverage_at`` of the run (Fig. 7.11), and the cave's
