@@ -455,3 +455,34 @@ def test_the_fused_sweeps_equal_the_sparse_matrix_loop():
         J, g = model.objective_and_gradient(K, use=[i])
         assert np.allclose(G, G_ref, rtol=1e-12, atol=1e-15) and J == pytest.approx(J_ref, rel=1e-10)
         assert np.allclose(g, g_ref, rtol=1e-9, atol=1e-15 * np.abs(g_ref).max())
+
+
+def test_the_checkpoint_spacing_does_not_change_the_gradient():
+    """The adjoint recomputes the states between checkpoints with the same kernel, so J and the
+    gradient are the same bits whether it keeps every state, every 7th or only the first."""
+    rng = np.random.default_rng(8)
+    model = _model(17, [Deployment((0.4, 0.3), (0.01, 0.006), 0.06), Deployment((0.6, 0.7), (-0.008, 0.0), 0.05)])
+    K = rng.random(17 * 17)
+    for i in range(2):
+        model.g[i] = model.forward(np.zeros_like(K), i)[0] * 0.9
+    assert model.checkpoint_every == int(np.ceil(np.sqrt(model.steps)))
+    ref = model.objective_and_gradient(K)
+    for every in (1, 7, model.steps):
+        model.checkpoint_every = every
+        J, g = model.objective_and_gradient(K)
+        assert J == ref[0] and np.array_equal(g, ref[1])
+
+
+def test_the_padded_diagonal_is_the_step_matrix_diagonal():
+    """step_diagonal (the sweeps' padded layout, 0 on the frame) against the sparse step's
+    diagonal, for advection both ways; padded and unpadded are inverses."""
+    from swarmmap.pde.model import padded, step_diagonal, unpadded
+
+    model = _model(9, [Deployment((0.5, 0.5), (0.02, -0.03), 0.1)])
+    d = step_diagonal(9, *model.faces[0])
+    assert np.allclose(unpadded(d, 9), model.step_matrix(0).diagonal(), rtol=0, atol=1e-15)
+    frame = np.ones((11, 11), bool)
+    frame[1:-1, 1:-1] = False
+    assert np.all(d.reshape(11, 11)[frame] == 0.0)
+    x = np.random.default_rng(1).random(81)
+    assert np.array_equal(unpadded(padded(x, 9), 9), x)

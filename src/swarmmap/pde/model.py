@@ -92,105 +92,150 @@ def step_matrix(grid: GridGeometry, diffusion_m2_per_s: float, velocity_mps, dt_
     return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n * n, n * n))
 
 
+def padded(a, n: int) -> np.ndarray:
+    """(n * n,) cell values as the ((n + 2)^2,) padded layout of the sweeps: the grid inside a
+    frame of ghost cells that hold 0 (rows and columns 0 and n + 1)."""
+    out = np.zeros((n + 2, n + 2))
+    out[1:-1, 1:-1] = np.asarray(a, float).reshape(n, n)
+    return out.ravel()
+
+
+def unpadded(a, n: int) -> np.ndarray:
+    """The inverse of :func:`padded`: the (..., n * n) cells inside the frame."""
+    a = np.asarray(a)
+    return a.reshape(a.shape[:-1] + (n + 2, n + 2))[..., 1:-1, 1:-1].reshape(a.shape[:-1] + (n * n,))
+
+
+def step_diagonal(n: int, xa: float, xb: float, ya: float, yb: float) -> np.ndarray:
+    """A's diagonal in the padded layout: 1 minus the fractions that leave each cell through its
+    inner faces (the walls let nothing through), 0 on the frame."""
+    i = np.arange(n)
+    up, right = np.where(i + 1 < n, ya, 0.0), np.where(i + 1 < n, xa, 0.0)
+    down, left = np.where(i > 0, yb, 0.0), np.where(i > 0, xb, 0.0)
+    return padded(1.0 - right[None, :] - left[None, :] - (up + down)[:, None], n)
+
+
 @njit(cache=True, inline="always")
-def _stencil_row(src, iy, n, wd, wl, wr, wu, xa, xb, ya, yb, out):
-    """One grid row of the five-point step: out[ix] = the sum over cell (iy, ix) and its neighbours
-    of src times their weights (``wd``, ``wl``, ``wr``, ``wu``: below, left, right, above), the
-    cell's own weight A's diagonal, 1 minus what leaves through its inner faces (``xa`` right,
-    ``xb`` left, ``ya`` up, ``yb`` down). The interior of a row reads the three rows it needs
-    through slices indexed from 0, so that numba drops its negative-index wraparound and LLVM
-    vectorises the loop (1.5x the flat-index form, the same bits; ``benchmarks/bench_pde.py``).
-    The code generated is fragile: a copy that differed only in two local names (``below`` and
-    ``above``) measured at the slow speed, so time an edit with the benchmark."""
-    base = iy * n
-    down, up = iy > 0, iy + 1 < n
-    dy = (ya if up else 0.0) + (yb if down else 0.0)
-    for ix in (0, n - 1):  # the row's two ends
-        c = base + ix
-        a = (1.0 - dy - (xa if ix + 1 < n else 0.0) - (xb if ix > 0 else 0.0)) * src[c]
-        if ix > 0:
-            a += wl * src[c - 1]
-        if ix + 1 < n:
-            a += wr * src[c + 1]
-        if down:
-            a += wd * src[c - n]
-        if up:
-            a += wu * src[c + n]
-        out[ix] = a
-    dd = 1.0 - xa - xb - dy
-    md = src[base:base + n]
-    if down and up:
-        dn = src[base - n:base]
-        upr = src[base + n:base + 2 * n]
-        for ix in range(1, n - 1):
-            out[ix] = wd * dn[ix] + wl * md[ix - 1] + dd * md[ix] + wr * md[ix + 1] + wu * upr[ix]
-    else:  # the first or the last row: one neighbour row
-        oth = src[base - n:base] if down else src[base + n:base + 2 * n]
-        wo = wd if down else wu
-        for ix in range(1, n - 1):
-            out[ix] = wl * md[ix - 1] + dd * md[ix] + wr * md[ix + 1] + wo * oth[ix]
+def _rows(s, N):
+    """Cells 1..N-2 rows of padded ``s`` and their neighbours below, left, right and above, as
+    slices indexed from 0: numba then drops its negative-index wraparound, and LLVM vectorises
+    the loops over them (indexing s[i - N] directly measured 3x slower)."""
+    L = N * (N - 2)
+    return s[0:L], s[N - 1:N - 1 + L], s[N:N + L], s[N + 1:N + 1 + L], s[2 * N:2 * N + L]
 
 
-@njit(cache=True)
-def forward_sweep(m0, E, n, steps, xa, xb, ya, yb, keep, states, G):
-    """The forward solve m^{k+1} = E (A m^k), k < steps, of one deployment in place: the five-point
-    stencil of :func:`step_matrix` applied row by row with the exact reaction E = exp(-k K dt),
-    no matrix and no Python call per step. Writes G[k] = sum(m^k) and, with ``keep``, every state
-    to ``states`` (steps + 1, n * n); without, ``states`` (2, n * n) is the double buffer."""
-    nn = n * n
-    row = np.empty(n)
-    for c in range(nn):
-        states[0, c] = m0[c]
-    G[0] = m0.sum()
-    for k in range(steps):
-        cur = states[k] if keep else states[k % 2]
-        nxt = states[k + 1] if keep else states[(k + 1) % 2]
-        total = 0.0
-        for iy in range(n):
-            _stencil_row(cur, iy, n, ya, xa, xb, yb, xa, xb, ya, yb, row)  # (A m)[c]: A[c, c-n] = ya, ...
-            e, out = E[iy * n:(iy + 1) * n], nxt[iy * n:(iy + 1) * n]
-            for ix in range(n):
-                v = e[ix] * row[ix]
-                out[ix] = v
-                total += v
-        G[k + 1] = total
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _forward_step(src, N, wd, wl, wr, wu, diag, E, out):
+    """out = E (A src) on the padded layout, one flat loop over rows 1..N-2. The frame's zeros
+    stand in for the walls: a neighbour across a wall reads 0, and E = 0 on the frame writes 0
+    there, so no cell needs a branch."""
+    dn, lf, md, rt, up = _rows(src, N)
+    _, _, d, _, _ = _rows(diag, N)
+    _, _, e, _, _ = _rows(E, N)
+    _, _, o, _, _ = _rows(out, N)
+    for i in range(d.shape[0]):
+        o[i] = e[i] * (wd * dn[i] + wl * lf[i] + d[i] * md[i] + wr * rt[i] + wu * up[i])
 
 
-@njit(cache=True)
-def adjoint_sweep(states, E, n, steps, xa, xb, ya, yb, residual_w):
+@njit(cache=True, inline="always")
+def _sum(x):
+    """sum(x) over eight interleaved partial sums added in a fixed order (no fastmath, so the
+    order is the code's): several times faster than one running sum, whose adds each wait on the
+    last."""
+    m = x.shape[0] - x.shape[0] % 8
+    s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = 0.0
+    for i in range(0, m, 8):
+        s0 += x[i]
+        s1 += x[i + 1]
+        s2 += x[i + 2]
+        s3 += x[i + 3]
+        s4 += x[i + 4]
+        s5 += x[i + 5]
+        s6 += x[i + 6]
+        s7 += x[i + 7]
+    for i in range(m, x.shape[0]):
+        s0 += x[i]
+    return ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))
+
+
+@njit(cache=True, fastmath={"contract"})
+def forward_sweep(m0, E, diag, N, steps, xa, xb, ya, yb, every, kept, G):
+    """The forward solve m^{k+1} = E (A m^k), k < steps, of one deployment: the five-point stencil
+    of :func:`step_matrix` on the padded layout (:func:`padded`; ``diag`` from
+    :func:`step_diagonal`; ``E`` = exp(-k K dt), padded so that it is 0 on the frame), no matrix
+    and no Python call per step. Writes G[k] = sum(m^k) and m^k to kept[k // every] for every k
+    that ``every`` divides (``every`` = 1 keeps every state; the gradient keeps checkpoints,
+    :func:`adjoint_sweep`). ``fastmath`` allows only contraction: a product and a sum become one
+    fused multiply-add, rounded once, so the results are those of the machine's FMA."""
+    buf = np.zeros((2, N * N))
+    buf[0] = m0
+    G[0] = _sum(m0)
+    for k in range(steps + 1):
+        cur = buf[k % 2]
+        if k % every == 0:
+            kept[k // every] = cur
+        if k == steps:
+            break
+        nxt = buf[(k + 1) % 2]
+        _forward_step(cur, N, ya, xa, xb, yb, diag, E, nxt)  # A[c, c-N] = ya, A[c, c-1] = xa, ...
+        G[k + 1] = _sum(nxt)
+
+
+@njit(cache=True, fastmath={"contract"})
+def adjoint_sweep(checkpoints, every, E, diag, N, steps, xa, xb, ya, yb, residual_w):
     """The discrete adjoint of :func:`forward_sweep` (module docstring) with unit deployment
     weight: lambda^N = r^N 1, lambda^k = r^k 1 + A^T E lambda^{k+1}, and returns
-    sum_{k >= 1} lambda^k * m^k (n * n,), the gradient's sum. ``residual_w`` (steps + 1,): w_t r^k
-    per step; the deployment's weight w scales the result (:meth:`ADRModel.objective_and_gradient`)."""
-    nn = n * n
-    lam = np.full(nn, residual_w[steps])
-    acc = lam * states[steps]
-    v, v_next = E * lam, np.empty(nn)  # E lambda^{k+1}, the stencil's input, and the next one
-    row = np.empty(n)
-    for k in range(steps - 1, 0, -1):
-        base_r = residual_w[k]
-        for iy in range(n):
-            _stencil_row(v, iy, n, yb, xb, xa, ya, xa, xb, ya, yb, row)  # (A^T v)[c]: A[c-n, c] = yb, ...
-            rows = slice(iy * n, (iy + 1) * n)
-            acc_r, m_r, e_r, vn_r = acc[rows], states[k, rows], E[rows], v_next[rows]
-            for ix in range(n):
-                lam_c = base_r + row[ix]  # lambda^k
-                acc_r[ix] += lam_c * m_r[ix]
-                vn_r[ix] = e_r[ix] * lam_c
-        v, v_next = v_next, v
+    sum_{k >= 1} lambda^k * m^k (padded), the gradient's sum. ``residual_w`` (steps + 1,): w_t r^k
+    per step; the deployment's weight w scales the result (:meth:`ADRModel.objective_and_gradient`).
+
+    The states come from ``checkpoints``, m^k for every k that ``every`` divides: each segment
+    between two is recomputed from the first, last segment first, into a buffer of ``every`` + 1
+    states. With ``every`` near sqrt(steps) the checkpoints and the buffer stay in the core's
+    cache, where all states would not (12 MB on 51 x 51 at 572 steps): one more forward solve costs
+    less than reading them back from memory (``benchmarks/bench_pde.py``)."""
+    NN = N * N
+    seg = np.zeros((every + 1, NN))
+    acc = np.zeros(NN)
+    v, v_next = np.zeros(NN), np.zeros(NN)  # E lambda^{k+1}, the stencil's input, and the next one
+    wd, wl, wr, wu = yb, xb, xa, ya  # A^T's weights: A^T[c, c-N] = A[c-N, c] = yb, ...
+    _, _, d, _, _ = _rows(diag, N)
+    _, _, e, _, _ = _rows(E, N)
+    for j in range((steps - 1) // every, -1, -1):
+        k0 = j * every
+        k1 = min(k0 + every, steps)
+        seg[0] = checkpoints[j]
+        for i in range(k1 - k0):
+            _forward_step(seg[i], N, ya, xa, xb, yb, diag, E, seg[i + 1])
+        for k in range(k1, k0, -1):
+            rk = residual_w[k]
+            _, _, m, _, _ = _rows(seg[k - k0], N)
+            _, _, a, _, _ = _rows(acc, N)
+            _, _, vn, _, _ = _rows(v_next, N)
+            if k == steps:
+                for i in range(m.shape[0]):
+                    a[i] = rk * m[i]
+                    vn[i] = e[i] * rk
+            else:
+                dn, lf, md, rt, up = _rows(v, N)
+                for i in range(m.shape[0]):
+                    lam = rk + (wd * dn[i] + wl * lf[i] + d[i] * md[i] + wr * rt[i] + wu * up[i])  # lambda^k
+                    a[i] += lam * m[i]
+                    vn[i] = e[i] * lam
+            v, v_next = v_next, v
     return acc
 
 
 @njit(cache=True, parallel=True)
-def _deployment_gradients(m0s, E, n, steps, faces, gs, w_t, G, acc):
+def _deployment_gradients(m0s, E, diags, N, steps, every, faces, gs, w_t, G, acc):
     """Every deployment's forward and adjoint sweeps at once, in parallel over the deployments
-    (numba ``prange``; each writes only its own rows): G[j] the integrals of deployment j, acc[j]
-    its gradient's sum sum_k lambda^k * m^k with unit weight."""
+    (numba ``prange``; each writes only its own rows), all on the padded layout: G[j] the
+    integrals of deployment j, acc[j] its gradient's sum sum_k lambda^k * m^k with unit weight."""
     for j in prange(m0s.shape[0]):
-        states = np.empty((steps + 1, n * n))
-        forward_sweep(m0s[j], E, n, steps, faces[j, 0], faces[j, 1], faces[j, 2], faces[j, 3], True, states, G[j])
+        xa, xb, ya, yb = faces[j, 0], faces[j, 1], faces[j, 2], faces[j, 3]
+        checkpoints = np.empty((steps // every + 1, N * N))
+        forward_sweep(m0s[j], E, diags[j], N, steps, xa, xb, ya, yb, every, checkpoints, G[j])
         rw = w_t * (G[j] - gs[j])
-        acc[j] = adjoint_sweep(states, E, n, steps, faces[j, 0], faces[j, 1], faces[j, 2], faces[j, 3], rw)
+        acc[j] = adjoint_sweep(checkpoints, every, E, diags[j], N, steps, xa, xb, ya, yb, rw)
 
 
 def gaussian_initial(grid: GridGeometry, centre_m, sigma_m: float) -> np.ndarray:
@@ -233,6 +278,9 @@ class ADRModel:
         self.times = np.arange(self.steps + 1) * self.dt
         self.faces = [face_fractions(grid, diffusion_m2_per_s, d.velocity_mps, self.dt,
                                      correct_numerical_diffusion=correct_numerical_diffusion) for d in deployments]
+        self.diags = [step_diagonal(self.n, *f) for f in self.faces]
+        # the gradient's sweeps keep every this many-th state and recompute the rest (adjoint_sweep)
+        self.checkpoint_every = max(1, int(np.ceil(np.sqrt(self.steps))))
         self.correct_numerical_diffusion = correct_numerical_diffusion
         self.m0 = [gaussian_initial(grid, d.start_m, d.sigma0_m).ravel() for d in deployments]
         self.g = [np.interp(self.times, d.times, d.g) if d.g is not None else None for d in deployments]
@@ -241,11 +289,15 @@ class ADRModel:
     def forward(self, K: np.ndarray, i: int, *, keep: bool = False):
         """Masses of deployment i: the integral G (steps+1,) and, with ``keep``, every state (steps+1, n*n)."""
         self.solves += 1
-        E = np.exp(-self.k * np.asarray(K, float).ravel() * self.dt)
+        n, every = self.n, 1 if keep else self.steps + 1
         G = np.empty(self.steps + 1)
-        states = np.empty((self.steps + 1 if keep else 2, self.n * self.n))
-        forward_sweep(self.m0[i], E, self.n, self.steps, *self.faces[i], keep, states, G)
-        return G, states if keep else None
+        kept = np.empty((self.steps // every + 1, (n + 2) ** 2))
+        forward_sweep(padded(self.m0[i], n), self._E(K), self.diags[i], n + 2, self.steps, *self.faces[i], every, kept, G)
+        return G, unpadded(kept, n) if keep else None
+
+    def _E(self, K) -> np.ndarray:
+        """The exact reaction of one step, exp(-k K dt), in the sweeps' padded layout (0 on the frame)."""
+        return padded(np.exp(-self.k * np.asarray(K, float).ravel() * self.dt), self.n)
 
     def step_matrix(self, i: int) -> sp.csr_matrix:
         """Deployment i's step A as a sparse matrix (the reference of the fused sweeps)."""
@@ -267,12 +319,14 @@ class ADRModel:
         same numbers at any thread count, each deployment's alone."""
         K = np.asarray(K, float).reshape(-1)
         use = list(use)
-        E = np.exp(-self.k * K * self.dt)
+        n = self.n
         w_t = np.full(self.steps + 1, self.dt)
         G = np.empty((len(use), self.steps + 1))
-        acc = np.empty((len(use), self.n * self.n))
-        _deployment_gradients(np.array([self.m0[i] for i in use]), E, self.n, self.steps,
+        acc = np.empty((len(use), (n + 2) ** 2))
+        _deployment_gradients(np.array([padded(self.m0[i], n) for i in use]), self._E(K),
+                              np.array([self.diags[i] for i in use]), n + 2, self.steps, self.checkpoint_every,
                               np.array([self.faces[i] for i in use]), np.array([self.g[i] for i in use]), w_t, G, acc)
+        acc = unpadded(acc, n)
         self.solves += 2 * len(use)  # a forward and an adjoint sweep each
         out = []
         for j, i in enumerate(use):
