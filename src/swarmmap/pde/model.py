@@ -117,9 +117,10 @@ def step_diagonal(n: int, xa: float, xb: float, ya: float, yb: float) -> np.ndar
 
 @njit(cache=True, inline="always")
 def _rows(s, N):
-    """Cells 1..N-2 rows of padded ``s`` and their neighbours below, left, right and above, as
-    slices indexed from 0: numba then drops its negative-index wraparound, and LLVM vectorises
-    the loops over them (indexing s[i - N] directly measured 3x slower)."""
+    """Rows 1..N-2 of the padded ``s`` (the grid's rows with the frame's two columns) and the same
+    cells' neighbours below, left, right and above, as slices indexed from 0. Numba then drops its
+    negative-index wraparound and LLVM vectorises the loops over them; indexing s[i - N] directly
+    took 4.6 ms per forward sweep on 51 x 51 against 1.2 ms (a session script)."""
     L = N * (N - 2)
     return s[0:L], s[N - 1:N - 1 + L], s[N:N + L], s[N + 1:N + 1 + L], s[2 * N:2 * N + L]
 
@@ -191,8 +192,9 @@ def adjoint_sweep(checkpoints, every, E, diag, N, steps, xa, xb, ya, yb, residua
     The states come from ``checkpoints``, m^k for every k that ``every`` divides: each segment
     between two is recomputed from the first, last segment first, into a buffer of ``every`` + 1
     states. With ``every`` near sqrt(steps) the checkpoints and the buffer stay in the core's
-    cache, where all states would not (12 MB on 51 x 51 at 572 steps): one more forward solve costs
-    less than reading them back from memory (``benchmarks/bench_pde.py``)."""
+    cache, where all states would not (12 MB on 51 x 51 at 572 steps): the extra forward pass cost
+    about what reading all states back from memory did, for a twelfth of the memory
+    (docs/benchmarks.md)."""
     NN = N * N
     seg = np.zeros((every + 1, NN))
     acc = np.zeros(NN)
