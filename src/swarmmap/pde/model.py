@@ -285,6 +285,7 @@ class ADRModel:
         self.checkpoint_every = max(1, int(np.ceil(np.sqrt(self.steps))))
         self.correct_numerical_diffusion = correct_numerical_diffusion
         self.m0 = [gaussian_initial(grid, d.start_m, d.sigma0_m).ravel() for d in deployments]
+        self._m0_padded = [padded(m, self.n) for m in self.m0]  # the sweeps' layout, padded once
         self.g = [np.interp(self.times, d.times, d.g) if d.g is not None else None for d in deployments]
         self.solves = 0
 
@@ -294,7 +295,7 @@ class ADRModel:
         n, every = self.n, 1 if keep else self.steps + 1
         G = np.empty(self.steps + 1)
         kept = np.empty((self.steps // every + 1, (n + 2) ** 2))
-        forward_sweep(padded(self.m0[i], n), self._E(K), self.diags[i], n + 2, self.steps, *self.faces[i], every, kept, G)
+        forward_sweep(self._m0_padded[i], self._E(K), self.diags[i], n + 2, self.steps, *self.faces[i], every, kept, G)
         return G, unpadded(kept, n) if keep else None
 
     def _E(self, K) -> np.ndarray:
@@ -325,7 +326,7 @@ class ADRModel:
         w_t = np.full(self.steps + 1, self.dt)
         G = np.empty((len(use), self.steps + 1))
         acc = np.empty((len(use), (n + 2) ** 2))
-        _deployment_gradients(np.array([padded(self.m0[i], n) for i in use]), self._E(K),
+        _deployment_gradients(np.array([self._m0_padded[i] for i in use]), self._E(K),
                               np.array([self.diags[i] for i in use]), n + 2, self.steps, self.checkpoint_every,
                               np.array([self.faces[i] for i in use]), np.array([self.g[i] for i in use]), w_t, G, acc)
         acc = unpadded(acc, n)
