@@ -3,7 +3,8 @@
 Domains are empty squares scaled with N so the density stays at the thesis's (50 robots in
 4 m^2); robots start uniformly. Each one-thread figure is printed beside the plain vectorised
 NumPy + k-d tree reference (benchmarks/reference_sim.py) measured in the same run, and beside the
-same step on every thread (the parallel motion and EKF kernels).
+same step on every thread (the parallel motion and EKF kernels), with NumPy's stream (the default)
+and with a counter-based one (``swarm.random_stream = "counter"``).
 """
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ import numpy as np
 from swarmmap import domain as dm
 from swarmmap.sim.config import LocalizationConfig, SwarmConfig
 from swarmmap.sim import World, init_state, sort_by_cell, step
+from swarmmap.sim.swarm import _Scratch
 
 from reference_sim import reference_step
 
@@ -30,29 +32,53 @@ def _time(fn, budget_s: float, min_reps: int = 3) -> float:
     return (time.perf_counter() - t0) / reps
 
 
-def run(sizes=SIZES, budget_s: float = 1.5) -> list[dict]:
+def _stepper(world, swarm, loc, state, rng):
+    """One step of :func:`swarmmap.sim.simulate`'s loop (the cell sort every 16 steps, the work
+    arrays reused) as a function of no arguments."""
+    sc = _Scratch(world, swarm.robots)
+    box = {"state": state, "k": 0}
+
+    def fn():
+        if box["k"] % 16 == 0:
+            box["state"] = sort_by_cell(box["state"], world, scratch=sc)
+        new = step(box["state"], world, swarm, loc, rng, scratch=sc)
+        sc.recycle(box["state"], new)
+        box["state"] = new
+        box["k"] += 1
+
+    return fn
+
+
+def _threads_ratio(fn, budget_s: float, bursts: int = 8) -> tuple[float, float]:
+    """The fastest time of ``fn`` on one thread and on every thread, in bursts that alternate
+    between the two, so that a neighbour's load on this machine falls on both alike."""
+    best = {1: math.inf, 0: math.inf}
+    for _ in range(bursts):
+        for threads in (1, 0):
+            numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
+            best[threads] = min(best[threads], _time(fn, budget_s / (2 * bursts)))
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return best[1], best[0]
+
+
+def run(sizes=SIZES, budget_s: float = 3.0) -> list[dict]:
     rows = []
     for n in sizes:
         side = math.sqrt(n * 4.0 / 50.0)
-        swarm = SwarmConfig(robots=n, duration_s=100.0, start="uniform")
-        loc = LocalizationConfig(model="odometry")
-        world = World.build(dm.from_shapes((side, side)), swarm)
-        _ = world.collision.coarse_clearance
-        rng = np.random.default_rng(0)
-        state = init_state(world, swarm, loc, rng)
-        box = {"state": state, "k": 0}
-
-        def fast():
-            if box["k"] % 16 == 0:
-                box["state"] = sort_by_cell(box["state"], world)
-            box["state"] = step(box["state"], world, swarm, loc, rng)
-            box["k"] += 1
-
-        fast()  # compile
-        numba.set_num_threads(1)
-        t_fast = _time(fast, budget_s)
-        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-        t_par = _time(fast, budget_s)
+        row = {"robots": n, "domain_m": round(side, 1), "threads": numba.config.NUMBA_NUM_THREADS}
+        for stream in ("numpy", "counter"):
+            swarm = SwarmConfig(robots=n, duration_s=100.0, start="uniform", random_stream=stream)
+            loc = LocalizationConfig(model="odometry")
+            world = World.build(dm.from_shapes((side, side)), swarm)
+            _ = world.collision.coarse_clearance
+            rng = np.random.default_rng(0)
+            state = init_state(world, swarm, loc, rng)
+            fast = _stepper(world, swarm, loc, state, rng)
+            fast()  # compile
+            t_one, t_all = _threads_ratio(fast, budget_s)
+            prefix = "" if stream == "numpy" else "counter_"
+            row.update({f"{prefix}steps_per_s": n / t_one, f"{prefix}parallel_steps_per_s": n / t_all,
+                        f"{prefix}t_step_s": t_one})
         ref = {"pos": state.true_xy.copy(), "heading": state.heading.copy(), "mean": state.mean.copy(),
                "cov": state.cov.copy()}
 
@@ -61,10 +87,12 @@ def run(sizes=SIZES, budget_s: float = 1.5) -> list[dict]:
                 ref["pos"], ref["heading"], ref["mean"], ref["cov"], world.collision, step_m=0.04, r=0.06,
                 p_turn=0.2, noise_std=swarm.motion_noise_std_m, max_retries=swarm.max_retries, rng=rng)
 
-        t_ref = _time(slow, budget_s)
-        rows.append({"robots": n, "domain_m": round(side, 1), "swarmmap_steps_per_s": n / t_fast,
-                     "parallel_steps_per_s": n / t_par, "threads": numba.config.NUMBA_NUM_THREADS,
-                     "reference_steps_per_s": n / t_ref, "speedup": t_ref / t_fast, "t_step_s": t_fast})
+        numba.set_num_threads(1)
+        t_ref = _time(slow, budget_s / 2)
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        row.update(swarmmap_steps_per_s=row["steps_per_s"], reference_steps_per_s=n / t_ref,
+                   speedup=t_ref * row["steps_per_s"] / n, t_step_s=row["t_step_s"])
+        rows.append(row)
     return rows
 
 
@@ -103,20 +131,23 @@ def main():
     from rich.table import Table
 
     rows = run()
-    table = Table(title="simulator: robot-steps/s (avoidance + odometry EKF)")
+    table = Table(title="simulator: robot-steps/s (avoidance + odometry EKF); NumPy's stream | a counter-based one")
     for col in ("robots", "domain (m)", "swarmmap, 1 thread", "numpy + k-d tree reference", "speedup",
-                "all threads", "threads", "over 1 thread"):
+                "all threads", "over 1 thread", "counter: 1 thread", "all threads", "over 1 thread"):
         table.add_column(col, justify="right")
     for r in rows:
-        table.add_row(f"{r['robots']:,}", f"{r['domain_m']} x {r['domain_m']}", f"{r['swarmmap_steps_per_s']:.3g}",
+        table.add_row(f"{r['robots']:,}", f"{r['domain_m']} x {r['domain_m']}", f"{r['steps_per_s']:.3g}",
                       f"{r['reference_steps_per_s']:.3g}", f"{r['speedup']:.1f}x", f"{r['parallel_steps_per_s']:.3g}",
-                      str(r["threads"]), f"{r['parallel_steps_per_s'] / r['swarmmap_steps_per_s']:.2f}x")
-    Console(width=150).print(table)
+                      f"{r['parallel_steps_per_s'] / r['steps_per_s']:.2f}x", f"{r['counter_steps_per_s']:.3g}",
+                      f"{r['counter_parallel_steps_per_s']:.3g}",
+                      f"{r['counter_parallel_steps_per_s'] / r['counter_steps_per_s']:.2f}x")
+    Console(width=180).print(table)
     for r in rows:
         r["t_ref_s"] = r["robots"] / r["reference_steps_per_s"]
     print(f"cost exponent (time per step ~ N^k, N >= 1000): swarmmap k = {exponent(rows):.3f}, "
           f"reference k = {exponent(rows, 't_ref_s'):.3f}; goal: >= 3e6 robot-steps/s at N >= 1000, k <= 1.1; "
-          "issue 21: all threads >= 1.8x one at 10,000 and 100,000 robots on 2 threads")
+          f"issue 21: all {numba.config.NUMBA_NUM_THREADS} threads >= 1.8x one at 10,000 and 100,000 robots on 2 "
+          "threads; each pair of figures is the fastest of bursts that alternate between the thread counts")
     print(f"this machine's ceiling: {numba.config.NUMBA_NUM_THREADS} threads give {thread_ceiling():.2f}x one on "
           "independent arithmetic (no serial part, no memory traffic)")
     return rows

@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy import stats
@@ -27,14 +29,15 @@ def _cave(shared):
     return read_image_domain(shared / "stage_bitmaps" / "cave.png", size_m=(16.0, 16.0))
 
 
-@pytest.mark.parametrize("name, avoidance", [
-    ("two-obstacles", "random"), ("two-obstacles", "reflect"), ("five-small-squares", "random"),
-    ("four-obstacles", "reflect"), ("complex-20m", "random"), ("l-shape", "random"), ("cave", "random"),
+@pytest.mark.parametrize("name, avoidance, stream", [
+    ("two-obstacles", "random", "numpy"), ("two-obstacles", "reflect", "numpy"), ("five-small-squares", "random", "numpy"),
+    ("four-obstacles", "reflect", "numpy"), ("complex-20m", "random", "numpy"), ("l-shape", "random", "numpy"),
+    ("cave", "random", "numpy"), ("four-obstacles", "reflect", "counter"), ("complex-20m", "random", "counter"),
 ])
-def test_no_robot_ever_inside_an_obstacle(name, avoidance, request):
+def test_no_robot_ever_inside_an_obstacle(name, avoidance, stream, request):
     d = _cave(request.getfixturevalue("shared_data")) if name == "cave" else dm.builtin(name)
     robots = 120 if d.size_m[0] > 5 else 60
-    swarm = SwarmConfig(robots=robots, duration_s=40.0, avoidance=avoidance, start="uniform")
+    swarm = SwarmConfig(robots=robots, duration_s=40.0, avoidance=avoidance, start="uniform", random_stream=stream)
     loc = LocalizationConfig(model="odometry")
 
     def check(state):
@@ -205,10 +208,12 @@ def test_poselog_without_truth_round_trips_through_parquet(tmp_path):
         back.errors()
 
 
-@pytest.mark.parametrize("model", ["odometry", "rssi"])
-def test_the_poselog_is_the_same_at_any_thread_count(tmp_path, model):
-    """The parallel motion and estimator kernels give the serial loop's bytes (issue 21); 240 robots,
-    so that two threads do run them."""
+@pytest.mark.parametrize("model, stream", [("odometry", "numpy"), ("rssi", "numpy"), ("odometry", "counter"),
+                                           ("odometry+boundary-fix", "counter"), ("rssi", "counter"),
+                                           ("exact", "counter")])
+def test_the_poselog_is_the_same_at_any_thread_count(tmp_path, model, stream):
+    """The parallel motion and estimator kernels give the serial loop's bytes (issue 21), with
+    either random stream; 240 robots, so that two threads do run them."""
     import numba
 
     from swarmmap.cli import main
@@ -217,7 +222,8 @@ def test_the_poselog_is_the_same_at_any_thread_count(tmp_path, model):
     assert 240 >= PARALLEL_MIN_ROBOTS
 
     (tmp_path / "s.toml").write_text(f'name = "t"\nseed = 3\n[domain]\nbuiltin = "two-obstacles"\n[swarm]\n'
-                                     f'robots = 240\nduration_s = 40.0\nstart = "wall"\n[localization]\n'
+                                     f'robots = 240\nduration_s = 40.0\nstart = "wall"\nrandom_stream = "{stream}"\n'
+                                     f'[localization]\n'
                                      f'model = "{model}"\n')
     paths = []
     for threads in (1, 2):
@@ -226,6 +232,51 @@ def test_the_poselog_is_the_same_at_any_thread_count(tmp_path, model):
         paths.append(out / "poses.parquet")
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     assert paths[0].read_bytes() == paths[1].read_bytes()
+
+
+@pytest.mark.parametrize("model", ["odometry+boundary-fix", "rssi"])
+def test_a_counter_stream_does_not_depend_on_the_storage_order(model):
+    """Each robot's draws are hashed from its id, so storing the robots in another order gives
+    each robot the same step: here 400 robots crowded in the 2 m square, where many retry."""
+    d = dm.builtin("four-obstacles")
+    swarm = SwarmConfig(robots=400, duration_s=4.0, start="uniform", random_stream="counter")
+    loc = LocalizationConfig(model=model)
+    world = World.build(d, swarm)
+    a = init_state(world, swarm, loc, np.random.default_rng(5))
+    p = np.random.default_rng(6).permutation(swarm.robots)
+    b = replace(a, robot=a.robot[p], true_xy=a.true_xy[p], heading=a.heading[p], mean=a.mean[p], cov=a.cov[p],
+                active=a.active[p], lost_at_s=a.lost_at_s[p])
+    waited = 0
+    for _ in range(10):
+        a, b = step(a, world, swarm, loc, None), step(b, world, swarm, loc, None)
+        waited += a.waited
+        assert a.waited == b.waited
+        for name in ("true_xy", "heading", "mean", "cov"):
+            np.testing.assert_array_equal(getattr(a, name)[b.robot], getattr(b, name))
+    assert waited > 0  # the retries were exercised
+
+
+def test_the_streams_give_the_same_statistics():
+    """NumPy's stream and a counter-based one are two samples of one model: over 20 seeds the
+    mean final position error and the mean squared displacement of 150 robots that crowd the
+    2 m square (so that avoidance shapes their walks) agree within four standard errors."""
+    d = dm.builtin("two-obstacles")
+    out = {}
+    for stream in ("numpy", "counter"):
+        swarm = SwarmConfig(robots=150, duration_s=20.0, start="uniform", random_stream=stream)
+        errs, msd = [], []
+        for seed in range(20):
+            log = simulate(d, swarm, LocalizationConfig(model="odometry"), rng=seed).log
+            first, last = log["t"] == 0.0, log["t"] == log["t"].max()
+            errs.append(float(np.linalg.norm(log.errors()[last], axis=1).mean()))
+            start = np.column_stack([log["true_x"][first], log["true_y"][first]])
+            end = np.column_stack([log["true_x"][last], log["true_y"][last]])
+            msd.append(float(np.mean(np.sum((end - start) ** 2, axis=1))))
+        out[stream] = np.array(errs), np.array(msd)
+    for k in range(2):
+        a, b = out["numpy"][k], out["counter"][k]
+        se = np.sqrt(a.var(ddof=1) / a.size + b.var(ddof=1) / b.size)
+        assert abs(a.mean() - b.mean()) < 4 * se
 
 
 def test_small_swarms_step_on_one_thread_and_restore_the_count(monkeypatch):

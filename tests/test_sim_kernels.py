@@ -28,7 +28,7 @@ def test_odometry_ekf_matches_matrix_form(rng):
     q_xy, q_phi, sd, sp, sc, sf, fixd = 1e-5, 1e-6, 2e-3, 1e-2, 5e-2, 1e-2, 0.3
     m_fast, c_fast = mean.copy(), cov.copy()
     kernels.odometry_ekf_step(m_fast, c_fast, np.ones(n, bool), dist, dphi, heading, true_xy, normals,
-                              q_xy, q_phi, sd, sp, sc, sf, fixd, 0.0, 2.0, 0.0, 2.0, m_fast, c_fast)
+                              (q_xy, q_phi, sd, sp, sc, sf, fixd, 0.0, 2.0, 0.0, 2.0), m_fast, c_fast)
     for i in range(n):
         d = dist[i] + sd * normals[i, 2]
         u_phi = dphi[i] + sp * normals[i, 3]
@@ -87,7 +87,7 @@ def _cell_list(pos, x0, y0, csize, ncx, ncy):
     start = np.zeros(ncx * ncy + 1, np.int64)
     order = np.empty(len(pos), np.int64)
     spos = np.empty_like(pos)
-    kernels.build_cell_list(pos, x0, y0, csize, ncx, ncy, start, order, spos)
+    kernels.build_cell_list(pos, x0, y0, csize, ncx, ncy, start, order, spos, np.empty(len(pos), np.int64))
     return start, order, spos
 
 
@@ -103,6 +103,19 @@ def test_cell_list_partitions_robots(rng):
         assert np.all(gy * 8 + gx == c)
 
 
+@pytest.mark.parametrize("layout", ["uniform", "corner", "one row"])
+def test_the_cell_list_is_the_stable_sort_by_cell(rng, layout):
+    """Also where the robots crowd into a few cells, or one row."""
+    pos = {"uniform": rng.uniform(0, 2, (3000, 2)), "corner": rng.uniform(0, 0.3, (3000, 2)),
+           "one row": np.column_stack([rng.uniform(0, 2, 3000), np.full(3000, 1.1)])}[layout]
+    cell = np.minimum((pos[:, 1] / 0.1).astype(int), 19) * 20 + np.minimum((pos[:, 0] / 0.1).astype(int), 19)
+    expect = np.argsort(cell, kind="stable")
+    start, order, spos = _cell_list(pos, 0.0, 0.0, 0.1, 20, 20)
+    np.testing.assert_array_equal(order, expect)
+    np.testing.assert_array_equal(spos, pos[expect])
+    np.testing.assert_array_equal(start, np.searchsorted(cell[expect], np.arange(401)))
+
+
 def test_motion_without_retries_matches_brute_force(rng):
     d = dm.builtin("two-obstacles")
     cmap = CollisionMap.from_domain(d, resolution_m=0.015)
@@ -113,7 +126,8 @@ def test_motion_without_retries_matches_brute_force(rng):
     heading = rng.uniform(-np.pi, np.pi, n)
     u_turn, u_heading = rng.random(n), rng.random(n)
     turn = np.where(u_turn < 0.3, (2 * u_heading - 1) * np.pi, np.nan)
-    noise = 0.003 * rng.standard_normal((n, 2))
+    normals = rng.standard_normal((n, 2))
+    noise = 0.003 * normals
     r, step_m = 0.06, 0.04
     csize = 0.125
     start, order, spos = _cell_list(pos, 0.0, 0.0, csize, 16, 16)
@@ -121,8 +135,9 @@ def test_motion_without_retries_matches_brute_force(rng):
     g = cmap.grid
     kernels.motion_step(pos, heading, np.ones(n, bool),
                         (cmap.clearance, cmap.coarse_clearance, 0.0, 0.0, g.cell_m[0], g.cell_m[1]),
-                        (step_m, r, False, 0, 0.3), (u_turn, u_heading, noise, np.zeros(0)),
-                        (start, order, spos, 0.0, 0.0, csize, 16, 16), tuple(out))
+                        (step_m, r, False, 0, 0.3),
+                        (u_turn, u_heading, normals, 0.003, np.zeros(0), (False, np.uint64(0), np.uint64(0), 0, np.arange(n))),
+                        (start, order, spos, 0.0, 0.0, csize, 16, 16), tuple(out), kernels.NO_ESTIMATOR)
     new_pos, new_heading, dist, dphi = out
     for i in range(n):
         th = heading[i] if np.isnan(turn[i]) else turn[i]
@@ -184,8 +199,9 @@ def _one_step(pos, heading, *, reflect, retries, pool=(), radius=0.0, step_m=0.0
     waited = kernels.motion_step(pos, heading, np.ones(n, bool),
                                  (cmap.clearance, cmap.coarse_clearance, 0.0, 0.0, g.cell_m[0], g.cell_m[1]),
                                  (step_m, radius, reflect, retries, 0.0),
-                                 (np.ones(n), np.zeros(n), np.zeros((n, 2)), np.asarray(pool, float)),
-                                 (start, order, spos, 0.0, 0.0, 0.25, 8, 8), out)
+                                 (np.ones(n), np.zeros(n), np.zeros((n, 2)), 0.0, np.asarray(pool, float),
+                                  (False, np.uint64(0), np.uint64(0), 0, np.arange(n))),
+                                 (start, order, spos, 0.0, 0.0, 0.25, 8, 8), out, kernels.NO_ESTIMATOR)
     return (*out, waited)
 
 
@@ -223,3 +239,39 @@ def test_retries_draw_headings_from_the_pool_then_wait():
     # an empty pool: the robot waits at once
     *_, waited = _one_step([[0.03, 1.0]], [np.pi], reflect=False, retries=5, pool=[])
     assert waited == 1
+
+
+@pytest.mark.parametrize("fix_distance", [-1.0, 0.3])
+def test_the_fused_counter_step_is_the_kernels_one_after_another(rng, fix_distance):
+    """With a counter-based stream motion_step runs each robot's EKF in its own loop, its normals
+    drawn there: the same bits as the motion kernel, fill_normals and odometry_ekf_step in turn
+    (some robots inactive, a crowd that retries, and Type I fixes near the walls)."""
+    from swarmmap.sim import streams
+
+    cmap = CollisionMap.from_domain(dm.builtin("four-obstacles"), resolution_m=0.015)
+    g = cmap.grid
+    pos = rng.uniform(0.05, 1.95, (900, 2))
+    pos = pos[cmap.is_free(pos)][:600]
+    n = len(pos)
+    heading = rng.uniform(-np.pi, np.pi, n)
+    active = rng.random(n) > 0.1
+    mean = np.column_stack([pos + 0.01 * rng.standard_normal((n, 2)), heading])
+    cov = _random_spd(rng, n, 3, 0.01)
+    keys, robot = np.array([11, 12], np.uint64), rng.permutation(n) + 5
+    start, order, spos = _cell_list(pos, 0.0, 0.0, 0.25, 8, 8)
+    ekf = (1e-5, 1e-6, 1e-3, 1e-2, 5e-2, 1e-2, fix_distance, 0.0, 2.0, 0.0, 2.0)
+    args = (pos, heading, active, (cmap.clearance, cmap.coarse_clearance, 0.0, 0.0, g.cell_m[0], g.cell_m[1]),
+            (0.04, 0.06, True, 5, 0.2),
+            (np.empty(0), np.empty(0), np.empty((0, 2)), 0.002, np.empty(0), (True, keys[0], keys[1], 9, robot)),
+            (start, order, spos, 0.0, 0.0, 0.25, 8, 8))
+    fused = (np.empty((n, 2)), np.empty(n), np.empty(n), np.empty(n)), np.empty((n, 3)), np.empty((n, 3, 3))
+    waited = kernels.motion_step(*args, fused[0], (True, ekf, mean, cov, fused[1], fused[2]))
+    apart = (np.empty((n, 2)), np.empty(n), np.empty(n), np.empty(n)), np.empty((n, 3)), np.empty((n, 3, 3))
+    assert kernels.motion_step(*args, apart[0], kernels.NO_ESTIMATOR) == waited > 0
+    normals = np.empty((n, 7 if fix_distance >= 0 else 5))
+    streams.fill_normals(keys[1], 9, robot, normals)
+    out_pos, out_heading, dist, dphi = apart[0]
+    kernels.odometry_ekf_step(mean, cov, active, dist, dphi, out_heading, out_pos, normals, ekf, apart[1], apart[2])
+    for a, b in zip((*fused[0], *fused[1:]), (*apart[0], *apart[1:])):
+        np.testing.assert_array_equal(a, b)
+    assert np.all(fused[0][0][~active] == pos[~active]) and not np.array_equal(fused[1], mean)

@@ -42,6 +42,10 @@ class SwarmConfig:
     loss_fraction: float = option(0.0, check=probability, doc="fraction of robots that stop at a random time")
     collision_resolution_m: float | None = option(None, check=positive,
                                                   doc="collision-map cell, m (default sensing radius / 4)")
+    random_stream: Literal["numpy", "counter"] = option(
+        "numpy", doc="numpy: the steps' draws from the run's NumPy generator in sequence (the results of "
+        "swarmmap before the counter stream) | counter: each robot's draws hashed from (step, robot, draw), "
+        "so that they are made in parallel (docs/simulator.md)")
 
     @property
     def motion_noise_std_m(self) -> float:

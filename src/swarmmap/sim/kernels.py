@@ -3,7 +3,8 @@
 These loops are unavoidable (bounded per-robot retries, a cell-list neighbour search, small
 per-robot matrix updates), so they are compiled with numba; each has a slow, obviously-correct
 NumPy/Python reference in ``tests/test_sim_kernels.py``. The kernels are deterministic: every
-random number is drawn beforehand from the run's ``numpy.random.Generator`` and passed in.
+random number is drawn beforehand from the run's ``numpy.random.Generator`` and passed in, or
+computed from a counter-based stream (:mod:`swarmmap.sim.streams`) keyed by that generator.
 """
 from __future__ import annotations
 
@@ -11,6 +12,8 @@ import math
 
 import numpy as np
 from numba import njit, prange
+
+from . import streams
 
 FREE = -2
 OBSTACLE = -1
@@ -43,30 +46,35 @@ def path_blocked(clearance, gx0, gy0, gdx, gdy, x0, y0, x1, y1):
 
 
 @njit(cache=True)
-def build_cell_list(pos, cx0, cy0, csize, ncx, ncy, start, order, spos):
+def build_cell_list(pos, cx0, cy0, csize, ncx, ncy, start, order, spos, cell):
     """Counting sort of robots into square cells of side ``csize`` (>= the sensing radius).
 
-    Robots of cell ``c`` are ``order[start[c]:start[c + 1]]``; ``start`` has ncx*ncy + 1 entries;
-    ``spos[k] = pos[order[k]]`` keeps neighbours contiguous in memory.
+    Robots of cell ``c`` are ``order[start[c]:start[c + 1]]``, in increasing index (the stable
+    sort); ``start`` has ncx*ncy + 1 entries; ``spos[k] = pos[order[k]]`` keeps neighbours
+    contiguous in memory; ``cell`` (N,) int64 is a work array. All four are the caller's, reused
+    between steps: fresh ones cost their page faults each step. ``start[c]`` first counts up to
+    the end of cell c; robots taken last first count it back down to the cell's first slot.
+    Serial: a parallel version (blocks of robots sorted into strips of rows, then each strip
+    over its cells) measured 1.8-1.9 ms against this one's 1.1 ms at 100,000 robots on two
+    threads, and 0.39 against 0.08 ms at 10,000 (a session script, 2026-12-18).
     """
     n = pos.shape[0]
+    ncell = ncx * ncy
     start[:] = 0
-    cell = np.empty(n, np.int64)
     for i in range(n):
-        gx = min(max(int((pos[i, 0] - cx0) / csize), 0), ncx - 1)
-        gy = min(max(int((pos[i, 1] - cy0) / csize), 0), ncy - 1)
-        c = gy * ncx + gx
+        c = min(max(int((pos[i, 1] - cy0) / csize), 0), ncy - 1) * ncx \
+            + min(max(int((pos[i, 0] - cx0) / csize), 0), ncx - 1)
         cell[i] = c
-        start[c + 1] += 1
-    for c in range(ncx * ncy):
-        start[c + 1] += start[c]
-    fill = start[:-1].copy()
-    for i in range(n):
+        start[c] += 1
+    for c in range(1, ncell):
+        start[c] += start[c - 1]
+    start[ncell] = n
+    for i in range(n - 1, -1, -1):
         c = cell[i]
-        order[fill[c]] = i
-        spos[fill[c], 0] = pos[i, 0]
-        spos[fill[c], 1] = pos[i, 1]
-        fill[c] += 1
+        start[c] -= 1
+        order[start[c]] = i
+        spos[start[c], 0] = pos[i, 0]
+        spos[start[c], 1] = pos[i, 1]
 
 
 @njit(cache=True)
@@ -114,8 +122,12 @@ def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+NO_ESTIMATOR = (False, (0.0,) * 11, np.empty((0, 3)), np.empty((0, 3, 3)), np.empty((0, 3)), np.empty((0, 3, 3)))
+"""The estimator argument of :func:`motion_step` where it runs none."""
+
+
 @njit(cache=True, parallel=True)
-def motion_step(pos, heading, active, collision, motion, draws, cells, out):
+def motion_step(pos, heading, active, collision, motion, draws, cells, out, estimator):
     """Advance every robot one step of the correlated random walk with avoidance (eq. 4.1 / 5.1).
 
     Parameters
@@ -128,31 +140,52 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out):
         robot-robot avoidance, m (0 disables it); specular reflection first (section 4.7), then
         random headings; new headings tried after a rejected move before the robot waits in place;
         p_th.
-    draws : (u_turn, u_heading, noise_xy, pool): a robot whose uniform ``u_turn[i] < p_turn`` takes
-        the new heading (2 u_heading[i] - 1) pi; (N, 2) actuation noise W, m; uniforms in [0, 1)
-        consumed in order for avoidance headings (when exhausted, robots that still need a heading
-        wait this step).
+    draws : (u_turn, u_heading, normals, noise_std, pool, stream). NumPy's stream (``stream[0]``
+        False): a robot whose uniform ``u_turn[i] < p_turn`` takes the new heading
+        (2 u_heading[i] - 1) pi; the actuation noise W = noise_std * normals[i, :2], m; ``pool``,
+        uniforms in [0, 1) consumed in order for avoidance headings (when exhausted, robots that
+        still need a heading wait this step). A counter-based stream, ``stream`` = (True, key,
+        normal_key, step, robot): the same with robot ``robot[i]``'s uniforms of ``step`` under ``key``
+        (:func:`~swarmmap.sim.streams.uniform`): slot 0 for the turn test, 1 for its heading and
+        2 + a for the heading after attempt a, and W its normal pair 0 under ``normal_key``
+        (:func:`~swarmmap.sim.streams.normal_pair`); ``u_turn``, ``u_heading``,
+        ``normals`` and ``pool`` unused.
     cells : (start, order, spos, cx0, cy0, csize, ncx, ncy), the cell list of ``pos``
         (:func:`build_cell_list`).
     out : (out_pos, out_heading, out_dist, out_dphi), written: new positions and headings, the
         commanded distance travelled (0 when waiting) and the heading change (wrapped to [-pi, pi)).
-    Two phases, so that the robots move in parallel (numba ``prange``) with the result of the serial
-    loop at any thread count: every robot's moves up to its first pool draw in parallel (they read
-    only the step's start positions), then the robots that need pool headings in cell-list order,
-    which decides which robot takes which pool entry.
+    estimator : (fused, ekf, mean, cov, mean_out, cov_out), or :data:`NO_ESTIMATOR`. With ``fused`` (a
+        counter-based stream and the odometry models), each robot's :func:`odometry_ekf_step`
+        follows its move in the same loop, its sensors' normals pairs 1-3 under ``normal_key``:
+        one parallel region a step in place of three, as a short region loses more of its time
+        to waking and waiting for the threads (docs/benchmarks.md). ``ekf`` as there.
+
+    Every robot's moves read only the step's start positions, so they run in parallel (numba
+    ``prange``) with the result of the serial loop at any thread count. With NumPy's stream the
+    moves after a robot's first pool draw run in a second, serial phase in cell-list order, which
+    decides which robot takes which pool entry; a counter-based stream needs no second phase.
     Returns the number of robots that waited.
     """
     clearance, coarse, gx0, gy0, gdx, gdy = collision
     step_m, radius_m, reflect, max_retries, p_turn = motion
-    u_turn, u_heading, noise_xy, pool = draws
+    u_turn, u_heading, normals, noise_std, pool, stream = draws
+    counter, key, normal_key, t_step, robot = stream
     start, order, spos, cx0, cy0, csize, ncx, ncy = cells
     out_pos, out_heading, out_dist, out_dphi = out
+    fused, ekf, mean, cov, mean_out, cov_out = estimator
+    q_xy, q_phi, std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax = ekf
     n = pos.shape[0]
     r2 = radius_m * radius_m
-    state = np.zeros(n, np.int64)  # 0 moved, 1 gave up (waits), 2 needs a pool heading after attempt[i]
-    attempt_at = np.zeros(n, np.int64)
-    for ii in prange(n):
+    state = np.empty(n, np.int64)  # 0 moved, 1 gave up (waits), 2 needs a pool heading after attempt[i]
+    attempt_at = np.empty(n, np.int64)
+    waited = 0
+    for ii in prange(n):  # waited is an integer sum: the same at any thread count
         i = order[ii]
+        if counter:
+            w0, w1 = streams.normal_pair(normal_key, t_step, robot[i], 0)
+            wx, wy = noise_std * w0, noise_std * w1
+        else:
+            wx, wy = noise_std * normals[i, 0], noise_std * normals[i, 1]
         x = pos[i, 0]
         y = pos[i, 1]
         th0 = heading[i]
@@ -162,12 +195,18 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out):
         if not active[i]:
             out_heading[i] = th0
             out_dphi[i] = 0.0
+            state[i] = 0
+            if fused:
+                _odometry_update(i, mean, cov, active, out_dist, out_dphi, out_heading, out_pos, (0.0, 0.0, 0.0, 0.0, 0.0),
+                                 (q_xy, q_phi, std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax),
+                                 mean_out, cov_out)
             continue
         th = th0
-        if u_turn[i] < p_turn:
+        if counter:
+            if streams.uniform(key, t_step, robot[i], 0) < p_turn:
+                th = (2.0 * streams.uniform(key, t_step, robot[i], 1) - 1.0) * math.pi
+        elif u_turn[i] < p_turn:
             th = (2.0 * u_heading[i] - 1.0) * math.pi
-        wx = noise_xy[i, 0]
-        wy = noise_xy[i, 1]
         state[i] = 1
         for attempt in range(max_retries + 1):
             ux = math.cos(th)
@@ -202,20 +241,33 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out):
                     fy = -uy if (by or not bx) else uy
                     th = math.atan2(fy, fx)
                     continue
+            if counter:
+                th = (2.0 * streams.uniform(key, t_step, robot[i], 2 + attempt) - 1.0) * math.pi
+                continue
             state[i] = 2  # the next heading comes from the shared pool: phase two
             attempt_at[i] = attempt
             break
         out_heading[i] = th
         out_dphi[i] = _wrap(th - th0)
+        if state[i] == 1:
+            waited += 1
+        if fused:  # robot i's estimator step, its sensors' normals pairs 1-3 of the counter stream
+            r_id = robot[i]
+            n2, n3 = streams.normal_pair(normal_key, t_step, r_id, 1)
+            n4, n5 = streams.normal_pair(normal_key, t_step, r_id, 2)
+            n6 = streams.normal_pair(normal_key, t_step, r_id, 3)[0] if fix_distance >= 0.0 else 0.0
+            _odometry_update(i, mean, cov, active, out_dist, out_dphi, out_heading, out_pos, (n2, n3, n4, n5, n6),
+                             (q_xy, q_phi, std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax),
+                             mean_out, cov_out)
     k = 0
-    for ii in range(n):  # phase two, serial: the pool's headings in cell-list order
+    for ii in range(0 if counter else n):  # phase two, serial: the pool's headings in cell-list order
         i = order[ii]
         if state[i] != 2:
             continue
         x = pos[i, 0]
         y = pos[i, 1]
-        wx = noise_xy[i, 0]
-        wy = noise_xy[i, 1]
+        wx = noise_std * normals[i, 0]
+        wy = noise_std * normals[i, 1]
         th = out_heading[i]
         attempt = attempt_at[i]
         state[i] = 1
@@ -235,23 +287,84 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out):
                 break
             if attempt == max_retries:
                 break
+        waited += state[i]
         out_heading[i] = th
         out_dphi[i] = _wrap(th - heading[i])
-    waited = 0
-    for i in range(n):
-        if active[i] and state[i] != 0:
-            waited += 1
     return waited
 
 
+@njit(cache=True)
+def _odometry_update(i, mean, cov, active, dist, dphi, heading, true_xy, nz, ekf, mean_out, cov_out):
+    """Robot i's step of :func:`odometry_ekf_step` with its sensors' standard normals
+    ``nz`` = (n2, n3, n4, n5, n6)."""
+    q_xy, q_phi, std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax = ekf
+    n2, n3, n4, n5, n6 = nz
+    if not active[i]:
+        for a in range(3):
+            mean_out[i, a] = mean[i, a]
+            for b in range(3):
+                cov_out[i, a, b] = cov[i, a, b]
+        return
+    vd = std_dist * std_dist
+    vp = std_dphi * std_dphi
+    vc = std_compass * std_compass
+    vf = std_fix * std_fix
+    d = dist[i] + std_dist * n2
+    phi = mean[i, 2] + dphi[i] + std_dphi * n3
+    c = math.cos(phi)
+    s = math.sin(phi)
+    a = -d * s
+    b = d * c
+    x = mean[i, 0] + b
+    y = mean[i, 1] - a
+    p00 = cov[i, 0, 0]; p01 = cov[i, 0, 1]; p02 = cov[i, 0, 2]
+    p11 = cov[i, 1, 1]; p12 = cov[i, 1, 2]; p22 = cov[i, 2, 2]
+    # F P F^T with F = [[1, 0, a], [0, 1, b], [0, 0, 1]], plus G M G^T, G = [[c, a], [s, b], [0, 1]]
+    q00 = p00 + 2.0 * a * p02 + a * a * p22 + vd * c * c + vp * a * a
+    q01 = p01 + a * p12 + b * p02 + a * b * p22 + vd * c * s + vp * a * b
+    q11 = p11 + 2.0 * b * p12 + b * b * p22 + vd * s * s + vp * b * b
+    q02 = p02 + a * p22 + vp * a
+    q12 = p12 + b * p22 + vp * b
+    q22 = p22 + vp + q_phi
+    if dist[i] > 0.0:
+        q00 += q_xy
+        q11 += q_xy
+    # compass: z = phi + n
+    innov = _wrap(heading[i] + std_compass * n4 - phi)
+    S = q22 + vc
+    k0 = q02 / S; k1 = q12 / S; k2 = q22 / S
+    x += k0 * innov; y += k1 * innov; phi += k2 * innov
+    q00 -= k0 * q02; q01 -= k0 * q12; q02 -= k0 * q22
+    q11 -= k1 * q12; q12 -= k1 * q22; q22 -= k2 * q22
+    if fix_distance >= 0.0:
+        tx = true_xy[i, 0]
+        ty = true_xy[i, 1]
+        if min(tx - xmin, xmax - tx, ty - ymin, ymax - ty) <= fix_distance:
+            innov = tx + std_fix * n5 - x  # fix on x
+            S = q00 + vf
+            k0 = q00 / S; k1 = q01 / S; k2 = q02 / S
+            x += k0 * innov; y += k1 * innov; phi += k2 * innov
+            q11 -= k1 * q01; q12 -= k1 * q02; q22 -= k2 * q02
+            q00, q01, q02 = q00 - k0 * q00, q01 - k0 * q01, q02 - k0 * q02
+            innov = ty + std_fix * n6 - y  # fix on y
+            S = q11 + vf
+            k0 = q01 / S; k1 = q11 / S; k2 = q12 / S
+            x += k0 * innov; y += k1 * innov; phi += k2 * innov
+            q00 -= k0 * q01; q02 -= k0 * q12; q22 -= k2 * q12
+            q01, q11, q12 = q01 - k1 * q01, q11 - k1 * q11, q12 - k1 * q12
+    mean_out[i, 0] = x; mean_out[i, 1] = y; mean_out[i, 2] = phi
+    cov_out[i, 0, 0] = q00; cov_out[i, 0, 1] = q01; cov_out[i, 0, 2] = q02
+    cov_out[i, 1, 0] = q01; cov_out[i, 1, 1] = q11; cov_out[i, 1, 2] = q12
+    cov_out[i, 2, 0] = q02; cov_out[i, 2, 1] = q12; cov_out[i, 2, 2] = q22
+
+
 @njit(cache=True, parallel=True)
-def odometry_ekf_step(mean, cov, active, dist, dphi, heading, true_xy, normals, q_xy, q_phi,
-                      std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax,
-                      mean_out, cov_out):
+def odometry_ekf_step(mean, cov, active, dist, dphi, heading, true_xy, normals, ekf, mean_out, cov_out):
     """Unicycle EKF of the Pheeno robots (thesis section 4.7), one step per robot, into
     ``mean_out``/``cov_out`` (which may be ``mean``/``cov`` themselves).
 
-    Sensors (simulated here from the truth and the standard normals ``normals[:, 2:]``): encoder
+    ``ekf`` = (q_xy, q_phi, std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax,
+    ymin, ymax). Sensors (simulated here from the truth and the standard normals ``normals[:, 2:]``): encoder
     increments z_d = dist + std_dist n2, z_phi = dphi + std_dphi n3, compass z_c = heading +
     std_compass n4 and, for robots within ``fix_distance`` of the boundary (Type I; pass a
     negative distance to disable), an absolute fix z = true_xy + std_fix (n5, n6).
@@ -263,65 +376,13 @@ def odometry_ekf_step(mean, cov, active, dist, dphi, heading, true_xy, normals, 
     Scalar sequential updates are exact since the compass and the fix are linear in the state.
     Written out with scalars (3 x 3 symmetric P): no allocation in the loop.
     """
-    n = mean.shape[0]
-    vd = std_dist * std_dist
-    vp = std_dphi * std_dphi
-    vc = std_compass * std_compass
-    vf = std_fix * std_fix
-    for i in prange(n):  # robots are independent: the same result at any thread count
-        if not active[i]:
-            for a in range(3):
-                mean_out[i, a] = mean[i, a]
-                for b in range(3):
-                    cov_out[i, a, b] = cov[i, a, b]
-            continue
-        d = dist[i] + std_dist * normals[i, 2]
-        phi = mean[i, 2] + dphi[i] + std_dphi * normals[i, 3]
-        c = math.cos(phi)
-        s = math.sin(phi)
-        a = -d * s
-        b = d * c
-        x = mean[i, 0] + b
-        y = mean[i, 1] - a
-        p00 = cov[i, 0, 0]; p01 = cov[i, 0, 1]; p02 = cov[i, 0, 2]
-        p11 = cov[i, 1, 1]; p12 = cov[i, 1, 2]; p22 = cov[i, 2, 2]
-        # F P F^T with F = [[1, 0, a], [0, 1, b], [0, 0, 1]], plus G M G^T, G = [[c, a], [s, b], [0, 1]]
-        q00 = p00 + 2.0 * a * p02 + a * a * p22 + vd * c * c + vp * a * a
-        q01 = p01 + a * p12 + b * p02 + a * b * p22 + vd * c * s + vp * a * b
-        q11 = p11 + 2.0 * b * p12 + b * b * p22 + vd * s * s + vp * b * b
-        q02 = p02 + a * p22 + vp * a
-        q12 = p12 + b * p22 + vp * b
-        q22 = p22 + vp + q_phi
-        if dist[i] > 0.0:
-            q00 += q_xy
-            q11 += q_xy
-        # compass: z = phi + n
-        innov = _wrap(heading[i] + std_compass * normals[i, 4] - phi)
-        S = q22 + vc
-        k0 = q02 / S; k1 = q12 / S; k2 = q22 / S
-        x += k0 * innov; y += k1 * innov; phi += k2 * innov
-        q00 -= k0 * q02; q01 -= k0 * q12; q02 -= k0 * q22
-        q11 -= k1 * q12; q12 -= k1 * q22; q22 -= k2 * q22
-        if fix_distance >= 0.0:
-            tx = true_xy[i, 0]
-            ty = true_xy[i, 1]
-            if min(tx - xmin, xmax - tx, ty - ymin, ymax - ty) <= fix_distance:
-                innov = tx + std_fix * normals[i, 5] - x  # fix on x
-                S = q00 + vf
-                k0 = q00 / S; k1 = q01 / S; k2 = q02 / S
-                x += k0 * innov; y += k1 * innov; phi += k2 * innov
-                q11 -= k1 * q01; q12 -= k1 * q02; q22 -= k2 * q02
-                q00, q01, q02 = q00 - k0 * q00, q01 - k0 * q01, q02 - k0 * q02
-                innov = ty + std_fix * normals[i, 6] - y  # fix on y
-                S = q11 + vf
-                k0 = q01 / S; k1 = q11 / S; k2 = q12 / S
-                x += k0 * innov; y += k1 * innov; phi += k2 * innov
-                q00 -= k0 * q01; q02 -= k0 * q12; q22 -= k2 * q12
-                q01, q11, q12 = q01 - k1 * q01, q11 - k1 * q11, q12 - k1 * q12
-        mean_out[i, 0] = x; mean_out[i, 1] = y; mean_out[i, 2] = phi
-        cov_out[i, 0, 0] = q00; cov_out[i, 0, 1] = q01; cov_out[i, 0, 2] = q02
-        cov_out[i, 1, 0] = q01; cov_out[i, 1, 1] = q11; cov_out[i, 1, 2] = q12
-        cov_out[i, 2, 0] = q02; cov_out[i, 2, 1] = q12; cov_out[i, 2, 2] = q22
+    q_xy, q_phi, std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax = ekf
+    fix = fix_distance >= 0.0  # normals has columns 5 and 6 only then
+    for i in prange(mean.shape[0]):  # robots are independent: the same result at any thread count
+        nz = (normals[i, 2], normals[i, 3], normals[i, 4], normals[i, 5] if fix else 0.0, normals[i, 6] if fix else 0.0)
+        _odometry_update(i, mean, cov, active, dist, dphi, heading, true_xy, nz,
+                         (q_xy, q_phi, std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax),
+                         mean_out, cov_out)
 
 
 @njit(cache=True, inline="always")

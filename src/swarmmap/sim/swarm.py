@@ -27,7 +27,7 @@ from scipy import ndimage
 from ..domain import Domain
 from ..errors import ParameterError
 from ..poselog import PoseLog, PoseLogFile, PoseLogWriter
-from . import kernels
+from . import kernels, streams
 from .config import LocalizationConfig, SwarmConfig
 from .world import CollisionMap
 
@@ -39,7 +39,9 @@ class SwarmState:
     robot (N,) robot ids (the state is kept sorted by space for memory locality, see
     :func:`sort_by_cell`); true_xy (N, 2) m; heading (N,) rad; mean (N, k) estimator state ([x, y, phi] for odometry,
     [x, y, vx, vy] for RSSI, [x, y] for exact); cov (N, k, k); active (N,) bool (False once a
-    robot is lost); lost_at_s (N,) s (inf = never); waited (int) robots that waited last step.
+    robot is lost); lost_at_s (N,) s (inf = never); waited (int) robots that waited last step;
+    keys (2,) uint64, the counter-based streams' keys of the uniforms and the normals
+    (:mod:`swarmmap.sim.streams`), or None with ``swarm.random_stream = "numpy"``.
     """
 
     t_s: float
@@ -52,6 +54,7 @@ class SwarmState:
     active: np.ndarray
     lost_at_s: np.ndarray
     waited: int = 0
+    keys: np.ndarray | None = None
 
     @property
     def position_mean(self) -> np.ndarray:
@@ -154,9 +157,17 @@ def init_state(world: World, swarm: SwarmConfig, loc: LocalizationConfig, rng: n
     if n_lost:
         who = rng.choice(n, size=n_lost, replace=False)
         lost[who] = rng.uniform(0.0, swarm.duration_s, n_lost)
+    keys = None
+    if swarm.random_stream == "counter":
+        streams.check_capacity(robots=n, steps=swarm.steps, uniforms=2 + swarm.max_retries,
+                               normals=_normals(loc, world.domain))
+        keys = streams.stream_keys(rng, 2)
     return SwarmState(t_s=0.0, step=0, robot=np.arange(n), true_xy=pos, heading=heading, mean=mean, cov=cov,
-                      active=np.ones(n, bool), lost_at_s=lost)
+                      active=np.ones(n, bool), lost_at_s=lost, keys=keys)
 
+
+_NO_DRAWS = np.empty(0)  # the counter stream's stand-in for the NumPy stream's uniforms
+_NO_NORMALS = np.empty((0, 2))  # and for the normals where the kernel draws them itself
 
 PARALLEL_MIN_ROBOTS = 200
 """Smaller swarms are simulated on one thread. A second thread gains little at this size
@@ -167,15 +178,48 @@ spin between a step's short parallel regions and slow every run many times over
 _N_SENSOR_NORMALS = {"odometry": 3, "odometry+boundary-fix": 5, "rssi": 0, "exact": 0}
 
 
+def _normals(loc: LocalizationConfig, domain: Domain) -> int:
+    """Normal draws per robot and step with a counter-based stream: W (2), then the sensors' noise
+    (the RSSI model's velocity (2) and signal (one per transmitter); the exact model's error (2))."""
+    extra = {"rssi": 2 + len(domain.transmitters), "exact": 2}.get(loc.model, _N_SENSOR_NORMALS[loc.model])
+    return 2 + extra
+
+
 class _Scratch:
-    """Work arrays reused between steps (cell list, per-step motion outputs)."""
+    """Work arrays reused between steps: the cell list, per-step motion outputs, the counter
+    stream's normals and the arrays of states the loop is done with (:meth:`recycle`). A fresh
+    12 MB a step at 100,000 robots costs its page faults again each step, and on two threads
+    they take longer than on one (docs/benchmarks.md)."""
 
     def __init__(self, world: World, n: int):
         self.start = np.zeros(world.ncx * world.ncy + 1, np.int64)
         self.order = np.empty(n, np.int64)
         self.spos = np.empty((n, 2))
+        self.cell = np.empty(n, np.int64)
         self.dist = np.empty(n)
         self.dphi = np.empty(n)
+        self.normals = np.empty((0, 0))
+        self.spare: list[np.ndarray] = []
+
+    def normals_of(self, n: int, k: int) -> np.ndarray:
+        """An (n, k) array for the counter stream's normals, reused while the shape holds."""
+        if self.normals.shape != (n, k):
+            self.normals = np.empty((n, k))
+        return self.normals
+
+    def take(self, shape) -> np.ndarray:
+        """An uninitialised float array of ``shape``: a recycled one where there is one."""
+        for k, a in enumerate(self.spare):
+            if a.shape == shape:
+                return self.spare.pop(k)
+        return np.empty(shape)
+
+    def recycle(self, old: SwarmState, new: SwarmState) -> None:
+        """Keep ``old``'s arrays that ``new`` does not share for the next step to write into: for
+        a loop that keeps only the latest state (:func:`simulate`), never for a state still read."""
+        shared = {id(a) for a in (new.true_xy, new.heading, new.mean, new.cov)}
+        self.spare = [a for a in (old.true_xy, old.heading, old.mean, old.cov)
+                      if id(a) not in shared and a.dtype == float and a.flags.c_contiguous and a.flags.writeable]
 
 
 def step(state: SwarmState, world: World, swarm: SwarmConfig, loc: LocalizationConfig,
@@ -184,65 +228,90 @@ def step(state: SwarmState, world: World, swarm: SwarmConfig, loc: LocalizationC
     n = state.true_xy.shape[0]
     sc = scratch or _Scratch(world, n)
     dt = swarm.dt_s
-    true_xy, heading = np.empty((n, 2)), np.empty(n)  # the new state's arrays, written by the kernels
+    true_xy, heading = sc.take((n, 2)), sc.take((n,))  # the new state's arrays, written by the kernels
     active = state.active & (state.lost_at_s > state.t_s)
-    u = rng.random(2 * n + n // 4 + 64)  # turn tests, new headings, then the avoidance pool
-    normals = rng.standard_normal((n, 2 + _N_SENSOR_NORMALS[loc.model]))  # W (2), then the sensors' noise
-    noise = swarm.motion_noise_std_m * normals[:, :2]
+    counter = state.keys is not None
+    model = loc.model
+    odometry = model in ("odometry", "odometry+boundary-fix")
+    fused = counter and odometry  # motion and EKF in one parallel loop, every draw made in it
+    if counter:  # each robot's draws hashed from (step, robot, draw), in the kernels and in parallel
+        u = _NO_DRAWS
+        normals = _NO_NORMALS if fused else sc.normals_of(n, _normals(loc, world.domain))
+        if not fused:
+            streams.fill_normals(state.keys[1], state.step, state.robot, normals)
+        stream = (True, state.keys[0], state.keys[1], state.step, state.robot)
+    else:
+        u = rng.random(2 * n + n // 4 + 64)  # turn tests, new headings, then the avoidance pool
+        normals = rng.standard_normal((n, 2 + _N_SENSOR_NORMALS[model]))  # W (2), then the sensors' noise
+        stream = (False, np.uint64(0), np.uint64(0), state.step, state.robot)
     g = world.collision.grid
     x0, _, y0, _ = world.domain.bounds_m
-    kernels.build_cell_list(state.true_xy, x0, y0, world.cell_m, world.ncx, world.ncy, sc.start, sc.order, sc.spos)
+    _cell_list(state, world, sc)
     cmap = world.collision
-    waited = kernels.motion_step(
-        state.true_xy, state.heading, active,
-        (cmap.clearance, cmap.coarse_clearance, g.origin_m[0], g.origin_m[1], g.cell_m[0], g.cell_m[1]),
-        (swarm.speed_mps * dt, swarm.sensing_radius_m, swarm.avoidance == "reflect", swarm.max_retries,
-         swarm.turn_probability),
-        (u[:n], u[n:2 * n], noise, u[2 * n:]),
-        (sc.start, sc.order, sc.spos, x0, y0, world.cell_m, world.ncx, world.ncy),
-        (true_xy, heading, sc.dist, sc.dphi),
-    )
-    model = loc.model
-    if model in ("odometry", "odometry+boundary-fix"):
+    motion = (state.true_xy, state.heading, active,
+              (cmap.clearance, cmap.coarse_clearance, g.origin_m[0], g.origin_m[1], g.cell_m[0], g.cell_m[1]),
+              (swarm.speed_mps * dt, swarm.sensing_radius_m, swarm.avoidance == "reflect", swarm.max_retries,
+               swarm.turn_probability),
+              (u[:n], u[n:2 * n], normals, swarm.motion_noise_std_m, u[2 * n:], stream),
+              (sc.start, sc.order, sc.spos, x0, y0, world.cell_m, world.ncx, world.ncy),
+              (true_xy, heading, sc.dist, sc.dphi))
+    if odometry:
         xmin, xmax, ymin, ymax = world.domain.bounds_m
-        fix_distance = loc.fix_distance_m if model == "odometry+boundary-fix" else -1.0
-        mean, cov = np.empty_like(state.mean), np.empty_like(state.cov)
-        kernels.odometry_ekf_step(state.mean, state.cov, active, sc.dist, sc.dphi, heading, true_xy, normals,
-                                  swarm.motion_noise_std_m ** 2, loc.heading_process_std_rad ** 2,
-                                  loc.encoder_distance_std_m, loc.encoder_heading_std_rad, loc.compass_std_rad,
-                                  loc.fix_std_m, fix_distance, xmin, xmax, ymin, ymax, mean, cov)
-    elif model == "rssi":
-        mean, cov = state.mean.copy(), state.cov.copy()
-        tx = world.domain.transmitters
-        tx_pos = np.array([t.position_m for t in tx], dtype=float)
-        tx_scale = np.array([t.gain * t.power for t in tx], dtype=float)
-        r = np.linalg.norm(true_xy[:, None, :] - tx_pos[None], axis=-1)
-        z_signal = tx_scale * r ** (-loc.rssi_alpha) + loc.rssi_std * rng.standard_normal((n, len(tx)))
-        moving = (sc.dist > 0)[:, None]
-        vel = np.where(moving, swarm.speed_mps * np.column_stack([np.cos(heading), np.sin(heading)]), 0.0)
-        z_vel = vel + loc.velocity_std_mps * rng.standard_normal((n, 2))
-        kernels.rssi_ekf_step(mean, cov, active, sc.dist > 0, z_signal, z_vel, tx_pos, tx_scale, loc.rssi_alpha, dt,
-                              swarm.motion_noise_std_m ** 2, loc.velocity_process_std_mps ** 2,
-                              (loc.rssi_filter_std or loc.rssi_std) ** 2, loc.velocity_std_mps ** 2)
+        ekf = (swarm.motion_noise_std_m ** 2, loc.heading_process_std_rad ** 2, loc.encoder_distance_std_m,
+               loc.encoder_heading_std_rad, loc.compass_std_rad, loc.fix_std_m,
+               loc.fix_distance_m if model == "odometry+boundary-fix" else -1.0, xmin, xmax, ymin, ymax)
+        mean, cov = sc.take(state.mean.shape), sc.take(state.cov.shape)
+        waited = kernels.motion_step(*motion, (fused, ekf, state.mean, state.cov, mean, cov))
+        if not fused:
+            kernels.odometry_ekf_step(state.mean, state.cov, active, sc.dist, sc.dphi, heading, true_xy, normals, ekf,
+                                      mean, cov)
     else:
-        fresh = true_xy + loc.exact_std_m * rng.standard_normal((n, 2))
-        mean, cov = np.where(active[:, None], fresh, state.mean), state.cov
+        waited = kernels.motion_step(*motion, kernels.NO_ESTIMATOR)
+        if model == "rssi":
+            mean, cov = sc.take(state.mean.shape), sc.take(state.cov.shape)
+            mean[...], cov[...] = state.mean, state.cov
+            tx = world.domain.transmitters
+            tx_pos = np.array([t.position_m for t in tx], dtype=float)
+            tx_scale = np.array([t.gain * t.power for t in tx], dtype=float)
+            r = np.linalg.norm(true_xy[:, None, :] - tx_pos[None], axis=-1)
+            if counter:
+                n_vel, n_signal = normals[:, 2:4], normals[:, 4:]
+            else:
+                n_signal = rng.standard_normal((n, len(tx)))
+                n_vel = rng.standard_normal((n, 2))
+            z_signal = tx_scale * r ** (-loc.rssi_alpha) + loc.rssi_std * n_signal
+            moving = (sc.dist > 0)[:, None]
+            vel = np.where(moving, swarm.speed_mps * np.column_stack([np.cos(heading), np.sin(heading)]), 0.0)
+            z_vel = vel + loc.velocity_std_mps * n_vel
+            kernels.rssi_ekf_step(mean, cov, active, sc.dist > 0, z_signal, z_vel, tx_pos, tx_scale, loc.rssi_alpha, dt,
+                                  swarm.motion_noise_std_m ** 2, loc.velocity_process_std_mps ** 2,
+                                  (loc.rssi_filter_std or loc.rssi_std) ** 2, loc.velocity_std_mps ** 2)
+        else:
+            fresh = true_xy + loc.exact_std_m * (normals[:, 2:4] if counter else rng.standard_normal((n, 2)))
+            mean, cov = np.where(active[:, None], fresh, state.mean), state.cov
     return replace(state, t_s=(state.step + 1) * dt, step=state.step + 1, true_xy=true_xy, heading=heading,
                    mean=mean, cov=cov, active=active, waited=int(waited))
 
 
-def sort_by_cell(state: SwarmState, world: World) -> SwarmState:
+def sort_by_cell(state: SwarmState, world: World, *, scratch: _Scratch | None = None) -> SwarmState:
     """The same swarm with its robots stored in cell-list order (ids kept in ``state.robot``).
 
-    Neighbours then sit close in memory, which keeps large swarms cache-friendly; results do not
-    depend on the storage order except through the order avoidance headings are drawn.
+    Neighbours then sit close in memory, which keeps large swarms cache-friendly. With NumPy's
+    stream the results depend on the storage order through the order avoidance headings are
+    drawn; with a counter-based stream they do not depend on it at all.
     """
-    x0, _, y0, _ = world.domain.bounds_m
-    gx = np.clip(((state.true_xy[:, 0] - x0) / world.cell_m).astype(np.int64), 0, world.ncx - 1)
-    gy = np.clip(((state.true_xy[:, 1] - y0) / world.cell_m).astype(np.int64), 0, world.ncy - 1)
-    p = np.argsort(gy * world.ncx + gx, kind="stable")
+    sc = scratch or _Scratch(world, state.true_xy.shape[0])
+    _cell_list(state, world, sc)
+    p = sc.order
     return replace(state, robot=state.robot[p], true_xy=state.true_xy[p], heading=state.heading[p],
                    mean=state.mean[p], cov=state.cov[p], active=state.active[p], lost_at_s=state.lost_at_s[p])
+
+
+def _cell_list(state: SwarmState, world: World, sc: _Scratch) -> None:
+    """``sc``'s cell list of the robots' true positions (:func:`kernels.build_cell_list`)."""
+    x0, _, y0, _ = world.domain.bounds_m
+    kernels.build_cell_list(state.true_xy, x0, y0, world.cell_m, world.ncx, world.ncy, sc.start, sc.order, sc.spos,
+                            sc.cell)
 
 
 @dataclass(frozen=True, eq=False)
@@ -315,8 +384,10 @@ def simulate(domain: Domain, swarm: SwarmConfig, loc: LocalizationConfig, *,
         tick = max(1, n_steps // 100)
         for k in range(n_steps):
             if k % 16 == 0:
-                state = sort_by_cell(state, world)
-            state = step(state, world, swarm, loc, rng, scratch=sc)
+                state = sort_by_cell(state, world, scratch=sc)
+            new = step(state, world, swarm, loc, rng, scratch=sc)
+            sc.recycle(state, new)  # the next step writes into this one's arrays
+            state = new
             if (k + 1) % every == 0 or k + 1 == n_steps:
                 record(_frame(state))
             if progress is not None and (k % tick == 0 or k + 1 == n_steps):

@@ -1,0 +1,90 @@
+"""Counter-based random streams: each robot's draws of each step from a hash, not a sequence.
+
+The value of draw ``slot`` of robot ``robot`` at step ``step`` is SplitMix64's output at index
+c = (step, robot, slot) packed into 64 bits, under a 64-bit key the run's
+``numpy.random.Generator`` draws once (:func:`stream_keys`). Any thread can compute any draw, in
+any order, so the simulator's kernels draw inside their parallel loops and give the same numbers
+at any thread count and any storage order of the robots. NumPy's generators fill arrays from
+one sequence (the normal ziggurat consumes a varying number of its outputs), which must then be
+drawn serially, and numba's own ``np.random`` is a per-thread sequence, so no library gives this:
+the mixing function is written here (Steele, Lea and Flood, "Fast splittable pseudorandom number
+generators", OOPSLA 2014; the finaliser of Java's ``SplittableRandom``).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..errors import ParameterError
+
+ROBOT_BITS, SLOT_BITS = 24, 14
+STEP_BITS = 64 - ROBOT_BITS - SLOT_BITS
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_TO_UNIT = 2.0 ** -53
+_POLAR_TRIES = 32  # uniform pairs a normal pair may reject (each with probability 1 - pi/4)
+
+
+def stream_keys(rng: np.random.Generator, k: int) -> np.ndarray:
+    """``k`` independent 64-bit keys (uint64), drawn from the run's generator once."""
+    return rng.integers(0, 2 ** 64, size=k, dtype=np.uint64, endpoint=False)
+
+
+def check_capacity(*, robots: int, steps: int, uniforms: int, normals: int) -> None:
+    """Raise :class:`ParameterError` where a run would outgrow the counter's fields (then two draws
+    would share a counter): 2^24 robots, 2^26 steps, 2^14 uniforms per robot and step, and as
+    many normals as :func:`normal_pair` fits in those slots (256 pairs)."""
+    pairs = 2 ** SLOT_BITS // (2 * _POLAR_TRIES)
+    for field, value, most in (("swarm.robots", robots, 2 ** ROBOT_BITS), ("swarm.steps", steps, 2 ** STEP_BITS),
+                               ("uniform draws per robot and step", uniforms, 2 ** SLOT_BITS),
+                               ("normal draws per robot and step", normals, 2 * pairs)):
+        if value > most:
+            raise ParameterError(field, value, f"at most {most} with swarm.random_stream = 'counter'")
+
+
+@njit(cache=True, inline="always")
+def uniform(key, step, robot, slot):
+    """The draw in [0, 1) of (step, robot, slot) under ``key``: SplitMix64's ``mix`` of
+    key + (c + 1) * golden, its top 53 bits scaled (53 bits: every double in [0, 1) on a grid of 2^-53)."""
+    c = (np.uint64(step) << np.uint64(ROBOT_BITS + SLOT_BITS)) | (np.uint64(robot) << np.uint64(SLOT_BITS)) \
+        | np.uint64(slot)
+    z = key + (c + np.uint64(1)) * _GOLDEN
+    z = (z ^ (z >> np.uint64(30))) * _M1
+    z = (z ^ (z >> np.uint64(27))) * _M2
+    z = z ^ (z >> np.uint64(31))
+    return float(z >> np.uint64(11)) * _TO_UNIT
+
+
+@njit(cache=True)
+def normal_pair(key, step, robot, p):
+    """Standard normal pair ``p`` of (step, robot) by Marsaglia's polar method: uniform points of
+    [-1, 1)^2 until one lies inside the unit disc, from slots 2 (32 p + a) and 2 (32 p + a) + 1 at
+    try a. Unlike Box-Muller it needs no sine or cosine (three times slower here). After 32
+    rejections (probability 0.2146^32, about 4e-22) the last point's Box-Muller pair is taken."""
+    for a in range(_POLAR_TRIES):
+        slot = 2 * (_POLAR_TRIES * p + a)
+        u = 2.0 * uniform(key, step, robot, slot) - 1.0
+        v = 2.0 * uniform(key, step, robot, slot + 1) - 1.0
+        s = u * u + v * v
+        if 0.0 < s < 1.0:
+            f = math.sqrt(-2.0 * math.log(s) / s)
+            return u * f, v * f
+    rad = math.sqrt(-2.0 * math.log(1.0 - 0.5 * (u + 1.0)))
+    return rad * math.cos(math.pi * (v + 1.0)), rad * math.sin(math.pi * (v + 1.0))
+
+
+@njit(cache=True, parallel=True)
+def fill_normals(key, step, robot, out):
+    """out[i, j] = standard normal draw j of robot ``robot[i]`` at ``step``: draws 2p and 2p + 1
+    are :func:`normal_pair` p (the second of an odd count unused)."""
+    n, k = out.shape
+    for i in prange(n):
+        r_id = robot[i]
+        for p in range(0, k, 2):
+            a, b = normal_pair(key, step, r_id, p // 2)
+            out[i, p] = a
+            if p + 1 < k:
+                out[i, p + 1] = b
