@@ -279,6 +279,47 @@ def test_the_streams_give_the_same_statistics():
         assert abs(a.mean() - b.mean()) < 4 * se
 
 
+def test_a_frame_holds_the_live_robots_in_id_order():
+    """The recorded rows against a sort of the ids: robots lost before t or inactive are left out."""
+    from swarmmap.sim.swarm import _frame
+
+    d = dm.builtin("two-obstacles")
+    swarm = SwarmConfig(robots=300, duration_s=10.0, start="uniform", loss_fraction=0.3)
+    loc = LocalizationConfig()
+    world = World.build(d, swarm)
+    rng = np.random.default_rng(2)
+    state = sort_by_cell(init_state(world, swarm, loc, rng), world)
+    for _ in range(20):
+        state = step(state, world, swarm, loc, rng)
+    state = replace(state, active=state.active & (rng.random(300) > 0.1))
+    live = np.flatnonzero(state.active & (state.lost_at_s > state.t_s))
+    live = live[np.argsort(state.robot[live])]
+    assert 0 < live.size < 300
+    frame = _frame(state)
+    np.testing.assert_array_equal(frame["robot"], state.robot[live])
+    np.testing.assert_array_equal(frame["t"], np.full(live.size, state.t_s))
+    for name, col in (("x", state.mean[live, 0]), ("y", state.mean[live, 1]), ("cxx", state.cov[live, 0, 0]),
+                      ("cxy", state.cov[live, 0, 1]), ("cyy", state.cov[live, 1, 1]),
+                      ("true_x", state.true_xy[live, 0]), ("true_y", state.true_xy[live, 1])):
+        np.testing.assert_array_equal(frame[name], col)
+
+
+@pytest.mark.parametrize("model", ["odometry", "exact"])
+def test_a_counter_stream_does_not_depend_on_the_cell_size(model):
+    """The cell list only finds neighbours: with a counter stream, cells of a quarter of the side
+    give the same steps (with NumPy's stream the cell-list order deals out the avoidance pool)."""
+    d = dm.builtin("four-obstacles")
+    swarm = SwarmConfig(robots=400, duration_s=4.0, start="uniform", random_stream="counter")
+    loc = LocalizationConfig(model=model)
+    world = World.build(d, swarm)
+    small = replace(world, cell_m=world.cell_m / 4, ncx=4 * world.ncx, ncy=4 * world.ncy)
+    a = b = init_state(world, swarm, loc, np.random.default_rng(5))
+    for _ in range(10):
+        a, b = step(a, world, swarm, loc, None), step(b, small, swarm, loc, None)
+        for name in ("true_xy", "heading", "mean", "cov"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
 def test_small_swarms_step_on_one_thread_and_restore_the_count(monkeypatch):
     """Below PARALLEL_MIN_ROBOTS the loop runs on one thread (shared cores made idle OpenMP threads
     spin), and the caller's thread count comes back, also after an error."""

@@ -385,6 +385,32 @@ def odometry_ekf_step(mean, cov, active, dist, dphi, heading, true_xy, normals, 
                          mean_out, cov_out)
 
 
+@njit(cache=True)
+def record_frame(robot, active, lost_at_s, t_s, mean, cov, true_xy, where, ids, cols):
+    """The PoseLog rows of the robots live at ``t_s`` (active and not yet lost), in increasing
+    robot id: ids[k] and cols[:, k] = (x, y, cxx, cxy, cyy, true_x, true_y) for k < the returned
+    count. ``robot`` is a permutation of 0..N-1 (the state's storage order); ``where`` (N,) is a
+    work array that inverts it, which takes O(N) where sorting the ids took O(N log N): 22 ms a
+    frame at 100,000 robots, as long as one step on two threads (a session script, 2026-12-18)."""
+    n = robot.shape[0]
+    for i in range(n):
+        where[robot[i]] = i
+    k = 0
+    for r in range(n):
+        i = where[r]
+        if active[i] and lost_at_s[i] > t_s:
+            ids[k] = r
+            cols[0, k] = mean[i, 0]
+            cols[1, k] = mean[i, 1]
+            cols[2, k] = cov[i, 0, 0]
+            cols[3, k] = cov[i, 0, 1]
+            cols[4, k] = cov[i, 1, 1]
+            cols[5, k] = true_xy[i, 0]
+            cols[6, k] = true_xy[i, 1]
+            k += 1
+    return k
+
+
 @njit(cache=True, inline="always")
 def _scalar_update(m, P, K, axis, innov, var, dim):
     """Kalman update of state ``m`` / covariance ``P`` with z = m[axis] + n, n ~ N(0, var); K is scratch."""

@@ -82,7 +82,12 @@ class World:
         res = swarm.collision_resolution_m or (swarm.sensing_radius_m / 4.0 if swarm.sensing_radius_m > 0 else 0.01)
         cmap = CollisionMap.from_domain(domain, resolution_m=res, clearance_m=swarm.obstacle_clearance_m)
         w, h = domain.size_m
-        cell = max(swarm.sensing_radius_m, 1e-3, math.sqrt(w * h / max(swarm.robots, 1)) / 2.0)
+        # about 4 cells a robot; with a counter-based stream (whose results do not depend on the
+        # cell list's order) about 1, which makes the serial cell list cheaper for a few more
+        # candidates per neighbour search: 1.4-1.5 against 1.6-1.7 ms a step at 100,000 robots
+        # on two threads, the motion kernel's time the same (a session script, 2026-12-18)
+        side = 1.0 if swarm.random_stream == "counter" else 0.5
+        cell = max(swarm.sensing_radius_m, 1e-3, side * math.sqrt(w * h / max(swarm.robots, 1)))
         return cls(domain, cmap, cell, max(1, int(math.ceil(w / cell))), max(1, int(math.ceil(h / cell))))
 
 
@@ -397,10 +402,11 @@ def simulate(domain: Domain, swarm: SwarmConfig, loc: LocalizationConfig, *,
 
 
 def _frame(state: SwarmState) -> PoseLog:
-    live = np.flatnonzero(state.active & (state.lost_at_s > state.t_s))
-    live = live[np.argsort(state.robot[live])]
-    c = state.position_cov[live]
-    m = state.position_mean[live]
-    return PoseLog.from_arrays(robot=state.robot[live], t=np.full(live.size, state.t_s), x=m[:, 0], y=m[:, 1],
-                               cxx=c[:, 0, 0], cxy=c[:, 0, 1], cyy=c[:, 1, 1],
-                               true_x=state.true_xy[live, 0], true_y=state.true_xy[live, 1])
+    """The PoseLog rows of the robots live at ``state.t_s``, in increasing robot id."""
+    n = state.robot.size
+    ids, cols = np.empty(n, np.int64), np.empty((7, n))
+    k = kernels.record_frame(state.robot, state.active, state.lost_at_s, state.t_s, state.mean, state.cov,
+                             state.true_xy, np.empty(n, np.int64), ids, cols)
+    x, y, cxx, cxy, cyy, true_x, true_y = cols[:, :k]
+    return PoseLog.from_arrays(robot=ids[:k], t=np.full(k, state.t_s), x=x, y=y, cxx=cxx, cxy=cxy, cyy=cyy,
+                               true_x=true_x, true_y=true_y)
