@@ -234,12 +234,14 @@ def test_the_poselog_is_the_same_at_any_thread_count(tmp_path, model, stream):
     assert paths[0].read_bytes() == paths[1].read_bytes()
 
 
-@pytest.mark.parametrize("model", ["odometry+boundary-fix", "rssi"])
-def test_a_counter_stream_does_not_depend_on_the_storage_order(model):
-    """Each robot's draws are hashed from its id, so storing the robots in another order gives
-    each robot the same step: here 400 robots crowded in the 2 m square, where many retry."""
+@pytest.mark.parametrize("model, avoidance", [("odometry+boundary-fix", "random"), ("rssi", "random"),
+                                              ("odometry", "reflect")])
+def test_a_counter_stream_does_not_depend_on_the_storage_order(model, avoidance):
+    """Each robot's draws are hashed from its id (and a reflection mirrors about the nearest
+    robot), so storing the robots in another order gives each robot the same step: here 400
+    robots crowded in the 2 m square, where many retry."""
     d = dm.builtin("four-obstacles")
-    swarm = SwarmConfig(robots=400, duration_s=4.0, start="uniform", random_stream="counter")
+    swarm = SwarmConfig(robots=400, duration_s=4.0, start="uniform", random_stream="counter", avoidance=avoidance)
     loc = LocalizationConfig(model=model)
     world = World.build(d, swarm)
     a = init_state(world, swarm, loc, np.random.default_rng(5))
@@ -304,12 +306,12 @@ def test_a_frame_holds_the_live_robots_in_id_order():
         np.testing.assert_array_equal(frame[name], col)
 
 
-@pytest.mark.parametrize("model", ["odometry", "exact"])
-def test_a_counter_stream_does_not_depend_on_the_cell_size(model):
+@pytest.mark.parametrize("model, avoidance", [("odometry", "random"), ("exact", "random"), ("odometry", "reflect")])
+def test_a_counter_stream_does_not_depend_on_the_cell_size(model, avoidance):
     """The cell list only finds neighbours: with a counter stream, cells of a quarter of the side
     give the same steps (with NumPy's stream the cell-list order deals out the avoidance pool)."""
     d = dm.builtin("four-obstacles")
-    swarm = SwarmConfig(robots=400, duration_s=4.0, start="uniform", random_stream="counter")
+    swarm = SwarmConfig(robots=400, duration_s=4.0, start="uniform", random_stream="counter", avoidance=avoidance)
     loc = LocalizationConfig(model=model)
     world = World.build(d, swarm)
     small = replace(world, cell_m=world.cell_m / 4, ncx=4 * world.ncx, ncy=4 * world.ncy)

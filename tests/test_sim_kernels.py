@@ -83,11 +83,11 @@ def test_rssi_ekf_matches_batch_form(rng):
         np.testing.assert_allclose(c_fast[i], P - K @ S @ K.T, rtol=1e-7, atol=1e-14)
 
 
-def _cell_list(pos, x0, y0, csize, ncx, ncy):
+def _cell_list(pos, x0, y0, csize, ncx, ncy, blocks=2):
     start = np.zeros(ncx * ncy + 1, np.int64)
     order = np.empty(len(pos), np.int64)
     spos = np.empty_like(pos)
-    kernels.build_cell_list(pos, x0, y0, csize, ncx, ncy, start, order, spos, np.empty(len(pos), np.int64))
+    kernels.build_cell_list(pos, x0, y0, csize, ncx, ncy, start, order, spos, np.empty(len(pos), np.int64), blocks)
     return start, order, spos
 
 
@@ -105,15 +105,17 @@ def test_cell_list_partitions_robots(rng):
 
 @pytest.mark.parametrize("layout", ["uniform", "corner", "one row"])
 def test_the_cell_list_is_the_stable_sort_by_cell(rng, layout):
-    """Also where the robots crowd into a few cells, or one row."""
+    """For any number of blocks (threads), also where the robots crowd into a few cells, or one
+    row (blocks with no robots)."""
     pos = {"uniform": rng.uniform(0, 2, (3000, 2)), "corner": rng.uniform(0, 0.3, (3000, 2)),
            "one row": np.column_stack([rng.uniform(0, 2, 3000), np.full(3000, 1.1)])}[layout]
     cell = np.minimum((pos[:, 1] / 0.1).astype(int), 19) * 20 + np.minimum((pos[:, 0] / 0.1).astype(int), 19)
     expect = np.argsort(cell, kind="stable")
-    start, order, spos = _cell_list(pos, 0.0, 0.0, 0.1, 20, 20)
-    np.testing.assert_array_equal(order, expect)
-    np.testing.assert_array_equal(spos, pos[expect])
-    np.testing.assert_array_equal(start, np.searchsorted(cell[expect], np.arange(401)))
+    for blocks in (1, 2, 3, 7, 400, 401):
+        start, order, spos = _cell_list(pos, 0.0, 0.0, 0.1, 20, 20, blocks)
+        np.testing.assert_array_equal(order, expect)
+        np.testing.assert_array_equal(spos, pos[expect])
+        np.testing.assert_array_equal(start, np.searchsorted(cell[expect], np.arange(401)))
 
 
 def test_motion_without_retries_matches_brute_force(rng):

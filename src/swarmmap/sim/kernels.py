@@ -45,41 +45,63 @@ def path_blocked(clearance, gx0, gy0, gdx, gdy, x0, y0, x1, y1):
     return False
 
 
-@njit(cache=True)
-def build_cell_list(pos, cx0, cy0, csize, ncx, ncy, start, order, spos, cell):
-    """Counting sort of robots into square cells of side ``csize`` (>= the sensing radius).
+@njit(cache=True, parallel=True)
+def build_cell_list(pos, cx0, cy0, csize, ncx, ncy, start, order, spos, cell, blocks):
+    """Counting sort of robots into square cells of side ``csize`` (>= the sensing radius), in
+    parallel (numba ``prange``) over ``blocks`` ranges of cells (the thread count).
 
     Robots of cell ``c`` are ``order[start[c]:start[c + 1]]``, in increasing index (the stable
-    sort); ``start`` has ncx*ncy + 1 entries; ``spos[k] = pos[order[k]]`` keeps neighbours
-    contiguous in memory; ``cell`` (N,) int64 is a work array. All four are the caller's, reused
-    between steps: fresh ones cost their page faults each step. ``start[c]`` first counts up to
-    the end of cell c; robots taken last first count it back down to the cell's first slot.
-    Serial: a parallel version (blocks of robots sorted into strips of rows, then each strip
-    over its cells) measured 1.8-1.9 ms against this one's 1.1 ms at 100,000 robots on two
-    threads, and 0.39 against 0.08 ms at 10,000 (a session script, 2026-12-18).
+    sort, so the same for any ``blocks``); ``start`` has ncx*ncy + 1 entries; ``spos[k] =
+    pos[order[k]]`` keeps neighbours contiguous in memory; ``cell`` (N,) int64 is a work array.
+    All four are the caller's, reused between steps: fresh ones cost their page faults each step.
+
+    Each block reads every robot's cell and counts and places only those in its range of cells:
+    ``start[c]`` counts up to the end of cell c, and robots taken last first count it back down
+    to the cell's first slot. A block's robots follow the blocks below it, whose counts a serial
+    sum of ``blocks`` numbers gives. Against the serial sort, 0.79-0.81 against 1.22-1.24 ms a
+    step at 100,000 robots on two threads (a session script, 2026-12-18); splitting the robots
+    instead (strips of rows, each sorted over its cells) was slower than the serial sort.
     """
     n = pos.shape[0]
     ncell = ncx * ncy
-    start[:] = 0
-    for i in range(n):
-        c = min(max(int((pos[i, 1] - cy0) / csize), 0), ncy - 1) * ncx \
+    for i in prange(n):
+        cell[i] = min(max(int((pos[i, 1] - cy0) / csize), 0), ncy - 1) * ncx \
             + min(max(int((pos[i, 0] - cx0) / csize), 0), ncx - 1)
-        cell[i] = c
-        start[c] += 1
-    for c in range(1, ncell):
-        start[c] += start[c - 1]
+    below = np.zeros(blocks + 1, np.int64)  # below[b]: the robots in the cells of blocks < b
+    for b in prange(blocks):
+        c0, c1 = b * ncell // blocks, (b + 1) * ncell // blocks
+        start[c0:c1] = 0
+        m = 0
+        for i in range(n):
+            c = cell[i]
+            if c0 <= c < c1:
+                start[c] += 1
+                m += 1
+        below[b + 1] = m
+    for b in range(blocks):
+        below[b + 1] += below[b]
+    for b in prange(blocks):
+        c0, c1 = b * ncell // blocks, (b + 1) * ncell // blocks
+        end = below[b]
+        for c in range(c0, c1):
+            end += start[c]
+            start[c] = end
+        for i in range(n - 1, -1, -1):
+            c = cell[i]
+            if c0 <= c < c1:
+                start[c] -= 1
+                order[start[c]] = i
+                spos[start[c], 0] = pos[i, 0]
+                spos[start[c], 1] = pos[i, 1]
     start[ncell] = n
-    for i in range(n - 1, -1, -1):
-        c = cell[i]
-        start[c] -= 1
-        order[start[c]] = i
-        spos[start[c], 0] = pos[i, 0]
-        spos[start[c], 1] = pos[i, 1]
 
 
 @njit(cache=True)
-def _approaching_robot(i, px, py, x, y, spos, r2, start, order, cx0, cy0, csize, ncx, ncy):
-    """Index of a robot within the sensing radius of (px, py) that the move from (x, y) approaches, else FREE."""
+def _approaching_robot(i, px, py, x, y, spos, r2, start, order, cx0, cy0, csize, ncx, ncy, robot, nearest):
+    """Index of a robot within the sensing radius of (px, py) that the move from (x, y) approaches,
+    else FREE: the first the cell list gives, or with ``nearest`` the one nearest (px, py), the
+    smallest id ``robot[j]`` among equals, which does not depend on the cell list or the storage
+    order (a counter-based stream's reflections)."""
     # only the cells the disc of radius r around (px, py) overlaps (at most 2 x 2 when csize >= 2r)
     r = math.sqrt(r2)
     inv = 1.0 / csize
@@ -87,6 +109,7 @@ def _approaching_robot(i, px, py, x, y, spos, r2, start, order, cx0, cy0, csize,
     x_hi = min(max(int((px + r - cx0) * inv), 0), ncx - 1)
     y_lo = min(max(int((py - r - cy0) * inv), 0), ncy - 1)
     y_hi = min(max(int((py + r - cy0) * inv), 0), ncy - 1)
+    best, best_d = FREE, math.inf
     for yy in range(y_lo, y_hi + 1):
         for xx in range(x_lo, x_hi + 1):
             c = yy * ncx + xx
@@ -98,13 +121,17 @@ def _approaching_robot(i, px, py, x, y, spos, r2, start, order, cx0, cy0, csize,
                     dx0 = x - spos[k, 0]
                     dy0 = y - spos[k, 1]
                     if d1 < dx0 * dx0 + dy0 * dy0:
-                        return order[k]
-    return FREE
+                        j = order[k]
+                        if not nearest:
+                            return j
+                        if d1 < best_d or (d1 == best_d and robot[j] < robot[best]):
+                            best, best_d = j, d1
+    return best
 
 
 @njit(cache=True)
 def _check_move(i, x, y, px, py, spos, clearance, coarse, gx0, gy0, gdx, gdy, r2, start, order,
-                cx0, cy0, csize, ncx, ncy):
+                cx0, cy0, csize, ncx, ncy, robot, nearest):
     # Fast path: the whole move lies within the clearance disc around the current cell centre.
     ny, nx = clearance.shape
     ix = min(max(int((x - gx0) / gdx), 0), nx - 1)
@@ -113,7 +140,7 @@ def _check_move(i, x, y, px, py, spos, clearance, coarse, gx0, gy0, gdx, gdy, r2
     if coarse[iy >> COARSE_SHIFT, ix >> COARSE_SHIFT] * min(gdx, gdy) <= reach and path_blocked(clearance, gx0, gy0, gdx, gdy, x, y, px, py):
         return OBSTACLE
     if r2 > 0.0:
-        return _approaching_robot(i, px, py, x, y, spos, r2, start, order, cx0, cy0, csize, ncx, ncy)
+        return _approaching_robot(i, px, py, x, y, spos, r2, start, order, cx0, cy0, csize, ncx, ncy, robot, nearest)
     return FREE
 
 
@@ -176,6 +203,7 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out, esti
     q_xy, q_phi, std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax = ekf
     n = pos.shape[0]
     r2 = radius_m * radius_m
+    nearest = counter and reflect  # the robot to mirror about must not depend on the cell list
     state = np.empty(n, np.int64)  # 0 moved, 1 gave up (waits), 2 needs a pool heading after attempt[i]
     attempt_at = np.empty(n, np.int64)
     waited = 0
@@ -214,7 +242,7 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out, esti
             px = x + step_m * ux + wx
             py = y + step_m * uy + wy
             hit = _check_move(i, x, y, px, py, spos, clearance, coarse, gx0, gy0, gdx, gdy, r2, start, order,
-                              cx0, cy0, csize, ncx, ncy)
+                              cx0, cy0, csize, ncx, ncy, robot, nearest)
             if hit == FREE:
                 out_pos[i, 0] = px
                 out_pos[i, 1] = py
@@ -278,7 +306,7 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out, esti
             px = x + step_m * math.cos(th) + wx
             py = y + step_m * math.sin(th) + wy
             hit = _check_move(i, x, y, px, py, spos, clearance, coarse, gx0, gy0, gdx, gdy, r2, start, order,
-                              cx0, cy0, csize, ncx, ncy)
+                              cx0, cy0, csize, ncx, ncy, robot, nearest)
             if hit == FREE:
                 out_pos[i, 0] = px
                 out_pos[i, 1] = py

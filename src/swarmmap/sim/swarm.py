@@ -316,7 +316,7 @@ def _cell_list(state: SwarmState, world: World, sc: _Scratch) -> None:
     """``sc``'s cell list of the robots' true positions (:func:`kernels.build_cell_list`)."""
     x0, _, y0, _ = world.domain.bounds_m
     kernels.build_cell_list(state.true_xy, x0, y0, world.cell_m, world.ncx, world.ncy, sc.start, sc.order, sc.spos,
-                            sc.cell)
+                            sc.cell, numba.get_num_threads())
 
 
 @dataclass(frozen=True, eq=False)
