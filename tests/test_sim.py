@@ -30,7 +30,8 @@ def _cave(shared):
 
 
 @pytest.mark.parametrize("name, avoidance, stream", [
-    ("two-obstacles", "random", "numpy"), ("two-obstacles", "reflect", "numpy"), ("five-small-squares", "random", "numpy"),
+    ("two-obstacles", "random", "numpy"), ("two-obstacles", "reflect", "numpy"),
+    ("five-small-squares", "random", "numpy"),
     ("four-obstacles", "reflect", "numpy"), ("complex-20m", "random", "numpy"), ("l-shape", "random", "numpy"),
     ("cave", "random", "numpy"), ("four-obstacles", "reflect", "counter"), ("complex-20m", "random", "counter"),
 ])

@@ -138,7 +138,8 @@ def test_motion_without_retries_matches_brute_force(rng):
     kernels.motion_step(pos, heading, np.ones(n, bool),
                         (cmap.clearance, cmap.coarse_clearance, 0.0, 0.0, g.cell_m[0], g.cell_m[1]),
                         (step_m, r, False, 0, 0.3),
-                        (u_turn, u_heading, normals, 0.003, np.zeros(0), (False, np.uint64(0), np.uint64(0), 0, np.arange(n))),
+                        (u_turn, u_heading, normals, 0.003, np.zeros(0),
+                         (False, np.uint64(0), np.uint64(0), 0, np.arange(n))),
                         (start, order, spos, 0.0, 0.0, csize, 16, 16), tuple(out), kernels.NO_ESTIMATOR)
     new_pos, new_heading, dist, dphi = out
     for i in range(n):

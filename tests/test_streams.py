@@ -1,4 +1,6 @@
 """The counter-based random streams of the simulator (swarmmap.sim.streams)."""
+import re
+
 import numpy as np
 import pytest
 from scipy import stats
@@ -60,12 +62,18 @@ def test_keys_come_from_the_generator():
     assert a.dtype == np.uint64 and a[0] != a[1]
 
 
-@pytest.mark.parametrize("kw, field", [
-    ({"robots": 2 ** 24 + 1}, "swarm.robots"), ({"steps": 2 ** 26 + 1}, "swarm.steps"),
-    ({"uniforms": 2 ** 14 + 1}, "uniform draws"), ({"normals": 513}, "normal draws"),
+@pytest.mark.parametrize("change, field", [
+    ({"robots": streams.MAX_ROBOTS + 1}, "swarm.robots"),
+    ({"duration_s": 0.2 * (streams.MAX_STEPS + 1)}, "swarm.duration_s / swarm.dt_s"),
+    ({"max_retries": streams.MAX_UNIFORMS - 1}, "swarm.max_retries"),
 ])
-def test_a_run_that_outgrows_the_counter_is_refused(kw, field):
-    args = {"robots": 10, "steps": 10, "uniforms": 10, "normals": 10} | kw
-    with pytest.raises(ParameterError, match=field):
-        streams.check_capacity(**args)
-    streams.check_capacity(**(args | {k: v - 1 for k, v in kw.items()}))
+def test_a_run_that_outgrows_the_counter_is_refused(change, field):
+    """One line naming the option, before anything is placed or drawn."""
+    from swarmmap import domain as dm
+    from swarmmap.sim import LocalizationConfig, SwarmConfig
+    from swarmmap.sim.swarm import _check_counter_capacity
+
+    swarm = SwarmConfig(random_stream="counter", **change)
+    with pytest.raises(ParameterError, match=re.escape(field)):
+        _check_counter_capacity(swarm, LocalizationConfig(), dm.builtin("two-obstacles"))
+    _check_counter_capacity(SwarmConfig(random_stream="counter"), LocalizationConfig(), dm.builtin("two-obstacles"))

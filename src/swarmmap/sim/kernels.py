@@ -200,7 +200,7 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out, esti
     start, order, spos, cx0, cy0, csize, ncx, ncy = cells
     out_pos, out_heading, out_dist, out_dphi = out
     fused, ekf, mean, cov, mean_out, cov_out = estimator
-    q_xy, q_phi, std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax = ekf
+    fix_distance = ekf[6]
     n = pos.shape[0]
     r2 = radius_m * radius_m
     nearest = counter and reflect  # the robot to mirror about must not depend on the cell list
@@ -225,9 +225,8 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out, esti
             out_dphi[i] = 0.0
             state[i] = 0
             if fused:
-                _odometry_update(i, mean, cov, active, out_dist, out_dphi, out_heading, out_pos, (0.0, 0.0, 0.0, 0.0, 0.0),
-                                 (q_xy, q_phi, std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax),
-                                 mean_out, cov_out)
+                _odometry_update(i, mean, cov, active, out_dist, out_dphi, out_heading, out_pos, (0.0,) * 5, ekf,
+                                 mean_out, cov_out)  # copies the estimate of an inactive robot
             continue
         th = th0
         if counter:
@@ -284,8 +283,7 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out, esti
             n2, n3 = streams.normal_pair(normal_key, t_step, r_id, 1)
             n4, n5 = streams.normal_pair(normal_key, t_step, r_id, 2)
             n6 = streams.normal_pair(normal_key, t_step, r_id, 3)[0] if fix_distance >= 0.0 else 0.0
-            _odometry_update(i, mean, cov, active, out_dist, out_dphi, out_heading, out_pos, (n2, n3, n4, n5, n6),
-                             (q_xy, q_phi, std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax),
+            _odometry_update(i, mean, cov, active, out_dist, out_dphi, out_heading, out_pos, (n2, n3, n4, n5, n6), ekf,
                              mean_out, cov_out)
     k = 0
     for ii in range(0 if counter else n):  # phase two, serial: the pool's headings in cell-list order
@@ -404,13 +402,10 @@ def odometry_ekf_step(mean, cov, active, dist, dphi, heading, true_xy, normals, 
     Scalar sequential updates are exact since the compass and the fix are linear in the state.
     Written out with scalars (3 x 3 symmetric P): no allocation in the loop.
     """
-    q_xy, q_phi, std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax = ekf
-    fix = fix_distance >= 0.0  # normals has columns 5 and 6 only then
+    fix = ekf[6] >= 0.0  # normals has columns 5 and 6 only then
     for i in prange(mean.shape[0]):  # robots are independent: the same result at any thread count
         nz = (normals[i, 2], normals[i, 3], normals[i, 4], normals[i, 5] if fix else 0.0, normals[i, 6] if fix else 0.0)
-        _odometry_update(i, mean, cov, active, dist, dphi, heading, true_xy, nz,
-                         (q_xy, q_phi, std_dist, std_dphi, std_compass, std_fix, fix_distance, xmin, xmax, ymin, ymax),
-                         mean_out, cov_out)
+        _odometry_update(i, mean, cov, active, dist, dphi, heading, true_xy, nz, ekf, mean_out, cov_out)
 
 
 @njit(cache=True)

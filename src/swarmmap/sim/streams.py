@@ -17,8 +17,6 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..errors import ParameterError
-
 ROBOT_BITS, SLOT_BITS = 24, 14
 STEP_BITS = 64 - ROBOT_BITS - SLOT_BITS
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -27,22 +25,16 @@ _M2 = np.uint64(0x94D049BB133111EB)
 _TO_UNIT = 2.0 ** -53
 _POLAR_TRIES = 32  # uniform pairs a normal pair may reject (each with probability 1 - pi/4)
 
+# what one run may draw, under each key: beyond these, two draws would share a counter
+MAX_ROBOTS = 2 ** ROBOT_BITS
+MAX_STEPS = 2 ** STEP_BITS
+MAX_UNIFORMS = 2 ** SLOT_BITS
+MAX_NORMALS = 2 * (2 ** SLOT_BITS // (2 * _POLAR_TRIES))  # the pairs normal_pair fits in the slots
+
 
 def stream_keys(rng: np.random.Generator, k: int) -> np.ndarray:
     """``k`` independent 64-bit keys (uint64), drawn from the run's generator once."""
     return rng.integers(0, 2 ** 64, size=k, dtype=np.uint64, endpoint=False)
-
-
-def check_capacity(*, robots: int, steps: int, uniforms: int, normals: int) -> None:
-    """Raise :class:`ParameterError` where a run would outgrow the counter's fields (then two draws
-    would share a counter): 2^24 robots, 2^26 steps, 2^14 uniforms per robot and step, and as
-    many normals as :func:`normal_pair` fits in those slots (256 pairs)."""
-    pairs = 2 ** SLOT_BITS // (2 * _POLAR_TRIES)
-    for field, value, most in (("swarm.robots", robots, 2 ** ROBOT_BITS), ("swarm.steps", steps, 2 ** STEP_BITS),
-                               ("uniform draws per robot and step", uniforms, 2 ** SLOT_BITS),
-                               ("normal draws per robot and step", normals, 2 * pairs)):
-        if value > most:
-            raise ParameterError(field, value, f"at most {most} with swarm.random_stream = 'counter'")
 
 
 @njit(cache=True, inline="always")

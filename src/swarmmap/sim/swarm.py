@@ -82,10 +82,10 @@ class World:
         res = swarm.collision_resolution_m or (swarm.sensing_radius_m / 4.0 if swarm.sensing_radius_m > 0 else 0.01)
         cmap = CollisionMap.from_domain(domain, resolution_m=res, clearance_m=swarm.obstacle_clearance_m)
         w, h = domain.size_m
-        # about 4 cells a robot; with a counter-based stream (whose results do not depend on the
-        # cell list's order) about 1, which makes the serial cell list cheaper for a few more
-        # candidates per neighbour search: 1.4-1.5 against 1.6-1.7 ms a step at 100,000 robots
-        # on two threads, the motion kernel's time the same (a session script, 2026-12-18)
+        # about 4 cells a robot; with a counter-based stream, whose results do not depend on the
+        # cell list, about 1: fewer cells to clear and count each step, for a few more candidates
+        # per neighbour search (with the serial cell list, 1.4-1.5 against 1.6-1.7 ms a step at
+        # 100,000 robots on two threads, the motion kernel's time the same; a session script)
         side = 1.0 if swarm.random_stream == "counter" else 0.5
         cell = max(swarm.sensing_radius_m, 1e-3, side * math.sqrt(w * h / max(swarm.robots, 1)))
         return cls(domain, cmap, cell, max(1, int(math.ceil(w / cell))), max(1, int(math.ceil(h / cell))))
@@ -164,8 +164,7 @@ def init_state(world: World, swarm: SwarmConfig, loc: LocalizationConfig, rng: n
         lost[who] = rng.uniform(0.0, swarm.duration_s, n_lost)
     keys = None
     if swarm.random_stream == "counter":
-        streams.check_capacity(robots=n, steps=swarm.steps, uniforms=2 + swarm.max_retries,
-                               normals=_normals(loc, world.domain))
+        _check_counter_capacity(swarm, loc, world.domain)
         keys = streams.stream_keys(rng, 2)
     return SwarmState(t_s=0.0, step=0, robot=np.arange(n), true_xy=pos, heading=heading, mean=mean, cov=cov,
                       active=np.ones(n, bool), lost_at_s=lost, keys=keys)
@@ -188,6 +187,20 @@ def _normals(loc: LocalizationConfig, domain: Domain) -> int:
     (the RSSI model's velocity (2) and signal (one per transmitter); the exact model's error (2))."""
     extra = {"rssi": 2 + len(domain.transmitters), "exact": 2}.get(loc.model, _N_SENSOR_NORMALS[loc.model])
     return 2 + extra
+
+
+def _check_counter_capacity(swarm: SwarmConfig, loc: LocalizationConfig, domain: Domain) -> None:
+    """Refuse, naming the option, a run that would outgrow the counter stream's fields
+    (:data:`streams.MAX_ROBOTS` and the others)."""
+    extra_normals = _normals(loc, domain) - len(domain.transmitters) if loc.model == "rssi" else 0
+    for field, value, most in (
+            ("swarm.robots", swarm.robots, streams.MAX_ROBOTS),
+            ("swarm.duration_s / swarm.dt_s", swarm.steps, streams.MAX_STEPS),
+            ("swarm.max_retries", swarm.max_retries, streams.MAX_UNIFORMS - 2),
+            ("the number of domain.transmitters", len(domain.transmitters) if loc.model == "rssi" else 0,
+             streams.MAX_NORMALS - extra_normals)):
+        if value > most:
+            raise ParameterError(field, value, f"at most {most} with swarm.random_stream = 'counter'")
 
 
 class _Scratch:
@@ -288,8 +301,8 @@ def step(state: SwarmState, world: World, swarm: SwarmConfig, loc: LocalizationC
             moving = (sc.dist > 0)[:, None]
             vel = np.where(moving, swarm.speed_mps * np.column_stack([np.cos(heading), np.sin(heading)]), 0.0)
             z_vel = vel + loc.velocity_std_mps * n_vel
-            kernels.rssi_ekf_step(mean, cov, active, sc.dist > 0, z_signal, z_vel, tx_pos, tx_scale, loc.rssi_alpha, dt,
-                                  swarm.motion_noise_std_m ** 2, loc.velocity_process_std_mps ** 2,
+            kernels.rssi_ekf_step(mean, cov, active, sc.dist > 0, z_signal, z_vel, tx_pos, tx_scale, loc.rssi_alpha,
+                                  dt, swarm.motion_noise_std_m ** 2, loc.velocity_process_std_mps ** 2,
                                   (loc.rssi_filter_std or loc.rssi_std) ** 2, loc.velocity_std_mps ** 2)
         else:
             fresh = true_xy + loc.exact_std_m * (normals[:, 2:4] if counter else rng.standard_normal((n, 2)))
