@@ -29,20 +29,22 @@ class CollisionMap:
 
     @property
     def clearance(self) -> np.ndarray:
-        """Distance from each cell centre to the nearest blocked cell or the outside, in whole cells.
+        """A lower bound of the distance from each cell centre to the nearest blocked cell or the
+        outside, in whole cells of the shorter side.
 
         uint8 (ny, nx), saturating at 255; 0 exactly where blocked. The motion kernel reads only
-        this array: it skips the per-sample path check where the clearance exceeds the move.
-        Computed once with scipy's exact Euclidean distance transform, the grid padded with a
-        blocked ring for the walls.
+        this array: it skips the per-sample path check where the clearance exceeds the move, so
+        any lower bound gives the same moves. Computed once with scipy's chessboard distance
+        transform, the grid padded with a blocked ring for the walls: a blocked cell i cells
+        across and j up lies at least max(|i|, |j|) shorter sides away. The exact Euclidean
+        transform took 6.5 s against 0.65 s for the 5963 x 5963 cells of ``bench_sim``'s
+        100,000-robot square (a session script, 2026-12-18), with the same PoseLogs.
         """
         cached = self.__dict__.get("_clearance")
         if cached is None:
             padded = np.pad(self.blocked == 0, 1, constant_values=False)
-            dy, dx = self.grid.cell_m[1], self.grid.cell_m[0]
-            dist = ndimage.distance_transform_edt(padded, sampling=(dy, dx))
-            np.floor(np.divide(dist, min(dx, dy), out=dist), out=dist)  # in place: a copy is 35 MB at 2000 x 2000 cells
-            cached = np.ascontiguousarray(np.clip(dist[1:-1, 1:-1], 0, 255, out=dist[1:-1, 1:-1]).astype(np.uint8))
+            steps = ndimage.distance_transform_cdt(padded, metric="chessboard")[1:-1, 1:-1]
+            cached = np.ascontiguousarray(np.minimum(steps, 255).astype(np.uint8))
             cached[self.blocked != 0] = 0
             cached[(self.blocked == 0) & (cached == 0)] = 1
             object.__setattr__(self, "_clearance", cached)
