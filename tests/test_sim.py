@@ -214,7 +214,8 @@ def test_poselog_without_truth_round_trips_through_parquet(tmp_path):
                                            ("exact", "counter")])
 def test_the_poselog_is_the_same_at_any_thread_count(tmp_path, model, stream):
     """The parallel motion and estimator kernels give the serial loop's bytes (issue 21), with
-    either random stream; 240 robots, so that two threads do run them."""
+    either random stream; 240 robots, so that two threads do run them, a fifth of them lost on
+    the way."""
     import numba
 
     from swarmmap.cli import main
@@ -223,9 +224,8 @@ def test_the_poselog_is_the_same_at_any_thread_count(tmp_path, model, stream):
     assert 240 >= PARALLEL_MIN_ROBOTS
 
     (tmp_path / "s.toml").write_text(f'name = "t"\nseed = 3\n[domain]\nbuiltin = "two-obstacles"\n[swarm]\n'
-                                     f'robots = 240\nduration_s = 40.0\nstart = "wall"\nrandom_stream = "{stream}"\n'
-                                     f'[localization]\n'
-                                     f'model = "{model}"\n')
+                                     f'robots = 240\nduration_s = 40.0\nstart = "wall"\nloss_fraction = 0.2\n'
+                                     f'random_stream = "{stream}"\n[localization]\nmodel = "{model}"\n')
     paths = []
     for threads in (1, 2):
         out = tmp_path / f"t{threads}"
