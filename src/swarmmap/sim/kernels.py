@@ -96,6 +96,16 @@ def build_cell_list(pos, cx0, cy0, csize, ncx, ncy, start, order, spos, cell, bl
     start[ncell] = n
 
 
+@njit(cache=True, parallel=True)
+def gather_rows(p, src, out):
+    """out[i] = src[p[i]] for (N, k) arrays, in parallel: the storage sort's copy of every state
+    array, 2.1-2.4 ms on one thread and 1.35 ms on two against NumPy's 5.5-7.7 ms for the seven
+    arrays of 100,000 robots (a session script, 2026-12-18)."""
+    for i in prange(p.shape[0]):
+        for j in range(src.shape[1]):
+            out[i, j] = src[p[i], j]
+
+
 @njit(cache=True)
 def _approaching_robot(i, px, py, x, y, spos, r2, start, order, cx0, cy0, csize, ncx, ncy, robot, nearest):
     """Index of a robot within the sensing radius of (px, py) that the move from (x, y) approaches,

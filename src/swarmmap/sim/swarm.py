@@ -318,11 +318,18 @@ def sort_by_cell(state: SwarmState, world: World, *, scratch: _Scratch | None = 
     stream the results depend on the storage order through the order avoidance headings are
     drawn; with a counter-based stream they do not depend on it at all.
     """
-    sc = scratch or _Scratch(world, state.true_xy.shape[0])
+    n = state.true_xy.shape[0]
+    sc = scratch or _Scratch(world, n)
     _cell_list(state, world, sc)
-    p = sc.order
-    return replace(state, robot=state.robot[p], true_xy=state.true_xy[p], heading=state.heading[p],
-                   mean=state.mean[p], cov=state.cov[p], active=state.active[p], lost_at_s=state.lost_at_s[p])
+
+    def take(a):  # C order, so that the reshapes are views of the arrays
+        a, out = np.ascontiguousarray(a), np.empty(a.shape, a.dtype)
+        kernels.gather_rows(sc.order, a.reshape(n, -1), out.reshape(n, -1))
+        return out
+
+    return replace(state, robot=take(state.robot), true_xy=take(state.true_xy), heading=take(state.heading),
+                   mean=take(state.mean), cov=take(state.cov), active=take(state.active),
+                   lost_at_s=take(state.lost_at_s))
 
 
 def _cell_list(state: SwarmState, world: World, sc: _Scratch) -> None:
