@@ -263,7 +263,7 @@ def step(state: SwarmState, world: World, swarm: SwarmConfig, loc: LocalizationC
         normals = rng.standard_normal((n, 2 + _N_SENSOR_NORMALS[model]))  # W (2), then the sensors' noise
         stream = (False, np.uint64(0), np.uint64(0), state.step, state.robot)
     g = world.collision.grid
-    x0, _, y0, _ = world.domain.bounds_m
+    xmin, xmax, ymin, ymax = world.domain.bounds_m
     _cell_list(state, world, sc)
     cmap = world.collision
     motion = (state.true_xy, state.heading, active,
@@ -271,10 +271,9 @@ def step(state: SwarmState, world: World, swarm: SwarmConfig, loc: LocalizationC
               (swarm.speed_mps * dt, swarm.sensing_radius_m, swarm.avoidance == "reflect", swarm.max_retries,
                swarm.turn_probability),
               (u[:n], u[n:2 * n], normals, swarm.motion_noise_std_m, u[2 * n:], stream),
-              (sc.start, sc.order, sc.spos, x0, y0, world.cell_m, world.ncx, world.ncy),
+              (sc.start, sc.order, sc.spos, xmin, ymin, world.cell_m, world.ncx, world.ncy),
               (true_xy, heading, sc.dist, sc.dphi))
     if odometry:
-        xmin, xmax, ymin, ymax = world.domain.bounds_m
         ekf = (swarm.motion_noise_std_m ** 2, loc.heading_process_std_rad ** 2, loc.encoder_distance_std_m,
                loc.encoder_heading_std_rad, loc.compass_std_rad, loc.fix_std_m,
                loc.fix_distance_m if model == "odometry+boundary-fix" else -1.0, xmin, xmax, ymin, ymax)
