@@ -118,24 +118,34 @@ def candidate_fit(name, seed):
             "kept": kept, "inversion_solves": inv.pde_solves, "tolerance": cfg.indicator_tolerance}
 
 
-def gradient_cost(name="adr-rectangle", reps=5):
+def gradient_cost(name="adr-rectangle", reps=10):
+    """The time of one objective and gradient of the scenario's first deployment in forward solves
+    (J alone), and the forward solve's time in seconds: the fastest of ``reps`` each, after a call
+    that compiles and allocates."""
     model, truth = _model(load_any_scenario(name))
     K = np.full(truth.shape, 0.5)
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        model.forward(K.ravel(), 0)
-    t_f = (time.perf_counter() - t0) / reps
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        model.objective_and_gradient(K, use=[0])
-    t_g = (time.perf_counter() - t0) / reps
+    t_f = _fastest(lambda: model.forward(K.ravel(), 0), reps)[0]
+    t_g = _fastest(lambda: model.objective_and_gradient(K, use=[0]), reps)[0]
     return t_g / t_f, t_f
+
+
+def _fastest(fn, reps):
+    """(the fastest of ``reps`` timed calls after one untimed call, in seconds; the last result):
+    this machine's neighbours add noise to the rest."""
+    out = fn()
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return min(times), out
 
 
 def sweep_speed(name="adr-rectangle", reps=10):
     """One forward and one adjoint sweep on the scenario's 51 x 51 grid: the fused numba sweeps
-    (:func:`~swarmmap.pde.model.forward_sweep`, :func:`~swarmmap.pde.model.adjoint_sweep`) against
-    the sparse-matrix step loop they replaced, the fastest of ``reps`` each, in seconds; and the
+    (:func:`~swarmmap.pde.model.forward_sweep`, :func:`~swarmmap.pde.model.adjoint_sweep`) keeping
+    every state, the same keeping checkpoints (and recomputing between them), and the
+    sparse-matrix step loop they replaced, the fastest of ``reps`` each, in seconds; and the
     largest relative difference of the gradients."""
     model, truth = _model(load_any_scenario(name))
     K = np.full(truth.size, 0.5)
@@ -158,18 +168,13 @@ def sweep_speed(name="adr-rectangle", reps=10):
             acc += lam * states[n]
         return -model.k * model.dt * acc
 
-    def best(fn):  # the fastest of the repetitions: this machine's neighbours add noise to the rest
-        times = []
-        for _ in range(reps):
-            t0 = time.perf_counter()
-            out = fn()
-            times.append(time.perf_counter() - t0)
-        return min(times), out
-
-    model.objective_and_gradient(K, use=[0])  # compile
-    t_fused, fused = best(lambda: model.objective_and_gradient(K, use=[0])[1])
-    t_sparse, ref = best(sparse)
-    return t_fused, t_sparse, float(np.max(np.abs(fused - ref)) / np.max(np.abs(ref)))
+    t_fused, fused = _fastest(lambda: model.objective_and_gradient(K, use=[0])[1], reps)
+    every = model.checkpoint_every
+    model.checkpoint_every = int(np.ceil(np.sqrt(model.steps)))
+    t_checkpoints = _fastest(lambda: model.objective_and_gradient(K, use=[0])[1], reps)[0]
+    model.checkpoint_every = every
+    t_sparse, ref = _fastest(sparse, reps)
+    return t_fused, t_checkpoints, t_sparse, float(np.max(np.abs(fused - ref)) / np.max(np.abs(ref)))
 
 
 TARGETS = (0.1, 0.01, 0.005)
@@ -277,9 +282,10 @@ def main(argv=None):
         t0 = time.perf_counter()
         cli(["-q", "pde", "adr-center-square-8", "--out", f"{tmp}/run"])
         print(f"swarmmap pde adr-center-square-8 end to end: {time.perf_counter() - t0:.1f} s (goal under 30 s)")
-    t_fused, t_sparse, diff = sweep_speed()
-    print(f"one forward + one adjoint sweep on 51 x 51: fused {t_fused * 1e3:.1f} ms, sparse-matrix step loop "
-          f"{t_sparse * 1e3:.1f} ms ({t_sparse / t_fused:.1f}x; goal >= 10x); gradients differ by {diff:.1e} (relative)")
+    t_fused, t_checkpoints, t_sparse, diff = sweep_speed()
+    print(f"one forward + one adjoint sweep on 51 x 51: fused {t_fused * 1e3:.2f} ms keeping every state "
+          f"({t_checkpoints * 1e3:.2f} ms keeping checkpoints), sparse-matrix step loop {t_sparse * 1e3:.1f} ms "
+          f"({t_sparse / t_fused:.1f}x; goal >= 10x); gradients differ by {diff:.1e} (relative)")
     ratio, t_f = gradient_cost()
     print(f"one gradient = {ratio:.2f} forward solves (one forward solve on 51 x 51: {t_f * 1e3:.1f} ms); goal <= 3")
     o = optimisers()

@@ -1,4 +1,5 @@
 import json
+import pickle
 
 import numpy as np
 import pytest
@@ -459,18 +460,57 @@ def test_the_fused_sweeps_equal_the_sparse_matrix_loop():
 
 def test_the_checkpoint_spacing_does_not_change_the_gradient():
     """The adjoint recomputes the states between checkpoints with the same kernel, so J and the
-    gradient are the same bits whether it keeps every state, every 7th or only the first."""
+    gradient are the same bits whether it keeps every state, every 2nd, every 7th or only the first."""
     rng = np.random.default_rng(8)
     model = _model(17, [Deployment((0.4, 0.3), (0.01, 0.006), 0.06), Deployment((0.6, 0.7), (-0.008, 0.0), 0.05)])
     K = rng.random(17 * 17)
     for i in range(2):
         model.g[i] = model.forward(np.zeros_like(K), i)[0] * 0.9
-    assert model.checkpoint_every == int(np.ceil(np.sqrt(model.steps)))
+    assert model.checkpoint_every == 1  # all states fit ALL_STATES_BYTES: read back, none recomputed
     ref = model.objective_and_gradient(K)
-    for every in (1, 7, model.steps):
+    for every in (2, 7, model.steps):
         model.checkpoint_every = every
         J, g = model.objective_and_gradient(K)
         assert J == ref[0] and np.array_equal(g, ref[1])
+    # a process pool's task pickles the model: without the states it keeps between evaluations
+    assert model._kept is not None and pickle.loads(pickle.dumps(model))._kept is None
+
+
+def test_the_wavefront_sweep_gives_the_flat_loops_bits():
+    """From WAVE_MIN_SIDE padded cells a side the forward sweep that keeps every state runs several
+    steps a pass in bands of rows (temporal blocking): its states, G, J and gradient are the bits of
+    the flat one-step loop (the forward that keeps one state, the adjoint that recomputes from
+    checkpoints), with a last pass shorter than the others."""
+    from swarmmap.pde.model import WAVE_MIN_SIDE, WAVE_STEPS, forward_sweep
+
+    rng = np.random.default_rng(11)
+    n = WAVE_MIN_SIDE + 3
+    model = _model(n, [Deployment((0.3, 0.6), (0.01, -0.007), 0.06), Deployment((0.7, 0.4), (-0.012, 0.004), 0.05)],
+                   T=2.5, k=4.0)
+    assert model.checkpoint_every == 1 and model.steps % WAVE_STEPS != 0
+    K = rng.random(n * n)
+    for i in range(2):
+        model.g[i] = model.forward(np.zeros_like(K), i)[0] * 0.9
+    E = model._E(K)
+    kept = np.empty((model.steps + 1, (n + 2) ** 2))
+    G_wave = np.empty(model.steps + 1)
+    G_flat = np.empty(model.steps + 1)
+    forward_sweep(model._m0_padded[0], E, model.diags[0], n + 2, model.steps, *model.faces[0], 1, kept, G_wave)
+    every_other = np.empty((model.steps // 2 + 1, (n + 2) ** 2))  # the flat loop, through a buffer
+    forward_sweep(model._m0_padded[0], E, model.diags[0], n + 2, model.steps, *model.faces[0], 2, every_other, G_flat)
+    assert np.array_equal(G_wave, G_flat) and np.array_equal(kept[::2], every_other)
+    ref = model.objective_and_gradient(K)
+    model.checkpoint_every = 5
+    J, g = model.objective_and_gradient(K)
+    assert J == ref[0] and np.array_equal(g, ref[1])
+
+
+def test_models_beyond_the_state_budget_keep_checkpoints(monkeypatch):
+    import swarmmap.pde.model as pde_model
+
+    monkeypatch.setattr(pde_model, "ALL_STATES_BYTES", 17 * 17 * 8)
+    model = _model(17, [Deployment((0.4, 0.3), (0.01, 0.006), 0.06)])
+    assert model.checkpoint_every == int(np.ceil(np.sqrt(model.steps))) > 1
 
 
 def test_the_padded_diagonal_is_the_step_matrix_diagonal():

@@ -29,6 +29,13 @@ from ..errors import ParameterError
 from ..grid import GridGeometry
 
 
+# The most memory (bytes) in which the gradient's sweeps keep every state, all deployments together
+# (13 MB a deployment on 51 x 51 at 572 steps); beyond it they keep checkpoints and recompute the
+# states between them (:func:`adjoint_sweep`), one forward pass more. ``bench_pde.sweep_speed``
+# times both.
+ALL_STATES_BYTES = 512 * 2 ** 20
+
+
 def square_grid(n: int, size_m: float = 1.0) -> GridGeometry:
     """The PDE's grid: n x n square cells over [0, size_m]^2 (cell (iy, ix), row 0 at the lowest y)."""
     return GridGeometry(origin_m=(0.0, 0.0), cell_m=(size_m / n, size_m / n), shape=(n, n))
@@ -116,24 +123,27 @@ def step_diagonal(n: int, xa: float, xb: float, ya: float, yb: float) -> np.ndar
 
 
 @njit(cache=True, inline="always")
-def _rows(s, N):
-    """Rows 1..N-2 of the padded ``s`` (the grid's rows with the frame's two columns) and the same
-    cells' neighbours below, left, right and above, as slices indexed from 0. Numba then drops its
-    negative-index wraparound and LLVM vectorises the loops over them; indexing s[i - N] directly
-    took 4.6 ms per forward sweep on 51 x 51 against 1.2 ms (a session script)."""
-    L = N * (N - 2)
-    return s[0:L], s[N - 1:N - 1 + L], s[N:N + L], s[N + 1:N + 1 + L], s[2 * N:2 * N + L]
+def _rows(s, N, ra=1, rb=-1):
+    """Rows ra..rb-1 of the padded ``s`` (rb = -1: rows 1..N-2, the grid's rows, each with the
+    frame's two columns) and the same cells' neighbours below, left, right and above, as slices
+    indexed from 0. Numba then drops its negative-index wraparound and LLVM vectorises the loops
+    over them; indexing s[i - N] directly took 4.6 ms per forward sweep on 51 x 51 against 1.2 ms
+    (a session script)."""
+    if rb < 0:
+        rb = N - 1
+    return (s[(ra - 1) * N:(rb - 1) * N], s[ra * N - 1:rb * N - 1], s[ra * N:rb * N],
+            s[ra * N + 1:rb * N + 1], s[(ra + 1) * N:(rb + 1) * N])
 
 
 @njit(cache=True, inline="always", fastmath={"contract"})
-def _forward_step(src, N, wd, wl, wr, wu, diag, E, out):
-    """out = E (A src) on the padded layout, one flat loop over rows 1..N-2. The frame's zeros
-    stand in for the walls: a neighbour across a wall reads 0, and E = 0 on the frame writes 0
-    there, so no cell needs a branch."""
-    dn, lf, md, rt, up = _rows(src, N)
-    _, _, d, _, _ = _rows(diag, N)
-    _, _, e, _, _ = _rows(E, N)
-    _, _, o, _, _ = _rows(out, N)
+def _forward_step(src, N, wd, wl, wr, wu, diag, E, out, ra=1, rb=-1):
+    """out = E (A src) on the padded layout, one flat loop over rows ra..rb-1 (all of the grid's
+    by default). The frame's zeros stand in for the walls: a neighbour across a wall reads 0, and
+    E = 0 on the frame writes 0 there, so no cell needs a branch."""
+    dn, lf, md, rt, up = _rows(src, N, ra, rb)
+    _, _, d, _, _ = _rows(diag, N, ra, rb)
+    _, _, e, _, _ = _rows(E, N, ra, rb)
+    _, _, o, _, _ = _rows(out, N, ra, rb)
     for i in range(d.shape[0]):
         o[i] = e[i] * (wd * dn[i] + wl * lf[i] + d[i] * md[i] + wr * rt[i] + wu * up[i])
 
@@ -159,6 +169,70 @@ def _sum(x):
     return ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))
 
 
+@njit(cache=True, inline="always")
+def _zero_frame_rows(s, N):
+    """The frame's first and last rows of the padded ``s`` set to 0 (the steps write rows 1..N-2)."""
+    s[:N] = 0.0
+    s[N * (N - 1):] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _add_to_lanes(x, start, lanes):
+    """lanes[g % 8] += x[i] in ascending i, g = start + i the padded index of x[i]: :func:`_sum`'s
+    partial sums taken a band of rows at a time, in the same order, so the same bits."""
+    n = x.shape[0]
+    h = min((8 - start % 8) % 8, n)
+    for i in range(h):
+        lanes[(start + i) % 8] += x[i]
+    s0, s1, s2, s3, s4, s5, s6, s7 = lanes[0], lanes[1], lanes[2], lanes[3], lanes[4], lanes[5], lanes[6], lanes[7]
+    m = h + (n - h) // 8 * 8
+    for i in range(h, m, 8):
+        s0 += x[i]
+        s1 += x[i + 1]
+        s2 += x[i + 2]
+        s3 += x[i + 3]
+        s4 += x[i + 4]
+        s5 += x[i + 5]
+        s6 += x[i + 6]
+        s7 += x[i + 7]
+    lanes[0], lanes[1], lanes[2], lanes[3], lanes[4], lanes[5], lanes[6], lanes[7] = s0, s1, s2, s3, s4, s5, s6, s7
+    for i in range(m, n):
+        lanes[(start + i) % 8] += x[i]
+
+
+# The forward sweep that keeps every state runs WAVE_STEPS steps per pass over the grid, in bands
+# of WAVE_ROWS rows, each step's band a row behind the last step's, so that a band's inputs are
+# still in L1 when the next step reads them (temporal blocking). It pays from WAVE_MIN_SIDE padded
+# cells a side, where the flat loop's four arrays outgrow a 48 KB L1; below, the flat loop is
+# faster (docs/benchmarks.md).
+WAVE_STEPS, WAVE_ROWS, WAVE_MIN_SIDE = 8, 8, 40
+
+
+@njit(cache=True, fastmath={"contract"})
+def _forward_wave(m0, E, diag, N, steps, xa, xb, ya, yb, kept, G):
+    """:func:`forward_sweep` keeping every state, WAVE_STEPS steps a pass (temporal blocking):
+    each state's cells and G computed with the same operations in the same order as the flat
+    loop's, so the same bits."""
+    n = N - 2
+    lanes = np.zeros((WAVE_STEPS, 8))
+    for k0 in range(0, steps, WAVE_STEPS):
+        T = min(WAVE_STEPS, steps - k0)
+        lanes[:] = 0.0
+        for j in range(1, T + 1):
+            _zero_frame_rows(kept[k0 + j], N)
+        for p in range(1, n + T, WAVE_ROWS):  # p: the first row of step k0 + 1's band
+            for j in range(1, T + 1):  # step k0 + j: rows ra..rb-1, j - 1 rows behind
+                ra = max(1, p - j + 1)
+                rb = min(n + 1, p - j + 1 + WAVE_ROWS)
+                if ra < rb:
+                    _forward_step(kept[k0 + j - 1], N, ya, xa, xb, yb, diag, E, kept[k0 + j], ra, rb)
+                    _, _, o, _, _ = _rows(kept[k0 + j], N, ra, rb)
+                    _add_to_lanes(o, ra * N, lanes[j - 1])
+        for j in range(T):
+            s = lanes[j]
+            G[k0 + j + 1] = ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]))
+
+
 @njit(cache=True, fastmath={"contract"})
 def forward_sweep(m0, E, diag, N, steps, xa, xb, ya, yb, every, kept, G):
     """The forward solve m^{k+1} = E (A m^k), k < steps, of one deployment: the five-point stencil
@@ -168,9 +242,21 @@ def forward_sweep(m0, E, diag, N, steps, xa, xb, ya, yb, every, kept, G):
     that ``every`` divides (``every`` = 1 keeps every state; the gradient keeps checkpoints,
     :func:`adjoint_sweep`). ``fastmath`` allows only contraction: a product and a sum become one
     fused multiply-add, rounded once, so the results are those of the machine's FMA."""
+    G[0] = _sum(m0)
+    if every == 1:
+        # each step writes straight into its row of ``kept``: a copy per step would cost half a
+        # sweep more
+        kept[0] = m0
+        if N >= WAVE_MIN_SIDE:
+            _forward_wave(m0, E, diag, N, steps, xa, xb, ya, yb, kept, G)
+        else:
+            for k in range(steps):
+                _zero_frame_rows(kept[k + 1], N)
+                _forward_step(kept[k], N, ya, xa, xb, yb, diag, E, kept[k + 1])
+                G[k + 1] = _sum(kept[k + 1])
+        return
     buf = np.zeros((2, N * N))
     buf[0] = m0
-    G[0] = _sum(m0)
     for k in range(steps + 1):
         cur = buf[k % 2]
         if k % every == 0:
@@ -182,6 +268,28 @@ def forward_sweep(m0, E, diag, N, steps, xa, xb, ya, yb, every, kept, G):
         G[k + 1] = _sum(nxt)
 
 
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _adjoint_step(k, steps, rk, m_k, v, diag, E, N, xa, xb, ya, yb, acc, v_next):
+    """One step back of :func:`adjoint_sweep`: lambda^k = r^k 1 + A^T v (v = E lambda^{k+1}, unused
+    at k = steps), acc += lambda^k * m^k, and v_next = E lambda^k, on rows 1..N-2."""
+    wd, wl, wr, wu = yb, xb, xa, ya  # A^T's weights: A^T[c, c-N] = A[c-N, c] = yb, ...
+    _, _, d, _, _ = _rows(diag, N)
+    _, _, e, _, _ = _rows(E, N)
+    _, _, m, _, _ = _rows(m_k, N)
+    _, _, a, _, _ = _rows(acc, N)
+    _, _, vn, _, _ = _rows(v_next, N)
+    if k == steps:
+        for i in range(m.shape[0]):
+            a[i] = rk * m[i]
+            vn[i] = e[i] * rk
+    else:
+        dn, lf, md, rt, up = _rows(v, N)
+        for i in range(m.shape[0]):
+            lam = rk + (wd * dn[i] + wl * lf[i] + d[i] * md[i] + wr * rt[i] + wu * up[i])  # lambda^k
+            a[i] += lam * m[i]
+            vn[i] = e[i] * lam
+
+
 @njit(cache=True, fastmath={"contract"})
 def adjoint_sweep(checkpoints, every, E, diag, N, steps, xa, xb, ya, yb, residual_w):
     """The discrete adjoint of :func:`forward_sweep` (module docstring) with unit deployment
@@ -189,19 +297,21 @@ def adjoint_sweep(checkpoints, every, E, diag, N, steps, xa, xb, ya, yb, residua
     sum_{k >= 1} lambda^k * m^k (padded), the gradient's sum. ``residual_w`` (steps + 1,): w_t r^k
     per step; the deployment's weight w scales the result (:meth:`ADRModel.objective_and_gradient`).
 
-    The states come from ``checkpoints``, m^k for every k that ``every`` divides: each segment
-    between two is recomputed from the first, last segment first, into a buffer of ``every`` + 1
-    states. With ``every`` near sqrt(steps) the checkpoints and the buffer stay in the core's
-    cache, where all states would not (12 MB on 51 x 51 at 572 steps): the extra forward pass cost
-    about what reading all states back from memory did, for a twelfth of the memory
-    (docs/benchmarks.md)."""
+    The states come from ``checkpoints``, m^k for every k that ``every`` divides. With ``every``
+    = 1 they are all there and are read back in turn. Otherwise each segment between two
+    checkpoints is recomputed from the first, last segment first, into a buffer of ``every`` + 1
+    states: with ``every`` near sqrt(steps) the checkpoints and the buffer stay in the core's
+    cache, for about a sqrt(steps)-th of all states' memory, at the cost of one more forward pass
+    (:attr:`ADRModel.checkpoint_every` chooses)."""
     NN = N * N
-    seg = np.zeros((every + 1, NN))
     acc = np.zeros(NN)
     v, v_next = np.zeros(NN), np.zeros(NN)  # E lambda^{k+1}, the stencil's input, and the next one
-    wd, wl, wr, wu = yb, xb, xa, ya  # A^T's weights: A^T[c, c-N] = A[c-N, c] = yb, ...
-    _, _, d, _, _ = _rows(diag, N)
-    _, _, e, _, _ = _rows(E, N)
+    if every == 1:
+        for k in range(steps, 0, -1):
+            _adjoint_step(k, steps, residual_w[k], checkpoints[k], v, diag, E, N, xa, xb, ya, yb, acc, v_next)
+            v, v_next = v_next, v
+        return acc
+    seg = np.zeros((every + 1, NN))
     for j in range((steps - 1) // every, -1, -1):
         k0 = j * every
         k1 = min(k0 + every, steps)
@@ -209,32 +319,21 @@ def adjoint_sweep(checkpoints, every, E, diag, N, steps, xa, xb, ya, yb, residua
         for i in range(k1 - k0):
             _forward_step(seg[i], N, ya, xa, xb, yb, diag, E, seg[i + 1])
         for k in range(k1, k0, -1):
-            rk = residual_w[k]
-            _, _, m, _, _ = _rows(seg[k - k0], N)
-            _, _, a, _, _ = _rows(acc, N)
-            _, _, vn, _, _ = _rows(v_next, N)
-            if k == steps:
-                for i in range(m.shape[0]):
-                    a[i] = rk * m[i]
-                    vn[i] = e[i] * rk
-            else:
-                dn, lf, md, rt, up = _rows(v, N)
-                for i in range(m.shape[0]):
-                    lam = rk + (wd * dn[i] + wl * lf[i] + d[i] * md[i] + wr * rt[i] + wu * up[i])  # lambda^k
-                    a[i] += lam * m[i]
-                    vn[i] = e[i] * lam
+            _adjoint_step(k, steps, residual_w[k], seg[k - k0], v, diag, E, N, xa, xb, ya, yb, acc, v_next)
             v, v_next = v_next, v
     return acc
 
 
 @njit(cache=True, parallel=True)
-def _deployment_gradients(m0s, E, diags, N, steps, every, faces, gs, w_t, G, acc):
+def _deployment_gradients(m0s, E, diags, N, steps, every, faces, gs, w_t, kept, G, acc):
     """Every deployment's forward and adjoint sweeps at once, in parallel over the deployments
     (numba ``prange``; each writes only its own rows), all on the padded layout: G[j] the
-    integrals of deployment j, acc[j] its gradient's sum sum_k lambda^k * m^k with unit weight."""
+    integrals of deployment j, acc[j] its gradient's sum sum_k lambda^k * m^k with unit weight;
+    kept[j] (steps // every + 1, N * N) holds deployment j's states m^k for every k that ``every``
+    divides (:func:`forward_sweep`)."""
     for j in prange(m0s.shape[0]):
         xa, xb, ya, yb = faces[j, 0], faces[j, 1], faces[j, 2], faces[j, 3]
-        checkpoints = np.empty((steps // every + 1, N * N))
+        checkpoints = kept[j]
         forward_sweep(m0s[j], E, diags[j], N, steps, xa, xb, ya, yb, every, checkpoints, G[j])
         rw = w_t * (G[j] - gs[j])
         acc[j] = adjoint_sweep(checkpoints, every, E, diags[j], N, steps, xa, xb, ya, yb, rw)
@@ -281,13 +380,20 @@ class ADRModel:
         self.faces = [face_fractions(grid, diffusion_m2_per_s, d.velocity_mps, self.dt,
                                      correct_numerical_diffusion=correct_numerical_diffusion) for d in deployments]
         self.diags = [step_diagonal(self.n, *f) for f in self.faces]
-        # the gradient's sweeps keep every this many-th state and recompute the rest (adjoint_sweep)
-        self.checkpoint_every = max(1, int(np.ceil(np.sqrt(self.steps))))
+        # the gradient's sweeps keep every this many-th state and recompute the rest (adjoint_sweep):
+        # every state where all deployments' fit ALL_STATES_BYTES, else about sqrt(steps) checkpoints
+        all_states = len(deployments) * (self.steps + 1) * (self.n + 2) ** 2 * 8
+        self.checkpoint_every = 1 if all_states <= ALL_STATES_BYTES else max(1, int(np.ceil(np.sqrt(self.steps))))
         self.correct_numerical_diffusion = correct_numerical_diffusion
         self.m0 = [gaussian_initial(grid, d.start_m, d.sigma0_m).ravel() for d in deployments]
         self._m0_padded = [padded(m, self.n) for m in self.m0]  # the sweeps' layout, padded once
         self.g = [np.interp(self.times, d.times, d.g) if d.g is not None else None for d in deployments]
         self.solves = 0
+        self._kept = None  # the gradient's states, reused between evaluations (parts)
+
+    def __getstate__(self):
+        # a process pool's task carries the model: not its states
+        return {**self.__dict__, "_kept": None}
 
     def forward(self, K: np.ndarray, i: int, *, keep: bool = False):
         """Masses of deployment i: the integral G (steps+1,) and, with ``keep``, every state (steps+1, n*n)."""
@@ -326,9 +432,16 @@ class ADRModel:
         w_t = np.full(self.steps + 1, self.dt)
         G = np.empty((len(use), self.steps + 1))
         acc = np.empty((len(use), (n + 2) ** 2))
+        every = self.checkpoint_every
+        shape = (len(use), self.steps // every + 1, (n + 2) ** 2)
+        if self._kept is None or self._kept.shape != shape:
+            # kept between calls: fresh pages for 13 MB of states (51 x 51, 572 steps) would cost
+            # their page faults at every evaluation
+            self._kept = np.empty(shape)
         _deployment_gradients(np.array([self._m0_padded[i] for i in use]), self._E(K),
-                              np.array([self.diags[i] for i in use]), n + 2, self.steps, self.checkpoint_every,
-                              np.array([self.faces[i] for i in use]), np.array([self.g[i] for i in use]), w_t, G, acc)
+                              np.array([self.diags[i] for i in use]), n + 2, self.steps, every,
+                              np.array([self.faces[i] for i in use]), np.array([self.g[i] for i in use]), w_t,
+                              self._kept, G, acc)
         acc = unpadded(acc, n)
         self.solves += 2 * len(use)  # a forward and an adjoint sweep each
         out = []
