@@ -169,10 +169,9 @@ def sweep_speed(name="adr-rectangle", reps=10):
         return -model.k * model.dt * acc
 
     t_fused, fused = _fastest(lambda: model.objective_and_gradient(K, use=[0])[1], reps)
-    every = model.checkpoint_every
     model.checkpoint_every = int(np.ceil(np.sqrt(model.steps)))
     t_checkpoints = _fastest(lambda: model.objective_and_gradient(K, use=[0])[1], reps)[0]
-    model.checkpoint_every = every
+    model.checkpoint_every = None
     t_sparse, ref = _fastest(sparse, reps)
     return t_fused, t_checkpoints, t_sparse, float(np.max(np.abs(fused - ref)) / np.max(np.abs(ref)))
 

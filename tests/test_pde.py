@@ -466,7 +466,7 @@ def test_the_checkpoint_spacing_does_not_change_the_gradient():
     K = rng.random(17 * 17)
     for i in range(2):
         model.g[i] = model.forward(np.zeros_like(K), i)[0] * 0.9
-    assert model.checkpoint_every == 1  # all states fit ALL_STATES_BYTES: read back, none recomputed
+    assert model.checkpoint_spacing(2) == 1  # all states fit ALL_STATES_BYTES: read back, none recomputed
     ref = model.objective_and_gradient(K)
     for every in (2, 7, model.steps):
         model.checkpoint_every = every
@@ -487,7 +487,7 @@ def test_the_wavefront_sweep_gives_the_flat_loops_bits():
     n = WAVE_MIN_SIDE + 3
     model = _model(n, [Deployment((0.3, 0.6), (0.01, -0.007), 0.06), Deployment((0.7, 0.4), (-0.012, 0.004), 0.05)],
                    T=2.5, k=4.0)
-    assert model.checkpoint_every == 1 and model.steps % WAVE_STEPS != 0
+    assert model.checkpoint_spacing(2) == 1 and model.steps % WAVE_STEPS != 0
     K = rng.random(n * n)
     for i in range(2):
         model.g[i] = model.forward(np.zeros_like(K), i)[0] * 0.9
@@ -508,9 +508,11 @@ def test_the_wavefront_sweep_gives_the_flat_loops_bits():
 def test_models_beyond_the_state_budget_keep_checkpoints(monkeypatch):
     import swarmmap.pde.model as pde_model
 
-    monkeypatch.setattr(pde_model, "ALL_STATES_BYTES", 17 * 17 * 8)
     model = _model(17, [Deployment((0.4, 0.3), (0.01, 0.006), 0.06)])
-    assert model.checkpoint_every == int(np.ceil(np.sqrt(model.steps))) > 1
+    one = (model.steps + 1) * 19 ** 2 * 8  # one worker's states
+    monkeypatch.setattr(pde_model, "ALL_STATES_BYTES", 2 * one)
+    assert model.checkpoint_spacing(2) == 1
+    assert model.checkpoint_spacing(3) == int(np.ceil(np.sqrt(model.steps))) > 1
 
 
 def test_the_padded_diagonal_is_the_step_matrix_diagonal():

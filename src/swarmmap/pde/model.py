@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 from numba import njit, prange
@@ -29,11 +30,12 @@ from ..errors import ParameterError
 from ..grid import GridGeometry
 
 
-# The most memory (bytes) in which the gradient's sweeps keep every state, all deployments together
-# (13 MB a deployment on 51 x 51 at 572 steps); beyond it they keep checkpoints and recompute the
-# states between them (:func:`adjoint_sweep`), one forward pass more. ``bench_pde.sweep_speed``
-# times both.
-ALL_STATES_BYTES = 512 * 2 ** 20
+# The most memory (bytes) in which the gradient's sweeps keep every state, all of numba's threads
+# together; beyond it they keep checkpoints and recompute the states between them
+# (:func:`adjoint_sweep`), one forward pass more. Every state is faster while the states stay in
+# cache: on this project's 2-core machine, one thread's 13 MB (51 x 51, 572 steps) but not two
+# threads' 26 MB (docs/benchmarks.md; ``bench_pde.sweep_speed`` times both ways).
+ALL_STATES_BYTES = 16 * 2 ** 20
 
 
 def square_grid(n: int, size_m: float = 1.0) -> GridGeometry:
@@ -302,7 +304,7 @@ def adjoint_sweep(checkpoints, every, E, diag, N, steps, xa, xb, ya, yb, residua
     checkpoints is recomputed from the first, last segment first, into a buffer of ``every`` + 1
     states: with ``every`` near sqrt(steps) the checkpoints and the buffer stay in the core's
     cache, for about a sqrt(steps)-th of all states' memory, at the cost of one more forward pass
-    (:attr:`ADRModel.checkpoint_every` chooses)."""
+    (:meth:`ADRModel.checkpoint_spacing` chooses)."""
     NN = N * N
     acc = np.zeros(NN)
     v, v_next = np.zeros(NN), np.zeros(NN)  # E lambda^{k+1}, the stencil's input, and the next one
@@ -327,16 +329,19 @@ def adjoint_sweep(checkpoints, every, E, diag, N, steps, xa, xb, ya, yb, residua
 @njit(cache=True, parallel=True)
 def _deployment_gradients(m0s, E, diags, N, steps, every, faces, gs, w_t, kept, G, acc):
     """Every deployment's forward and adjoint sweeps at once, in parallel over the deployments
-    (numba ``prange``; each writes only its own rows), all on the padded layout: G[j] the
-    integrals of deployment j, acc[j] its gradient's sum sum_k lambda^k * m^k with unit weight;
-    kept[j] (steps // every + 1, N * N) holds deployment j's states m^k for every k that ``every``
-    divides (:func:`forward_sweep`)."""
-    for j in prange(m0s.shape[0]):
-        xa, xb, ya, yb = faces[j, 0], faces[j, 1], faces[j, 2], faces[j, 3]
-        checkpoints = kept[j]
-        forward_sweep(m0s[j], E, diags[j], N, steps, xa, xb, ya, yb, every, checkpoints, G[j])
-        rw = w_t * (G[j] - gs[j])
-        acc[j] = adjoint_sweep(checkpoints, every, E, diags[j], N, steps, xa, xb, ya, yb, rw)
+    (numba ``prange`` over ``kept.shape[0]`` workers, worker t taking deployments t, t + workers,
+    ...; each writes only its own rows), all on the padded layout: G[j] the integrals of
+    deployment j, acc[j] its gradient's sum sum_k lambda^k * m^k with unit weight. kept[t]
+    (steps // every + 1, N * N) holds worker t's current deployment's states m^k for every k that
+    ``every`` divides (:func:`forward_sweep`): one buffer a worker, not one a deployment, so that
+    it stays in cache from one deployment to the next."""
+    workers = kept.shape[0]
+    for t in prange(workers):
+        for j in range(t, m0s.shape[0], workers):
+            xa, xb, ya, yb = faces[j, 0], faces[j, 1], faces[j, 2], faces[j, 3]
+            forward_sweep(m0s[j], E, diags[j], N, steps, xa, xb, ya, yb, every, kept[t], G[j])
+            rw = w_t * (G[j] - gs[j])
+            acc[j] = adjoint_sweep(kept[t], every, E, diags[j], N, steps, xa, xb, ya, yb, rw)
 
 
 def gaussian_initial(grid: GridGeometry, centre_m, sigma_m: float) -> np.ndarray:
@@ -380,10 +385,7 @@ class ADRModel:
         self.faces = [face_fractions(grid, diffusion_m2_per_s, d.velocity_mps, self.dt,
                                      correct_numerical_diffusion=correct_numerical_diffusion) for d in deployments]
         self.diags = [step_diagonal(self.n, *f) for f in self.faces]
-        # the gradient's sweeps keep every this many-th state and recompute the rest (adjoint_sweep):
-        # every state where all deployments' fit ALL_STATES_BYTES, else about sqrt(steps) checkpoints
-        all_states = len(deployments) * (self.steps + 1) * (self.n + 2) ** 2 * 8
-        self.checkpoint_every = 1 if all_states <= ALL_STATES_BYTES else max(1, int(np.ceil(np.sqrt(self.steps))))
+        self.checkpoint_every: int | None = None  # None: checkpoint_spacing chooses
         self.correct_numerical_diffusion = correct_numerical_diffusion
         self.m0 = [gaussian_initial(grid, d.start_m, d.sigma0_m).ravel() for d in deployments]
         self._m0_padded = [padded(m, self.n) for m in self.m0]  # the sweeps' layout, padded once
@@ -394,6 +396,18 @@ class ADRModel:
     def __getstate__(self):
         # a process pool's task carries the model: not its states
         return {**self.__dict__, "_kept": None}
+
+    def checkpoint_spacing(self, workers: int) -> int:
+        """The gradient's sweeps keep every this many-th state and recompute the rest
+        (:func:`adjoint_sweep`) when ``workers`` threads solve deployments at once: every state
+        (1) where the workers' states fit ALL_STATES_BYTES, else ceil(sqrt(steps)), the spacing
+        that keeps the least in memory. :attr:`checkpoint_every` overrides it. The results are
+        the same bits at any spacing."""
+        if self.checkpoint_every is not None:
+            return self.checkpoint_every
+        if workers * (self.steps + 1) * (self.n + 2) ** 2 * 8 <= ALL_STATES_BYTES:
+            return 1
+        return max(1, int(np.ceil(np.sqrt(self.steps))))
 
     def forward(self, K: np.ndarray, i: int, *, keep: bool = False):
         """Masses of deployment i: the integral G (steps+1,) and, with ``keep``, every state (steps+1, n*n)."""
@@ -432,8 +446,9 @@ class ADRModel:
         w_t = np.full(self.steps + 1, self.dt)
         G = np.empty((len(use), self.steps + 1))
         acc = np.empty((len(use), (n + 2) ** 2))
-        every = self.checkpoint_every
-        shape = (len(use), self.steps // every + 1, (n + 2) ** 2)
+        workers = min(len(use), numba.get_num_threads())
+        every = self.checkpoint_spacing(workers)
+        shape = (workers, self.steps // every + 1, (n + 2) ** 2)
         if self._kept is None or self._kept.shape != shape:
             # kept between calls: fresh pages for 13 MB of states (51 x 51, 572 steps) would cost
             # their page faults at every evaluation
