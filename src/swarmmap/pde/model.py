@@ -439,7 +439,9 @@ class ADRModel:
     def parts(self, K: np.ndarray, use) -> list[tuple[float, np.ndarray]]:
         """(J_i, dJ_i/dK) of each deployment in ``use`` without the regularisation, the deployments
         solved together (:func:`_deployment_gradients`: numba threads over the deployments); the
-        same numbers at any thread count, each deployment's alone."""
+        same numbers at any thread count, each deployment's alone. The states go to a buffer the
+        model keeps between calls, so one model must not be evaluated from two Python threads at
+        once (a process pool gets a copy each)."""
         K = np.asarray(K, float).reshape(-1)
         use = list(use)
         n = self.n
