@@ -476,29 +476,36 @@ def test_the_checkpoint_spacing_does_not_change_the_gradient():
     assert model._kept is not None and pickle.loads(pickle.dumps(model))._kept is None
 
 
-def test_the_wavefront_sweep_gives_the_flat_loops_bits():
-    """From WAVE_MIN_SIDE padded cells a side the forward sweep that keeps every state runs several
-    steps a pass in bands of rows (temporal blocking): its states, G, J and gradient are the bits of
-    the flat one-step loop (the forward that keeps one state, the adjoint that recomputes from
-    checkpoints), with a last pass shorter than the others."""
-    from swarmmap.pde.model import WAVE_MIN_SIDE, WAVE_STEPS, forward_sweep
+@pytest.mark.parametrize("extra", [2, 3])
+def test_the_wavefront_sweep_gives_the_flat_loops_bits(extra):
+    """From WAVE_MIN_SIDE padded cells a side the forward sweep runs several steps a pass in bands
+    of rows (temporal blocking), into every state or into a ring: its states and G are the bits of
+    one step at a time over the whole grid (a loop here over the same step kernel and sum), with
+    a last pass shorter than the others; J and the gradient are the same bits with every state
+    kept and with checkpoints."""
+    from swarmmap.pde.model import WAVE_MIN_SIDE, WAVE_STEPS, _forward_step, _sum, forward_sweep
 
     rng = np.random.default_rng(11)
-    n = WAVE_MIN_SIDE + 3
+    n = WAVE_MIN_SIDE + extra  # 2: the last pass's last band starts on the grid's last row
+    N = n + 2
     model = _model(n, [Deployment((0.3, 0.6), (0.01, -0.007), 0.06), Deployment((0.7, 0.4), (-0.012, 0.004), 0.05)],
                    T=2.5, k=4.0)
     assert model.checkpoint_spacing(2) == 1 and model.steps % WAVE_STEPS != 0
     K = rng.random(n * n)
     for i in range(2):
         model.g[i] = model.forward(np.zeros_like(K), i)[0] * 0.9
-    E = model._E(K)
-    kept = np.empty((model.steps + 1, (n + 2) ** 2))
-    G_wave = np.empty(model.steps + 1)
-    G_flat = np.empty(model.steps + 1)
-    forward_sweep(model._m0_padded[0], E, model.diags[0], n + 2, model.steps, *model.faces[0], 1, kept, G_wave)
-    every_other = np.empty((model.steps // 2 + 1, (n + 2) ** 2))  # the flat loop, through a buffer
-    forward_sweep(model._m0_padded[0], E, model.diags[0], n + 2, model.steps, *model.faces[0], 2, every_other, G_flat)
-    assert np.array_equal(G_wave, G_flat) and np.array_equal(kept[::2], every_other)
+    E, diag, (xa, xb, ya, yb) = model._E(K), model.diags[0], model.faces[0]
+    flat = np.zeros((model.steps + 1, N * N))
+    flat[0] = model._m0_padded[0]
+    for k in range(model.steps):
+        _forward_step(flat[k], N, ya, xa, xb, yb, diag, E, flat[k + 1])
+    G_flat = np.array([_sum(m) for m in flat])
+    kept, G = np.empty((model.steps + 1, N * N)), np.empty(model.steps + 1)
+    forward_sweep(model._m0_padded[0], E, diag, N, model.steps, xa, xb, ya, yb, 1, kept, G)
+    assert np.array_equal(G, G_flat) and np.array_equal(kept, flat)
+    every_7th, G = np.empty((model.steps // 7 + 1, N * N)), np.empty(model.steps + 1)  # through a ring
+    forward_sweep(model._m0_padded[0], E, diag, N, model.steps, xa, xb, ya, yb, 7, every_7th, G)
+    assert np.array_equal(G, G_flat) and np.array_equal(every_7th, flat[::7])
     ref = model.objective_and_gradient(K)
     model.checkpoint_every = 5
     J, g = model.objective_and_gradient(K)

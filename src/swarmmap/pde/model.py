@@ -202,34 +202,44 @@ def _add_to_lanes(x, start, lanes):
         lanes[(start + i) % 8] += x[i]
 
 
-# The forward sweep that keeps every state runs WAVE_STEPS steps per pass over the grid, in bands
-# of WAVE_ROWS rows, each step's band a row behind the last step's, so that a band's inputs are
-# still in L1 when the next step reads them (temporal blocking). It pays from WAVE_MIN_SIDE padded
-# cells a side, where the flat loop's four arrays outgrow a 48 KB L1; below, the flat loop is
-# faster (docs/benchmarks.md).
+# The forward steps run WAVE_STEPS steps per pass over the grid, in bands of WAVE_ROWS rows, each
+# step's band a row behind the last step's, so that a band's inputs are still in L1 when the next
+# step reads them (temporal blocking). That pays from WAVE_MIN_SIDE padded cells a side, where a
+# step's four arrays outgrow a 48 KB L1; below, one step a pass over the whole grid is faster
+# (docs/benchmarks.md).
 WAVE_STEPS, WAVE_ROWS, WAVE_MIN_SIDE = 8, 8, 40
 
 
+@njit(cache=True, inline="always")
+def _pass_steps(N):
+    """The steps of one pass of :func:`_forward_pass` on a padded grid of N x N cells."""
+    return WAVE_STEPS if N >= WAVE_MIN_SIDE else 1
+
+
 @njit(cache=True, fastmath={"contract"})
-def _forward_wave(m0, E, diag, N, steps, xa, xb, ya, yb, kept, G):
-    """:func:`forward_sweep` keeping every state, WAVE_STEPS steps a pass (temporal blocking):
-    each state's cells and G computed with the same operations in the same order as the flat
-    loop's, so the same bits."""
+def _forward_pass(states, k0, T, N, xa, xb, ya, yb, diag, E, G):
+    """Forward steps k0 + 1 .. k0 + T (T <= :func:`_pass_steps`) in one pass over the grid: state k
+    lives in states[k % len(states)] (every state, or a ring of at least T + 1), state k0 given.
+    Writes G[k] = sum(m^k) unless G is empty, G's eight partial sums taken a band at a time in
+    :func:`_sum`'s order, so every state and G are the bits of one step at a time."""
     n = N - 2
-    lanes = np.zeros((WAVE_STEPS, 8))
-    for k0 in range(0, steps, WAVE_STEPS):
-        T = min(WAVE_STEPS, steps - k0)
-        lanes[:] = 0.0
-        for j in range(1, T + 1):
-            _zero_frame_rows(kept[k0 + j], N)
-        for p in range(1, n + T, WAVE_ROWS):  # p: the first row of step k0 + 1's band
-            for j in range(1, T + 1):  # step k0 + j: rows ra..rb-1, j - 1 rows behind
-                ra = max(1, p - j + 1)
-                rb = min(n + 1, p - j + 1 + WAVE_ROWS)
-                if ra < rb:
-                    _forward_step(kept[k0 + j - 1], N, ya, xa, xb, yb, diag, E, kept[k0 + j], ra, rb)
-                    _, _, o, _, _ = _rows(kept[k0 + j], N, ra, rb)
+    L = states.shape[0]
+    rows = WAVE_ROWS if N >= WAVE_MIN_SIDE else n
+    sums = G.shape[0] > 0
+    lanes = np.zeros((T, 8))
+    for j in range(1, T + 1):
+        _zero_frame_rows(states[(k0 + j) % L], N)
+    for p in range(1, n + T, rows):  # p: the first row of step k0 + 1's band
+        for j in range(1, T + 1):  # step k0 + j: rows ra..rb-1, j - 1 rows behind
+            ra = max(1, p - j + 1)
+            rb = min(n + 1, p - j + 1 + rows)
+            if ra < rb:
+                out = states[(k0 + j) % L]
+                _forward_step(states[(k0 + j - 1) % L], N, ya, xa, xb, yb, diag, E, out, ra, rb)
+                if sums:
+                    _, _, o, _, _ = _rows(out, N, ra, rb)
                     _add_to_lanes(o, ra * N, lanes[j - 1])
+    if sums:
         for j in range(T):
             s = lanes[j]
             G[k0 + j + 1] = ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]))
@@ -240,34 +250,25 @@ def forward_sweep(m0, E, diag, N, steps, xa, xb, ya, yb, every, kept, G):
     """The forward solve m^{k+1} = E (A m^k), k < steps, of one deployment: the five-point stencil
     of :func:`step_matrix` on the padded layout (:func:`padded`; ``diag`` from
     :func:`step_diagonal`; ``E`` = exp(-k K dt), padded so that it is 0 on the frame), no matrix
-    and no Python call per step. Writes G[k] = sum(m^k) and m^k to kept[k // every] for every k
-    that ``every`` divides (``every`` = 1 keeps every state; the gradient keeps checkpoints,
+    and no Python call per step, several steps a pass over the grid on large grids
+    (:func:`_forward_pass`). Writes G[k] = sum(m^k) and m^k to kept[k // every] for every k that
+    ``every`` divides (``every`` = 1 keeps every state; the gradient may keep checkpoints,
     :func:`adjoint_sweep`). ``fastmath`` allows only contraction: a product and a sum become one
     fused multiply-add, rounded once, so the results are those of the machine's FMA."""
     G[0] = _sum(m0)
-    if every == 1:
-        # each step writes straight into its row of ``kept``: a copy per step would cost half a
-        # sweep more
-        kept[0] = m0
-        if N >= WAVE_MIN_SIDE:
-            _forward_wave(m0, E, diag, N, steps, xa, xb, ya, yb, kept, G)
-        else:
-            for k in range(steps):
-                _zero_frame_rows(kept[k + 1], N)
-                _forward_step(kept[k], N, ya, xa, xb, yb, diag, E, kept[k + 1])
-                G[k + 1] = _sum(kept[k + 1])
-        return
-    buf = np.zeros((2, N * N))
-    buf[0] = m0
-    for k in range(steps + 1):
-        cur = buf[k % 2]
-        if k % every == 0:
-            kept[k // every] = cur
-        if k == steps:
-            break
-        nxt = buf[(k + 1) % 2]
-        _forward_step(cur, N, ya, xa, xb, yb, diag, E, nxt)  # A[c, c-N] = ya, A[c, c-1] = xa, ...
-        G[k + 1] = _sum(nxt)
+    kept[0] = m0
+    T = _pass_steps(N)
+    # every state is written straight into its row of ``kept`` (a copy per step would cost half a
+    # sweep more); otherwise into a ring of one pass's states, the checkpoints copied out
+    states = kept if every == 1 else np.empty((T + 1, N * N))
+    states[0] = m0
+    for k0 in range(0, steps, T):
+        Tp = min(T, steps - k0)
+        _forward_pass(states, k0, Tp, N, xa, xb, ya, yb, diag, E, G)
+        if every > 1:
+            for k in range(k0 + 1, k0 + Tp + 1):
+                if k % every == 0:
+                    kept[k // every] = states[k % (T + 1)]
 
 
 @njit(cache=True, inline="always", fastmath={"contract"})
@@ -314,12 +315,14 @@ def adjoint_sweep(checkpoints, every, E, diag, N, steps, xa, xb, ya, yb, residua
             v, v_next = v_next, v
         return acc
     seg = np.zeros((every + 1, NN))
+    T = _pass_steps(N)
+    no_sums = np.empty(0)
     for j in range((steps - 1) // every, -1, -1):
         k0 = j * every
         k1 = min(k0 + every, steps)
         seg[0] = checkpoints[j]
-        for i in range(k1 - k0):
-            _forward_step(seg[i], N, ya, xa, xb, yb, diag, E, seg[i + 1])
+        for i in range(0, k1 - k0, T):
+            _forward_pass(seg, i, min(T, k1 - k0 - i), N, xa, xb, ya, yb, diag, E, no_sums)
         for k in range(k1, k0, -1):
             _adjoint_step(k, steps, residual_w[k], seg[k - k0], v, diag, E, N, xa, xb, ya, yb, acc, v_next)
             v, v_next = v_next, v
