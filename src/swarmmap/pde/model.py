@@ -151,27 +151,6 @@ def _forward_step(src, N, wd, wl, wr, wu, diag, E, out, ra=1, rb=-1):
 
 
 @njit(cache=True, inline="always")
-def _sum(x):
-    """sum(x) over eight interleaved partial sums added in a fixed order (no fastmath, so the
-    order is the code's): several times faster than one running sum, whose adds each wait on the
-    last."""
-    m = x.shape[0] - x.shape[0] % 8
-    s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = 0.0
-    for i in range(0, m, 8):
-        s0 += x[i]
-        s1 += x[i + 1]
-        s2 += x[i + 2]
-        s3 += x[i + 3]
-        s4 += x[i + 4]
-        s5 += x[i + 5]
-        s6 += x[i + 6]
-        s7 += x[i + 7]
-    for i in range(m, x.shape[0]):
-        s0 += x[i]
-    return ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))
-
-
-@njit(cache=True, inline="always")
 def _zero_frame_rows(s, N):
     """The frame's first and last rows of the padded ``s`` set to 0 (the steps write rows 1..N-2)."""
     s[:N] = 0.0
@@ -180,8 +159,9 @@ def _zero_frame_rows(s, N):
 
 @njit(cache=True, inline="always")
 def _add_to_lanes(x, start, lanes):
-    """lanes[g % 8] += x[i] in ascending i, g = start + i the padded index of x[i]: :func:`_sum`'s
-    partial sums taken a band of rows at a time, in the same order, so the same bits."""
+    """lanes[g % 8] += x[i] in ascending i, g = start + i the index of x[i] in its array: the
+    partial sums of :func:`_sum`, which may be taken a band of rows at a time, in the same order,
+    so with the same bits."""
     n = x.shape[0]
     h = min((8 - start % 8) % 8, n)
     for i in range(h):
@@ -200,6 +180,22 @@ def _add_to_lanes(x, start, lanes):
     lanes[0], lanes[1], lanes[2], lanes[3], lanes[4], lanes[5], lanes[6], lanes[7] = s0, s1, s2, s3, s4, s5, s6, s7
     for i in range(m, n):
         lanes[(start + i) % 8] += x[i]
+
+
+@njit(cache=True, inline="always")
+def _combine_lanes(s):
+    """The sum of :func:`_add_to_lanes`'s eight partial sums, in a fixed order."""
+    return ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]))
+
+
+@njit(cache=True, inline="always")
+def _sum(x):
+    """sum(x) over eight interleaved partial sums, x[i] in partial sum i % 8, added in a fixed
+    order (no fastmath, so the order is the code's): several times faster than one running sum,
+    whose adds each wait on the last."""
+    s = np.zeros(8)
+    _add_to_lanes(x, 0, s)
+    return _combine_lanes(s)
 
 
 # The forward steps run WAVE_STEPS steps per pass over the grid, in bands of WAVE_ROWS rows, each
@@ -241,8 +237,7 @@ def _forward_pass(states, k0, T, N, xa, xb, ya, yb, diag, E, G):
                     _add_to_lanes(o, ra * N, lanes[j - 1])
     if sums:
         for j in range(T):
-            s = lanes[j]
-            G[k0 + j + 1] = ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]))
+            G[k0 + j + 1] = _combine_lanes(lanes[j])
 
 
 @njit(cache=True, fastmath={"contract"})
