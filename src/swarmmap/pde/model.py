@@ -208,36 +208,43 @@ WAVE_STEPS, WAVE_ROWS, WAVE_MIN_SIDE = 8, 8, 40
 
 @njit(cache=True, inline="always")
 def _pass_steps(N):
-    """The steps of one pass of :func:`_forward_pass` on a padded grid of N x N cells."""
+    """The steps of one pass of :func:`_forward_steps` on a padded grid of N x N cells."""
     return WAVE_STEPS if N >= WAVE_MIN_SIDE else 1
 
 
 @njit(cache=True, fastmath={"contract"})
-def _forward_pass(states, k0, T, N, xa, xb, ya, yb, diag, E, G):
-    """Forward steps k0 + 1 .. k0 + T (T <= :func:`_pass_steps`) in one pass over the grid: state k
-    lives in states[k % len(states)] (every state, or a ring of at least T + 1), state k0 given.
-    Writes G[k] = sum(m^k) unless G is empty, G's eight partial sums taken a band at a time in
-    :func:`_sum`'s order, so every state and G are the bits of one step at a time."""
+def _forward_steps(states, steps, N, xa, xb, ya, yb, diag, E, G, every, kept):
+    """Forward steps 1..steps from state 0 in states[0], state k written to states[k % len(states)]
+    (every state, or a ring of at least :func:`_pass_steps` + 1), several steps a pass over the grid
+    on large grids (:data:`WAVE_STEPS`). Writes G[k] = sum(m^k) unless G is empty, G's eight partial
+    sums taken a band at a time in :func:`_sum`'s order, so every state and G are the bits of one
+    step at a time; and, with ``every`` > 1, m^k to kept[k // every] for every k that it divides."""
     n = N - 2
     L = states.shape[0]
+    T = _pass_steps(N)
     rows = WAVE_ROWS if N >= WAVE_MIN_SIDE else n
     sums = G.shape[0] > 0
     lanes = np.zeros((T, 8))
-    for j in range(1, T + 1):
-        _zero_frame_rows(states[(k0 + j) % L], N)
-    for p in range(1, n + T, rows):  # p: the first row of step k0 + 1's band
-        for j in range(1, T + 1):  # step k0 + j: rows ra..rb-1, j - 1 rows behind
-            ra = max(1, p - j + 1)
-            rb = min(n + 1, p - j + 1 + rows)
-            if ra < rb:
-                out = states[(k0 + j) % L]
-                _forward_step(states[(k0 + j - 1) % L], N, ya, xa, xb, yb, diag, E, out, ra, rb)
-                if sums:
-                    _, _, o, _, _ = _rows(out, N, ra, rb)
-                    _add_to_lanes(o, ra * N, lanes[j - 1])
-    if sums:
-        for j in range(T):
-            G[k0 + j + 1] = _combine_lanes(lanes[j])
+    for k0 in range(0, steps, T):
+        Tp = min(T, steps - k0)
+        lanes[:] = 0.0
+        for j in range(1, Tp + 1):
+            _zero_frame_rows(states[(k0 + j) % L], N)
+        for p in range(1, n + Tp, rows):  # p: the first row of step k0 + 1's band
+            for j in range(1, Tp + 1):  # step k0 + j: rows ra..rb-1, j - 1 rows behind
+                ra = max(1, p - j + 1)
+                rb = min(n + 1, p - j + 1 + rows)
+                if ra < rb:
+                    out = states[(k0 + j) % L]
+                    _forward_step(states[(k0 + j - 1) % L], N, ya, xa, xb, yb, diag, E, out, ra, rb)
+                    if sums:
+                        _, _, o, _, _ = _rows(out, N, ra, rb)
+                        _add_to_lanes(o, ra * N, lanes[j - 1])
+        for k in range(k0 + 1, k0 + Tp + 1):
+            if sums:
+                G[k] = _combine_lanes(lanes[k - k0 - 1])
+            if every > 1 and k % every == 0:
+                kept[k // every] = states[k % L]
 
 
 @njit(cache=True, fastmath={"contract"})
@@ -246,24 +253,18 @@ def forward_sweep(m0, E, diag, N, steps, xa, xb, ya, yb, every, kept, G):
     of :func:`step_matrix` on the padded layout (:func:`padded`; ``diag`` from
     :func:`step_diagonal`; ``E`` = exp(-k K dt), padded so that it is 0 on the frame), no matrix
     and no Python call per step, several steps a pass over the grid on large grids
-    (:func:`_forward_pass`). Writes G[k] = sum(m^k) and m^k to kept[k // every] for every k that
+    (:func:`_forward_steps`). Writes G[k] = sum(m^k) and m^k to kept[k // every] for every k that
     ``every`` divides (``every`` = 1 keeps every state; the gradient may keep checkpoints,
     :func:`adjoint_sweep`). ``fastmath`` allows only contraction: a product and a sum become one
     fused multiply-add, rounded once, so the results are those of the machine's FMA."""
     G[0] = _sum(m0)
     kept[0] = m0
-    T = _pass_steps(N)
-    # every state is written straight into its row of ``kept`` (a copy per step would cost half a
-    # sweep more); otherwise into a ring of one pass's states, the checkpoints copied out
-    states = kept if every == 1 else np.empty((T + 1, N * N))
-    states[0] = m0
-    for k0 in range(0, steps, T):
-        Tp = min(T, steps - k0)
-        _forward_pass(states, k0, Tp, N, xa, xb, ya, yb, diag, E, G)
-        if every > 1:
-            for k in range(k0 + 1, k0 + Tp + 1):
-                if k % every == 0:
-                    kept[k // every] = states[k % (T + 1)]
+    if every == 1:  # each state straight into its row of ``kept``: a copy per step would cost half a sweep more
+        _forward_steps(kept, steps, N, xa, xb, ya, yb, diag, E, G, every, kept)
+    else:  # into a ring of one pass's states, the checkpoints copied out
+        ring = np.empty((_pass_steps(N) + 1, N * N))
+        ring[0] = m0
+        _forward_steps(ring, steps, N, xa, xb, ya, yb, diag, E, G, every, kept)
 
 
 @njit(cache=True, inline="always", fastmath={"contract"})
@@ -310,14 +311,12 @@ def adjoint_sweep(checkpoints, every, E, diag, N, steps, xa, xb, ya, yb, residua
             v, v_next = v_next, v
         return acc
     seg = np.zeros((every + 1, NN))
-    T = _pass_steps(N)
     no_sums = np.empty(0)
     for j in range((steps - 1) // every, -1, -1):
         k0 = j * every
         k1 = min(k0 + every, steps)
         seg[0] = checkpoints[j]
-        for i in range(0, k1 - k0, T):
-            _forward_pass(seg, i, min(T, k1 - k0 - i), N, xa, xb, ya, yb, diag, E, no_sums)
+        _forward_steps(seg, k1 - k0, N, xa, xb, ya, yb, diag, E, no_sums, 0, seg)
         for k in range(k1, k0, -1):
             _adjoint_step(k, steps, residual_w[k], seg[k - k0], v, diag, E, N, xa, xb, ya, yb, acc, v_next)
             v, v_next = v_next, v
