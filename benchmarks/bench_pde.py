@@ -142,10 +142,11 @@ def _fastest(fn, reps):
 
 
 def sweep_speed(name="adr-rectangle", reps=10):
-    """One forward and one adjoint sweep on the scenario's 51 x 51 grid: the fused numba sweeps
-    (:func:`~swarmmap.pde.model.forward_sweep`, :func:`~swarmmap.pde.model.adjoint_sweep`) keeping
-    every state, the same keeping checkpoints (and recomputing between them), and the
-    sparse-matrix step loop they replaced, the fastest of ``reps`` each, in seconds; and the
+    """One forward and one adjoint sweep on the scenario's 51 x 51 grid, in seconds, the fastest of
+    ``reps`` each: the fused numba sweeps (:func:`~swarmmap.pde.model.forward_sweep`,
+    :func:`~swarmmap.pde.model.adjoint_sweep`) as the model runs them (timing its spacings,
+    :meth:`~swarmmap.pde.model.ADRModel.spacing_options`), keeping every state, and keeping
+    checkpoints (recomputing between them); the sparse-matrix step loop they replaced; and the
     largest relative difference of the gradients."""
     model, truth = _model(load_any_scenario(name))
     K = np.full(truth.size, 0.5)
@@ -169,11 +170,14 @@ def sweep_speed(name="adr-rectangle", reps=10):
         return -model.k * model.dt * acc
 
     t_fused, fused = _fastest(lambda: model.objective_and_gradient(K, use=[0])[1], reps)
-    model.checkpoint_every = int(np.ceil(np.sqrt(model.steps)))
-    t_checkpoints = _fastest(lambda: model.objective_and_gradient(K, use=[0])[1], reps)[0]
+    spacing = {}
+    for every in (1, int(np.ceil(np.sqrt(model.steps)))):
+        model.checkpoint_every = every
+        spacing[every] = _fastest(lambda: model.objective_and_gradient(K, use=[0])[1], reps)[0]
     model.checkpoint_every = None
     t_sparse, ref = _fastest(sparse, reps)
-    return t_fused, t_checkpoints, t_sparse, float(np.max(np.abs(fused - ref)) / np.max(np.abs(ref)))
+    t_all, t_checkpoints = spacing.values()
+    return t_fused, t_all, t_checkpoints, t_sparse, float(np.max(np.abs(fused - ref)) / np.max(np.abs(ref)))
 
 
 TARGETS = (0.1, 0.01, 0.005)
@@ -281,10 +285,11 @@ def main(argv=None):
         t0 = time.perf_counter()
         cli(["-q", "pde", "adr-center-square-8", "--out", f"{tmp}/run"])
         print(f"swarmmap pde adr-center-square-8 end to end: {time.perf_counter() - t0:.1f} s (goal under 30 s)")
-    t_fused, t_checkpoints, t_sparse, diff = sweep_speed()
-    print(f"one forward + one adjoint sweep on 51 x 51: fused {t_fused * 1e3:.2f} ms keeping every state "
-          f"({t_checkpoints * 1e3:.2f} ms keeping checkpoints), sparse-matrix step loop {t_sparse * 1e3:.1f} ms "
-          f"({t_sparse / t_fused:.1f}x; goal >= 10x); gradients differ by {diff:.1e} (relative)")
+    t_fused, t_all, t_checkpoints, t_sparse, diff = sweep_speed()
+    print(f"one forward + one adjoint sweep on 51 x 51: fused {t_fused * 1e3:.2f} ms as the model chooses "
+          f"({t_all * 1e3:.2f} ms keeping every state, {t_checkpoints * 1e3:.2f} ms keeping checkpoints), "
+          f"sparse-matrix step loop {t_sparse * 1e3:.1f} ms ({t_sparse / t_fused:.1f}x; goal >= 10x); gradients "
+          f"differ by {diff:.1e} (relative)")
     ratio, t_f = gradient_cost()
     print(f"one gradient = {ratio:.2f} forward solves (one forward solve on 51 x 51: {t_f * 1e3:.1f} ms); goal <= 3")
     o = optimisers()

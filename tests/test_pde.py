@@ -1,6 +1,7 @@
 import json
 import pickle
 
+import numba
 import numpy as np
 import pytest
 from scipy.special import ndtr
@@ -460,20 +461,51 @@ def test_the_fused_sweeps_equal_the_sparse_matrix_loop():
 
 def test_the_checkpoint_spacing_does_not_change_the_gradient():
     """The adjoint recomputes the states between checkpoints with the same kernel, so J and the
-    gradient are the same bits whether it keeps every state, every 2nd, every 7th or only the first."""
+    gradient are the same bits whether it keeps every state, every 2nd, every 7th or only the
+    first, and whichever the timing chooses (both are tried within the first four calls)."""
     rng = np.random.default_rng(8)
     model = _model(17, [Deployment((0.4, 0.3), (0.01, 0.006), 0.06), Deployment((0.6, 0.7), (-0.008, 0.0), 0.05)])
     K = rng.random(17 * 17)
     for i in range(2):
         model.g[i] = model.forward(np.zeros_like(K), i)[0] * 0.9
-    assert model.checkpoint_spacing(2) == 1  # all states fit ALL_STATES_BYTES: read back, none recomputed
+    sqrt_steps = int(np.ceil(np.sqrt(model.steps)))
+    assert model.spacing_options(2) == (1, sqrt_steps)  # every state fits ALL_STATES_BYTES
+    model.checkpoint_every = 7
     ref = model.objective_and_gradient(K)
-    for every in (2, 7, model.steps):
+    model.checkpoint_every = None
+    for _ in range(6):
+        J, g = model.objective_and_gradient(K)
+        assert J == ref[0] and np.array_equal(g, ref[1])
+    tuner = model._tuners[(min(2, numba.get_num_threads()), (1, sqrt_steps))]
+    assert tuner.runs[1] >= 2 and tuner.runs[sqrt_steps] >= 2
+    for every in (2, model.steps):
         model.checkpoint_every = every
+        assert model.spacing_options(2) == (every,)
         J, g = model.objective_and_gradient(K)
         assert J == ref[0] and np.array_equal(g, ref[1])
     # a process pool's task pickles the model: without the states it keeps between evaluations
-    assert model._kept is not None and pickle.loads(pickle.dumps(model))._kept is None
+    assert model._kept and not pickle.loads(pickle.dumps(model))._kept
+
+
+def test_the_spacing_tuner_takes_the_faster_and_tries_the_other_again():
+    """Each option twice at first (the first run untimed), then the fastest by its latest time,
+    and the other one call every RETRY calls: a change of which is faster is followed."""
+    from swarmmap.pde.model import _SpacingTuner
+
+    tuner = _SpacingTuner((1, 24))
+    cost = {1: 2.0, 24: 3.0}
+    chosen = []
+    for call in range(4 + 3 * _SpacingTuner.RETRY):
+        if call == 4 + _SpacingTuner.RETRY:
+            cost = {1: 5.0, 24: 3.0}  # another job's load slows the states kept in cache
+        o = tuner.choose()
+        chosen.append(o)
+        tuner.record(o, cost[o] + (10.0 if tuner.runs[o] == 0 else 0.0))  # a first run is slow
+    assert chosen[:4] == [1, 1, 24, 24]
+    settled = chosen[4:4 + _SpacingTuner.RETRY]
+    assert settled.count(24) == 1 and settled.count(1) == _SpacingTuner.RETRY - 1
+    later = chosen[4 + 2 * _SpacingTuner.RETRY:]
+    assert later.count(24) == _SpacingTuner.RETRY - 1
 
 
 @pytest.mark.parametrize("extra", [2, 3])
@@ -490,7 +522,7 @@ def test_the_wavefront_sweep_gives_the_flat_loops_bits(extra):
     N = n + 2
     model = _model(n, [Deployment((0.3, 0.6), (0.01, -0.007), 0.06), Deployment((0.7, 0.4), (-0.012, 0.004), 0.05)],
                    T=2.5, k=4.0)
-    assert model.checkpoint_spacing(2) == 1 and model.steps % WAVE_STEPS != 0
+    assert 1 in model.spacing_options(2) and model.steps % WAVE_STEPS != 0
     K = rng.random(n * n)
     for i in range(2):
         model.g[i] = model.forward(np.zeros_like(K), i)[0] * 0.9
@@ -518,8 +550,8 @@ def test_models_beyond_the_state_budget_keep_checkpoints(monkeypatch):
     model = _model(17, [Deployment((0.4, 0.3), (0.01, 0.006), 0.06)])
     one = (model.steps + 1) * 19 ** 2 * 8  # one worker's states
     monkeypatch.setattr(pde_model, "ALL_STATES_BYTES", 2 * one)
-    assert model.checkpoint_spacing(2) == 1
-    assert model.checkpoint_spacing(3) == int(np.ceil(np.sqrt(model.steps))) > 1
+    assert model.spacing_options(2) == (1, int(np.ceil(np.sqrt(model.steps))))
+    assert model.spacing_options(3) == (int(np.ceil(np.sqrt(model.steps))),)
 
 
 def test_the_padded_diagonal_is_the_step_matrix_diagonal():

@@ -19,6 +19,7 @@ the discrete scheme; the thesis's continuous adjoint is A.8-A.9, gradient B.4).
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numba
@@ -30,12 +31,44 @@ from ..errors import ParameterError
 from ..grid import GridGeometry
 
 
-# The most memory (bytes) in which the gradient's sweeps keep every state, all of numba's threads
-# together; beyond it they keep checkpoints and recompute the states between them
-# (:func:`adjoint_sweep`), one forward pass more. Every state is faster while the states stay in
-# cache: on this project's 2-core machine, one thread's 13 MB (51 x 51, 572 steps) but not two
-# threads' 26 MB (docs/benchmarks.md; ``bench_pde.sweep_speed`` times both ways).
-ALL_STATES_BYTES = 16 * 2 ** 20
+# The most memory (bytes) in which the gradient's sweeps may keep every state, all of numba's
+# threads together; beyond it they keep checkpoints and recompute the states between them
+# (:func:`adjoint_sweep`), one forward pass more. Below it they time both ways and use the faster
+# (:class:`_SpacingTuner`): keeping every state is faster while the states stay in cache, and
+# slower once they do not (docs/benchmarks.md).
+ALL_STATES_BYTES = 256 * 2 ** 20
+
+
+class _SpacingTuner:
+    """Chooses the gradient's checkpoint spacing among ``options`` by timing them (as FFTW's
+    planner does): each option runs twice at first, the second run timed (the first allocates the
+    option's states and takes its pages); then the fastest by its latest time, and the others one
+    call each every ``RETRY`` calls, since another job's load on the machine can change which is
+    faster. The results are the same bits at any spacing, so only the speed depends on it."""
+
+    RETRY = 20
+
+    def __init__(self, options: tuple[int, ...]):
+        self.options = options
+        self.seconds: dict[int, float] = {}
+        self.runs = {o: 0 for o in options}
+        self.calls = 0
+
+    def choose(self) -> int:
+        for o in self.options:
+            if self.runs[o] < 2:
+                return o
+        best = min(self.options, key=self.seconds.__getitem__)
+        others = [o for o in self.options if o != best]
+        if others and self.calls % self.RETRY == 0:
+            return others[(self.calls // self.RETRY) % len(others)]
+        return best
+
+    def record(self, option: int, seconds: float) -> None:
+        self.runs[option] += 1
+        if self.runs[option] >= 2:
+            self.seconds[option] = seconds
+        self.calls += 1
 
 
 def square_grid(n: int, size_m: float = 1.0) -> GridGeometry:
@@ -301,7 +334,7 @@ def adjoint_sweep(checkpoints, every, E, diag, N, steps, xa, xb, ya, yb, residua
     checkpoints is recomputed from the first, last segment first, into a buffer of ``every`` + 1
     states: with ``every`` near sqrt(steps) the checkpoints and the buffer stay in the core's
     cache, for about a sqrt(steps)-th of all states' memory, at the cost of one more forward pass
-    (:meth:`ADRModel.checkpoint_spacing` chooses)."""
+    (:meth:`ADRModel.spacing_options` and :class:`_SpacingTuner` choose)."""
     NN = N * N
     acc = np.zeros(NN)
     v, v_next = np.zeros(NN), np.zeros(NN)  # E lambda^{k+1}, the stencil's input, and the next one
@@ -382,29 +415,31 @@ class ADRModel:
         self.faces = [face_fractions(grid, diffusion_m2_per_s, d.velocity_mps, self.dt,
                                      correct_numerical_diffusion=correct_numerical_diffusion) for d in deployments]
         self.diags = [step_diagonal(self.n, *f) for f in self.faces]
-        self.checkpoint_every: int | None = None  # None: checkpoint_spacing chooses
+        self.checkpoint_every: int | None = None  # None: the gradient times its options (spacing_options)
         self.correct_numerical_diffusion = correct_numerical_diffusion
         self.m0 = [gaussian_initial(grid, d.start_m, d.sigma0_m).ravel() for d in deployments]
         self._m0_padded = [padded(m, self.n) for m in self.m0]  # the sweeps' layout, padded once
         self.g = [np.interp(self.times, d.times, d.g) if d.g is not None else None for d in deployments]
         self.solves = 0
-        self._kept = None  # the gradient's states, reused between evaluations (parts)
+        self._kept: dict = {}  # the gradient's states by shape, reused between evaluations (parts)
+        self._tuners: dict = {}  # a _SpacingTuner by (workers, options)
 
     def __getstate__(self):
-        # a process pool's task carries the model: not its states
-        return {**self.__dict__, "_kept": None}
+        # a process pool's task carries the model: not its states, nor timings of this process
+        return {**self.__dict__, "_kept": {}, "_tuners": {}}
 
-    def checkpoint_spacing(self, workers: int) -> int:
-        """The gradient's sweeps keep every this many-th state and recompute the rest
-        (:func:`adjoint_sweep`) when ``workers`` threads solve deployments at once: every state
-        (1) where the workers' states fit ALL_STATES_BYTES, else ceil(sqrt(steps)), the spacing
-        that keeps the least in memory. :attr:`checkpoint_every` overrides it. The results are
-        the same bits at any spacing."""
+    def spacing_options(self, workers: int) -> tuple[int, ...]:
+        """The spacings at which the gradient's sweeps may keep states and recompute the rest
+        (:func:`adjoint_sweep`) when ``workers`` threads solve deployments at once: every state (1)
+        where the workers' states fit ALL_STATES_BYTES, and ceil(sqrt(steps)), the spacing that
+        keeps the least in memory; :attr:`checkpoint_every` alone where it is set. The results
+        are the same bits at any spacing."""
         if self.checkpoint_every is not None:
-            return self.checkpoint_every
-        if workers * (self.steps + 1) * (self.n + 2) ** 2 * 8 <= ALL_STATES_BYTES:
-            return 1
-        return max(1, int(np.ceil(np.sqrt(self.steps))))
+            return (self.checkpoint_every,)
+        sqrt_steps = max(1, int(np.ceil(np.sqrt(self.steps))))
+        if workers * (self.steps + 1) * (self.n + 2) ** 2 * 8 <= ALL_STATES_BYTES and sqrt_steps > 1:
+            return (1, sqrt_steps)
+        return (sqrt_steps,)
 
     def forward(self, K: np.ndarray, i: int, *, keep: bool = False):
         """Masses of deployment i: the integral G (steps+1,) and, with ``keep``, every state (steps+1, n*n)."""
@@ -446,16 +481,21 @@ class ADRModel:
         G = np.empty((len(use), self.steps + 1))
         acc = np.empty((len(use), (n + 2) ** 2))
         workers = min(len(use), numba.get_num_threads())
-        every = self.checkpoint_spacing(workers)
+        options = self.spacing_options(workers)
+        tuner = self._tuners.setdefault((workers, options), _SpacingTuner(options))
+        every = tuner.choose()
         shape = (workers, self.steps // every + 1, (n + 2) ** 2)
-        if self._kept is None or self._kept.shape != shape:
+        if shape not in self._kept:
             # kept between calls: fresh pages for 13 MB of states (51 x 51, 572 steps) would cost
             # their page faults at every evaluation
-            self._kept = np.empty(shape)
+            self._kept = {k: v for k, v in self._kept.items() if k[0] == workers}
+            self._kept[shape] = np.empty(shape)
+        t0 = time.perf_counter()
         _deployment_gradients(np.array([self._m0_padded[i] for i in use]), self._E(K),
                               np.array([self.diags[i] for i in use]), n + 2, self.steps, every,
                               np.array([self.faces[i] for i in use]), np.array([self.g[i] for i in use]), w_t,
-                              self._kept, G, acc)
+                              self._kept[shape], G, acc)
+        tuner.record(every, time.perf_counter() - t0)
         acc = unpadded(acc, n)
         self.solves += 2 * len(use)  # a forward and an adjoint sweep each
         out = []
