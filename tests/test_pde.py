@@ -476,7 +476,7 @@ def test_the_checkpoint_spacing_does_not_change_the_gradient():
     for _ in range(6):
         J, g = model.objective_and_gradient(K)
         assert J == ref[0] and np.array_equal(g, ref[1])
-    tuner = model._tuners[(min(2, numba.get_num_threads()), (1, sqrt_steps))]
+    tuner = model._tuners[(2, min(2, numba.get_num_threads()), (1, sqrt_steps))]
     assert tuner.runs[1] >= 2 and tuner.runs[sqrt_steps] >= 2
     for every in (2, model.steps):
         model.checkpoint_every = every

@@ -422,7 +422,7 @@ class ADRModel:
         self.g = [np.interp(self.times, d.times, d.g) if d.g is not None else None for d in deployments]
         self.solves = 0
         self._kept: dict = {}  # the gradient's states by shape, reused between evaluations (parts)
-        self._tuners: dict = {}  # a _SpacingTuner by (workers, options)
+        self._tuners: dict = {}  # a _SpacingTuner by (deployments, workers, options): times that compare
 
     def __getstate__(self):
         # a process pool's task carries the model: not its states, nor timings of this process
@@ -482,7 +482,7 @@ class ADRModel:
         acc = np.empty((len(use), (n + 2) ** 2))
         workers = min(len(use), numba.get_num_threads())
         options = self.spacing_options(workers)
-        tuner = self._tuners.setdefault((workers, options), _SpacingTuner(options))
+        tuner = self._tuners.setdefault((len(use), workers, options), _SpacingTuner(options))
         every = tuner.choose()
         shape = (workers, self.steps // every + 1, (n + 2) ** 2)
         if shape not in self._kept:
