@@ -462,7 +462,7 @@ def test_the_fused_sweeps_equal_the_sparse_matrix_loop():
 def test_the_checkpoint_spacing_does_not_change_the_gradient():
     """The adjoint recomputes the states between checkpoints with the same kernel, so J and the
     gradient are the same bits whether it keeps every state, every 2nd, every 7th or only the
-    first, and whichever the timing chooses (both are tried within the first four calls)."""
+    first, and whichever the timing chooses (both are tried within the first eight calls)."""
     rng = np.random.default_rng(8)
     model = _model(17, [Deployment((0.4, 0.3), (0.01, 0.006), 0.06), Deployment((0.6, 0.7), (-0.008, 0.0), 0.05)])
     K = rng.random(17 * 17)
@@ -473,11 +473,11 @@ def test_the_checkpoint_spacing_does_not_change_the_gradient():
     model.checkpoint_every = 7
     ref = model.objective_and_gradient(K)
     model.checkpoint_every = None
-    for _ in range(6):
+    for _ in range(10):
         J, g = model.objective_and_gradient(K)
         assert J == ref[0] and np.array_equal(g, ref[1])
     tuner = model._tuners[(2, min(2, numba.get_num_threads()), (1, sqrt_steps))]
-    assert tuner.runs[1] >= 2 and tuner.runs[sqrt_steps] >= 2
+    assert tuner.runs[1] >= 4 and tuner.runs[sqrt_steps] >= 4
     for every in (2, model.steps):
         model.checkpoint_every = every
         assert model.spacing_options(2) == (every,)
@@ -488,24 +488,27 @@ def test_the_checkpoint_spacing_does_not_change_the_gradient():
 
 
 def test_the_spacing_tuner_takes_the_faster_and_tries_the_other_again():
-    """Each option twice at first (the first run untimed), then the fastest by its latest time,
-    and the other one call every RETRY calls: a change of which is faster is followed."""
+    """Each option 1 + SAMPLES times at first (the first run untimed), then the fastest by the
+    median of its latest SAMPLES times, so that one slow run does not decide; the other one call
+    every RETRY calls; and a change of which is faster is followed."""
     from swarmmap.pde.model import _SpacingTuner
 
     tuner = _SpacingTuner((1, 24))
+    explore = 2 * (1 + _SpacingTuner.SAMPLES)
     cost = {1: 2.0, 24: 3.0}
     chosen = []
-    for call in range(4 + 3 * _SpacingTuner.RETRY):
-        if call == 4 + _SpacingTuner.RETRY:
+    for call in range(explore + 3 * _SpacingTuner.RETRY):
+        if call == explore + _SpacingTuner.RETRY:
             cost = {1: 5.0, 24: 3.0}  # another job's load slows the states kept in cache
         o = tuner.choose()
         chosen.append(o)
-        tuner.record(o, cost[o] + (10.0 if tuner.runs[o] == 0 else 0.0))  # a first run is slow
-    assert chosen[:4] == [1, 1, 24, 24]
-    settled = chosen[4:4 + _SpacingTuner.RETRY]
+        slow = tuner.runs[o] == 0 or (o == 1 and tuner.runs[o] == _SpacingTuner.SAMPLES)  # a first run; a spike last
+        tuner.record(o, cost[o] + (10.0 if slow else 0.0))
+    assert chosen[:explore] == [1] * (explore // 2) + [24] * (explore // 2)
+    settled = chosen[explore:explore + _SpacingTuner.RETRY]
     assert settled.count(24) == 1 and settled.count(1) == _SpacingTuner.RETRY - 1
-    later = chosen[4 + 2 * _SpacingTuner.RETRY:]
-    assert later.count(24) == _SpacingTuner.RETRY - 1
+    later = chosen[explore + _SpacingTuner.RETRY + 2:explore + 3 * _SpacingTuner.RETRY]
+    assert later.count(1) <= 2  # the slower 1 now runs only when its turn to be tried again comes
 
 
 @pytest.mark.parametrize("extra", [2, 3])

@@ -41,24 +41,30 @@ ALL_STATES_BYTES = 256 * 2 ** 20
 
 class _SpacingTuner:
     """Chooses the gradient's checkpoint spacing among ``options`` by timing them (as FFTW's
-    planner does): each option runs twice at first, the second run timed (the first allocates the
-    option's states and takes its pages); then the fastest by its latest time, and the others one
-    call each every ``RETRY`` calls, since another job's load on the machine can change which is
-    faster. The results are the same bits at any spacing, so only the speed depends on it."""
+    planner does): each option runs 1 + SAMPLES times at first, the first run untimed (it
+    allocates the option's states and takes its pages); then the fastest by the median of its
+    latest SAMPLES times, and the others one call each every ``RETRY`` calls, since another job's
+    load on the machine can change which is faster. The median keeps one slow or fast run, of
+    which this machine's neighbours make many, from deciding alone. The results are the same
+    bits at any spacing, so only the speed depends on it."""
 
-    RETRY = 20
+    SAMPLES, RETRY = 3, 20
 
     def __init__(self, options: tuple[int, ...]):
         self.options = options
-        self.seconds: dict[int, float] = {}
+        self.seconds: dict[int, list[float]] = {o: [] for o in options}
         self.runs = {o: 0 for o in options}
         self.calls = 0
 
+    def estimate(self, option: int) -> float:
+        """The median of ``option``'s latest SAMPLES timed runs, s."""
+        return float(np.median(self.seconds[option]))
+
     def choose(self) -> int:
         for o in self.options:
-            if self.runs[o] < 2:
+            if self.runs[o] < 1 + self.SAMPLES:
                 return o
-        best = min(self.options, key=self.seconds.__getitem__)
+        best = min(self.options, key=self.estimate)
         others = [o for o in self.options if o != best]
         if others and self.calls % self.RETRY == 0:
             return others[(self.calls // self.RETRY) % len(others)]
@@ -66,8 +72,8 @@ class _SpacingTuner:
 
     def record(self, option: int, seconds: float) -> None:
         self.runs[option] += 1
-        if self.runs[option] >= 2:
-            self.seconds[option] = seconds
+        if self.runs[option] > 1:
+            self.seconds[option] = (self.seconds[option] + [seconds])[-self.SAMPLES:]
         self.calls += 1
 
 
