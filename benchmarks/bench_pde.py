@@ -170,7 +170,7 @@ def sweep_speed(name="adr-rectangle", reps=10):
             acc += lam * states[n]
         return -model.k * model.dt * acc
 
-    for _ in range(len(model.spacing_options(1)) * (1 + _SpacingTuner.SAMPLES)):  # the tuner's first timings
+    for _ in range(len(model.spacing_options(1)) * _SpacingTuner.BURST):  # the tuner's first bursts
         model.objective_and_gradient(K, use=[0])
     t_fused, fused = _fastest(lambda: model.objective_and_gradient(K, use=[0])[1], reps)
     spacing = {}

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.special import ndtr
 
+from swarmmap.pde.model import _SpacingTuner
 from swarmmap.pde import (ADRModel, Deployment, indicator_map, invert, iou, noise_objective, perimeter,
                           simulate_encounters, square_grid, tube_initial_guess)
 from swarmmap.pde.invert import INDICATOR_LEVELS, tube_end_time
@@ -462,7 +463,7 @@ def test_the_fused_sweeps_equal_the_sparse_matrix_loop():
 def test_the_checkpoint_spacing_does_not_change_the_gradient():
     """The adjoint recomputes the states between checkpoints with the same kernel, so J and the
     gradient are the same bits whether it keeps every state, every 2nd, every 7th or only the
-    first, and whichever the timing chooses (both are tried within the first eight calls)."""
+    first, and whichever the timing chooses (both are tried in the first calls)."""
     rng = np.random.default_rng(8)
     model = _model(17, [Deployment((0.4, 0.3), (0.01, 0.006), 0.06), Deployment((0.6, 0.7), (-0.008, 0.0), 0.05)])
     K = rng.random(17 * 17)
@@ -473,11 +474,11 @@ def test_the_checkpoint_spacing_does_not_change_the_gradient():
     model.checkpoint_every = 7
     ref = model.objective_and_gradient(K)
     model.checkpoint_every = None
-    for _ in range(10):
+    for _ in range(2 * _SpacingTuner.BURST + 1):
         J, g = model.objective_and_gradient(K)
         assert J == ref[0] and np.array_equal(g, ref[1])
     tuner = model._tuners[(2, min(2, numba.get_num_threads()), (1, sqrt_steps))]
-    assert tuner.runs[1] >= 4 and tuner.runs[sqrt_steps] >= 4
+    assert tuner.seconds[1] and tuner.seconds[sqrt_steps]
     for every in (2, model.steps):
         model.checkpoint_every = every
         assert model.spacing_options(2) == (every,)
@@ -488,27 +489,34 @@ def test_the_checkpoint_spacing_does_not_change_the_gradient():
 
 
 def test_the_spacing_tuner_takes_the_faster_and_tries_the_other_again():
-    """Each option 1 + SAMPLES times at first (the first run untimed), then the fastest by the
-    median of its latest SAMPLES times, so that one slow run does not decide; the other one call
-    every RETRY calls; and a change of which is faster is followed."""
-    from swarmmap.pde.model import _SpacingTuner
+    """Each option a burst of BURST calls at first, then the fastest by the median of its latest
+    SAMPLES times, each taken after WARM calls in a row of it, so that neither a cold start nor
+    one slow run decides; a burst of the other every RETRY calls; and a change of which is faster
+    is followed."""
+    import itertools
 
+    B, W, R = _SpacingTuner.BURST, _SpacingTuner.WARM, _SpacingTuner.RETRY
     tuner = _SpacingTuner((1, 24))
-    explore = 2 * (1 + _SpacingTuner.SAMPLES)
     cost = {1: 2.0, 24: 3.0}
-    chosen = []
-    for call in range(explore + 3 * _SpacingTuner.RETRY):
-        if call == explore + _SpacingTuner.RETRY:
+    chosen, streak, timed_1 = [], 0, 0
+    for call in range(2 * B + 3 * (R + B)):
+        if call == 2 * B + R + B:
             cost = {1: 5.0, 24: 3.0}  # another job's load slows the states kept in cache
         o = tuner.choose()
+        streak = streak + 1 if chosen and chosen[-1] == o else 0
         chosen.append(o)
-        slow = tuner.runs[o] == 0 or (o == 1 and tuner.runs[o] == _SpacingTuner.SAMPLES)  # a first run; a spike last
-        tuner.record(o, cost[o] + (10.0 if slow else 0.0))
-    assert chosen[:explore] == [1] * (explore // 2) + [24] * (explore // 2)
-    settled = chosen[explore:explore + _SpacingTuner.RETRY]
-    assert settled.count(24) == 1 and settled.count(1) == _SpacingTuner.RETRY - 1
-    later = chosen[explore + _SpacingTuner.RETRY + 2:explore + 3 * _SpacingTuner.RETRY]
-    assert later.count(1) <= 2  # the slower 1 now runs only when its turn to be tried again comes
+        # every state kept runs slowly for its first calls after a pause (cold), and once spikes
+        cold = 4.0 * max(0, W - 1 - streak) if o == 1 else 0.0
+        timed_1 += o == 1 and streak >= W
+        spike = 10.0 if (o == 1 and streak >= W and timed_1 == B - W) else 0.0  # its burst's last
+        tuner.record(o, cost[o] + cold + spike)
+    assert chosen[:2 * B] == [1] * B + [24] * B
+    settled = chosen[2 * B:2 * B + R + B]
+    assert settled == [1] * R + [24] * B  # the faster, then a burst of the other
+    later = chosen[2 * B + R + B + W + 2:]  # W cold calls of 1, then two at its new cost move its median
+    runs_of_1 = [len(list(g)) for o, g in itertools.groupby(later) if o == 1]
+    assert runs_of_1 and all(n == B for n in runs_of_1)  # once slower, 1 runs only in its bursts
+    assert tuner.best() == 24
 
 
 @pytest.mark.parametrize("extra", [2, 3])
