@@ -1,3 +1,4 @@
+import itertools
 import json
 import pickle
 
@@ -493,8 +494,6 @@ def test_the_spacing_tuner_takes_the_faster_and_tries_the_other_again():
     SAMPLES times, each taken after WARM calls in a row of it, so that neither a cold start nor
     one slow run decides; a burst of the other every RETRY calls; and a change of which is faster
     is followed."""
-    import itertools
-
     B, W, R = _SpacingTuner.BURST, _SpacingTuner.WARM, _SpacingTuner.RETRY
     tuner = _SpacingTuner((1, 24))
     cost = {1: 2.0, 24: 3.0}

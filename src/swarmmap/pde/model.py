@@ -44,11 +44,10 @@ class _SpacingTuner:
     planner does): each option runs a burst of BURST calls at first, then the fastest by the
     median of its latest SAMPLES times, and every RETRY calls a burst of another, since another
     job's load on the machine can change which is faster. A call is timed only after WARM calls
-    in a row of the same option: keeping every state runs slowly for the first several calls
-    after the gradient has kept checkpoints (4.3-4.5 ms falling to 2.6-2.9 ms over 6-10 calls,
-    one deployment on 51 x 51; docs/benchmarks.md), and the first call of an option also
-    allocates its states. The median keeps one slow or fast run, of which this machine's
-    neighbours make many, from deciding alone. The results are the same bits at any spacing, so
+    in a row of the same option: keeping every state runs slowly for its first several calls
+    after the gradient has kept checkpoints (docs/benchmarks.md), and the first call of an option
+    also allocates its states. The median keeps one slow or fast run, of which a shared machine's
+    other jobs make many, from deciding alone. The results are the same bits at any spacing, so
     only the speed depends on it."""
 
     BURST, WARM, SAMPLES, RETRY = 10, 6, 3, 100
@@ -66,6 +65,7 @@ class _SpacingTuner:
         return float(np.median(self.seconds[option]))
 
     def best(self) -> int:
+        """The option with the lowest :meth:`estimate`."""
         return min(self.options, key=self.estimate)
 
     def choose(self) -> int:
