@@ -90,8 +90,7 @@ def run(sizes=SIZES, budget_s: float = 3.0) -> list[dict]:
         numba.set_num_threads(1)
         t_ref = _time(slow, budget_s / 2)
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-        row.update(swarmmap_steps_per_s=row["steps_per_s"], reference_steps_per_s=n / t_ref,
-                   speedup=t_ref * row["steps_per_s"] / n, t_step_s=row["t_step_s"])
+        row.update(reference_steps_per_s=n / t_ref, speedup=t_ref * row["steps_per_s"] / n)
         rows.append(row)
     return rows
 

@@ -182,8 +182,7 @@ def _rows(s, N, ra=1, rb=-1):
     """Rows ra..rb-1 of the padded ``s`` (rb = -1: rows 1..N-2, the grid's rows, each with the
     frame's two columns) and the same cells' neighbours below, left, right and above, as slices
     indexed from 0. Numba then drops its negative-index wraparound and LLVM vectorises the loops
-    over them; indexing s[i - N] directly took 4.6 ms per forward sweep on 51 x 51 against 1.2 ms
-    (a session script)."""
+    over them, which indexing s[i - N] directly prevents (several times slower; docs/benchmarks.md)."""
     if rb < 0:
         rb = N - 1
     return (s[(ra - 1) * N:(rb - 1) * N], s[ra * N - 1:rb * N - 1], s[ra * N:rb * N],

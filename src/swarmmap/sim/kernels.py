@@ -58,9 +58,8 @@ def build_cell_list(pos, cx0, cy0, csize, ncx, ncy, start, order, spos, cell, bl
     Each block reads every robot's cell and counts and places only those in its range of cells:
     ``start[c]`` counts up to the end of cell c, and robots taken last first count it back down
     to the cell's first slot. A block's robots follow the blocks below it, whose counts a serial
-    sum of ``blocks`` numbers gives. Against the serial sort, 0.79-0.81 against 1.22-1.24 ms a
-    step at 100,000 robots on two threads (a session script, 2026-12-18); splitting the robots
-    instead (strips of rows, each sorted over its cells) was slower than the serial sort.
+    sum of ``blocks`` numbers gives. Splitting the robots instead (strips of rows, each sorted
+    over its cells) was slower than the serial sort (docs/benchmarks.md).
     """
     n = pos.shape[0]
     ncell = ncx * ncy
@@ -99,8 +98,7 @@ def build_cell_list(pos, cx0, cy0, csize, ncx, ncy, start, order, spos, cell, bl
 @njit(cache=True, parallel=True)
 def gather_rows(p, src, out):
     """out[i] = src[p[i]] for (N, k) arrays, in parallel: the storage sort's copy of every state
-    array, 2.1-2.4 ms on one thread and 1.35 ms on two against NumPy's 5.5-7.7 ms for the seven
-    arrays of 100,000 robots (a session script, 2026-12-18)."""
+    array, faster than NumPy's indexing, which is serial (docs/benchmarks.md)."""
     for i in prange(p.shape[0]):
         for j in range(src.shape[1]):
             out[i, j] = src[p[i], j]
@@ -423,8 +421,8 @@ def record_frame(robot, active, lost_at_s, t_s, mean, cov, true_xy, where, ids, 
     """The PoseLog rows of the robots live at ``t_s`` (active and not yet lost), in increasing
     robot id: ids[k] and cols[:, k] = (x, y, cxx, cxy, cyy, true_x, true_y) for k < the returned
     count. ``robot`` is a permutation of 0..N-1 (the state's storage order); ``where`` (N,) is a
-    work array that inverts it, which takes O(N) where sorting the ids took O(N log N): 22 ms a
-    frame at 100,000 robots, as long as one step on two threads (a session script, 2026-12-18)."""
+    work array that inverts it, which takes O(N) where sorting the ids took O(N log N): at
+    100,000 robots the sort took as long as a step on two threads (docs/benchmarks.md)."""
     n = robot.shape[0]
     for i in range(n):
         where[robot[i]] = i

@@ -36,17 +36,15 @@ class CollisionMap:
         this array: it skips the per-sample path check where the clearance exceeds the move, so
         any lower bound gives the same moves. Computed once with scipy's chessboard distance
         transform, the grid padded with a blocked ring for the walls: a blocked cell i cells
-        across and j up lies at least max(|i|, |j|) shorter sides away. The exact Euclidean
-        transform took 6.5 s against 0.65 s for the 5963 x 5963 cells of ``bench_sim``'s
-        100,000-robot square (a session script, 2026-12-18), with the same PoseLogs.
+        across and j up lies at least max(|i|, |j|) shorter sides away. It is several times faster
+        than the exact Euclidean transform on large grids, with the same PoseLogs
+        (docs/benchmarks.md). Blocked cells get 0 from it, free ones at least 1.
         """
         cached = self.__dict__.get("_clearance")
         if cached is None:
             padded = np.pad(self.blocked == 0, 1, constant_values=False)
             steps = ndimage.distance_transform_cdt(padded, metric="chessboard")[1:-1, 1:-1]
             cached = np.ascontiguousarray(np.minimum(steps, 255).astype(np.uint8))
-            cached[self.blocked != 0] = 0
-            cached[(self.blocked == 0) & (cached == 0)] = 1
             object.__setattr__(self, "_clearance", cached)
         return cached
 
