@@ -88,7 +88,7 @@ def test_a_run_too_big_for_the_machine_is_refused_before_it_starts(tmp_path, cap
     (tmp_path / "s.toml").write_text(SMALL.replace("duration_s = 5.0", "duration_s = 1e12"))
     assert main(["scenario", "check", str(tmp_path / "s.toml")]) == 2
     err = capsys.readouterr().err
-    assert "swarm.duration_s = 1e+12" in err and "GiB" in err and "samples" in err
+    assert "swarm.duration_s = 1e+12" in err and "time steps" in err
     assert main(["run", str(tmp_path / "s.toml"), "--out", str(tmp_path / "r")]) == 2
     assert not (tmp_path / "r").exists()
     (tmp_path / "ok.toml").write_text(SMALL)

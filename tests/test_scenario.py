@@ -79,12 +79,12 @@ def test_run_estimate_counts_the_recorded_samples():
     from dataclasses import replace
 
     from swarmmap.io.domains import build_domain
-    from swarmmap.scenario import run_estimate
+    from swarmmap.budget import swarm_estimate
     from swarmmap.sim import simulate
 
     s = load_scenario("demo")
     s = replace(s, swarm=replace(s.swarm, robots=7, duration_s=5.0, record_every_s=0.6))
-    est = run_estimate(s)
+    est = swarm_estimate(s)
     log = simulate(build_domain(s.domain), s.swarm, s.localization, rng=1).log
     assert est["samples"] == len(log) == 7 * 10 and est["steps"] == 25  # t = 0, every 0.6 s (8), the last step
 

@@ -73,13 +73,13 @@ def cli(click_ctx, quiet, threads):
     click_ctx.obj = Ctx(quiet)
 
 
-def _check_out(out: Path, force: bool) -> None:
+def _check_out(out: Path, force: bool, keep: Path | None = None) -> None:
     from .io.rundir import check_out_dir
 
     try:
-        check_out_dir(out, force=force)
+        check_out_dir(out, force=force, keep=keep)
     except ParameterError as exc:
-        raise RunDirError(exc.message("--out") + " (use --force to replace it)") from None
+        raise RunDirError(exc.message("--out").replace("use force", "use --force")) from None
 
 
 def _in_run_dir(ctx: Ctx, out: Path, force: bool, stage, *, keep: Path | None = None) -> dict:
@@ -87,9 +87,11 @@ def _in_run_dir(ctx: Ctx, out: Path, force: bool, stage, *, keep: Path | None = 
     from .io.rundir import run_directory
     from .progress import progress_reporter
 
-    _check_out(out, force)
+    _check_out(out, force, keep)
     with progress_reporter(quiet=ctx.quiet) as progress, run_directory(out, force=force, keep=keep) as writer:
-        return stage(writer, progress=progress)
+        summary = stage(writer, progress=progress)
+    _warn(summary)
+    return summary
 
 
 def _run(ctx: Ctx, scenario, out: Path, force: bool, **stages) -> dict:
@@ -133,7 +135,6 @@ def demo(ctx: Ctx, out: Path, force: bool):
 
     scenario = load_scenario("demo")
     summary = _run(ctx, scenario, out, force, map_=True)
-    _warn(summary)
     _echo(ctx, f"demo: {summary['domain']['name']}: {_sim_line(summary)}")
     _echo(ctx, f"demo: {_map_line(summary)}; report: {out / 'report.html'}")
 
@@ -203,7 +204,6 @@ def run(ctx: Ctx, scenario_file: str, out: Path, force: bool, method, animate: b
     if methods:
         scenario = replace(scenario, mapping=replace(scenario.mapping, methods=methods))
     summary = _run(ctx, scenario, out, force, map_=True, animate=animate)
-    _warn(summary)
     _echo(ctx, f"run: {_sim_line(summary)}")
     _echo(ctx, f"run: {_map_line(summary)}; wrote {out}")
 
@@ -307,7 +307,6 @@ def map_cmd(ctx: Ctx, run_dir: Path, method, out, force, resolution_m, model, ra
     summary = _in_run_dir(ctx, target, force or out is None,
                           lambda w, progress: remap_run(run_dir, scenario, w, progress=progress),
                           keep=None if out else run_dir)
-    _warn(summary)
     _echo(ctx, f"map: {_map_line(summary)}; wrote {target}")
 
 
@@ -575,6 +574,7 @@ def sweep(ctx: Ctx, args, out, workers: int, scheduler, keep_runs: bool, retry_f
     with progress_reporter(quiet=ctx.quiet) as progress:
         s = run_sweep(sw, out, workers=workers, scheduler=scheduler, keep_runs=keep_runs, retry_failed=retry_failed,
                       progress=progress, dashboard=lambda link: _echo(ctx, f"sweep: Dask dashboard {link}"))
+    _warn(s)
     _echo(ctx, f"sweep: {s['trials']} trials, {s['completed']} completed, {s['failed']} failed, "
                f"{s['wall_s']:.0f} s; wrote {out}")
 
@@ -704,16 +704,21 @@ def scenario_check(ctx: Ctx, file: Path):
     Example:
       swarmmap scenario check examples/my_lab.toml
     """
-    from .scenario import Scenario, check_run_fits, load_any_scenario, scenario_to_toml
+    from .budget import check_fits, describe
+    from .scenario import load_any_scenario, scenario_to_toml
+    from .sweep import is_sweep_file, load_sweep, trials
 
+    if is_sweep_file(file):
+        sw = load_sweep(file)
+        if not ctx.quiet:
+            click.echo(f"# {file}: a valid sweep of {len(trials(sw))} `swarmmap {sw.command}` trials")
+            click.echo(sw.to_toml(), nl=False)
+        return
     s = load_any_scenario(file)
-    estimate = check_run_fits(s) if isinstance(s, Scenario) else None
+    estimate = check_fits(s)
     if not ctx.quiet:
         click.echo(f"# {file}: valid")
-        if estimate is not None:
-            click.echo(f"# a run takes {estimate['steps']} steps and records at most {estimate['samples']} samples "
-                       f"(poses.parquet of at most {estimate['disk_bytes'] / 2**20:.0f} MiB), about "
-                       f"{estimate['peak_bytes'] / 2**20:.0f} MiB of memory at its peak")
+        click.echo(f"# {describe(estimate)}")
         click.echo(scenario_to_toml(s), nl=False)
 
 
@@ -737,11 +742,16 @@ def main(argv: list[str] | None = None) -> int:
         cli.main(args=argv, prog_name="swarmmap", standalone_mode=False)
     except click.exceptions.Exit as exc:
         return exc.exit_code
-    except click.exceptions.Abort:
-        click.echo("swarmmap: aborted", err=True)
-        return 1
+    except click.exceptions.Abort:  # click's form of Ctrl-C (and of EOF at a prompt)
+        click.echo("swarmmap: interrupted", err=True)
+        return 130
+    except click.UsageError as exc:  # one line, the command's help named
+        ctx = exc.ctx
+        hint = f" (see `{ctx.command_path} --help`)" if ctx is not None else ""
+        click.echo(f"swarmmap: error: {exc.format_message()}{hint}", err=True)
+        return 2
     except click.ClickException as exc:
-        exc.show()
+        click.echo(f"swarmmap: error: {exc.format_message()}", err=True)
         return 2
     except SwarmmapError as exc:
         click.echo(f"swarmmap: error: {exc}", err=True)

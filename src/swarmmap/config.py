@@ -3,8 +3,10 @@
 Each subsystem declares its options once, as fields of a frozen dataclass beside its code
 (:mod:`swarmmap.sim.config`, :mod:`swarmmap.mapping`, :mod:`swarmmap.pde.config`,
 :mod:`swarmmap.field.config`, :mod:`swarmmap.io.domains`), each field made with :func:`option`
-(default, check, one line of documentation). :func:`build` turns a TOML table into such a
-dataclass: unknown keys, wrong types and failed checks raise
+(default, check, one line of documentation), and the checks between its fields in a
+``consistency()`` method (returning None, or the ``(key, value, expected)`` it violates).
+:func:`build` turns a TOML table into such a dataclass: unknown keys, wrong types and failed
+checks raise
 :class:`~swarmmap.errors.ScenarioError` naming ``section.key``, the value and what is expected.
 :func:`resolve_path` is the one rule for relative paths; :func:`scenario_keys` renames the
 library's :class:`~swarmmap.errors.ParameterError` to the scenario keys it came from.
@@ -48,6 +50,55 @@ def probability(v):
 
 def positive_pair(v):
     return None if all(t > 0 for t in v) else "two positive lengths in metres"
+
+
+def open_probability(v):
+    return None if 0.0 < v < 1.0 else "a probability strictly between 0 and 1"
+
+
+MAX_SPEED_MPS = 100.0
+"""The fastest speed a scenario may give a robot (no ground robot comes near it)."""
+
+
+def speed(v):
+    return None if 0.0 <= v <= MAX_SPEED_MPS else f"a speed from 0 to {MAX_SPEED_MPS:g} m/s"
+
+
+def positive_speed(v):
+    return None if 0.0 < v <= MAX_SPEED_MPS else f"a speed above 0 and at most {MAX_SPEED_MPS:g} m/s"
+
+
+def at_most(limit: int):
+    """A check: an integer from 1 to ``limit``."""
+    return lambda v: None if 1 <= v <= limit else f"an integer from 1 to {limit:,}"
+
+
+MIN_STD, MAX_STD = 1e-12, 1e6
+"""The range of a noise's standard deviation in a scenario: its square must stay a normal float."""
+
+
+def std(v):
+    return None if MIN_STD <= v <= MAX_STD else f"a standard deviation from {MIN_STD:g} to {MAX_STD:g}"
+
+
+MAX_RANGE_M = 1e3
+"""The longest sensing range a scenario may give (no lidar of a robot reaches 1 km)."""
+
+
+def noise_std(v):
+    return None if 0.0 <= v <= MAX_STD else f"a standard deviation from 0 to {MAX_STD:g}"
+
+
+def sensor_range(v):
+    return None if 0.0 < v <= MAX_RANGE_M else f"a range above 0 and at most {MAX_RANGE_M:g} m"
+
+
+MIN_CELL_M, MAX_CELL_M = 1e-4, 1e4
+
+
+def cell(v):
+    """A grid cell size: from 0.1 mm to 10 km (the grid against the domain is checked where both are known)."""
+    return None if MIN_CELL_M <= v <= MAX_CELL_M else f"a cell size from {MIN_CELL_M:g} to {MAX_CELL_M:g} m"
 
 
 def fail(where: str, value: Any, expected: str):
@@ -166,7 +217,13 @@ def build(cls, data: dict, prefix: str = ""):
             if problem:
                 fail(where, data[name], problem)
         kwargs[name] = value
-    return cls(**kwargs)
+    obj = cls(**kwargs)
+    consistency = getattr(obj, "consistency", None)
+    problem = consistency() if consistency is not None else None
+    if problem:
+        key, value, expected = problem
+        fail(f"{prefix}.{key}" if prefix else key, value, expected)
+    return obj
 
 
 def parse_toml(text: str, label: str) -> dict:

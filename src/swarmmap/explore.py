@@ -28,7 +28,7 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
-from .config import nonneg, option, positive
+from .config import at_most, nonneg, option, positive, positive_speed
 from .errors import ParameterError
 from .grid import GridGeometry
 from .occupancy import OccupancyConfig, OccupancyMap, exchange, random_matching, update
@@ -49,16 +49,25 @@ class ExplorationConfig:
     robots: int = option(5, check=positive, doc="number of robots")
     duration_s: float = option(120.0, check=positive, doc="exploration time, s")
     dt_s: float = option(0.2, check=positive, doc="time step, s")
-    speed_mps: float = option(0.4, check=positive, doc="speed, m/s (the thesis's maximum 0.4)")
+    speed_mps: float = option(0.4, check=positive_speed, doc="speed, m/s (the thesis's maximum 0.4)")
     levy_alpha: float = option(1.5, check=_levy_alpha, doc="Lévy exponent alpha of eq. 7.2 (thesis 1.5)")
     levy_min_m: float = option(0.2, check=positive, doc="least step length l_min, m")
     levy_max_m: float = option(10.0, check=positive, doc="step lengths are capped here, m")
     record_every_s: float = option(1.0, check=positive, doc="interval between recorded metrics, s")
-    mi_headings: int = option(16, check=positive, doc="mi-levy: candidate headings per step (evenly, random offset)")
-    mi_beams: int = option(12, check=positive, doc="mi-levy: beams per pose in eq. 7.9 (evenly over the lidar's span)")
-    mi_poses: int = option(3, check=positive, doc="mi-levy: poses along the segment in eq. 7.9")
+    mi_headings: int = option(16, check=at_most(10_000), doc="mi-levy: candidate headings per step (evenly, random offset)")
+    mi_beams: int = option(12, check=at_most(10_000), doc="mi-levy: beams per pose in eq. 7.9 (evenly over the lidar's span)")
+    mi_poses: int = option(3, check=at_most(10_000), doc="mi-levy: poses along the segment in eq. 7.9")
     mi_spacing_m: float = option(0.5, check=positive, doc="mi-levy: distance between those poses, m")
     mi_min_bits: float = option(0.05, check=nonneg, doc="mi-levy: beams with less information are left out of 7.9")
+
+    def consistency(self):
+        """A step shorter than the cap; a run and a record interval of at least one time step."""
+        if not self.levy_min_m < self.levy_max_m:
+            return "levy_min_m", self.levy_min_m, f"a least step below levy_max_m = {self.levy_max_m}"
+        for key in ("duration_s", "record_every_s"):
+            if getattr(self, key) < self.dt_s:
+                return key, getattr(self, key), f"at least one step (dt_s = {self.dt_s})"
+        return None
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from typing import Literal, get_args
 
 import numpy as np
 
-from .config import nonneg, option, positive, probability
+from .config import at_most, cell, nonneg, open_probability, option, positive, probability
 from .errors import LogFormatError
 from .grid import GridGeometry
 from .poselog import PoseLog
@@ -34,15 +34,16 @@ ObstacleExtent = Literal["auto", "threshold", "steepest"]
 class MappingConfig:
     """``[mapping]``: the evidence grid and the maps made from it (chapters 4-6)."""
 
-    resolution_m: float = option(0.02, check=positive, doc="grid cell size, metres")
+    resolution_m: float = option(0.02, check=cell, doc="grid cell size, metres")
     score: EvidenceScore = option(
         "auto", doc="eq. 4.3/5.2 sum | visits (the expected samples per cell, whatever their sigma) | eq. 6.3 mean above "
         "rho | eq. 6.3 relative to each sample's largest cell integral | auto (for rssi eq. 6.3, relative where the "
         "median sigma exceeds a cell; for odometry+boundary-fix visits; else sum)")
     rho: float = option(0.05, check=probability, doc="tolerance rho of eq. 6.3")
     scale_c: float = option(5.0, check=positive, doc="C of the sum and visits scores' rescale to [0, C]")
-    filter_size: int | None = option(None, check=positive, doc="moving-average side (default 3 for eq. 6.3, else 1)")
-    window_sigma: float = option(6.0, check=positive, doc="cells within this many sigma are integrated")
+    filter_size: int | None = option(None, check=at_most(999), doc="moving-average side (default 3 for eq. 6.3, else 1)")
+    window_sigma: float = option(6.0, check=lambda v: None if 0 < v <= 50 else "a number of sigma in (0, 50]",
+                                 doc="cells within this many sigma are integrated")
     delta_range: tuple[float, float] = option((0.1, 0.9), doc="filtration range of delta = 1 - alpha")
     count_rule: CountRule = option(
         "noise", doc="features counted: arrows and bars longer than the map's noise explains and than "
@@ -50,14 +51,14 @@ class MappingConfig:
         "above the largest gap")
     count_min_persistence: float = option(0.35, check=probability, doc="the least persistence of a counted bar")
     count_significance: float = option(
-        0.01, check=probability, doc="noise rule: the chance that the longest noise bar is counted")
+        0.01, check=open_probability, doc="noise rule: the chance that the longest noise bar is counted")
     extent: ObstacleExtent = option(
         "auto", doc="how far the obstacles alpha_opt finds extend: to alpha_opt (the thesis) | to the level of "
         "the steepest p_f edge (hysteresis) | auto (steepest where the median sigma exceeds a cell, else threshold)")
     methods: tuple[MapMethod, ...] = option(("topological", "metric"), doc="maps to make: topological, metric, rips")
-    rips_samples: int = option(16000, check=positive, doc="Algorithm 1 samples")
+    rips_samples: int = option(16000, check=at_most(10_000_000), doc="Algorithm 1 samples")
     rips_threshold: float = option(0.2, check=probability, doc="Algorithm 1 rejection threshold on p_f")
-    rips_landmarks: int = option(1000, check=positive, doc="max-min landmarks")
+    rips_landmarks: int = option(1000, check=at_most(5_000), doc="max-min landmarks")
     rips_complex: Literal["rips", "alpha"] = option("rips", doc="Rips (thesis) or alpha complex")
     prune_m: float = option(0.1, check=nonneg, doc="roadmap spurs shorter than this are pruned, m")
     prune_clearance_m: float = option(
@@ -220,7 +221,7 @@ def check_log_in_grid(log: PoseLog, grid: GridGeometry, *, max_outside_fraction:
         raise LogFormatError(
             f"the pose log has {n_out} of its {len(log)} samples ({n_out / len(log):.0%}) outside the domain "
             f"[{xmin:g}, {xmax:g}] x [{ymin:g}, {ymax:g}] m; expected at most {max_outside_fraction:.0%} "
-            "(is the log in the domain's frame?)")
+            "(mapping.max_outside_fraction; is the log in the domain's frame, its localization drifting?)")
 
 
 def dotted_evidence(log: PoseLog, grid: GridGeometry, sigma: float) -> str | None:

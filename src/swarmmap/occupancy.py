@@ -29,7 +29,7 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
-from .config import option, positive, probability
+from .config import cell, option, positive, probability
 from .grid import GridGeometry
 from .sim.lidar import traversal_start, traversal_step
 
@@ -39,7 +39,7 @@ class OccupancyConfig:
     """``[occupancy]``: the robots' maps and their inverse sensor model (section 7.4.1)."""
 
     model: Literal["thesis", "log-odds"] = option("thesis", doc="Algorithm 4 in -ln P | log-odds with clamping")
-    resolution_m: float = option(0.05, check=positive, doc="map cell size, m")
+    resolution_m: float = option(0.05, check=cell, doc="map cell size, m")
     tile_cells: int = option(64, check=positive, doc="cells per side of a tile (allocated on first touch)")
     p_free: float = option(0.4, check=probability, doc="thesis: l at the sensor (s = 0), p_f of eqs. 7.11-7.12")
     p_far: float = option(0.95, check=probability, doc="thesis: l at s_max, p_a of eqs. 7.11-7.12")
@@ -51,6 +51,18 @@ class OccupancyConfig:
     threshold: float | None = option(
         None, check=probability, doc="P at or above which an observed cell counts as occupied in the metrics over "
         "time (default 0.8 for the thesis's model, section 7.5.2's pixel 204 of 255; 0.5 for log-odds)")
+
+    def consistency(self):
+        """The log-odds model's clamps and steps: l_min <= 0 <= l_max, l_min < l_max, l_free < 0 < l_occ."""
+        if not self.l_min < self.l_max:
+            return "l_min", self.l_min, f"a clamp below l_max = {self.l_max}"
+        if not self.l_min <= 0.0 <= self.l_max:
+            return ("l_min", self.l_min, "a clamp <= 0") if self.l_min > 0 else ("l_max", self.l_max, "a clamp >= 0")
+        if not self.l_free < 0.0:
+            return "l_free", self.l_free, "a negative log-odds step (a pass makes a cell freer)"
+        if not self.l_occ > 0.0:
+            return "l_occ", self.l_occ, "a positive log-odds step (a hit makes a cell more occupied)"
+        return None
 
     @property
     def free_below(self) -> float:

@@ -22,7 +22,8 @@ from .io import rundir
 from .io.domains import build_domain
 from .io.rundir import RunWriter
 from .progress import ProgressFn
-from .scenario import ExploreScenario, FieldScenario, PdeScenario, Scenario, check_run_fits
+from .budget import check_fits
+from .scenario import ExploreScenario, FieldScenario, PdeScenario, Scenario
 
 FIELD_KEYS = {"radius": "field.radius", "spec": "field.accessible_nodes", "k": "field.k", "path": "field.csv",
               "columns": "field.columns", "positions": "field.region", "process_std": "field.process_std"}
@@ -62,7 +63,7 @@ def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True
     t0 = time.perf_counter()
     domain = build_domain(scenario.domain)
     if simulate:
-        check_run_fits(scenario, domain=domain, out_dir=writer.root)
+        check_fits(scenario, domain=domain, out_dir=writer.root)
     toml_text = rundir.write_scenario(writer, scenario)
     truth = domain.topology()
     writer.figure("domain.png", viz.domain_figure(domain))
@@ -144,6 +145,7 @@ def field_run(sc: FieldScenario, writer: RunWriter, *, progress: ProgressFn | No
     from . import viz
     from .field.experiment import estimate_field
 
+    check_fits(sc, out_dir=writer.root)
     toml_text = rundir.write_scenario(writer, sc)
     with scenario_keys(FIELD_KEYS):
         result = estimate_field(sc.field, seed=sc.seed, progress=progress)
@@ -179,9 +181,11 @@ def pde_run(sc: PdeScenario, writer: RunWriter, *, progress: ProgressFn | None =
     from . import viz
     from .pde.experiment import map_feature
 
+    domain = build_domain(sc.domain)
+    check_fits(sc, domain=domain, out_dir=writer.root)
     toml_text = rundir.write_scenario(writer, sc)
     with scenario_keys("pde"):
-        result = map_feature(build_domain(sc.domain), sc.pde, seed=sc.seed, progress=progress)
+        result = map_feature(domain, sc.pde, seed=sc.seed, progress=progress)
     summary = {**_header(sc, python=False), **result.summary()}
     rundir.write_feature(writer, result)
     _figures(writer, viz.feature_figures(result))
@@ -199,8 +203,9 @@ def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False
     from . import topology, viz
     from .explore import explore
 
-    toml_text = rundir.write_scenario(writer, sc)
     domain = build_domain(sc.domain)
+    check_fits(sc, domain=domain, out_dir=writer.root)
+    toml_text = rundir.write_scenario(writer, sc)
     truth = domain.topology()
     result = explore(domain, exploration=sc.exploration, lidar=sc.lidar, occupancy=sc.occupancy,
                      communication=sc.communication, rng=np.random.default_rng(sc.seed),

@@ -230,6 +230,8 @@ class RoutePlanner:
             if c < clearance_m:
                 raise ParameterError(name, p.tolist(), f"a point at least the clearance {clearance_m:g} m from "
                                      f"every obstacle and wall (it is {c:.3f} m away)")
+        if np.allclose(start, goal, rtol=0.0, atol=1e-9):
+            raise ParameterError("goal", goal.tolist(), "a point other than the start")
         keep = clearance_m
         if mode == "safest":
             keep = max(clearance_m, self.best_clearance(start, goal, candidates=candidates))

@@ -13,8 +13,6 @@ the package's ``scenarios/`` folder).
 """
 from __future__ import annotations
 
-import os
-import shutil
 import tomllib
 from dataclasses import dataclass, replace
 from importlib import resources
@@ -37,8 +35,7 @@ from .sim.lidar import LidarConfig
 __all__ = ["Scenario", "PdeScenario", "FieldScenario", "DomainConfig", "TransmitterConfig", "SwarmConfig",
            "LocalizationConfig", "MappingConfig", "PdeConfig", "DeploymentConfig", "FieldConfig",
            "load_scenario", "load_any_scenario", "parse_scenario", "parse_pde_scenario", "parse_field_scenario",
-           "scenario_to_toml", "builtin_scenarios", "builtin_scenario_text", "build_domain", "run_estimate",
-           "check_run_fits"]
+           "scenario_to_toml", "builtin_scenarios", "builtin_scenario_text", "build_domain"]
 
 
 @dataclass(frozen=True)
@@ -98,6 +95,12 @@ def _domain(cfg: DomainConfig, base_dir: Path | None):
         raise ScenarioError(f"domain: {exc}") from None
 
 
+def _cells_across(dom, key: str, cell_m: float) -> None:
+    """Refuse a grid cell that leaves fewer than three cells across the domain's shorter side."""
+    if cell_m * 3 > min(dom.size_m):
+        fail(key, cell_m, f"a cell at most a third of the domain's shorter side ({min(dom.size_m):g} m)")
+
+
 def parse_scenario(data: dict, *, base_dir: Path | None = None) -> Scenario:
     """Validate a swarm scenario dict (as read from TOML) and return the frozen :class:`Scenario`."""
     s = config.build(Scenario, data)
@@ -114,6 +117,9 @@ def parse_scenario(data: dict, *, base_dir: Path | None = None) -> Scenario:
         raise ScenarioError(f"swarm.{key} = {getattr(sw, key)!r}: expected at least one step (swarm.dt_s = {sw.dt_s})")
     for key in ("record_every_s", "duration_s"):
         check_multiple(f"swarm.{key}", getattr(sw, key), "swarm.dt_s", sw.dt_s)
+    _cells_across(dom, "mapping.resolution_m", s.mapping.resolution_m)
+    if sw.collision_resolution_m is not None:
+        _cells_across(dom, "swarm.collision_resolution_m", sw.collision_resolution_m)
     lo, hi = s.mapping.delta_range
     if not 0.0 <= lo < hi <= 1.0:
         fail("mapping.delta_range", list(s.mapping.delta_range), "[lo, hi] with 0 <= lo < hi <= 1")
@@ -172,7 +178,8 @@ def parse_field_scenario(data: dict, *, base_dir: Path | None = None) -> FieldSc
 def parse_explore_scenario(data: dict, *, base_dir: Path | None = None) -> ExploreScenario:
     """Validate an ``[exploration]`` scenario dict and return the frozen :class:`ExploreScenario`."""
     sc = config.build(ExploreScenario, data)
-    domain_cfg, _ = _domain(sc.domain, base_dir)
+    domain_cfg, dom = _domain(sc.domain, base_dir)
+    _cells_across(dom, "occupancy.resolution_m", sc.occupancy.resolution_m)
     return replace(sc, domain=domain_cfg)
 
 
@@ -232,6 +239,8 @@ def _scenario_text(name_or_path: str | Path) -> tuple[str, Path, str]:
             return p.read_text(), p.resolve().parent, str(p)
         except OSError as exc:
             raise ScenarioError(f"scenario file {str(p)!r}: cannot read it ({exc.strerror})") from None
+        except UnicodeDecodeError:
+            raise ScenarioError(f"scenario file {str(p)!r}: not text; expected a TOML file") from None
     return builtin_scenario_text(str(name_or_path)), _builtin_dir(), str(name_or_path)
 
 
@@ -261,71 +270,3 @@ def reference_markdown() -> str:
             out.append(f"| `{key}` | {cell(tp)} | `{cell(default)}` | {cell(doc)} |")
         out.append("")
     return "\n".join(out)
-
-
-# bytes per sample: 9 float64/int64 columns (zstd leaves the PoseLog's floats at about 67 bytes a sample);
-# held in the writer's pending frames, their concatenation and Arrow
-_BYTES_PER_SAMPLE = 9 * 8
-
-
-def run_estimate(scenario: Scenario, *, domain=None) -> dict:
-    """What a run of ``scenario`` will record and roughly need, before it starts (``domain``: the
-    scenario's domain when already built).
-
-    ``samples`` is an upper bound (robots x recorded frames, no losses), ``disk_bytes`` the size
-    of its ``poses.parquet`` at most. ``peak_bytes`` and its
-    ``parts``: the PoseLog is streamed to disk, so at most two row groups of samples are held
-    (``samples``), beside the swarm's state (``robots``), the collision map (``collision``) and
-    the evidence grid with its persistence (``map``, about 250 bytes a cell: CubicalRipser's
-    T-construction needs 170, measured on a 1580 x 1580 grid) and the libraries (``libraries``:
-    about 240 MB of imports, numba's kernels and Parquet's first use, measured by
-    ``benchmarks/bench_memory.py``'s runs).
-    """
-    from .poselog import CHUNK_ROWS
-
-    sw, mp = scenario.swarm, scenario.mapping
-    samples = sw.robots * sw.records
-    dom = build_domain(scenario.domain) if domain is None else domain
-    w, h = dom.size_m
-    res = sw.collision_resolution_m or (sw.sensing_radius_m / 4.0 if sw.sensing_radius_m > 0 else 0.01)
-    parts = {"samples": 3 * min(samples, 2 * CHUNK_ROWS) * _BYTES_PER_SAMPLE, "robots": 400 * sw.robots,
-             "collision": 24 * (w / res) * (h / res), "map": 250 * (w / mp.resolution_m) * (h / mp.resolution_m),
-             "libraries": 240e6}
-    return {"steps": sw.steps, "samples": samples, "disk_bytes": float(samples * _BYTES_PER_SAMPLE),
-            "peak_bytes": float(sum(parts.values())), "parts": {k: float(v) for k, v in parts.items()}}
-
-
-def machine_memory_bytes() -> float:
-    """Physical memory of this machine, bytes."""
-    return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-
-
-def check_run_fits(scenario: Scenario, *, domain=None, memory_bytes: float | None = None,
-                   out_dir: str | Path = ".") -> dict:
-    """:func:`run_estimate`, refused with a :class:`ScenarioError` when its PoseLog would not fit
-    the disk that holds ``out_dir`` (or its nearest existing parent) or its peak the machine's memory."""
-    est = run_estimate(scenario, domain=domain)
-    where = Path(out_dir).resolve()
-    while not where.exists():
-        where = where.parent
-    free = float(shutil.disk_usage(where).free)
-    if est["disk_bytes"] > free:
-        sw = scenario.swarm
-        raise ScenarioError(
-            f"swarm.duration_s = {sw.duration_s:g}: {sw.robots} robots recorded every {sw.record_every_s:g} s make "
-            f"{est['samples']:.3g} samples, a poses.parquet of about {est['disk_bytes'] / 2**30:.3g} GiB, more than "
-            f"the {free / 2**30:.3g} GiB free on {where}; expected a shorter run, fewer robots or a longer "
-            "swarm.record_every_s")
-    have = machine_memory_bytes() if memory_bytes is None else memory_bytes
-    if est["peak_bytes"] > have:
-        sw, mp = scenario.swarm, scenario.mapping
-        key, value, hint = max([("swarm.robots", sw.robots, "fewer robots", est["parts"]["robots"]),
-                                ("swarm.collision_resolution_m", sw.collision_resolution_m or "sensing_radius_m / 4",
-                                 "a coarser collision map",
-                                 est["parts"]["collision"]),
-                                ("mapping.resolution_m", mp.resolution_m, "coarser map cells", est["parts"]["map"])],
-                               key=lambda part: part[3])[:3]
-        raise ScenarioError(
-            f"{key} = {value}: the run needs about {est['peak_bytes'] / 2**30:.3g} GiB, more than this machine's "
-            f"{have / 2**30:.3g} GiB; expected {hint}")
-    return est

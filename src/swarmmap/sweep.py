@@ -35,19 +35,22 @@ import difflib
 import hashlib
 import itertools
 import json
+import math
 import os
 import shutil
 import socket
 import tempfile
 import time
 from contextlib import ExitStack
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from . import config
 from .errors import ScenarioError
 
 COMMANDS = ("run", "pde", "field", "explore")
+MAX_TRIALS = 100_000
+"""The most trials a sweep may have (points x seeds): 14 hours at a second a trial on 2 workers."""
 _KIND_TABLE = {"pde": "pde", "field": "field", "explore": "exploration"}
 
 
@@ -174,14 +177,32 @@ def parse_sweep(data: dict, *, base_dir: Path | None = None, reduced: bool = Fal
     lengths = {len(v) for v in tables["zip"].values()}
     if len(lengths) > 1:
         raise ScenarioError(f"zip = {config.shown(tables['zip'])}: expected lists of one length")
+    points = math.prod(len(v) for v in tables["grid"].values()) * (lengths.pop() if lengths else 1)
+    if points * seeds > MAX_TRIALS:
+        raise ScenarioError(f"seeds = {seeds}: {points} points x {seeds} seeds make {points * seeds:,} trials; "
+                            f"expected at most {MAX_TRIALS:,} (fewer seeds or values)")
     overlap = set(tables["grid"]) & set(tables["zip"])
     if overlap:
         raise ScenarioError(f"zip.{sorted(overlap)[0]!r}: also in [grid]; expected each key once")
+    plots = _check_plots(data.get("plot", []))
+    swept = {*tables["grid"], *tables["zip"]}
+    sections = {k.split(".")[0] for k in valid if "." in k}
+    for k, p in enumerate(plots):  # before any trial runs: the swept keys a plot names must be swept
+        for key in ("x", "hue", "facet"):
+            name = p.get(key)
+            if name is None or (key == "x" and name.removeprefix("param.").split(".")[0] not in sections):
+                continue  # x may be a summary curve (explore.series.t_s), known only once trials ran
+            if name.removeprefix("param.") not in swept:
+                near = difflib.get_close_matches(name, sorted(swept), n=1)
+                raise ScenarioError(f"plot[{k}].{key} = {name!r}: not a swept key; expected one of "
+                                    + ", ".join(sorted(swept)) + (f" (did you mean {near[0]!r}?)" if near else ""))
     sweep = Sweep(command=command, scenario=scenario, seeds=seeds, seed=seed, grid=tables["grid"],
-                  zipped=tables["zip"], plots=_check_plots(data.get("plot", [])), base_text=text,
+                  zipped=tables["zip"], plots=plots, base_text=text,
                   base_dir=scenario_dir)
-    for t in trials(sweep):  # every value must make a valid scenario (wrong types, impossible values)
-        scenario_for(sweep, t)
+    from .budget import check_fits
+
+    for t in trials(replace(sweep, seeds=1)):  # every point must make a valid scenario (the seed is any)
+        check_fits(scenario_for(sweep, t))
     return sweep
 
 
@@ -213,11 +234,24 @@ def sweep_text(name_or_path: str | Path) -> tuple[str, Path]:
             return p.read_text(), p.resolve().parent
         except OSError as exc:
             raise ScenarioError(f"sweep file {str(p)!r}: cannot read it ({exc.strerror})") from None
+        except UnicodeDecodeError:
+            raise ScenarioError(f"sweep file {str(p)!r}: not text; expected a TOML file") from None
     folder = Path(str(resources.files("swarmmap.sweeps")))
     if not (folder / f"{p}.toml").is_file():
         raise ScenarioError(f"sweep {str(p)!r}: neither a file nor a built-in sweep; expected one of "
                             + ", ".join(builtin_sweeps()))
     return (folder / f"{p}.toml").read_text(), folder
+
+
+def is_sweep_file(path: str | Path) -> bool:
+    """True when ``path`` is a readable TOML file with a sweep's ``command`` key (and no scenario table)."""
+    import tomllib
+
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return False
+    return "command" in data and isinstance(data.get("grid", {}), dict)
 
 
 def load_sweep(name_or_path: str | Path, *, reduced: bool = False) -> Sweep:
@@ -342,7 +376,7 @@ def _client(stack: ExitStack, workers: int, scheduler: str | None):
     if scheduler:
         try:
             return stack.enter_context(Client(scheduler, timeout="10s"))
-        except (OSError, TimeoutError) as exc:
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
             raise SwarmmapError(f"--scheduler {scheduler!r}: cannot reach it ({type(exc).__name__}); expected the "
                                 "address of a running Dask scheduler, e.g. tcp://host:8786") from None
     os.environ["NUMBA_NUM_THREADS"] = "1"  # inherited by the worker processes
@@ -415,8 +449,8 @@ def run_sweep(sweep: Sweep, out: str | Path, *, workers: int = 2, scheduler: str
     failed = sum(r["status"] != "ok" for r in records)
     summary = {"trials": len(todo_all), "completed": len(records) - failed, "failed": failed,
                "wall_s": time.perf_counter() - t0}
-    atomic.write_json(out / "summary.json", summary)
     write_report(sweep, out, summary, rows=[r for r in records if r["status"] == "ok"])
+    atomic.write_json(out / "summary.json", summary)
     return summary
 
 
@@ -488,7 +522,11 @@ def write_report(sweep: Sweep, out: str | Path, summary: dict, *, rows: list[dic
     for k, spec in enumerate(sweep.plots or default_plots(sweep, rows)):
         if not rows:
             break
-        cols = plot_columns(rows, **{key: spec.get(key) for key in ("x", "y", "hue", "facet")})
+        try:
+            cols = plot_columns(rows, **{key: spec.get(key) for key in ("x", "y", "hue", "facet")})
+        except ScenarioError as exc:  # a y the trials' summaries lack: the sweep's results stand, the plot is skipped
+            summary.setdefault("warnings", []).append(f"plot[{k}] skipped: {exc}")
+            continue
         name = f"figures/plot{k + 1}_{cols['y'].split('.', 1)[-1].replace('.', '_')}.png"
         atomic.write_png(out / name, viz.sweep_figure(rows, **cols, stat=spec.get("stat", STATS[0])))
         figures.append(name)

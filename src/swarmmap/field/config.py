@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from ..config import nonneg, option, positive
+from ..config import at_most, noise_std, nonneg, option, positive
 
 
 @dataclass(frozen=True)
@@ -31,9 +31,15 @@ class FieldConfig:
                                   "no truth is compared")
     duration_s: float = option(50.0, check=positive, doc="observation horizon T, s")
     rate_hz: float = option(10.0, check=positive, doc="sampling rate of the accessible nodes, Hz")
-    measurement_std: float = option(0.0, check=nonneg, doc="measurement noise std (field units)")
-    process_std: float = option(0.0, check=nonneg, doc="process noise intensity of eq. 8.20")
+    measurement_std: float = option(0.0, check=noise_std, doc="measurement noise std (field units)")
+    process_std: float = option(0.0, check=noise_std, doc="process noise intensity of eq. 8.20")
     regularization: float = option(1e-6, check=nonneg, doc="lambda of eq. 8.8")
     solver: Literal["cg", "gradient-descent"] = option("cg", doc="conjugate gradients | gradient descent (thesis)")
     tol: float = option(1e-8, check=positive, doc="relative residual at which the solver stops")
-    max_iter: int = option(5000, check=positive, doc="solver iteration cap")
+    max_iter: int = option(5000, check=at_most(1_000_000), doc="solver iteration cap")
+
+    def consistency(self):
+        """At least one sampling interval over the horizon."""
+        if self.duration_s * self.rate_hz < 1.0:
+            return "duration_s", self.duration_s, f"at least one sampling interval (1 / rate_hz = {1 / self.rate_hz:g} s)"
+        return None

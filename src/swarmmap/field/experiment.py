@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ScenarioError
 from .config import FieldConfig
 from .dynamics import Dynamics, Sampling, spectral_basis
 from .network import Network, accessible_nodes, chain_network, grid_network, random_network
@@ -143,6 +144,9 @@ def estimate_field(config: FieldConfig, *, seed: int | np.random.SeedSequence = 
         dyn = Dynamics(net, acc, Sampling.uniform(config.duration_s, config.rate_hz))
         y_hat = dyn.simulate(x_true, process_std=config.process_std, measurement_std=config.measurement_std,
                              rng=np.random.default_rng(noise_seed))
+    if not np.all(np.isfinite(y_hat)):
+        raise ScenarioError("field: the readings overflow to infinity or NaN; expected smaller field values or "
+                            "noise (field.bumps, field.process_std, field.measurement_std)")
     if progress is not None:
         progress("field", 0.2)
     t0 = time.perf_counter()

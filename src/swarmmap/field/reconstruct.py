@@ -77,10 +77,24 @@ def reconstruct(dyn: Dynamics, y_hat: np.ndarray, *, regularization: float = 1e-
 
 def baseline_interpolation(positions: np.ndarray, accessible: np.ndarray, y0: np.ndarray) -> np.ndarray:
     """The no-dynamics baseline: linear interpolation of the accessible nodes' own t = 0 readings
-    (scipy griddata), nearest-neighbour outside their convex hull."""
+    (scipy griddata), nearest-neighbour outside their convex hull.
+
+    Any accessible set works: one node (or several at one place) gives its reading everywhere;
+    nodes on one line, which have no 2-D convex hull to triangulate, are interpolated linearly
+    along that line (``numpy.interp`` on the projection onto it, the end readings held beyond).
+    """
     from scipy.interpolate import griddata
 
-    pts = positions[accessible]
+    pts, y0 = positions[accessible], np.asarray(y0, dtype=float)
+    centred = pts - pts.mean(axis=0)
+    _, sv, vt = np.linalg.svd(centred, full_matrices=False)
+    scale = max(float(np.ptp(positions, axis=0).max()), 1e-300)
+    if sv.size == 0 or sv[0] <= 1e-12 * scale:  # every accessible node at one place
+        return np.full(len(positions), float(np.mean(y0)))
+    if sv.size < 2 or sv[1] <= 1e-9 * sv[0]:  # collinear: the line through them is the hull
+        along = centred @ vt[0]
+        order = np.argsort(along, kind="stable")
+        return np.interp((positions - pts.mean(axis=0)) @ vt[0], along[order], y0[order])
     est = griddata(pts, y0, positions, method="linear")
     near = griddata(pts, y0, positions, method="nearest")
     return np.where(np.isfinite(est), est, near)

@@ -40,11 +40,15 @@ def _wrap(theta):
     return np.where(out == -math.pi, math.pi, out)
 
 
+def _check_sigma(sigma_m: float) -> None:
+    if not (sigma_m > 0 and math.isfinite(sigma_m * sigma_m) and sigma_m * sigma_m > 0):  # its square a normal float
+        raise LogFormatError(f"--sigma-m {sigma_m!r}: expected a positive number of metres")
+
+
 def _isotropic(n: int, sigma_m: float | None, what: str):
     if sigma_m is None:
         raise LogFormatError(f"{what}: no pose covariance; expected --sigma-m (the position std, m)")
-    if not (sigma_m > 0 and math.isfinite(sigma_m)):
-        raise LogFormatError(f"--sigma-m {sigma_m!r}: expected a positive number of metres")
+    _check_sigma(sigma_m)
     return np.full(n, sigma_m ** 2), np.zeros(n), np.full(n, sigma_m ** 2)
 
 
@@ -117,6 +121,8 @@ def read_carmen(path: str | Path, *, sigma_m: float | None = None, range_max_m: 
                                          "FLASER n r1..rn x y theta odom_x odom_y odom_theta ipc_timestamp ...") from None
                 if not (np.all(np.isfinite(r)) and all(map(math.isfinite, (x, y, th, t)))):
                     raise LogFormatError(f"{path.name} line {lineno}: a NaN or infinite value; expected finite numbers")
+                if r.size and r.min() < 0:
+                    raise LogFormatError(f"{path.name} line {lineno}: range {r.min():g} m; expected ranges >= 0 m")
                 for c, v in zip(("t", "x", "y", "theta"), (t, x, y, th)):
                     cols[c].append(v)
                 amin, inc = carmen_beam_angles(n)
@@ -192,7 +198,12 @@ def read_csv(path: str | Path, *, columns: dict[str, str] | None = None, sigma_m
     else:
         cxx, cxy, cyy = _isotropic(n, sigma_m, f"CSV {path.name} (no columns {names['cxx']}, {names['cxy']}, "
                                                f"{names['cyy']})")
-    robot = col("robot").astype(int) if names["robot"] in have else np.zeros(n, int)
+    robot = col("robot") if names["robot"] in have else np.zeros(n)
+    odd = np.flatnonzero(~((robot == np.round(robot)) & (robot >= 0)))
+    if odd.size:
+        raise LogFormatError(f"CSV {path.name}: row {odd[0] + 1}: {names['robot']} = {robot[odd[0]]!r}; expected a "
+                             "robot id, an integer >= 0")
+    robot = robot.astype(int)
     t0 = float(t.min()) if n else 0.0
     log = PoseLog.from_arrays(robot=robot, t=t - t0, x=col("x"), y=col("y"), cxx=cxx, cxy=cxy,
                               cyy=cyy).validate(source=f"CSV {path.name}")
@@ -408,6 +419,8 @@ def _bag_rows(reader, wanted, robot_of, sigma_m, scans: list, *, chunk_rows: int
     """The pose rows of the bag's ``wanted`` topics in chunks of (at most ``chunk_rows``, 8) arrays
     (columns ``ROW``), one message at a time; LaserScan messages go to ``scans`` as (robot, stamp,
     angle_min, angle_increment, range_max, ranges)."""
+    if sigma_m is not None:
+        _check_sigma(sigma_m)
     flat = array("d")
     index = {t: 0 for t in wanted}
     ros2 = reader.is2

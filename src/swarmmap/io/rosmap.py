@@ -74,7 +74,12 @@ def read_ros_map(yaml_path: str | Path) -> RosMap:
     except OSError as exc:
         raise DomainError(f"ROS map {str(yaml_path)!r}: cannot read it ({exc.strerror})") from None
     except yaml.YAMLError as exc:
-        raise DomainError(f"ROS map {str(yaml_path)!r}: not valid YAML ({exc})") from None
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise DomainError(f"ROS map {str(yaml_path)!r}: not valid YAML{where} ({problem})") from None
+    except UnicodeDecodeError:
+        raise DomainError(f"ROS map {str(yaml_path)!r}: not text; expected a map_server YAML file") from None
     if not isinstance(meta, dict):
         raise DomainError(f"ROS map {str(yaml_path)!r}: expected a mapping of map_server keys")
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from ..config import nonneg, option, positive, probability
+from ..config import at_most, nonneg, option, positive, positive_speed, probability
 
 PdeOptimizer = Literal["l-bfgs-b", "projected-gradient"]
 PdeStart = Literal["tube", "empty"]
@@ -26,7 +26,7 @@ class PdeConfig:
     """``[pde]``: mapping a feature from encounter times (thesis chapter 3, section 3.7 defaults)."""
 
     robots: int = option(1000, check=positive, doc="robots per deployment")
-    speed_mps: float = option(0.012, check=positive, doc="swarm speed, m/s")
+    speed_mps: float = option(0.012, check=positive_speed, doc="swarm speed, m/s")
     diffusion_m2_per_s: float = option(5e-4, check=positive, doc="D of eq. 3.2-3.3, m^2/s")
     duration_s: float = option(80.0, check=positive, doc="T, s")
     micro_dt_s: float = option(1.0, check=positive, doc="time step of the microscopic model, s")
@@ -40,7 +40,7 @@ class PdeConfig:
     deployments: tuple[DeploymentConfig, ...] = option(tuple, doc="the deployments")
     regularization: float = option(1e-2, check=nonneg, doc="lambda of eq. 3.10")
     optimizer: PdeOptimizer = option("l-bfgs-b", doc="L-BFGS-B (scipy) | projected gradient (the thesis's)")
-    max_iter: int = option(400, check=positive, doc="optimiser iteration cap")
+    max_iter: int = option(400, check=at_most(100_000), doc="optimiser iteration cap")
     discrepancy: float = option(
         0.0, check=nonneg, doc="stop once J <= this x the data's noise level (a discrepancy principle; 0: run to "
         "convergence)")

@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from ..config import count, nonneg, option, positive, probability
+from ..config import cell, count, nonneg, option, positive, probability, speed, std
 
 LocalizationModel = Literal["odometry", "odometry+boundary-fix", "rssi", "exact"]
 
@@ -23,7 +23,7 @@ class SwarmConfig:
     robots: int = option(50, check=positive, doc="number of robots N")
     duration_s: float = option(160.0, check=positive, doc="simulated time T, seconds")
     dt_s: float = option(0.2, check=positive, doc="time step, s (the Pheeno EKF rate, section 4.7)")
-    speed_mps: float = option(0.2, check=nonneg, doc="constant speed v, m/s")
+    speed_mps: float = option(0.2, check=speed, doc="constant speed v, m/s")
     turn_probability: float = option(0.2, check=probability, doc="p_th: chance per step of a new uniform heading")
     motion_noise_var_m2_per_s: float = option(1e-5, check=nonneg, doc="variance rate of W per axis, m^2/s")
     sensing_radius_m: float = option(0.06, check=nonneg, doc="robot-robot avoidance radius r, m")
@@ -40,7 +40,7 @@ class SwarmConfig:
     record_every_s: float = option(0.4, check=positive,
                                    doc="interval between recorded samples, s (a multiple of dt_s)")
     loss_fraction: float = option(0.0, check=probability, doc="fraction of robots that stop at a random time")
-    collision_resolution_m: float | None = option(None, check=positive,
+    collision_resolution_m: float | None = option(None, check=cell,
                                                   doc="collision-map cell, m (default sensing radius / 4)")
     random_stream: Literal["numpy", "counter"] = option(
         "numpy", doc="numpy: the steps' draws from the run's NumPy generator in sequence (the results of "
@@ -75,18 +75,18 @@ class LocalizationConfig:
 
     model: LocalizationModel = option(
         "odometry", doc="odometry (Type II) | odometry+boundary-fix (Type I) | rssi | exact")
-    initial_std_m: float = option(0.01, check=positive, doc="P0 position std, m")
-    initial_heading_std_rad: float = option(0.02, check=positive, doc="P0 heading std, rad")
-    encoder_distance_std_m: float = option(0.001, check=positive, doc="encoder distance noise per step, m")
-    encoder_heading_std_rad: float = option(0.01, check=positive, doc="encoder heading-change noise per step, rad")
-    compass_std_rad: float = option(0.05, check=positive, doc="compass noise, rad")
-    heading_process_std_rad: float = option(0.001, check=positive, doc="heading process noise per step, rad")
+    initial_std_m: float = option(0.01, check=std, doc="P0 position std, m")
+    initial_heading_std_rad: float = option(0.02, check=std, doc="P0 heading std, rad")
+    encoder_distance_std_m: float = option(0.001, check=std, doc="encoder distance noise per step, m")
+    encoder_heading_std_rad: float = option(0.01, check=std, doc="encoder heading-change noise per step, rad")
+    compass_std_rad: float = option(0.05, check=std, doc="compass noise, rad")
+    heading_process_std_rad: float = option(0.001, check=std, doc="heading process noise per step, rad")
     fix_distance_m: float = option(0.1, check=positive, doc="Type I: fixes within this distance of the boundary, m")
-    fix_std_m: float = option(0.01, check=positive, doc="Type I: std of the absolute fix, m")
-    rssi_std: float = option(0.002, check=positive, doc="RSSI noise N_S (signal units)")
-    rssi_filter_std: float | None = option(None, check=positive,
+    fix_std_m: float = option(0.01, check=std, doc="Type I: std of the absolute fix, m")
+    rssi_std: float = option(0.002, check=std, doc="RSSI noise N_S (signal units)")
+    rssi_filter_std: float | None = option(None, check=std,
                                            doc="the N_S the filter assumes (default rssi_std; Fig. 6.15 mismatches them)")
     rssi_alpha: float = option(2.0, check=positive, doc="path-loss exponent alpha of eq. 6.2")
-    velocity_std_mps: float = option(0.01, check=positive, doc="velocity measurement noise N_V, m/s")
-    velocity_process_std_mps: float = option(0.15, check=positive, doc="std of W_v per step, m/s")
-    exact_std_m: float = option(0.005, check=positive, doc="exact: the fixed position std, m")
+    velocity_std_mps: float = option(0.01, check=std, doc="velocity measurement noise N_V, m/s")
+    velocity_process_std_mps: float = option(0.15, check=std, doc="std of W_v per step, m/s")
+    exact_std_m: float = option(0.005, check=std, doc="exact: the fixed position std, m")

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..config import nonneg, option, positive
+from ..config import at_most, nonneg, option, positive, sensor_range
 
 
 def _span(v):
@@ -26,9 +26,9 @@ def _span(v):
 class LidarConfig:
     """``[lidar]``: the robots' laser range sensor (section 7.2.1)."""
 
-    beams: int = option(72, check=positive, doc="beams per scan N_l")
+    beams: int = option(72, check=at_most(100_000), doc="beams per scan N_l")
     span_rad: float = option(2 * math.pi, check=_span, doc="angular span of a scan, rad (2 pi: all round)")
-    range_max_m: float = option(2.0, check=positive, doc="maximum range s_max, m (thesis: 2 m)")
+    range_max_m: float = option(2.0, check=sensor_range, doc="maximum range s_max, m (thesis: 2 m)")
     range_std_m: float = option(0.01, check=nonneg, doc="Gaussian range noise sigma, m")
     rate_hz: float = option(5.0, check=positive, doc="scans per second")
     see_robots: bool = option(True, doc="other robots occlude beams as discs")
