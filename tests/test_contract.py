@@ -115,7 +115,7 @@ def test_an_unwritable_out_is_refused_before_the_run(tmp_path, field_toml, monke
 
 # ---- 2. the field baseline on any accessible set ----------------------------------------------
 
-@pytest.mark.parametrize("changes", [{"accessible": "side"}, {"accessible": "first-k", "k": 3},
+@pytest.mark.parametrize("changes", [{"accessible": "side", "k": 5}, {"accessible": "first-k", "k": 3},
                                      {"accessible": "first-k", "k": 1}, {"accessible": "list", "accessible_nodes": [7]},
                                      {"accessible": "first-k", "k": 25}])
 def test_the_field_runs_on_collinear_single_and_all_nodes(tmp_path, changes):
