@@ -4,7 +4,9 @@ Every one-key mutation of the four kinds' small bases (``tests/fuzzing.py``: eac
 scenario class set to each odd value of its type and to values of other types) goes through
 ``swarmmap scenario check`` and, where it is accepted, through its command; then damaged logs
 (every truncation point and a byte flipped at every tenth of a small CARMEN log and CSV, under
-five ``--sigma-m`` values) through ``swarmmap import``. It prints what each call ended in: a run
+five ``--sigma-m`` values) through ``swarmmap import``. A mutation is run when its estimated work
+is at most ``fuzzing.WORK_FACTOR`` times its base's; the larger ones (valid runs of minutes to
+days) are counted as accepted and not run. It prints what each call ended in: a run
 (exit 0, finite summary), a refusal (exit 2, one line naming the problem, nothing written) or a
 breach of the contract (exit 1, a traceback, a raw warning, a NaN, a hang, a refusal that names
 nothing), each breach with its case.
@@ -72,15 +74,18 @@ def main(argv=None) -> int:
             tally["mutations"] += 1
             rc = fz.check_contract(["-q", "scenario", "check", str(path)], names=names, limit_s=60)
             tally[f"check exit {rc}"] += 1
-            if rc == 0 and not args.no_runs:
+            if rc == 0 and not args.no_runs and not fz.affordable(kind, str(path)):
+                tally["accepted, not run (work above the campaign's budget)"] += 1
+            elif rc == 0 and not args.no_runs:
                 stage = "run"
                 t1 = time.perf_counter()
-                rc = fz.check_contract(["-q", kind, str(path), "--out", str(out)], out=out, names=names, limit_s=300)
+                rc = fz.check_contract(["-q", kind, str(path), "--out", str(out)], out=out, names=names, limit_s=120)
                 tally[f"{kind} exit {rc}"] += 1
                 slowest = max(slowest, (time.perf_counter() - t1, f"{kind} {key} = {value!r}"), key=lambda s: s[0])
         except (AssertionError, fz.Hang) as exc:
             tally["breaches"] += 1
             breaches.append(f"{stage} {kind} {key} = {value!r}: {str(exc).splitlines()[0][:300]}")
+            print("BREACH", breaches[-1], file=sys.stderr, flush=True)
         if n % 200 == 0:
             print(f"# {n} mutations, {tally['breaches']} breaches, {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     for fmt, name, data, sigma in log_cases():
@@ -95,6 +100,7 @@ def main(argv=None) -> int:
         except (AssertionError, fz.Hang) as exc:
             tally["breaches"] += 1
             breaches.append(f"import {fmt} ({len(data)} bytes, --sigma-m {sigma}): {str(exc).splitlines()[0][:300]}")
+            print("BREACH", breaches[-1], file=sys.stderr, flush=True)
     shutil.rmtree(tmp, ignore_errors=True)
     print(json.dumps({"counts": dict(sorted(tally.items())), "wall_s": round(time.perf_counter() - t0, 1),
                       "slowest_run_s": round(slowest[0], 1), "slowest_run": slowest[1]}, indent=2))

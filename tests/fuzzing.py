@@ -13,6 +13,7 @@ a value from :data:`ODD_VALUES` of its type, or to a value of another type.
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import json
 import math
@@ -49,6 +50,29 @@ def base(kind: str) -> dict:
     if kind == "pde":
         data["pde"]["deployments"] = data["pde"]["deployments"][:2]
     return data
+
+
+WORK_FACTOR = 20.0
+"""A mutation is run when its estimated work (:func:`swarmmap.budget.estimate`) is at most this many
+times its base's: the others would be valid runs of minutes to days, which the size guard lets
+through on purpose (a mutation beyond the guard is refused by ``check`` and counted there)."""
+
+
+@functools.cache
+def _base_work(kind: str) -> float:
+    from swarmmap.budget import estimate
+    from swarmmap.scenario import _kind
+
+    data = base(kind)
+    return estimate(_kind(data)(data))["work"]
+
+
+def affordable(kind: str, path: str) -> bool:
+    """True when the scenario file ``path`` (of ``kind``, valid) is small enough to run in the suite."""
+    from swarmmap.budget import estimate
+    from swarmmap.scenario import load_any_scenario
+
+    return estimate(load_any_scenario(path))["work"] <= WORK_FACTOR * _base_work(kind)
 
 
 def _unwrap(tp):

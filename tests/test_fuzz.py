@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fuzzing import KINDS, base, check_contract, keys, mutate, toml_text, values_for
+from fuzzing import KINDS, affordable, base, check_contract, keys, mutate, toml_text, values_for
 from swarmmap.cli import main
 
 _KEYS = {kind: keys(cls) for kind, cls in KINDS.items()}
@@ -42,9 +42,9 @@ def _check_then_run(kind: str, key: str, value, *, run: bool) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = _mutated(Path(tmp), kind, key, value)
         rc = check_contract(["-q", "scenario", "check", path], names=_names(key), limit_s=60)
-        if rc == 0 and run:
+        if rc == 0 and run and affordable(kind, path):
             out = Path(tmp) / "out"
-            check_contract(["-q", kind, path, "--out", str(out)], out=out, names=_names(key), limit_s=300)
+            check_contract(["-q", kind, path, "--out", str(out)], out=out, names=_names(key), limit_s=120)
 
 
 @settings(max_examples=300, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])

@@ -46,14 +46,23 @@ def _cells(size_m, cell_m: float) -> float:
     return max(1.0, float(round(size_m[0] / cell_m))) * max(1.0, float(round(size_m[1] / cell_m)))
 
 
-def _result(steps: float, parts: dict, *, keys: dict, cells: float = 0.0, disk_bytes: float = 0.0,
+def _result(steps: float, parts: dict, *, keys: dict, work: float, cells: float = 0.0, disk_bytes: float = 0.0,
             **extra) -> dict:
-    """The estimate dict: ``steps``, ``cells`` (of the largest grid), ``peak_bytes`` (the sum of
-    ``parts``), ``disk_bytes``, ``parts`` and ``keys`` (part -> (scenario key, value, the hint that
-    shrinks it)), and what the kind adds."""
+    """The estimate dict: ``steps``, ``work`` (the run's elementary updates: robot-steps, cell
+    updates of the PDE, node-samples of the field's solver; a scale of its time, not seconds),
+    ``cells`` (of the largest grid), ``peak_bytes`` (the sum of ``parts``), ``disk_bytes``,
+    ``parts`` and ``keys`` (part -> (scenario key, value, the hint that shrinks it)), and what the
+    kind adds."""
     parts = {**{k: float(v) for k, v in parts.items()}, "libraries": LIBRARIES_BYTES}
-    return {"steps": float(steps), "cells": float(cells), "disk_bytes": float(disk_bytes),
+    return {"steps": float(steps), "work": float(work), "cells": float(cells), "disk_bytes": float(disk_bytes),
             "peak_bytes": float(sum(parts.values())), "parts": parts, "keys": keys, **extra}
+
+
+def _steps_key(hint: str, *candidates: tuple) -> tuple:
+    """The key to name for too many steps: of the ``(key, value, excess)`` candidates, the one whose
+    ``excess`` (how many times beyond its default it drives the steps) is largest."""
+    key, value, _ = max(candidates, key=lambda c: c[2])
+    return key, value, hint
 
 
 def swarm_estimate(scenario, *, domain=None) -> dict:
@@ -85,7 +94,8 @@ def swarm_estimate(scenario, *, domain=None) -> dict:
                                                "a larger avoidance radius (a quarter of it is the collision map's cell) "
                                                "or a swarm.collision_resolution_m"),
             "map": ("mapping.resolution_m", mp.resolution_m, "coarser map cells")}
-    return _result(steps, parts, keys=keys, cells=max(map_cells, collision_cells),
+    return _result(steps, parts, keys=keys, work=sw.robots * steps + samples * mp.window_sigma ** 2 + map_cells,
+                   cells=max(map_cells, collision_cells),
                    disk_bytes=samples * _BYTES_PER_SAMPLE, samples=samples)
 
 
@@ -97,13 +107,14 @@ def pde_estimate(scenario, *, domain=None) -> dict:
     from .pde.model import ALL_STATES_BYTES
 
     p = scenario.pde
+    from .grid import GridGeometry
     from .io.domains import build_domain
+    from .pde.model import stable_dt
 
     n = p.macro_grid
     dom = build_domain(scenario.domain) if domain is None else domain
-    h = dom.size_m[0] / n
-    dt = 0.9 / (4.0 * p.diffusion_m2_per_s / h**2 + 2 * p.speed_mps / h)
-    steps = p.duration_s / dt
+    grid = GridGeometry.covering(dom.origin_m, dom.size_m, dom.size_m[0] / n)
+    steps = p.duration_s / stable_dt(grid, p.diffusion_m2_per_s, (p.speed_mps, p.speed_mps))
     micro_steps = p.duration_s / p.micro_dt_s
     deps = max(1, len(p.deployments))
     state = (n + 2) ** 2 * 8.0
@@ -119,7 +130,9 @@ def pde_estimate(scenario, *, domain=None) -> dict:
                                       ("pde.micro_dt_s", p.micro_dt_s, 1.0 / p.micro_dt_s)),
             "states": ("pde.macro_grid", n, "a coarser PDE grid"),
             "micro": ("pde.robots", p.robots, "fewer robots")}
+    solves = p.max_iter * len(p.initial_guesses) * 2 * deps
     return _result(max(steps, micro_steps), parts, keys=keys, cells=float(n) ** 2,
+                   work=solves * steps * n**2 + deps * p.robots * micro_steps,
                    micro_steps=micro_steps, pde_steps=steps)
 
 
@@ -141,7 +154,7 @@ def field_estimate(scenario) -> dict:
                                 ("field.rate_hz", f.rate_hz, f.rate_hz / 10.0)),
             "basis": (*side, "a smaller network"),
             "samples": ("field.rate_hz", f.rate_hz, "a lower sampling rate or a shorter field.duration_s")}
-    return _result(steps, parts, keys=keys, cells=n, nodes=n)
+    return _result(steps, parts, keys=keys, cells=n, nodes=n, work=f.max_iter * (steps + 1) * n + min(n, 3000.0) ** 3)
 
 
 def explore_estimate(scenario, *, domain=None) -> dict:
@@ -166,7 +179,8 @@ def explore_estimate(scenario, *, domain=None) -> dict:
             "grid": ("occupancy.resolution_m", oc.resolution_m, "coarser map cells"),
             "records": ("exploration.record_every_s", ex.record_every_s, "a longer exploration.record_every_s"),
             "window": ("lidar.range_max_m", scenario.lidar.range_max_m, "a shorter range or coarser map cells")}
-    return _result(steps, parts, keys=keys, cells=cells)
+    beams = scenario.lidar.beams * scenario.lidar.range_max_m / oc.resolution_m
+    return _result(steps, parts, keys=keys, cells=cells, work=ex.robots * steps * (beams + 1) + records * cells)
 
 
 def estimate(scenario, *, domain=None) -> dict:
@@ -185,13 +199,6 @@ def estimate(scenario, *, domain=None) -> dict:
 def _refuse(key: str, value, what: str, hint: str):
     shown = f"{value:g}" if isinstance(value, float) else repr(value)
     raise ScenarioError(f"{key} = {shown}: {what}; expected {hint}")
-
-
-def _steps_key(hint: str, *candidates: tuple) -> tuple:
-    """The key to name for too many steps: of the ``(key, value, excess)`` candidates, the one whose
-    ``excess`` (how many times beyond its default it drives the steps) is largest."""
-    key, value, _ = max(candidates, key=lambda c: c[2])
-    return key, value, hint
 
 
 def check_fits(scenario, *, domain=None, memory_bytes: float | None = None, out_dir: str | Path = ".") -> dict:

@@ -81,12 +81,12 @@ def std(v):
     return None if MIN_STD <= v <= MAX_STD else f"a standard deviation from {MIN_STD:g} to {MAX_STD:g}"
 
 
-MAX_RANGE_M = 1e3
-"""The longest sensing range a scenario may give (no lidar of a robot reaches 1 km)."""
-
-
 def noise_std(v):
     return None if 0.0 <= v <= MAX_STD else f"a standard deviation from 0 to {MAX_STD:g}"
+
+
+MAX_RANGE_M = 1e3
+"""The longest sensing range a scenario may give (no lidar of a robot reaches 1 km)."""
 
 
 def sensor_range(v):

@@ -91,7 +91,7 @@ def check_out_dir(out: str | Path, *, force: bool, keep: str | Path | None = Non
     if out.is_dir():
         why = _protected(out.resolve())
         if why is not None:
-            raise ParameterError("out", str(out), f"a run directory of its own; it is {why}, never replaced")
+            raise ParameterError("out", str(out), f"a folder of its own for the run; it is {why}, which is never replaced")
         if any(out.iterdir()):
             if not force:
                 raise ParameterError("out", str(out), "an empty or new directory (use force to replace it)")

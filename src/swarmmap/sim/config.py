@@ -25,7 +25,9 @@ class SwarmConfig:
     dt_s: float = option(0.2, check=positive, doc="time step, s (the Pheeno EKF rate, section 4.7)")
     speed_mps: float = option(0.2, check=speed, doc="constant speed v, m/s")
     turn_probability: float = option(0.2, check=probability, doc="p_th: chance per step of a new uniform heading")
-    motion_noise_var_m2_per_s: float = option(1e-5, check=nonneg, doc="variance rate of W per axis, m^2/s")
+    motion_noise_var_m2_per_s: float = option(
+        1e-5, check=lambda v: None if 0 <= v <= 1.0 else "a variance rate from 0 to 1 m^2/s (a metre of drift a second)",
+        doc="variance rate of W per axis, m^2/s")
     sensing_radius_m: float = option(0.06, check=nonneg, doc="robot-robot avoidance radius r, m")
     obstacle_clearance_m: float = option(0.0, check=nonneg, doc="keep this far from obstacles, m")
     avoidance: Literal["random", "reflect"] = option(
