@@ -162,6 +162,8 @@ SIZE_CASES = [
     ("pde", "pde", "macro_grid", 10**6, "pde.macro_grid"),
     ("pde", "pde", "micro_dt_s", 1e-300, "pde.micro_dt_s"),
     ("pde", "pde", "robots", 2**62, "pde.robots"),
+    ("pde", "pde", "workers", 2**62, "pde.workers"),
+    ("explore", "occupancy", "tile_cells", 10**6, "occupancy.tile_cells"),
     ("field", "field", "side", 10**6, "field.side"),
     ("field", "field", "rate_hz", 1e300, "field.rate_hz"),
     ("field", "field", "process_std", 1e300, "field.process_std"),
@@ -245,6 +247,9 @@ def test_importers_refuse_what_they_used_to_accept(tmp_path):
     for sigma in ("-1", "0", "nan", "inf", "1e300"):
         assert check_contract(["-q", "import", str(tmp_path / "ok.log"), "--out", str(out), "--sigma-m", sigma],
                               out=out, names=("--sigma-m",)) == 2
+    (tmp_path / "h.csv").write_bytes(b"\x8dobot,t,x,y\n0,0.0,1.0,1.0\n")
+    assert check_contract(["-q", "import", str(tmp_path / "h.csv"), "--out", str(out), "--sigma-m", "0.05"],
+                          out=out, names=("UTF-8",)) == 2
     (tmp_path / "p.csv").write_text("robot,t,x,y\n0,0.0,1.0,1.0\n0.5,0.1,1.0,1.1\n")
     assert check_contract(["-q", "import", str(tmp_path / "p.csv"), "--out", str(out), "--sigma-m", "0.05"],
                           out=out, names=("robot = 0.5",)) == 2
