@@ -1,11 +1,11 @@
 """Counting rules side by side on domains nobody tuned for, and on the thesis's domains.
 
-A bed of random 2 m x 2 m domains (:func:`swarmmap.testbed.random_domain`: 1-5 obstacles of six
+A bed of random 2 m x 2 m domains (:func:`swarmmap.maps.testbed.random_domain`: 1-5 obstacles of six
 kinds, 0.21-0.45 m or 0.1-0.45 m thick (the diameter of the largest inscribed disc), gaps of at
 least 0.25 m) is
 explored with the thesis's section-5.7 settings (50 robots, 160 s) under each localization model;
 every run's section-5.4.1 barcode is counted by every rule of
-:func:`swarmmap.topology.count_features`. Printed: the fraction of runs counted right per rule, per
+:func:`swarmmap.maps.topology.count_features`. Printed: the fraction of runs counted right per rule, per
 localization model and resolution, per the domain's thinnest obstacle (in final localization
 sigmas), the same on the thesis's four domains, and the bed's run time.
 
@@ -21,13 +21,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from swarmmap import domain as dm
+from swarmmap.domains import domain as dm
 from swarmmap.grid import GridGeometry
-from swarmmap.mapping import MappingConfig, make_maps
-from swarmmap.segment import segment_obstacles
+from swarmmap.maps.stage import MappingConfig, make_maps
+from swarmmap.maps.segment import segment_obstacles
 from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
-from swarmmap.testbed import random_domain, visited_topology
-from swarmmap.topology import COUNT_RULES, count_features
+from swarmmap.maps.testbed import random_domain, visited_topology
+from swarmmap.maps.topology import COUNT_RULES, count_features
 
 MODELS = {"odometry": ("boundary", 160.0), "odometry+boundary-fix": ("boundary", 160.0), "rssi": ("wall", 300.0)}
 BEDS = (("odometry", 0.02, 1.0, (0.21, 0.45)), ("odometry", 0.02, 1.0, (0.1, 0.45)),
@@ -121,7 +121,7 @@ def rips(n: int = 20, seed: int = 2026) -> list[dict]:
     thesis's chapter-4 settings (30 robots, 200 s, odometry) on ``n`` random domains (every obstacle
     0.21-0.45 m thick) and the thesis's four: per rule, counted right. The least persistence of the
     persistence and noise rules is the grid's 0.35 of the 0.8-wide range, scaled to 3 Delta."""
-    from swarmmap import evidence, topology
+    from swarmmap.maps import evidence, topology
 
     cases = [random_domain(np.random.default_rng([seed, k, 77]), width_m=(0.21, 0.45)) for k in range(n)]
     cases = [(r.domain, r.betti1, "random") for r in cases]
@@ -149,10 +149,10 @@ def cubical(n: int = 30, seed: int = 2026) -> list[dict]:
     of 0.05 m cells shared within 1 m); robot 0's final P counted on the cubical V-construction by
     every rule, in the thesis's model and in log-odds; and the misclassified fraction of the observed
     cells at the default rule's threshold and at the fixed threshold."""
-    from swarmmap.explore import CommunicationConfig, ExplorationConfig, explore
-    from swarmmap.occupancy import OccupancyConfig
-    from swarmmap.sim.lidar import LidarConfig
-    from swarmmap.topology import occupancy_persistence
+    from swarmmap.explore.run import CommunicationConfig, ExplorationConfig, explore
+    from swarmmap.explore.occupancy import OccupancyConfig
+    from swarmmap.explore.lidar import LidarConfig
+    from swarmmap.maps.topology import occupancy_persistence
 
     cases = [(r.domain, r.betti1, "random") for r in
              (random_domain(np.random.default_rng([seed, k, 7]), width_m=(0.21, 0.45)) for k in range(n))]
@@ -183,7 +183,7 @@ def scale() -> list[dict]:
     seeds 1-2) and Fig. 6.8 (200 robots, 1200 s, RSSI; the default score, which is relative to each
     sample's peak where sigma exceeds a cell) on the default 0.02 m cells for seeds 1-3, and on 0.2,
     0.1 and 0.05 m cells for seed 1: (b0, b1) per rule, the topology of the free space the robots
-    truly visited (:func:`swarmmap.testbed.visited_topology`), the score used and the metric map's
+    truly visited (:func:`swarmmap.maps.testbed.visited_topology`), the score used and the metric map's
     error."""
     d = dm.builtin("complex-20m")
     rows = []

@@ -1,12 +1,12 @@
 """Chapter 7's speed: rays, map updates, beam information, consensus exchanges, and 50 robots against the clock.
 
-1. ``swarmmap.sim.lidar.cast_rays`` on one core against a plain NumPy ray march (every ray advanced
+1. ``swarmmap.explore.lidar.cast_rays`` on one core against a plain NumPy ray march (every ray advanced
    by a quarter cell per step, all rays at once) on the same raster and rays; the ranges agree to
    the march's step.
-2. Scans added to a map per second (``swarmmap.occupancy.update``, one numba kernel per scan)
+2. Scans added to a map per second (``swarmmap.explore.occupancy.update``, one numba kernel per scan)
    against a per-beam Python loop over the same cells (the update before the kernel); the maps agree
    to the last bit of the logarithm.
-3. The information of a beam (``swarmmap.mi``, eqs. 7.6-7.8) per second, in the numba kernel and in
+3. The information of a beam (``swarmmap.explore.information``, eqs. 7.6-7.8) per second, in the numba kernel and in
    a NumPy reference of the same estimator (every pair of the mixture's components at once).
 4. One consensus exchange between two maps of a 90 m x 80 m domain at 0.1 m cells that differ in a
    few tiles (the common case late in a run: neighbours have already agreed) with tile tracking,
@@ -20,10 +20,10 @@ import time
 
 import numpy as np
 
-from swarmmap import domain as dm
+from swarmmap.domains import domain as dm
 from swarmmap.grid import GridGeometry
-from swarmmap.occupancy import OccupancyConfig, OccupancyMap, beam_cells, exchange, thesis_l, update
-from swarmmap.sim.lidar import cast_rays
+from swarmmap.explore.occupancy import OccupancyConfig, OccupancyMap, beam_cells, exchange, thesis_l, update
+from swarmmap.explore.lidar import cast_rays
 
 
 def _numpy_march(occ, grid, poses, angles, s_max, step=None):
@@ -128,8 +128,8 @@ def _numpy_information(p, d, s_max, sigma):
 
 def information_speed(beams: int = 20000, seed: int = 0) -> dict:
     """Beams of 40 cells (0.05 m apart, P drawn from known-free, unknown and occupied values) through
-    ``swarmmap.mi.beam_information``'s kernel and the NumPy reference."""
-    from swarmmap.mi import _mixture_information, _weights, beam_information
+    ``swarmmap.explore.information.beam_information``'s kernel and the NumPy reference."""
+    from swarmmap.explore.information import _mixture_information, _weights, beam_information
 
     rng = np.random.default_rng(seed)
     p = rng.choice([1e-6, 0.02, 0.5, 0.5, 0.9], (beams, 40))
@@ -156,7 +156,7 @@ def freiburg_realtime(duration_s: float = 3600.0, robots: int = 50) -> dict:
     simulated seconds per wall second, and the maps' memory in tiles against dense grids."""
     from reproduce_ch7 import environment
 
-    from swarmmap.explore import ExplorationConfig, explore
+    from swarmmap.explore.run import ExplorationConfig, explore
 
     d, source = environment("freiburg")
     cfg = OccupancyConfig(resolution_m=0.1)

@@ -15,8 +15,8 @@ import time
 import numpy as np
 from scipy import special, stats
 
-from swarmmap import domain as dm
-from swarmmap import evidence, roadmap, segment, topology
+from swarmmap.domains import domain as dm
+from swarmmap.maps import evidence, roadmap, segment, topology
 from swarmmap.grid import GridGeometry
 from swarmmap.poselog import PoseLog
 from swarmmap.sim.config import LocalizationConfig, SwarmConfig

@@ -56,8 +56,8 @@ else:  # the whole PoseLog in memory, as run_scenario held it before the log was
     import numpy as np
     from swarmmap import viz
     from swarmmap.grid import GridGeometry
-    from swarmmap.io.domains import build_domain
-    from swarmmap.mapping import make_maps
+    from swarmmap.domains.sources import build_domain
+    from swarmmap.maps.stage import make_maps
     from swarmmap.poselog import write_parquet
     from swarmmap.scenario import load_scenario
     from swarmmap.sim import simulate

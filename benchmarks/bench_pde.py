@@ -22,7 +22,7 @@ from typing import get_args
 import numpy as np
 
 from swarmmap.io.rundir import RunWriter
-from swarmmap.io.domains import build_domain
+from swarmmap.domains.sources import build_domain
 from swarmmap.pde.config import PdeOptimizer, PdePerimeter, PdeStart
 from swarmmap.pde.experiment import build_model, choose_indicator, run_inversion
 from swarmmap.pde.model import _SpacingTuner

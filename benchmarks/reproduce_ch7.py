@@ -30,10 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
-from swarmmap import domain as dm
-from swarmmap.explore import CommunicationConfig, ExplorationConfig, explore
-from swarmmap.occupancy import OccupancyConfig
-from swarmmap.topology import count_features, occupancy_persistence
+from swarmmap.domains import domain as dm
+from swarmmap.explore.run import CommunicationConfig, ExplorationConfig, explore
+from swarmmap.explore.occupancy import OccupancyConfig
+from swarmmap.maps.topology import count_features, occupancy_persistence
 
 STAGE = Path(__file__).resolve().parents[2] / "shared" / "data" / "stage_bitmaps"
 STRATEGIES = ("levy", "mi-levy", "frontier")
@@ -41,7 +41,7 @@ STRATEGIES = ("levy", "mi-levy", "frontier")
 
 def environment(name: str):
     """The domain of a thesis environment: Stage's bitmap where present, else the generated stand-in."""
-    from swarmmap.io.domains import load_domain
+    from swarmmap.domains.sources import load_domain
 
     stage = {"cave": ("cave.png", (16.0, 16.0)), "autolab": ("autolab.png", (40.0, 30.0)),
              "freiburg": ("frieburg.png", (90.0, 80.0))}

@@ -12,9 +12,9 @@ import time
 
 import numpy as np
 
-from swarmmap import domain as dm
+from swarmmap.domains import domain as dm
 from swarmmap.grid import GridGeometry
-from swarmmap.mapping import MappingConfig, make_maps
+from swarmmap.maps.stage import MappingConfig, make_maps
 from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
 
 SEEDS = range(10)

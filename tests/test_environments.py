@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from swarmmap import domain as dm
+from swarmmap.domains import domain as dm
 from swarmmap.scenario import load_any_scenario
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -38,7 +38,7 @@ def test_office_holes_are_the_inner_block_and_the_desks():
 
 def test_generator_in_a_scenario_and_its_errors(tmp_path):
     from swarmmap.errors import ScenarioError
-    from swarmmap.io.domains import build_domain
+    from swarmmap.domains.sources import build_domain
 
     (tmp_path / "e.toml").write_text('[domain]\ngenerator = "cave"\ngenerator_seed = 4\nsize_m = [10.0, 8.0]\n'
                                      '[exploration]\nrobots = 2\n')
@@ -54,7 +54,7 @@ def test_generator_in_a_scenario_and_its_errors(tmp_path):
 
 
 def test_exploration_starts_and_covers_only_the_reachable_free_space():
-    from swarmmap.explore import ExplorationConfig, explore
+    from swarmmap.explore.run import ExplorationConfig, explore
 
     # a closed 1 m x 1 m room in a 4 m x 4 m box: no robot may start inside, and coverage 1 is reachable
     walls = [[(1.0, 1.0), (2.1, 1.0), (2.1, 1.1), (1.0, 1.1)], [(1.0, 2.0), (2.1, 2.0), (2.1, 2.1), (1.0, 2.1)],
@@ -71,7 +71,7 @@ def test_exploration_starts_and_covers_only_the_reachable_free_space():
 
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
 def test_examples_parse_and_their_floor_plans_load(path, shared_data):
-    from swarmmap.io.domains import build_domain
+    from swarmmap.domains.sources import build_domain
 
     sc = load_any_scenario(path)
     d = build_domain(sc.domain)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from scipy import integrate, special, stats
 
-from swarmmap import evidence as ev
+from swarmmap.maps import evidence as ev
 from swarmmap.grid import GridGeometry
 from swarmmap.poselog import PoseLog
 

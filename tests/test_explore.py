@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from swarmmap import domain as dm
-from swarmmap.explore import CommunicationConfig, ExplorationConfig, explore, levy_steps
-from swarmmap.occupancy import OccupancyConfig
-from swarmmap.sim.lidar import LidarConfig
+from swarmmap.domains import domain as dm
+from swarmmap.explore.run import CommunicationConfig, ExplorationConfig, explore, levy_steps
+from swarmmap.explore.occupancy import OccupancyConfig
+from swarmmap.explore.lidar import LidarConfig
 
 
 def test_levy_step_lengths_follow_the_power_law():
@@ -135,7 +135,7 @@ def test_frames_and_the_animation(tmp_path):
 
 
 def test_nearest_frontier_on_a_hand_made_map():
-    from swarmmap.frontier import frontier_cells, nearest_frontier
+    from swarmmap.explore.frontier import frontier_cells, nearest_frontier
 
     obs = np.zeros((20, 20), bool)
     obs[5:15, 2:18] = True  # a known band, walled left and right, unknown above and below

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from swarmmap.grid import GridGeometry
-from swarmmap.sim.lidar import LidarConfig, scan
+from swarmmap.explore.lidar import LidarConfig, scan
 
 
 def _brute(occ, grid, x, y, angle, s_max, step=1e-4):

@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from swarmmap import domain as dm
+from swarmmap.domains import domain as dm
 from swarmmap.errors import LogFormatError
 from swarmmap.grid import GridGeometry
-from swarmmap.mapping import MappingConfig, check_log_in_grid, make_maps, resolve_score
+from swarmmap.maps.stage import MappingConfig, check_log_in_grid, make_maps, resolve_score
 from swarmmap.poselog import PoseLog
 from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
 

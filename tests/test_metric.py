@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from swarmmap import metric, segment
+from swarmmap.maps import metric, segment
 from swarmmap.grid import GridGeometry
 from swarmmap.io import rosmap
 
@@ -19,7 +19,7 @@ def test_misclassification_closed_form():
 def test_bound_6_27_holds_for_the_evidence_grid(n):
     """Theorem 6: a free cell visited by |P_i| samples of spread sigma <= sigma_max has p_f above the bound.
     Checked on the eq. 6.3 score of n samples at the cell's centre (their p_ijk is the cell's Gaussian mass)."""
-    from swarmmap import evidence
+    from swarmmap.maps import evidence
     from swarmmap.poselog import PoseLog
 
     grid = GridGeometry.covering((0.0, 0.0), (0.2, 0.2), 0.02)

@@ -4,7 +4,7 @@ import pytest
 from scipy import stats
 
 from swarmmap.grid import GridGeometry
-from swarmmap.mi import beam_information, heading_scores
+from swarmmap.explore.information import beam_information, heading_scores
 
 
 def _monte_carlo(p, d, sigma, s_max, rng, n=400_000):

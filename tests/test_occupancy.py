@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from swarmmap import domain as dm
+from swarmmap.domains import domain as dm
 from swarmmap.grid import GridGeometry
-from swarmmap.occupancy import (OccupancyConfig, OccupancyMap, beam_cells, exchange, random_matching, thesis_l,
+from swarmmap.explore.occupancy import (OccupancyConfig, OccupancyMap, beam_cells, exchange, random_matching, thesis_l,
                                 update)
 
 
@@ -74,7 +74,7 @@ def test_beams_of_one_scan_combine_by_the_largest_l():
 
 
 def test_scan_from_a_log_row_equals_the_simulators():
-    from swarmmap.sim.lidar import LidarConfig, scan
+    from swarmmap.explore.lidar import LidarConfig, scan
 
     d = dm.builtin("two-obstacles")
     cfg = LidarConfig(beams=36, range_std_m=0.0)

@@ -86,7 +86,7 @@ def test_micro_robots_stop_at_the_feature():
 
 
 def test_robots_sense_the_exact_feature_or_within_range():
-    from swarmmap.io.domains import build_domain
+    from swarmmap.domains.sources import build_domain
     from swarmmap.pde.config import PdeConfig
     from swarmmap.pde.experiment import feature_sensor
     from swarmmap.scenario import load_any_scenario

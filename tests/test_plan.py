@@ -2,11 +2,11 @@
 import numpy as np
 import pytest
 
-from swarmmap import domain as dm
-from swarmmap import roadmap, segment
+from swarmmap.domains import domain as dm
+from swarmmap.maps import roadmap, segment
 from swarmmap.errors import ParameterError
 from swarmmap.grid import GridGeometry
-from swarmmap.plan import RoutePlanner
+from swarmmap.maps.plan import RoutePlanner
 
 BLOCKS = [(0.35, 0.85, 0.6, 1.4), (1.15, 1.65, 0.6, 1.4)]  # the two-obstacle domain, m
 
@@ -111,9 +111,9 @@ def test_route_geojson_and_corridor(planner):
 def test_routes_on_estimated_maps_keep_c_minus_the_maps_error_from_the_truth(which):
     """On a map the robots made (section-5.7 settings), routes between points that keep C from every
     true obstacle never come closer to one than C minus the map's boundary error, and never cross one."""
-    from swarmmap.mapping import MappingConfig, make_maps
+    from swarmmap.maps.stage import MappingConfig, make_maps
     from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
-    from swarmmap.testbed import boundary_error, random_domain, true_clearance
+    from swarmmap.maps.testbed import boundary_error, random_domain, true_clearance
 
     d = dm.builtin("two-obstacles") if which == "two-obstacles" else random_domain(3).domain
     sim = simulate(d, SwarmConfig(), LocalizationConfig(), rng=5)

@@ -4,7 +4,8 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from swarmmap import roadmap, segment
+from swarmmap.domains.domain import BUILTINS, builtin
+from swarmmap.maps import roadmap, segment
 from swarmmap.grid import GridGeometry
 
 
@@ -92,13 +93,11 @@ def _cycle_rank(g):
 # The generated chapter-7 floor plans are left out: their room walls join the outer walls, one source
 # of the AGVD (Algorithm 3), so its roadmap is only the loops round the holes (a medial axis would be
 # needed for the corridors), and the cave's narrowest passages close on 0.1 m cells.
-@pytest.mark.parametrize("name", [n for n in __import__("swarmmap.domain").domain.BUILTINS
-                                  if __import__("swarmmap.domain").domain.builtin(n).size_m[0] > 1.5
-                                  and __import__("swarmmap.domain").domain.builtin(n).bitmap is None])
+@pytest.mark.parametrize("name", [n for n in BUILTINS if builtin(n).size_m[0] > 1.5 and builtin(n).bitmap is None])
 def test_roadmap_has_one_cycle_per_obstacle(name):
     """The GVD is a deformation retract of the free space: one independent cycle per hole, and one
     component (none in the empty domain, whose walls are one source)."""
-    from swarmmap import domain as dm
+    from swarmmap.domains import domain as dm
 
     d = dm.builtin(name)
     g = _roadmap_of(d, 0.02 if d.size_m[0] < 5 else 0.1)
@@ -109,7 +108,7 @@ def test_roadmap_has_one_cycle_per_obstacle(name):
 
 @pytest.mark.parametrize("seed", range(8))
 def test_roadmap_cycle_rank_on_random_domains(seed):
-    from swarmmap.testbed import random_domain
+    from swarmmap.maps.testbed import random_domain
 
     r = random_domain(seed, obstacles=(1, 5), width_m=(0.1, 0.4), gap_m=0.2)
     g = _roadmap_of(r.domain, 0.02)
@@ -119,7 +118,7 @@ def test_roadmap_cycle_rank_on_random_domains(seed):
 def test_roadmap_runs_no_edge_along_the_walls():
     """Walls and the obstacles on them are one source: no AGVD cell hugs a wall (the corner bisectors
     and the fronts between a wall and a blob on it are gone)."""
-    from swarmmap import domain as dm
+    from swarmmap.domains import domain as dm
 
     d = dm.from_shapes((2.0, 2.0), obstacles=[[(1.95, 0.9), (2.0, 0.9), (2.0, 1.1), (1.95, 1.1)],
                                               [(0.8, 0.8), (1.2, 0.8), (1.2, 1.2), (0.8, 1.2)]])

@@ -78,7 +78,7 @@ def test_builtin_relative_paths_resolve_against_the_package():
 def test_run_estimate_counts_the_recorded_samples():
     from dataclasses import replace
 
-    from swarmmap.io.domains import build_domain
+    from swarmmap.domains.sources import build_domain
     from swarmmap.budget import swarm_estimate
     from swarmmap.sim import simulate
 

@@ -3,11 +3,12 @@ mapped chunk by chunk gives the bytes, the summary and the maps of the in-memory
 import numpy as np
 import pytest
 
-from swarmmap import evidence, poselog
+from swarmmap.maps import evidence
+from swarmmap import poselog
 from swarmmap.errors import LogFormatError
 from swarmmap.grid import GridGeometry
-from swarmmap.io.domains import build_domain
-from swarmmap.mapping import dotted_evidence, make_maps, median_sigma, streamed_median
+from swarmmap.domains.sources import build_domain
+from swarmmap.maps.stage import dotted_evidence, make_maps, median_sigma, streamed_median
 from swarmmap.poselog import PoseLog, PoseLogFile, PoseLogWriter, write_parquet
 from swarmmap.scenario import load_scenario
 from swarmmap.sim import simulate

@@ -46,10 +46,10 @@ def test_no_import_cycle():
 
 def test_the_graph_sees_imports():
     g = _import_graph()
-    assert g.has_edge("swarmmap.pipeline", "swarmmap.mapping") and g.has_edge("swarmmap.sim.swarm", "swarmmap.sim.kernels")
+    assert g.has_edge("swarmmap.pipeline", "swarmmap.maps.stage") and g.has_edge("swarmmap.sim.swarm", "swarmmap.sim.kernels")
 
 
-@pytest.mark.parametrize("module", ["swarmmap.pipeline", "swarmmap.mapping", "swarmmap.scenario", "swarmmap.io.rundir",
+@pytest.mark.parametrize("module", ["swarmmap.pipeline", "swarmmap.maps.stage", "swarmmap.scenario", "swarmmap.io.rundir",
                                     "swarmmap.pde.experiment", "swarmmap.field.experiment", "swarmmap.sim"])
 def test_only_viz_and_the_cli_import_matplotlib(module):
     code = f"import sys, {module}; print('matplotlib' in sys.modules)"

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from swarmmap import topology as tp
+from swarmmap.maps import topology as tp
 from swarmmap.grid import GridGeometry
 
 
@@ -110,7 +110,7 @@ def test_default_rule_counts_obstacles_that_never_reach_zero(rng):
     count = tp.count_features(pers)
     assert (count.betti0, count.betti1) == (1, 5) and count.margin > 0.2
     assert pers.betti(1) <= 1  # the thesis's rule: at most the deepest is an arrow
-    from swarmmap import segment
+    from swarmmap.maps import segment
 
     seg = segment.segment_obstacles(p, count.alpha_opt)
     assert seg.obstacles == 5  # the count's threshold segments all of them
@@ -183,7 +183,7 @@ def test_steepest_extent_finds_a_blurred_edge():
     steepest slope is the half-way level 0.5, and the grown obstacle's area is the disc's."""
     from scipy import ndimage
 
-    from swarmmap import segment
+    from swarmmap.maps import segment
 
     yy, xx = np.mgrid[:160, :160]
     disc = (yy - 80) ** 2 + (xx - 80) ** 2 <= 30 ** 2
@@ -196,7 +196,7 @@ def test_steepest_extent_finds_a_blurred_edge():
 
 
 def test_hysteresis_keeps_only_obstacles_that_reach_below_the_threshold():
-    from swarmmap import segment
+    from swarmmap.maps import segment
 
     p = np.ones((40, 40))
     p[5:15, 5:15] = 0.05  # an obstacle
@@ -227,9 +227,9 @@ def test_cubicalripser_gives_gudhis_diagrams(construction):
     random grids, smoothed ones, grids with ties, and the p_f-like rasters of the thesis domains."""
     from scipy import ndimage
 
-    from swarmmap import domain as dm
+    from swarmmap.domains import domain as dm
     from swarmmap.grid import GridGeometry
-    from swarmmap.topology import cubical_pairs
+    from swarmmap.maps.topology import cubical_pairs
 
     rng = np.random.default_rng(11)
     grids = [rng.random((30, 41)), ndimage.gaussian_filter(rng.random((64, 64)), 2.0),

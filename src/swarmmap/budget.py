@@ -72,7 +72,7 @@ def swarm_estimate(scenario, *, domain=None) -> dict:
     (``robots``), the collision map (``collision``) and the evidence grid with its persistence
     (``map``, about 250 bytes a cell: CubicalRipser's T-construction needs 170, measured on a
     1580 x 1580 grid)."""
-    from .io.domains import build_domain
+    from .domains.sources import build_domain
     from .poselog import CHUNK_ROWS
 
     sw, mp = scenario.swarm, scenario.mapping
@@ -108,7 +108,7 @@ def pde_estimate(scenario, *, domain=None) -> dict:
 
     p = scenario.pde
     from .grid import GridGeometry
-    from .io.domains import build_domain
+    from .domains.sources import build_domain
     from .pde.model import stable_dt
 
     n = p.macro_grid
@@ -162,7 +162,7 @@ def explore_estimate(scenario, *, domain=None) -> dict:
     (``maps``: P and the observed mask, 9 bytes a cell, allocated tile by tile but bounded by the
     whole grid; the frontier strategy's two masks per robot), the swarm's union, truth and metrics
     (``grid``) and the recorded metrics (``records``)."""
-    from .io.domains import build_domain
+    from .domains.sources import build_domain
 
     ex, oc = scenario.exploration, scenario.occupancy
     dom = build_domain(scenario.domain) if domain is None else domain

@@ -14,7 +14,7 @@ import click
 
 from .errors import ParameterError, RunDirError, SwarmmapError
 from .errors import renamed_parameters as _flags
-from .mapping import MAP_METHODS
+from .maps.stage import MAP_METHODS
 from .pde.config import PdeOptimizer
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
@@ -280,7 +280,7 @@ def map_cmd(ctx: Ctx, run_dir: Path, method, out, force, resolution_m, model, ra
     from .pipeline import occupancy_run, remap_run
 
     if method == "occupancy":
-        from .occupancy import OccupancyConfig
+        from .explore.occupancy import OccupancyConfig
 
         if not (resolution_m > 0):
             raise click.BadParameter(f"{resolution_m!r}: expected a positive cell size", param_hint="--resolution-m")
@@ -420,7 +420,7 @@ def plan(ctx: Ctx, run_dir: Path, start, goal, clearance, mode):
     from . import viz
     from .io import rundir
     from .io.atomic import write_png
-    from .plan import RoutePlanner
+    from .maps.plan import RoutePlanner
 
     saved = rundir.read_maps(run_dir, need_roadmap=True)
     if clearance is None:
@@ -590,7 +590,7 @@ def domains(ctx: Ctx, as_json: bool):
       swarmmap domains
       swarmmap domains --json | jq '.[].name'
     """
-    from .domain import BUILTINS
+    from .domains.domain import BUILTINS
 
     rows = []
     for name, spec in BUILTINS.items():
@@ -648,7 +648,7 @@ def domain_show(ctx: Ctx, source, out: Path, size_m, resolution_m, unknown, forc
     """
     from . import viz
     from .io.atomic import write_png
-    from .io.domains import load_domain
+    from .domains.sources import load_domain
 
     if out.suffix.lower() != ".png":
         raise RunDirError(f"--out {str(out)!r}: expected a .png file")

@@ -1,8 +1,8 @@
 """The generic validating loader behind every config dataclass.
 
 Each subsystem declares its options once, as fields of a frozen dataclass beside its code
-(:mod:`swarmmap.sim.config`, :mod:`swarmmap.mapping`, :mod:`swarmmap.pde.config`,
-:mod:`swarmmap.field.config`, :mod:`swarmmap.io.domains`), each field made with :func:`option`
+(:mod:`swarmmap.sim.config`, :mod:`swarmmap.maps.stage`, :mod:`swarmmap.pde.config`,
+:mod:`swarmmap.field.config`, :mod:`swarmmap.domains.sources`), each field made with :func:`option`
 (default, check, one line of documentation), and the checks between its fields in a
 ``consistency()`` method (returning None, or the ``(key, value, expected)`` it violates).
 :func:`build` turns a TOML table into such a dataclass: unknown keys, wrong types and failed

@@ -1,7 +1,7 @@
 """Orchestration: a scenario through its stages into a run directory.
 
 Every stage computes in its own module and returns a frozen result (:func:`swarmmap.sim.simulate`,
-:func:`swarmmap.mapping.make_maps`, :func:`swarmmap.pde.experiment.map_feature`,
+:func:`swarmmap.maps.stage.make_maps`, :func:`swarmmap.pde.experiment.map_feature`,
 :func:`swarmmap.field.experiment.estimate_field`); :mod:`swarmmap.io.rundir` writes the artefacts
 and :mod:`swarmmap.viz.figures` draws the figures. The functions here only call them in order and
 assemble ``summary.json``. The CLI stays thin: it parses, loads the scenario and calls these.
@@ -19,7 +19,7 @@ from . import __version__
 from .config import scenario_keys
 from .grid import GridGeometry
 from .io import rundir
-from .io.domains import build_domain
+from .domains.sources import build_domain
 from .io.rundir import RunWriter
 from .progress import ProgressFn
 from .budget import check_fits
@@ -91,14 +91,14 @@ def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True
 
 def map_log(log, scenario: Scenario, domain, writer: RunWriter, *, progress: ProgressFn | None = None,
             truth_topology=None, with_truth: bool = True) -> dict:
-    """The maps of a PoseLog (:func:`~swarmmap.mapping.make_maps`) on the scenario's domain: writes
+    """The maps of a PoseLog (:func:`~swarmmap.maps.stage.make_maps`) on the scenario's domain: writes
     ``evidence.npz``, ``roadmap.graphml``, ``map.yaml`` + ``map.pgm`` and the figures; returns the
     summary sections (evidence, truth, topology, segmentation, roadmap, metric, rips).
     ``with_truth`` False (an imported log): the domain is only the map's extent, no truth is
     compared."""
     from . import viz
-    from .mapping import make_maps
-    from .testbed import visited_topology
+    from .maps.stage import make_maps
+    from .maps.testbed import visited_topology
 
     cfg = scenario.mapping
     if progress is not None:
@@ -195,13 +195,14 @@ def pde_run(sc: PdeScenario, writer: RunWriter, *, progress: ProgressFn | None =
 
 def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False,
                 progress: ProgressFn | None = None) -> dict:
-    """Chapter 7 (:func:`~swarmmap.explore.explore`) into a run directory: ``metrics.parquet``,
+    """Chapter 7 (:func:`~swarmmap.explore.run.explore`) into a run directory: ``metrics.parquet``,
     ``maps.npz``, ``map.yaml`` + ``map.pgm``, the figures, ``summary.json`` and ``report.html``. The
     threshold of the maps is that of the section-7.5.2 cubical filtration (values on vertices) of
     robot 0's P, counted by the default rule. ``animate``: also ``figures/explore.gif``, the swarm
     beside robot 0's map."""
-    from . import topology, viz
-    from .explore import explore
+    from .maps import topology
+    from . import viz
+    from .explore.run import explore
 
     domain = build_domain(sc.domain)
     check_fits(sc, domain=domain, out_dir=writer.root)
@@ -270,12 +271,13 @@ def import_run(source, writer: RunWriter, *, format: str = "auto", topics=None, 
 
 def occupancy_run(run_dir, writer: RunWriter, *, config, range_cap_m: float | None = None, progress=None) -> dict:
     """``swarmmap map DIR --method occupancy`` on an imported run: its laser scans into one
-    occupancy grid (:func:`swarmmap.occupancy.map_scans`), written as ``map.yaml`` + ``map.pgm``
+    occupancy grid (:func:`swarmmap.explore.occupancy.map_scans`), written as ``map.yaml`` + ``map.pgm``
     (observed cells at or above the model's fixed threshold occupied, unobserved unknown), a
     figure and ``summary.json`` {import, occupancy}."""
-    from . import metric, viz
+    from .maps import metric
+    from . import viz
     from .io.rosmap import write_ros_map
-    from .occupancy import map_scans
+    from .explore.occupancy import map_scans
 
     t0 = time.perf_counter()
     scans = rundir.read_scans(run_dir)
@@ -306,7 +308,7 @@ def imported_scenario(run_dir, *, methods=None, resolution_m: float | None = Non
     from dataclasses import replace
 
     from .errors import RunDirError
-    from .io.domains import DomainConfig
+    from .domains.sources import DomainConfig
 
     info = rundir.read_summary(run_dir).get("import")
     if info is None:

@@ -4,7 +4,7 @@ A scenario is one of three kinds, told apart by its tables: a swarm :class:`Scen
 (``[domain]``, ``[swarm]``, ``[localization]``, ``[mapping]``; chapters 4-6), a
 :class:`PdeScenario` (``[domain]`` + ``[pde]``; chapter 3) or a :class:`FieldScenario`
 (``[field]``; chapter 8). Each table's options are declared beside the subsystem that uses them
-(:mod:`swarmmap.io.domains`, :mod:`swarmmap.sim.config`, :mod:`swarmmap.mapping`,
+(:mod:`swarmmap.domains.sources`, :mod:`swarmmap.sim.config`, :mod:`swarmmap.maps.stage`,
 :mod:`swarmmap.pde.config`, :mod:`swarmmap.field.config`) and validated by the generic loader
 :mod:`swarmmap.config`. This module composes them and adds the checks that span tables. Every
 problem raises :class:`~swarmmap.errors.ScenarioError` naming ``section.key``, the value and what
@@ -23,14 +23,14 @@ import numpy as np
 from . import config
 from .config import check_multiple, fail, nonneg, option, scenario_keys
 from .errors import DomainError, ScenarioError
-from .explore import CommunicationConfig, ExplorationConfig
+from .explore.run import CommunicationConfig, ExplorationConfig
 from .field.config import FieldConfig
-from .io.domains import DomainConfig, TransmitterConfig, build_domain, check_domain_config
-from .mapping import MAP_METHODS, MappingConfig
-from .occupancy import OccupancyConfig
+from .domains.sources import DomainConfig, TransmitterConfig, build_domain, check_domain_config
+from .maps.stage import MAP_METHODS, MappingConfig
+from .explore.occupancy import OccupancyConfig
 from .pde.config import DeploymentConfig, PdeConfig
 from .sim.config import LocalizationConfig, SwarmConfig
-from .sim.lidar import LidarConfig
+from .explore.lidar import LidarConfig
 
 __all__ = ["Scenario", "PdeScenario", "FieldScenario", "DomainConfig", "TransmitterConfig", "SwarmConfig",
            "LocalizationConfig", "MappingConfig", "PdeConfig", "DeploymentConfig", "FieldConfig",

@@ -95,7 +95,8 @@ def read_readings(path: str, n_nodes: int) -> tuple[np.ndarray, np.ndarray, np.n
     where = f"field.readings = {path!r}"
     try:
         table = pacsv.read_csv(path)
-    except (OSError, pa.ArrowException) as exc:
+        table.column_names  # decodes the header: a UnicodeDecodeError here, not later
+    except (OSError, pa.ArrowException, UnicodeDecodeError) as exc:
         raise LogFormatError(f"{where}: cannot read it as CSV ({str(exc).splitlines()[0]})") from None
     missing = [c for c in ("t_s", "node", "value") if c not in table.column_names]
     if missing:

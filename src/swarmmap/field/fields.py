@@ -26,7 +26,8 @@ def read_gridded_csv(path: str | Path, columns) -> tuple[np.ndarray, np.ndarray,
     path = Path(path)
     try:
         table = pacsv.read_csv(path)
-    except (OSError, ValueError) as exc:
+        table.column_names  # decodes the header: a UnicodeDecodeError here, not later
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
         raise ParameterError("path", str(path), f"a readable CSV file ({exc})") from None
     for c in columns:
         if c not in table.column_names:

@@ -21,7 +21,7 @@ def read_image_domain(path: str | Path, *, size_m=None, resolution_m=None, origi
     origin_m : world position of the image's lower-left corner.
     threshold : grey level (0-255) below which a pixel is an obstacle; transparent pixels are free.
     """
-    from ..domain import from_bitmap
+    from ..domains.domain import from_bitmap
 
     path = Path(path)
     if (size_m is None) == (resolution_m is None):

@@ -175,9 +175,11 @@ def read_csv(path: str | Path, *, columns: dict[str, str] | None = None, sigma_m
     names = {f: f for f in CSV_FIELDS} | dict(columns or {})
     try:
         table = pacsv.read_csv(path)
+        have = set(table.column_names)
     except (OSError, pa.ArrowException) as exc:
         raise LogFormatError(f"CSV {str(path)!r}: cannot read it ({str(exc).splitlines()[0]})") from None
-    have = set(table.column_names)
+    except UnicodeDecodeError:
+        raise LogFormatError(f"CSV {str(path)!r}: its header is not UTF-8 text; expected a CSV of poses") from None
 
     def col(f):
         arr = table.column(names[f]).to_numpy(zero_copy_only=False)

@@ -141,11 +141,11 @@ def read_ros_map(yaml_path: str | Path) -> RosMap:
 
 
 def read_ros_map_domain(yaml_path: str | Path, *, unknown: Literal["occupied", "free"] = "occupied"):
-    """A :class:`~swarmmap.domain.Domain` from a map_server map; unknown cells count as ``unknown``.
+    """A :class:`~swarmmap.domains.domain.Domain` from a map_server map; unknown cells count as ``unknown``.
 
     In ``scale`` mode, cells between the thresholds count as unknown.
     """
-    from ..domain import from_bitmap
+    from ..domains.domain import from_bitmap
 
     m = read_ros_map(yaml_path)
     occ = m.occupancy

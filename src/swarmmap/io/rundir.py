@@ -358,10 +358,10 @@ class SavedMaps:
 def write_maps(writer: RunWriter, maps) -> None:
     """``evidence.npz`` (p_free, score, count, occupied, the grid, and with a roadmap the AGVD cells,
     obstacle labels and clearance), ``roadmap.graphml`` and ``map.yaml`` + ``map.pgm`` of a
-    :class:`~swarmmap.mapping.MapResult`."""
+    :class:`~swarmmap.maps.stage.MapResult`."""
     import networkx as nx
 
-    from .. import metric
+    from ..maps import metric
     from .rosmap import write_ros_map
 
     grid, ev = maps.grid, maps.evidence
@@ -445,11 +445,11 @@ def write_exploration(writer: RunWriter, result, *, threshold: float) -> None:
     """``metrics.parquet`` (t_s, robot, coverage, entropy_bits, misclassified (at the result's fixed
     threshold) and the swarm's coverage_union: one row per robot and recorded time), ``maps.npz`` (every robot's P (robots, ny, nx) and observed
     mask, the grid) and ``map.yaml`` + ``map.pgm`` (robot 0's map thresholded at ``threshold``,
-    unobserved cells unknown) of a :class:`~swarmmap.explore.Exploration`."""
+    unobserved cells unknown) of a :class:`~swarmmap.explore.run.Exploration`."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from .. import metric
+    from ..maps import metric
     from .rosmap import write_ros_map
 
     t, cov, ent = result.times_s, result.coverage, result.entropy_bits

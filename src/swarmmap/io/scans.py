@@ -4,7 +4,7 @@ Columns ``robot`` (int), ``t`` (s), the sensor's pose ``x``, ``y`` (m), ``theta`
 ``angle_min``, ``angle_increment`` (rad, beam k at ``theta + angle_min + k * angle_increment``),
 ``range_max`` (m; a range at or above it is a no-return, a miss and not a hit) and ``ranges``
 (a list column, m). Simulated lidar and imported logs (ROS ``sensor_msgs/LaserScan``, CARMEN
-``FLASER``) write the same table; :func:`swarmmap.occupancy.update` consumes its rows.
+``FLASER``) write the same table; :func:`swarmmap.explore.occupancy.update` consumes its rows.
 """
 from __future__ import annotations
 

@@ -54,7 +54,8 @@ def read_active_fraction(path: str, *, duration_s: float, where: str = "data") -
 
     try:
         table = pacsv.read_csv(path)
-    except (OSError, pa.ArrowException) as exc:
+        table.column_names  # decodes the header: a UnicodeDecodeError here, not later
+    except (OSError, pa.ArrowException, UnicodeDecodeError) as exc:
         raise LogFormatError(f"{where} = {path!r}: cannot read it as CSV ({str(exc).splitlines()[0]})") from None
     for c in ("t_s", "g"):
         if c not in table.column_names:

@@ -24,7 +24,7 @@ import numba
 import numpy as np
 from scipy import ndimage
 
-from ..domain import Domain
+from ..domains.domain import Domain
 from ..errors import ParameterError
 from ..poselog import PoseLog, PoseLogFile, PoseLogWriter
 from . import kernels, streams
@@ -386,7 +386,7 @@ def simulate(domain: Domain, swarm: SwarmConfig, loc: LocalizationConfig, *,
     written atomically when the run ends) and the result's log is the file: memory then does not
     grow with the run's duration. ``progress(task, fraction)`` is called about a hundred times.
     RSSI localization refuses transmitter layouts it cannot observe
-    (:meth:`~swarmmap.domain.Domain.check_transmitters`).
+    (:meth:`~swarmmap.domains.domain.Domain.check_transmitters`).
     """
     rng = np.random.default_rng(rng)
     if loc.model == "rssi":

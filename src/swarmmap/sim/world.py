@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from ..domain import Domain
+from ..domains.domain import Domain
 from ..grid import GridGeometry
 from .kernels import COARSE_SHIFT
 

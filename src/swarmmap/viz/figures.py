@@ -28,7 +28,7 @@ def simulation_figures(log, domain, *, show_transmitters: bool = False) -> dict:
 
 
 def map_figures(maps) -> dict:
-    """The figures of a :class:`~swarmmap.mapping.MapResult`: p_f, and for each map made its barcode,
+    """The figures of a :class:`~swarmmap.maps.stage.MapResult`: p_f, and for each map made its barcode,
     segmentation, roadmap, metric map and Rips barcode."""
     grid, pers = maps.grid, maps.persistence
     out = {}
@@ -59,9 +59,9 @@ def map_figures(maps) -> dict:
 
 
 def route_figure(saved, route, corridor=None):
-    """A route (:class:`~swarmmap.plan.Route`) on a run's roadmap (:class:`~swarmmap.io.rundir.SavedMaps`),
+    """A route (:class:`~swarmmap.maps.plan.Route`) on a run's roadmap (:class:`~swarmmap.io.rundir.SavedMaps`),
     with its clearance ``corridor`` (bool (ny, nx)) shaded."""
-    from ..roadmap import AGVD
+    from ..maps.roadmap import AGVD
 
     vd = AGVD(grid=saved.grid, cells=saved.agvd_cells, labels=saved.labels, clearance_m=saved.clearance_m)
     fig, ax = new_figure()

@@ -28,7 +28,7 @@ def plot_free_probability(p_free, grid, *, ax=None, title="p_f: probability that
 
 def plot_barcode(persistence, *, ax=None, title="barcode", xlabel="delta = 1 - alpha", count=None):
     """H0 and H1 bars; arrows (alive at the range end) end in an arrow head; the threshold dashed
-    (Figs. 5.6, 6.5). With ``count`` (:class:`~swarmmap.topology.FeatureCount`) the counted bars are
+    (Figs. 5.6, 6.5). With ``count`` (:class:`~swarmmap.maps.topology.FeatureCount`) the counted bars are
     drawn bold and the others faint, and the threshold is the count's."""
     ax = ensure_axes(ax, size_in=(6.0, 4.0))
     lo, hi = persistence.range_

@@ -96,7 +96,7 @@ def save_gif(anim, path, *, fps: int = 8, dpi: int = 60) -> None:
 
 
 def animate_exploration(result, domain, *, size_in=(9.0, 4.5)):
-    """A matplotlib animation of an exploration's frames (:func:`swarmmap.explore.explore` with
+    """A matplotlib animation of an exploration's frames (:func:`swarmmap.explore.run.explore` with
     ``frames``): the robots over the domain beside robot 0's map (dark = occupied, grey = unobserved).
 
     Returns ``(figure, animation)``; save the animation with :func:`save_gif`.

@@ -22,8 +22,8 @@ import scipy.sparse as sp
 from scipy.sparse import csgraph
 from scipy.spatial import cKDTree
 
-from .errors import ParameterError, SwarmmapError
-from .grid import GridGeometry
+from ..errors import ParameterError, SwarmmapError
+from ..grid import GridGeometry
 
 PlanMode = Literal["shortest", "safest"]
 

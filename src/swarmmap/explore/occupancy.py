@@ -29,9 +29,9 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
-from .config import cell, option, positive, probability
-from .grid import GridGeometry
-from .sim.lidar import traversal_start, traversal_step
+from ..config import at_most, cell, option, probability
+from ..grid import GridGeometry
+from .lidar import traversal_start, traversal_step
 
 
 @dataclass(frozen=True)
@@ -40,7 +40,7 @@ class OccupancyConfig:
 
     model: Literal["thesis", "log-odds"] = option("thesis", doc="Algorithm 4 in -ln P | log-odds with clamping")
     resolution_m: float = option(0.05, check=cell, doc="map cell size, m")
-    tile_cells: int = option(64, check=positive, doc="cells per side of a tile (allocated on first touch)")
+    tile_cells: int = option(64, check=at_most(4096), doc="cells per side of a tile (allocated on first touch)")
     p_free: float = option(0.4, check=probability, doc="thesis: l at the sensor (s = 0), p_f of eqs. 7.11-7.12")
     p_far: float = option(0.95, check=probability, doc="thesis: l at s_max, p_a of eqs. 7.11-7.12")
     p_hit: float = option(1.0, check=probability, doc="thesis: l at a beam's end, p_hit of eq. 7.11")
@@ -392,7 +392,7 @@ def map_scans(scans, *, config: OccupancyConfig, margin_m: float = 1.0, range_ca
     NaN, -inf or non-positive range is left out (REP 117's invalid readings). ``range_cap_m``
     shortens every beam to at most that range and treats those it cuts as no-returns (a SICK's
     81.83 m no-return reading then clears only the first ``range_cap_m``)."""
-    from .grid import GridGeometry
+    from ..grid import GridGeometry
 
     hx, hy = [scans["x"]], [scans["y"]]
     for k in range(len(scans)):

@@ -8,7 +8,7 @@ its largest inscribed disc: how deep its interior lies from the free space), kep
 apart from each other and from the outer walls by at least a given gap. Each obstacle lies inside
 its bounding disc and the discs are separated by the gap, so by construction every obstacle is one
 hole of the free space: :attr:`RandomDomain.betti1` is the number of obstacles, independently of
-any map (the tests check it against :meth:`swarmmap.domain.Domain.topology`).
+any map (the tests check it against :meth:`swarmmap.domains.domain.Domain.topology`).
 """
 from __future__ import annotations
 
@@ -18,9 +18,9 @@ from typing import Literal
 import numpy as np
 from scipy import ndimage
 
-from . import domain as dm
-from .errors import ParameterError
-from .grid import GridGeometry
+from ..domains import domain as dm
+from ..errors import ParameterError
+from ..grid import GridGeometry
 
 ObstacleKind = Literal["rectangle", "triangle", "polygon", "disc", "l-shape", "wall"]
 OBSTACLE_KINDS: tuple[str, ...] = ("rectangle", "triangle", "polygon", "disc", "l-shape", "wall")
@@ -168,7 +168,7 @@ def visited_topology(log, occupied: np.ndarray, grid: GridGeometry, *, step_m: f
     cells' 4-connected components, ``betti1`` the bounded components of the rest that hold a true
     obstacle: two obstacles whose gap no robot crossed end to end are one hole, and a pocket of
     free space nobody entered is none. Where this differs from
-    :meth:`~swarmmap.domain.Domain.topology`, the data, not the counting rule, decide the count.
+    :meth:`~swarmmap.domains.domain.Domain.topology`, the data, not the counting rule, decide the count.
     """
     if not log.has_truth:
         raise ParameterError("log", "a PoseLog without true_x/true_y", "a simulated log with true positions")

@@ -65,7 +65,7 @@ def steepest_extent(p_free: np.ndarray, threshold: float, upper: float, *, level
     edge blurred by a Gaussian has its steepest slope at the step, so the level set through the
     steepest slopes is the obstacles' edge. Only meaningful where the blur spans cells (sigma above
     a cell): on sharper maps every level's edge is one cell wide. ``upper`` is
-    :attr:`swarmmap.topology.FeatureCount.alpha_born`, below which every counted hole stays closed.
+    :attr:`swarmmap.maps.topology.FeatureCount.alpha_born`, below which every counted hole stays closed.
     """
     if upper <= threshold:
         return threshold

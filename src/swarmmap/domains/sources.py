@@ -1,8 +1,8 @@
 """Where a domain comes from: the ``[domain]`` table and every source a command accepts.
 
-The one place that decides how a :class:`~swarmmap.domain.Domain` is built from its source: a
-built-in name (:func:`swarmmap.domain.builtin`), polygons and discs
-(:func:`swarmmap.domain.from_shapes`), a ROS map_server YAML (:mod:`swarmmap.io.rosmap`) or a
+The one place that decides how a :class:`~swarmmap.domains.domain.Domain` is built from its source: a
+built-in name (:func:`swarmmap.domains.domain.builtin`), polygons and discs
+(:func:`swarmmap.domains.domain.from_shapes`), a ROS map_server YAML (:mod:`swarmmap.io.rosmap`) or a
 floor-plan image (:mod:`swarmmap.io.images`). :func:`build_domain` builds the domain a validated
 :class:`DomainConfig` describes; :func:`load_domain` takes what a user types (a name or a file) and
 goes through the same config.
@@ -35,7 +35,7 @@ class DomainConfig:
     ros_map: str | None = option(None, doc="ROS map_server YAML file")
     image: str | None = option(None, doc="PNG/PGM image, dark = obstacle, top row = far edge")
     generator: Literal["cave", "office"] | None = option(
-        None, doc="a generated chapter-7 environment of size_m: cave | office (swarmmap.environments)")
+        None, doc="a generated chapter-7 environment of size_m: cave | office (swarmmap.domains.generated)")
     generator_seed: int = option(0, doc="the generator's seed")
     size_m: tuple[float, float] | None = option(None, check=positive_pair, doc="(width, height) in metres")
     resolution_m: float | None = option(None, check=positive, doc="image pixel size in metres")
@@ -64,7 +64,7 @@ def check_domain_config(d: DomainConfig, *, base_dir: Path | None) -> DomainConf
     if src in ("builtin", "ros_map", "generator") and d.origin_m is not None:
         raise ScenarioError(f"domain.origin_m = {list(d.origin_m)!r}: not allowed with domain.{src} (it has its own)")
     if src == "builtin":
-        from ..domain import BUILTINS
+        from .domain import BUILTINS
 
         if d.builtin not in BUILTINS:
             raise ScenarioError(f"domain.builtin = {d.builtin!r}: expected one of " + ", ".join(BUILTINS))
@@ -80,9 +80,9 @@ def check_domain_config(d: DomainConfig, *, base_dir: Path | None) -> DomainConf
 
 
 def build_domain(cfg: DomainConfig):
-    """The :class:`~swarmmap.domain.Domain` a (checked) ``[domain]`` table describes."""
-    from .. import domain as dm
-    from . import images, rosmap
+    """The :class:`~swarmmap.domains.domain.Domain` a (checked) ``[domain]`` table describes."""
+    from . import domain as dm
+    from ..io import images, rosmap
 
     if cfg.builtin is not None:
         dom = dm.builtin(cfg.builtin)
@@ -106,7 +106,7 @@ def load_domain(source: str | Path, *, size_m=None, resolution_m=None,
                 unknown: Literal["occupied", "free"] = "occupied"):
     """The domain a user names: a built-in name, a scenario ``.toml`` (its ``[domain]``), a ROS map
     ``.yaml`` or an image (with ``size_m`` or ``resolution_m``)."""
-    from ..domain import BUILTINS
+    from .domain import BUILTINS
 
     source = str(source)
     p = Path(source)

@@ -6,7 +6,7 @@ distance transform with nearest-source indices (scipy.ndimage.distance_transform
 that wavefront exactly, without a hand-written heap. The AGVD cells become a networkx graph:
 junctions and ends are nodes (x, y, clearance in m), chains between them edges (length_m,
 min_clearance_m, and the polyline ``path``); spurs shorter than ``prune_m`` ending in a leaf are
-removed. :mod:`swarmmap.plan` plans routes with a clearance on the AGVD cells.
+removed. :mod:`swarmmap.maps.plan` plans routes with a clearance on the AGVD cells.
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ import networkx as nx
 import numpy as np
 from scipy import ndimage
 
-from .grid import GridGeometry
+from ..grid import GridGeometry
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,7 +43,7 @@ def agvd(free: np.ndarray, obstacle_labels: np.ndarray, grid: GridGeometry) -> A
     Parameters
     ----------
     free : (ny, nx) bool, True where free.
-    obstacle_labels : (ny, nx) int, 0 for free cells, k > 0 for obstacle k (:mod:`swarmmap.segment`).
+    obstacle_labels : (ny, nx) int, 0 for free cells, k > 0 for obstacle k (:mod:`swarmmap.maps.segment`).
     """
     free = np.asarray(free, bool)
     ny, nx = free.shape
@@ -194,8 +194,8 @@ def _break_empty_cycles(road: nx.Graph, a: AGVD) -> None:
     """Remove, from every cycle of the roadmap that encloses no obstacle cell, its edge of least
     clearance: the GVD has one cycle per obstacle, and a loop of AGVD cells around free cells only
     is a digitisation artefact. The polygon of the cycle's polylines is tested against every obstacle
-    cell's centre (:func:`swarmmap.domain.points_in_polygon`)."""
-    from .domain import points_in_polygon
+    cell's centre (:func:`swarmmap.domains.domain.points_in_polygon`)."""
+    from ..domains.domain import points_in_polygon
 
     obstacles = a.grid.to_world(*np.nonzero(a.clearance_m <= 0)).reshape(-1, 2)
     changed = True

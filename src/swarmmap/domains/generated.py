@@ -2,16 +2,16 @@
 
 The thesis explores Stage's cave (16 m x 16 m), Autonomy Lab (40 m x 30 m) and Freiburg
 (90 m x 80 m) floor plans. These generators give floor plans of the same kinds on any machine, from
-a seed, as rasters; :func:`swarmmap.domain.generate` makes them domains, whose topology is exact
-(:meth:`swarmmap.domain.Domain.topology` labels the raster itself).
+a seed, as rasters; :func:`swarmmap.domains.domain.generate` makes them domains, whose topology is exact
+(:meth:`swarmmap.domains.domain.Domain.topology` labels the raster itself).
 """
 from __future__ import annotations
 
 import numpy as np
 from scipy import ndimage
 
-from .errors import ParameterError
-from .grid import GridGeometry
+from ..errors import ParameterError
+from ..grid import GridGeometry
 def cave(rng: np.random.Generator | int | None = None, *, size_m: tuple[float, float] = (16.0, 16.0),
                 cell_m: float = 0.05, feature_m: float = 0.6, rock_fraction: float = 0.4,
                 wall_m: float = 1.0) -> tuple[GridGeometry, np.ndarray, str]:

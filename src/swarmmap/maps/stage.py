@@ -16,10 +16,10 @@ from typing import Literal, get_args
 
 import numpy as np
 
-from .config import at_most, cell, nonneg, open_probability, option, positive, probability
-from .errors import LogFormatError
-from .grid import GridGeometry
-from .poselog import PoseLog
+from ..config import at_most, cell, nonneg, open_probability, option, positive, probability
+from ..errors import LogFormatError
+from ..grid import GridGeometry
+from ..poselog import PoseLog
 from .topology import CountRule
 
 MapMethod = Literal["topological", "metric", "rips"]
@@ -144,8 +144,8 @@ def discarded_samples(sigma: float, grid: GridGeometry, rho: float) -> str | Non
 class MapResult:
     """Every map :func:`make_maps` made from one PoseLog.
 
-    ``evidence`` (:class:`~swarmmap.evidence.EvidenceGrid`), ``persistence`` (the section-5.4.1
-    barcode), ``count`` (its features under the config's rule, :class:`~swarmmap.topology.FeatureCount`),
+    ``evidence`` (:class:`~swarmmap.maps.evidence.EvidenceGrid`), ``persistence`` (the section-5.4.1
+    barcode), ``count`` (its features under the config's rule, :class:`~swarmmap.maps.topology.FeatureCount`),
     ``segmentation`` at the count's threshold grown to ``extent`` (``[mapping] extent``),
     ``occupied`` (ny, nx) bool; with ``topological``
     the ``agvd`` and its ``roadmap`` graph; with ``metric`` the ``metric`` numbers; with ``rips``
@@ -298,7 +298,7 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
     config : the ``[mapping]`` options.
     localization_model : decides ``score = "auto"`` (:func:`resolve_score`).
     truth : (ny, nx) bool true occupancy on ``grid``, for the metric map's error (MAE).
-    truth_topology : the domain's :class:`~swarmmap.domain.Topology`, reported beside the barcode.
+    truth_topology : the domain's :class:`~swarmmap.domains.domain.Topology`, reported beside the barcode.
     rng : the stream of the Rips point cloud (Algorithm 1).
     """
     from . import evidence, metric, roadmap, segment, topology

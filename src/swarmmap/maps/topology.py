@@ -20,8 +20,8 @@ from typing import Literal
 
 import numpy as np
 
-from .errors import ParameterError
-from .grid import GridGeometry
+from ..errors import ParameterError
+from ..grid import GridGeometry
 
 EMPTY = np.zeros((0, 2))
 
@@ -78,7 +78,7 @@ class FeatureCount:
     every counted bar's death) and ``alpha_opt = 1 - delta_opt`` the free/obstacle threshold of the
     segmentation, the roadmap and the metric map; ``delta_born`` (<= ``delta_opt``) the latest birth
     of a counted hole, so at any level from it to ``delta_opt`` every counted obstacle is enclosed by
-    free cells (how far :func:`swarmmap.segment.steepest_extent` may grow them); ``margin`` is the decision's margin in H1: the persistence of the weakest counted bar
+    free cells (how far :func:`swarmmap.maps.segment.steepest_extent` may grow them); ``margin`` is the decision's margin in H1: the persistence of the weakest counted bar
     minus that of the strongest uncounted one (the range's width stands in for a missing side), so
     a small margin is a close call.
     """

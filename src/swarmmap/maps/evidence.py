@@ -36,9 +36,9 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from .errors import ParameterError
-from .grid import GridGeometry
-from .poselog import PoseLog
+from ..errors import ParameterError
+from ..grid import GridGeometry
+from ..poselog import PoseLog
 
 # Gauss-Legendre nodes (the negative half) and weights on [-1, 1] for 6, 12 and 20 points (BVNU).
 _GL = [np.polynomial.legendre.leggauss(k) for k in (6, 12, 20)]

@@ -8,11 +8,11 @@ assumption) under one of three strategies (``[exploration] strategy``):
   infinite mean), walked at constant speed and ended early where the next move would enter an
   obstacle or leave the domain;
 * ``mi-levy``: the same steps in the heading of the most information (eqs. 7.5-7.9,
-  :mod:`swarmmap.mi`);
-* ``frontier``: to the nearest frontier of the robot's own map (:mod:`swarmmap.frontier`).
+  :mod:`swarmmap.explore.information`);
+* ``frontier``: to the nearest frontier of the robot's own map (:mod:`swarmmap.explore.frontier`).
 
-Every scan period each robot scans (:mod:`swarmmap.sim.lidar`) and, every exchange period, robots
-within broadcast range are paired (:func:`swarmmap.occupancy.random_matching`) and average their
+Every scan period each robot scans (:mod:`swarmmap.explore.lidar`) and, every exchange period, robots
+within broadcast range are paired (:func:`swarmmap.explore.occupancy.random_matching`) and average their
 maps before they add their own scans (eq. 7.13: averaging first, then the robot's own scan). It
 records, every ``record_every_s``, each robot's coverage (its observed cells of the reachable free
 space over all of them), the swarm's union coverage, each robot's map entropy (eq. 7.1 with its
@@ -28,11 +28,11 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
-from .config import at_most, nonneg, option, positive, positive_speed
-from .errors import ParameterError
-from .grid import GridGeometry
+from ..config import at_most, nonneg, option, positive, positive_speed
+from ..errors import ParameterError
+from ..grid import GridGeometry
 from .occupancy import OccupancyConfig, OccupancyMap, exchange, random_matching, update
-from .sim.lidar import LidarConfig, scan
+from .lidar import LidarConfig, scan
 
 
 def _levy_alpha(v):
@@ -146,7 +146,7 @@ def _frame(m: OccupancyMap) -> np.ndarray:
 
 
 class _Frontiers:
-    """The frontier baseline's state (:mod:`swarmmap.frontier`): per robot the path to its goal (world
+    """The frontier baseline's state (:mod:`swarmmap.explore.frontier`): per robot the path to its goal (world
     waypoints), the goal cell, the cells it bumped into (a contact sensor: never planned through
     again), the goals it gave up (bumped into three times: blacklisted, 0.25 m round) and whether it
     has no frontier left (then it stands still; every second it looks again, as exchanges may bring
@@ -232,12 +232,12 @@ class _Frontiers:
 
 def _mi_heading(m: OccupancyMap, xy, theta: float, length: float, ex: ExplorationConfig, lidar: LidarConfig,
                 rng: np.random.Generator, *, blocked: bool, free_below: float) -> float:
-    """The heading of a new Lévy step of ``length`` m by eq. 7.5 with 7.9 (:func:`swarmmap.mi.heading_scores`)
+    """The heading of a new Lévy step of ``length`` m by eq. 7.5 with 7.9 (:func:`swarmmap.explore.information.heading_scores`)
     on the robot's own map, among ``mi_headings`` evenly spaced candidates with a random offset; after
     a ``blocked`` step (the robot met an obstacle its map may not show yet) not within 45 degrees of
     ``theta``; a uniform heading where no candidate scores. The segment stops at the first cell not
     known free (P >= ``free_below``)."""
-    from .mi import heading_scores
+    from .information import heading_scores
 
     reach = min(length, ex.mi_poses * ex.mi_spacing_m) + lidar.range_max_m + 2 * max(m.grid.cell_m)
     dx, dy = m.grid.cell_m

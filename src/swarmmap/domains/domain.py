@@ -16,8 +16,8 @@ from typing import Callable
 import numpy as np
 from scipy import ndimage
 
-from .errors import DomainError, ParameterError
-from .grid import GridGeometry
+from ..errors import DomainError, ParameterError
+from ..grid import GridGeometry
 
 
 @dataclass(frozen=True)
@@ -339,9 +339,9 @@ GENERATORS: tuple[str, ...] = ("cave", "office")
 
 
 def generate(kind: str, *, seed: int, size_m: tuple[float, float]) -> Domain:
-    """A generated chapter-7 environment: ``"cave"`` (:func:`swarmmap.environments.cave`) or
-    ``"office"`` (:func:`swarmmap.environments.office`) of ``size_m`` from ``seed``."""
-    from . import environments
+    """A generated chapter-7 environment: ``"cave"`` (:func:`swarmmap.domains.generated.cave`) or
+    ``"office"`` (:func:`swarmmap.domains.generated.office`) of ``size_m`` from ``seed``."""
+    from . import generated as environments
 
     if kind not in GENERATORS:
         raise ParameterError("generator", kind, "one of " + ", ".join(GENERATORS))
@@ -380,7 +380,7 @@ BUILTINS: dict[str, BuiltinSpec] = {
         circles=[(4.0, 15.0, 1.5)],
         description="20 m x 20 m, six obstacles, a 0.4 m gap between the two central blocks"),
         "Figs. 5.9, 6.8", 1, 6),
-    # Chapter 7: the environments the swarm explores (section 7.6), generated (swarmmap.environments).
+    # Chapter 7: the environments the swarm explores (section 7.6), generated (swarmmap.domains.generated).
     "plain-16m": BuiltinSpec(_b("plain-16m", 16.0, description="16 m x 16 m, no obstacle (the thesis's plain box)"),
                              "Figs. 7.8-7.9", 1, 0),
     "cave-16m": BuiltinSpec(_generated("cave-16m", "cave", 1, (16.0, 16.0)), "Figs. 7.4, 7.8-7.9 (the Stage cave's size)", 1, 6),
