@@ -104,13 +104,11 @@ def pde_estimate(scenario, *, domain=None) -> dict:
     at the fastest deployment), its kept states (``states``: every state below
     ``ALL_STATES_BYTES``, else every ceil(sqrt(steps))-th, per deployment), the micro model's robots
     and its own steps (``micro``)."""
-    from .pde.model import ALL_STATES_BYTES
-
-    p = scenario.pde
     from .grid import GridGeometry
     from .domains.sources import build_domain
-    from .pde.model import stable_dt
+    from .pde.model import ALL_STATES_BYTES, stable_dt
 
+    p = scenario.pde
     n = p.macro_grid
     dom = build_domain(scenario.domain) if domain is None else domain
     grid = GridGeometry.covering(dom.origin_m, dom.size_m, dom.size_m[0] / n)
