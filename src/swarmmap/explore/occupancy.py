@@ -29,9 +29,9 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
-from .config import at_most, cell, option, probability
-from .grid import GridGeometry
-from .sim.lidar import traversal_start, traversal_step
+from ..config import at_most, cell, option, probability
+from ..grid import GridGeometry
+from .lidar import traversal_start, traversal_step
 
 
 @dataclass(frozen=True)
@@ -392,7 +392,7 @@ def map_scans(scans, *, config: OccupancyConfig, margin_m: float = 1.0, range_ca
     NaN, -inf or non-positive range is left out (REP 117's invalid readings). ``range_cap_m``
     shortens every beam to at most that range and treats those it cuts as no-returns (a SICK's
     81.83 m no-return reading then clears only the first ``range_cap_m``)."""
-    from .grid import GridGeometry
+    from ..grid import GridGeometry
 
     hx, hy = [scans["x"]], [scans["y"]]
     for k in range(len(scans)):
