@@ -22,7 +22,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMAND = {"adr": "pde", "field": "field", "explore": "explore"}
-TIMING = ("elapsed", "seconds", "wall", "_per_s", "reconstruction_s", "python")
+TIMING = ("elapsed", "seconds", "wall", "_per_s", "reconstruction_s", "inversion_s", "python")
 
 
 def _command(name: str) -> str:
