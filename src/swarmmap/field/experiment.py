@@ -88,15 +88,14 @@ def read_readings(path: str, n_nodes: int) -> tuple[np.ndarray, np.ndarray, np.n
     network index) and ``value``, every node read at every time. Returns (the nodes, sorted; the
     times, sorted; the values (times, nodes)); refuses a bad file naming the row or the gap."""
     import pyarrow as pa
-    import pyarrow.csv as pacsv
 
     from ..errors import LogFormatError
+    from ..io.tables import read_csv
 
     where = f"field.readings = {path!r}"
     try:
-        table = pacsv.read_csv(path)
-        table.column_names  # decodes the header: a UnicodeDecodeError here, not later
-    except (OSError, pa.ArrowException, UnicodeDecodeError) as exc:
+        table = read_csv(path)
+    except (OSError, pa.ArrowException) as exc:
         raise LogFormatError(f"{where}: cannot read it as CSV ({str(exc).splitlines()[0]})") from None
     missing = [c for c in ("t_s", "node", "value") if c not in table.column_names]
     if missing:

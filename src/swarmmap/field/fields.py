@@ -21,13 +21,12 @@ def gaussian_bumps(positions: np.ndarray, bumps) -> np.ndarray:
 def read_gridded_csv(path: str | Path, columns) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A regular grid from a CSV with x, y and value columns: (xs, ys, values (ny, nx) with NaN where
     a cell is absent or its value is empty)."""
-    import pyarrow.csv as pacsv
+    from ..io.tables import read_csv
 
     path = Path(path)
     try:
-        table = pacsv.read_csv(path)
-        table.column_names  # decodes the header: a UnicodeDecodeError here, not later
-    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        table = read_csv(path)
+    except (OSError, ValueError) as exc:
         raise ParameterError("path", str(path), f"a readable CSV file ({exc})") from None
     for c in columns:
         if c not in table.column_names:

@@ -169,17 +169,16 @@ def read_csv(path: str | Path, *, columns: dict[str, str] | None = None, sigma_m
     ``cxx``, ``cxy``, ``cyy``, m^2) to the file's headers (default: the same names). Without a
     covariance, ``sigma_m`` gives an isotropic one; without ``robot``, every row is robot 0."""
     import pyarrow as pa
-    import pyarrow.csv as pacsv
+
+    from .tables import read_csv as read_table
 
     path = Path(path)
     names = {f: f for f in CSV_FIELDS} | dict(columns or {})
     try:
-        table = pacsv.read_csv(path)
-        have = set(table.column_names)
+        table = read_table(path)
     except (OSError, pa.ArrowException) as exc:
         raise LogFormatError(f"CSV {str(path)!r}: cannot read it ({str(exc).splitlines()[0]})") from None
-    except UnicodeDecodeError:
-        raise LogFormatError(f"CSV {str(path)!r}: its header is not UTF-8 text; expected a CSV of poses") from None
+    have = set(table.column_names)
 
     def col(f):
         arr = table.column(names[f]).to_numpy(zero_copy_only=False)

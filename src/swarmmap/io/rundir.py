@@ -48,7 +48,10 @@ RUN_ENTRIES = frozenset({SCENARIO, SUMMARY, REPORT, POSES, EVIDENCE, ROADMAP, RO
 
 
 def _not_ours(path: Path) -> str | None:
-    """Why folder ``path`` is not a run directory (:func:`is_run_directory`), or None when it is one."""
+    """Why folder ``path`` is not a run directory, or None when it is one: a run directory's
+    ``summary.json`` is a JSON object naming the swarmmap version that wrote it, and it holds
+    nothing but :data:`RUN_ENTRIES` (and the hidden temporary files of an atomic write). Only such
+    a folder is replaced by ``force``."""
     try:
         summary = json.loads((path / SUMMARY).read_text())
         names = sorted(p.name for p in path.iterdir())
@@ -58,13 +61,6 @@ def _not_ours(path: Path) -> str | None:
         return f"its {SUMMARY} was not written by swarmmap"
     foreign = [n for n in names if n not in RUN_ENTRIES and not (n.startswith(".") and ".tmp-" in n)]
     return f"it holds {', '.join(foreign[:3])}{' ...' if len(foreign) > 3 else ''}" if foreign else None
-
-
-def is_run_directory(path: str | Path) -> bool:
-    """True when ``path`` is a folder swarmmap wrote: its ``summary.json`` is a JSON object naming the
-    swarmmap version that wrote it, and it holds nothing but :data:`RUN_ENTRIES` (and the hidden
-    temporary files of an atomic write). Only such a folder is replaced by ``force``."""
-    return Path(path).is_dir() and _not_ours(Path(path)) is None
 
 
 def _protected(path: Path) -> str | None:
@@ -82,7 +78,7 @@ def _protected(path: Path) -> str | None:
 def check_out_dir(out: str | Path, *, force: bool, keep: str | Path | None = None) -> Path:
     """Refuse an ``out`` that a run must not replace: a file; the current folder, a parent of it, the
     home folder or a mount point; a non-empty folder without ``force``; with ``force``, a
-    non-empty folder that is not a run directory (:func:`is_run_directory`), unless it is
+    non-empty folder that is not a run directory (:func:`_not_ours`), unless it is
     ``keep``, whose files the run copies first. Refuses, with a :class:`ParameterError` naming
     ``out``, before anything is computed; so is a folder the run could not be written beside."""
     out = Path(out)

@@ -48,14 +48,13 @@ def read_active_fraction(path: str, *, duration_s: float, where: str = "data") -
     from 0 to at least ``duration_s``) and ``g`` (in [0, 1]). Refuses a bad file naming ``where``,
     the row and what is expected."""
     import pyarrow as pa
-    import pyarrow.csv as pacsv
 
     from ..errors import LogFormatError
+    from ..io.tables import read_csv
 
     try:
-        table = pacsv.read_csv(path)
-        table.column_names  # decodes the header: a UnicodeDecodeError here, not later
-    except (OSError, pa.ArrowException, UnicodeDecodeError) as exc:
+        table = read_csv(path)
+    except (OSError, pa.ArrowException) as exc:
         raise LogFormatError(f"{where} = {path!r}: cannot read it as CSV ({str(exc).splitlines()[0]})") from None
     for c in ("t_s", "g"):
         if c not in table.column_names:
