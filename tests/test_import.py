@@ -45,7 +45,7 @@ def test_a_poselog_round_trips_through_a_ros_bag(tmp_path, version):
 def test_the_byte_reader_equals_the_rosbags_deserializer(tmp_path):
     from rosbags.highlevel import AnyReader
 
-    from swarmmap.io.logs import _pose_fields
+    from swarmmap.io.logs.rosbag import _pose_fields
 
     for version, path in ((1, tmp_path / "b.bag"), (2, tmp_path / "b2")):
         write_rosbag(path, _log(n=10), version=version)
@@ -252,11 +252,11 @@ def test_the_ros1_walker_reads_what_rosbags_reads(tmp_path):
     messages in the same order, on a synthetic bag and (where present) on the shared bz2 bag."""
     from rosbags.highlevel import AnyReader
 
-    from swarmmap.io.logs import _Ros1Walker
+    from swarmmap.io.logs._ros1 import Ros1Walker
 
     bags = [write_rosbag(tmp_path / "b.bag", _log(n=200, robots=2))] + ([BAG] if BAG.is_file() else [])
     for bag in bags:
-        walker = _Ros1Walker(bag)
+        walker = Ros1Walker(bag)
         try:
             with AnyReader([bag]) as ref:
                 assert sorted((c.topic, c.msgtype) for c in walker.connections) == sorted(
