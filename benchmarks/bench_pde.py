@@ -25,7 +25,7 @@ from swarmmap.io.rundir import RunWriter
 from swarmmap.domains.sources import build_domain
 from swarmmap.pde.config import PdeOptimizer, PdePerimeter, PdeStart
 from swarmmap.pde.experiment import build_model, choose_indicator, run_inversion
-from swarmmap.pde.model import _SpacingTuner
+from swarmmap.pde._tuning import SpacingTuner
 from swarmmap.pipeline import pde_run
 from swarmmap.scenario import builtin_scenarios, load_any_scenario
 
@@ -144,8 +144,8 @@ def _fastest(fn, reps):
 
 def sweep_speed(name="adr-rectangle", reps=10):
     """One forward and one adjoint sweep on the scenario's 51 x 51 grid, in seconds, the fastest of
-    ``reps`` each: the fused numba sweeps (:func:`~swarmmap.pde.model.forward_sweep`,
-    :func:`~swarmmap.pde.model.adjoint_sweep`) as the model runs them once it has timed its
+    ``reps`` each: the fused numba sweeps (:func:`~swarmmap.pde._sweeps.forward_sweep`,
+    :func:`~swarmmap.pde._sweeps.adjoint_sweep`) as the model runs them once it has timed its
     spacings (:meth:`~swarmmap.pde.model.ADRModel.spacing_options`), keeping every state, and keeping
     checkpoints (recomputing between them); the sparse-matrix step loop they replaced; and the
     largest relative difference of the gradients."""
@@ -170,7 +170,7 @@ def sweep_speed(name="adr-rectangle", reps=10):
             acc += lam * states[n]
         return -model.k * model.dt * acc
 
-    for _ in range(len(model.spacing_options(1)) * _SpacingTuner.BURST):  # the tuner's first bursts
+    for _ in range(len(model.spacing_options(1)) * SpacingTuner.BURST):  # the tuner's first bursts
         model.objective_and_gradient(K, use=[0])
     t_fused, fused = _fastest(lambda: model.objective_and_gradient(K, use=[0])[1], reps)
     spacing = {}

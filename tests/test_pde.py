@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.special import ndtr
 
-from swarmmap.pde.model import _SpacingTuner
+from swarmmap.pde._tuning import SpacingTuner
 from swarmmap.pde import (ADRModel, Deployment, indicator_map, invert, iou, noise_objective, perimeter,
                           simulate_encounters, square_grid, tube_initial_guess)
 from swarmmap.pde.invert import INDICATOR_LEVELS, tube_end_time
@@ -475,7 +475,7 @@ def test_the_checkpoint_spacing_does_not_change_the_gradient():
     model.checkpoint_every = 7
     ref = model.objective_and_gradient(K)
     model.checkpoint_every = None
-    for _ in range(2 * _SpacingTuner.BURST + 1):
+    for _ in range(2 * SpacingTuner.BURST + 1):
         J, g = model.objective_and_gradient(K)
         assert J == ref[0] and np.array_equal(g, ref[1])
     tuner = model._tuners[(2, min(2, numba.get_num_threads()), (1, sqrt_steps))]
@@ -494,8 +494,8 @@ def test_the_spacing_tuner_takes_the_faster_and_tries_the_other_again():
     SAMPLES times, each taken after WARM calls in a row of it, so that neither a cold start nor
     one slow run decides; a burst of the other every RETRY calls; and a change of which is faster
     is followed."""
-    B, W, R = _SpacingTuner.BURST, _SpacingTuner.WARM, _SpacingTuner.RETRY
-    tuner = _SpacingTuner((1, 24))
+    B, W, R = SpacingTuner.BURST, SpacingTuner.WARM, SpacingTuner.RETRY
+    tuner = SpacingTuner((1, 24))
     cost = {1: 2.0, 24: 3.0}
     chosen, streak, timed_1 = [], 0, 0
     for call in range(2 * B + 3 * (R + B)):
@@ -525,7 +525,7 @@ def test_the_wavefront_sweep_gives_the_flat_loops_bits(extra):
     one step at a time over the whole grid (a loop here over the same step kernel and sum), with
     a last pass shorter than the others; J and the gradient are the same bits with every state
     kept and with checkpoints."""
-    from swarmmap.pde.model import WAVE_MIN_SIDE, WAVE_STEPS, _forward_step, _sum, forward_sweep
+    from swarmmap.pde._sweeps import WAVE_MIN_SIDE, WAVE_STEPS, _forward_step, _sum, forward_sweep
 
     rng = np.random.default_rng(11)
     n = WAVE_MIN_SIDE + extra  # 2: the last pass's last band starts on the grid's last row
@@ -567,7 +567,7 @@ def test_models_beyond_the_state_budget_keep_checkpoints(monkeypatch):
 def test_the_padded_diagonal_is_the_step_matrix_diagonal():
     """step_diagonal (the sweeps' padded layout, 0 on the frame) against the sparse step's
     diagonal, for advection both ways; padded and unpadded are inverses."""
-    from swarmmap.pde.model import padded, step_diagonal, unpadded
+    from swarmmap.pde._sweeps import padded, step_diagonal, unpadded
 
     model = _model(9, [Deployment((0.5, 0.5), (0.02, -0.03), 0.1)])
     d = step_diagonal(9, *model.faces[0])
