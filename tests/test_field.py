@@ -210,12 +210,12 @@ def test_process_noise_variance_matches_eq_8_20():
 
 
 def test_shipped_salinity_excerpt_is_the_shared_data(shared_data):
-    """The package's WOA13 excerpt (scenarios/data) repeats the shared file's rows over its region."""
+    """The package's WOA13 excerpt (scenario/builtin/data) repeats the shared file's rows over its region."""
     from importlib import resources
 
     import pyarrow.csv as pacsv
 
-    shipped = pacsv.read_csv(resources.files("swarmmap.scenarios") / "data" / "woa13_surface_61W29W_19N41N.csv")
+    shipped = pacsv.read_csv(resources.files("swarmmap.scenario.builtin") / "data" / "woa13_surface_61W29W_19N41N.csv")
     full = pacsv.read_csv(shared_data / "env_fields" / "woa13_surface" / "woa13_surface_salinity_temperature.csv")
     lon, lat = (full.column(c).to_numpy() for c in ("longitude_deg", "latitude_deg"))
     sel = (lon >= -61) & (lon <= -29) & (lat >= 19) & (lat <= 41)

@@ -72,7 +72,7 @@ def test_every_builtin_scenario_round_trips_through_toml(name):
 
 def test_builtin_relative_paths_resolve_against_the_package():
     s = load_any_scenario("field-salinity-grid")
-    assert s.field.csv.endswith("scenarios/data/woa13_surface_61W29W_19N41N.csv")
+    assert s.field.csv.endswith("scenario/builtin/data/woa13_surface_61W29W_19N41N.csv")
 
 
 def test_run_estimate_counts_the_recorded_samples():

@@ -82,3 +82,49 @@ def test_readme_python_example_runs():
 def test_readme_is_a_landing_page():
     words = len((SRC.parents[1] / "README.md").read_text().split())
     assert words < 1500, words
+
+
+def _private_imports(root: Path = SRC) -> list[str]:
+    """``from swarmmap.x import _name`` (and ``module._name``) outside ``cli/``: one module reaching into another."""
+    found = []
+    for path in root.rglob("*.py"):
+        rel = path.relative_to(root).as_posix()
+        if rel.startswith("cli/") or rel == "cli.py":
+            continue
+        tree = ast.parse(path.read_text())
+        aliases = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.level > 0 or (node.module or "").startswith("swarmmap")):
+                for a in node.names:
+                    if a.name.startswith("_") and not a.name.startswith("__"):
+                        found.append(f"{rel}: from {'.' * node.level}{node.module or ''} import {a.name}")
+                    else:
+                        aliases.add(a.asname or a.name)
+            elif isinstance(node, ast.Import):
+                aliases.update(a.asname or a.name for a in node.names if a.name.startswith("swarmmap"))
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in aliases
+                    and node.attr.startswith("_") and not node.attr.startswith("__")):
+                found.append(f"{rel}: {node.value.id}.{node.attr}")
+    return sorted(found)
+
+
+def test_no_module_outside_the_cli_imports_a_private_name():
+    assert _private_imports() == []
+
+
+def test_the_private_name_check_sees_one(tmp_path):
+    (tmp_path / "a.py").write_text("from .scenario import _kind, kind_of\nimport swarmmap.grid as g\ng._square(1)\n")
+    (tmp_path / "cli").mkdir()
+    (tmp_path / "cli" / "b.py").write_text("from ..scenario import _kind\n")
+    assert _private_imports(tmp_path) == ["a.py: from .scenario import _kind", "a.py: g._square"]
+
+
+#: modules of numba kernels, long because a kernel must be one loop (DESIGN.md: numba for loops that must be loops)
+KERNEL_MODULES = {"sim/kernels.py", "pde/_sweeps.py"}
+
+
+def test_no_source_file_over_400_lines():
+    long = {p.relative_to(SRC).as_posix(): n for p in SRC.rglob("*.py")
+            if (n := len(p.read_text().splitlines())) > 400}
+    assert {k: v for k, v in long.items() if k not in KERNEL_MODULES} == {}

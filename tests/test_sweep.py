@@ -125,7 +125,7 @@ def test_bad_reduced_and_plot_tables_are_refused(sweep_file, tmp_path, capsys, e
 def test_curves_are_kept_and_plotted_point_by_point():
     import numpy as np
 
-    from swarmmap.sweep import flatten
+    from swarmmap.io.tables import flatten
     from swarmmap.viz import sweep_figure
 
     flat = flatten({"explore": {"series": {"t_s": [0, 10, 20], "entropy_bits": [9.0, 5.0, 1.0]}, "ok": True},

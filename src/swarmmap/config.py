@@ -123,8 +123,14 @@ def scenario_keys(names: dict[str, str] | str) -> Iterator[None]:
 
 def resolve_path(value: str, where: str, *, base_dir: Path | None) -> str:
     """The one relative-path rule: a relative path is relative to the folder of the file that
-    names it (a built-in scenario's folder is the package's ``scenarios/``), never to the
-    working directory. Returns the absolute path; refuses a missing file naming ``where``."""
+    names it, never to the working directory; ``package:PATH`` is relative to the built-in
+    scenarios' folder (``swarmmap/scenario/builtin``), so a copy of a built-in scenario that names
+    the data shipped with the package runs wherever it is saved. Returns the absolute path;
+    refuses a missing file naming ``where``."""
+    if value.startswith("package:"):
+        from importlib import resources
+
+        base_dir, value = Path(str(resources.files("swarmmap.scenario.builtin"))), value.removeprefix("package:")
     p = Path(value).expanduser()
     if not p.is_absolute():
         p = (base_dir or Path.cwd()) / p

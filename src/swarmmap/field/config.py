@@ -23,7 +23,7 @@ class FieldConfig:
     source: Literal["gaussian", "csv"] = option("gaussian", doc="the field: Gaussian bumps or a gridded CSV")
     bumps: tuple[tuple[float, float, float, float], ...] = option(
         lambda: ((0.6, 0.6, 0.15, 1.0),), doc="[cx, cy, width, amplitude] per bump")
-    csv: str | None = option(None, doc="gridded field file (relative to the scenario's folder)")
+    csv: str | None = option(None, doc="gridded field file (relative to the scenario's folder; package:PATH: the package's data)")
     columns: tuple[str, str, str] | None = option(None, doc="[x-column, y-column, value-column]")
     missing: Literal["error", "nearest"] = option("error", doc="nodes on missing data: refuse | nearest valid cell")
     readings: str | None = option(None, doc="a CSV of measured readings, columns t_s, node, value (relative to the "

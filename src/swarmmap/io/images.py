@@ -7,7 +7,7 @@ import numpy as np
 
 from ..errors import DomainError
 from ..grid import GridGeometry
-from .rosmap import _load_image_gray
+from .rosmap import load_image_gray
 
 
 def read_image_domain(path: str | Path, *, size_m=None, resolution_m=None, origin_m=(0.0, 0.0),
@@ -26,7 +26,7 @@ def read_image_domain(path: str | Path, *, size_m=None, resolution_m=None, origi
     path = Path(path)
     if (size_m is None) == (resolution_m is None):
         raise DomainError(f"image {path.name}: give exactly one of size_m or resolution_m")
-    gray, alpha = _load_image_gray(path)
+    gray, alpha = load_image_gray(path)
     occupied = np.flipud(gray < threshold)
     if alpha is not None:
         occupied &= np.flipud(alpha > 0)

@@ -4,14 +4,7 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
-
-def _flatten(d, prefix=""):
-    for k, v in d.items():
-        key = f"{prefix}.{k}" if prefix else str(k)
-        if isinstance(v, dict):
-            yield from _flatten(v, key)
-        else:
-            yield key, v
+from .tables import dotted
 
 
 def _fmt(v) -> str:
@@ -25,7 +18,7 @@ def _fmt(v) -> str:
 def render_report(summary: dict, figures: list[str], *, title: str, scenario_toml: str | None = None) -> str:
     """HTML text of a report; ``figures`` are paths relative to the run directory."""
     rows = "\n".join(
-        f"<tr><th>{html.escape(k)}</th><td>{html.escape(_fmt(v))}</td></tr>" for k, v in _flatten(summary)
+        f"<tr><th>{html.escape(k)}</th><td>{html.escape(_fmt(v))}</td></tr>" for k, v in dotted(summary)
     )
     figs = "\n".join(
         f'<figure><img src="{html.escape(f)}" alt="{html.escape(Path(f).stem)}">'

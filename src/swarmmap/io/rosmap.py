@@ -37,7 +37,9 @@ class RosMap:
     image_path: Path
 
 
-def _load_image_gray(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
+def load_image_gray(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
+    """(gray levels 0-255 as floats, the alpha channel or None) of an image of any mode Pillow
+    reads (16-bit images scaled to 0-255); an unreadable image raises a one-line error."""
     from PIL import Image, UnidentifiedImageError
 
     try:
@@ -117,7 +119,7 @@ def read_ros_map(yaml_path: str | Path) -> RosMap:
     img_path = Path(image)
     if not img_path.is_absolute():
         img_path = yaml_path.parent / img_path
-    gray, alpha = _load_image_gray(img_path)
+    gray, alpha = load_image_gray(img_path)
     gray = np.flipud(gray)  # top image row = far edge -> row 0 = min y
     alpha = None if alpha is None else np.flipud(alpha)
 

@@ -139,7 +139,7 @@ def detection_figure(rows: list[dict]):
 def exploration_figures(result, domain, persistence=None) -> dict:
     """The figures of an exploration: the swarm over the domain, four robots' maps, coverage and
     entropy against time, the consensus norms (Fig. 7.11a) and the map's barcode."""
-    from .maps import _frame
+    from .axes import map_frame
 
     out = {}
     fig, ax = new_figure()
@@ -156,7 +156,7 @@ def exploration_figures(result, domain, persistence=None) -> dict:
         grid = result.maps[i].grid
         ax.imshow(np.where(obs, 1 - p, np.nan), origin="lower", extent=grid.bounds_m, cmap="gray", vmin=0, vmax=1,
                   interpolation="nearest")
-        _frame(ax, grid, f"robot {i}")
+        map_frame(ax, grid, f"robot {i}")
     out["maps.png"] = fig
     fig = Figure(figsize=(10.0, 3.5), layout="constrained")
     a1, a2 = fig.subplots(1, 2)

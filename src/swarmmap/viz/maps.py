@@ -5,16 +5,7 @@ import json
 
 import numpy as np
 
-from .axes import ensure_axes
-
-
-def _frame(ax, grid, title):
-    ax.set_aspect("equal")
-    ax.set_xlim(grid.bounds_m[:2])
-    ax.set_ylim(grid.bounds_m[2:])
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(title)
+from .axes import ensure_axes, map_frame
 
 
 def plot_free_probability(p_free, grid, *, ax=None, title="p_f: probability that a cell is free"):
@@ -22,7 +13,7 @@ def plot_free_probability(p_free, grid, *, ax=None, title="p_f: probability that
     ax = ensure_axes(ax)
     cs = ax.contourf(grid.x_centres(), grid.y_centres(), p_free, levels=np.linspace(0, 1, 11), cmap="viridis")
     ax.figure.colorbar(cs, ax=ax, shrink=0.8, label="p_f")
-    _frame(ax, grid, title)
+    map_frame(ax, grid, title)
     return ax
 
 
@@ -71,7 +62,7 @@ def plot_segmentation(seg, grid, *, ax=None, title=None):
     ax.imshow(lab, origin="lower", extent=grid.bounds_m, cmap=cmap, vmin=0.5, vmax=n + 0.5, interpolation="nearest")
     ax.imshow(np.where(seg.boundary, 0.0, np.nan), origin="lower", extent=grid.bounds_m, cmap="gray",
               interpolation="nearest")
-    _frame(ax, grid, title or f"segmentation: {seg.obstacles} obstacles off the boundary ({seg.n} in all)")
+    map_frame(ax, grid, title or f"segmentation: {seg.obstacles} obstacles off the boundary ({seg.n} in all)")
     return ax
 
 
@@ -91,7 +82,7 @@ def plot_agvd(agvd, graph, occupied, grid, *, ax=None, title=None, route=None):
         ax.plot(*p[0], "s", color="tab:green", ms=7)
         ax.plot(*p[-1], "*", color="tab:red", ms=10)
         ax.legend(loc="upper right", fontsize="small")
-    _frame(ax, grid, title or f"AGVD roadmap: {graph.number_of_nodes()} nodes, {graph.number_of_edges()} edges")
+    map_frame(ax, grid, title or f"AGVD roadmap: {graph.number_of_nodes()} nodes, {graph.number_of_edges()} edges")
     return ax
 
 
@@ -105,11 +96,11 @@ def plot_metric_map(occupied, grid, *, truth=None, axes=None, threshold=None):
     t = f" (p_f < {threshold:.2f} occupied)" if threshold is not None else ""
     axes[0].imshow(np.where(occupied, 0.0, 1.0), origin="lower", extent=grid.bounds_m, cmap="gray", vmin=0, vmax=1,
                    interpolation="nearest")
-    _frame(axes[0], grid, "metric map" + t)
+    map_frame(axes[0], grid, "metric map" + t)
     if truth is not None:
         err = np.asarray(occupied) != np.asarray(truth)
         axes[1].imshow(err, origin="lower", extent=grid.bounds_m, cmap="Reds", vmin=0, vmax=1, interpolation="nearest")
-        _frame(axes[1], grid, f"error: {err.mean():.3f} of the cells misclassified")
+        map_frame(axes[1], grid, f"error: {err.mean():.3f} of the cells misclassified")
     return axes
 
 

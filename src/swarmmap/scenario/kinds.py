@@ -9,34 +9,28 @@ A scenario is one of three kinds, told apart by its tables: a swarm :class:`Scen
 :mod:`swarmmap.config`. This module composes them and adds the checks that span tables. Every
 problem raises :class:`~swarmmap.errors.ScenarioError` naming ``section.key``, the value and what
 is expected. Relative paths resolve against the scenario file's folder (for a built-in scenario,
-the package's ``scenarios/`` folder).
+the package's ``scenario/builtin/`` folder, also named ``package:``). :data:`KINDS` is the one
+registry of the kinds: the table that tells each, its command, class and parser.
 """
 from __future__ import annotations
 
-import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from . import config
-from .config import check_multiple, fail, nonneg, option, scenario_keys
-from .errors import DomainError, ScenarioError
-from .explore.run import CommunicationConfig, ExplorationConfig
-from .field.config import FieldConfig
-from .domains.sources import DomainConfig, TransmitterConfig, build_domain, check_domain_config
-from .maps.stage import MAP_METHODS, MappingConfig
-from .explore.occupancy import OccupancyConfig
-from .pde.config import DeploymentConfig, PdeConfig
-from .sim.config import LocalizationConfig, SwarmConfig
-from .explore.lidar import LidarConfig
-
-__all__ = ["Scenario", "PdeScenario", "FieldScenario", "DomainConfig", "TransmitterConfig", "SwarmConfig",
-           "LocalizationConfig", "MappingConfig", "PdeConfig", "DeploymentConfig", "FieldConfig",
-           "load_scenario", "load_any_scenario", "parse_scenario", "parse_pde_scenario", "parse_field_scenario",
-           "scenario_to_toml", "builtin_scenarios", "builtin_scenario_text", "build_domain"]
-
+from .. import config
+from ..config import check_multiple, fail, nonneg, option, scenario_keys
+from ..errors import DomainError, ScenarioError
+from ..explore.run import CommunicationConfig, ExplorationConfig
+from ..field.config import FieldConfig
+from ..domains.sources import DomainConfig, build_domain, check_domain_config
+from ..maps.stage import MAP_METHODS, MappingConfig
+from ..explore.occupancy import OccupancyConfig
+from ..pde.config import PdeConfig
+from ..sim.config import LocalizationConfig, SwarmConfig
+from ..explore.lidar import LidarConfig
 
 @dataclass(frozen=True)
 class _Header:
@@ -183,90 +177,32 @@ def parse_explore_scenario(data: dict, *, base_dir: Path | None = None) -> Explo
     return replace(sc, domain=domain_cfg)
 
 
-def _kind(data: dict):
-    if "exploration" in data:
-        return parse_explore_scenario
-    if "field" in data:
-        return parse_field_scenario
-    if "pde" in data:
-        return parse_pde_scenario
-    return parse_scenario
+@dataclass(frozen=True)
+class Kind:
+    """One scenario kind: the ``table`` that tells it (None: a swarm scenario, which has none of the
+    others), the ``command`` that runs it, its frozen ``cls``, its ``parse`` function and its
+    heading in ``docs/scenarios.md``."""
+
+    table: str | None
+    command: str
+    cls: type
+    parse: Callable
+    title: str
 
 
-def load_any_scenario(name_or_path: str | Path) -> Scenario | FieldScenario | PdeScenario | ExploreScenario:
-    """A swarm :class:`Scenario`, or a :class:`FieldScenario` / :class:`PdeScenario` for files with a
-    ``[field]`` / ``[pde]`` table."""
-    text, base, label = _scenario_text(name_or_path)
-    data = config.parse_toml(text, label)
-    return _kind(data)(data, base_dir=base)
+KINDS = (Kind(None, "run", Scenario, parse_scenario, "Swarm scenarios (`swarmmap run`, `simulate`, `demo`; chapters 4-6)"),
+         Kind("pde", "pde", PdeScenario, parse_pde_scenario, "Feature scenarios (`swarmmap pde`; chapter 3)"),
+         Kind("field", "field", FieldScenario, parse_field_scenario, "Field scenarios (`swarmmap field`; chapter 8)"),
+         Kind("exploration", "explore", ExploreScenario, parse_explore_scenario,
+              "Exploration scenarios (`swarmmap explore`; chapter 7)"))
+"""The scenario kinds, in the order of ``docs/scenarios.md``."""
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load a swarm scenario from a TOML file, or a built-in scenario by name."""
-    text, base, label = _scenario_text(name_or_path)
-    data = config.parse_toml(text, label)
-    for table, cmd in (("field", "field"), ("pde", "pde"), ("exploration", "explore")):
-        if table in data:
-            raise ScenarioError(f"scenario {label!r} is a [{table}] scenario: run it with `swarmmap {cmd}`")
-    return parse_scenario(data, base_dir=base)
+def kind_of(data: dict) -> Kind:
+    """The kind of a scenario table: the last of :data:`KINDS` whose table it has, else a swarm scenario."""
+    return next((k for k in reversed(KINDS) if k.table in data), KINDS[0])
 
 
-def _builtin_dir() -> Path:
-    return Path(str(resources.files("swarmmap.scenarios")))
-
-
-def builtin_scenarios() -> dict[str, str]:
-    """Names of the built-in scenarios mapped to their one-line descriptions."""
-    out = {}
-    for entry in sorted(_builtin_dir().glob("*.toml")):
-        out[entry.stem] = tomllib.loads(entry.read_text()).get("description", "")
-    return out
-
-
-def builtin_scenario_text(name: str) -> str:
-    """The TOML text of built-in scenario ``name``."""
-    entry = _builtin_dir() / f"{name}.toml"
-    if not entry.is_file():
-        raise ScenarioError(f"scenario {name!r} is not built in: expected one of {', '.join(builtin_scenarios())}")
-    return entry.read_text()
-
-
-def _scenario_text(name_or_path: str | Path) -> tuple[str, Path, str]:
-    """(text, the folder its relative paths resolve against, label)."""
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
-        try:
-            return p.read_text(), p.resolve().parent, str(p)
-        except OSError as exc:
-            raise ScenarioError(f"scenario file {str(p)!r}: cannot read it ({exc.strerror})") from None
-        except UnicodeDecodeError:
-            raise ScenarioError(f"scenario file {str(p)!r}: not text; expected a TOML file") from None
-    return builtin_scenario_text(str(name_or_path)), _builtin_dir(), str(name_or_path)
-
-
-def scenario_to_toml(scenario) -> str:
-    """TOML text of the fully resolved scenario; the parse functions read it back unchanged."""
-    return config.to_toml(scenario)
-
-
-def reference_markdown() -> str:
-    """``docs/scenarios.md``: every key of the three scenario kinds, from the config fields' own
-    documentation (``swarmmap scenario reference``; a test fails when the file is stale)."""
-    kinds = ((Scenario, "Swarm scenarios (`swarmmap run`, `simulate`, `demo`; chapters 4-6)"),
-             (PdeScenario, "Feature scenarios (`swarmmap pde`; chapter 3)"),
-             (FieldScenario, "Field scenarios (`swarmmap field`; chapter 8)"),
-             (ExploreScenario, "Exploration scenarios (`swarmmap explore`; chapter 7)"))
-    out = ["# Scenario files", "",
-           "Generated by `swarmmap scenario reference > docs/scenarios.md` from the option declarations",
-           "(`swarmmap.config.option` fields beside each subsystem); do not edit by hand. A scenario is one",
-           "TOML file; its kind is told by its tables (`[pde]`, `[field]`, else a swarm scenario). Unknown",
-           "keys, wrong types and impossible values are refused with one line naming `section.key` (exit 2).",
-           "Relative paths are relative to the scenario file's folder. Units are in the key names:",
-           "`_m` metres, `_s` seconds, `_mps` m/s, `_m2_per_s` m^2/s, `_hz` Hz, `_deg` degrees.", ""]
-    for cls, title in kinds:
-        out += [f"## {title}", "", "| key | type | default | meaning |", "|---|---|---|---|"]
-        for key, tp, default, doc in config.describe(cls):
-            cell = lambda t: t.replace("|", "\\|")  # noqa: E731
-            out.append(f"| `{key}` | {cell(tp)} | `{cell(default)}` | {cell(doc)} |")
-        out.append("")
-    return "\n".join(out)
+def kind_by_command(command: str) -> Kind:
+    """The kind that ``swarmmap COMMAND`` runs (``run``, ``pde``, ``field``, ``explore``)."""
+    return next(k for k in KINDS if k.command == command)

@@ -36,22 +36,15 @@ import hashlib
 import itertools
 import json
 import math
-import os
-import shutil
-import socket
-import tempfile
-import time
-from contextlib import ExitStack
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from . import config
-from .errors import ScenarioError
+from .. import config
+from ..errors import ScenarioError
 
 COMMANDS = ("run", "pde", "field", "explore")
 MAX_TRIALS = 100_000
 """The most trials a sweep may have (points x seeds): 14 hours at a second a trial on 2 workers."""
-_KIND_TABLE = {"pde": "pde", "field": "field", "explore": "exploration"}
 
 
 @dataclass(frozen=True)
@@ -86,14 +79,10 @@ class Sweep:
                               "seed": self.seed, "grid": self.grid, "zip": self.zipped, "plot": list(self.plots)})
 
 
-def _scenario_class(command: str):
-    from .scenario import ExploreScenario, FieldScenario, PdeScenario, Scenario
-
-    return {"run": Scenario, "pde": PdeScenario, "field": FieldScenario, "explore": ExploreScenario}[command]
-
-
 def _valid_keys(command: str) -> list[str]:
-    return [k for k, *_ in config.describe(_scenario_class(command)) if "[]" not in k]
+    from ..scenario import kind_by_command
+
+    return [k for k, *_ in config.describe(kind_by_command(command).cls) if "[]" not in k]
 
 
 _PLOT_KEYS = {"x", "y", "hue", "facet", "stat"}
@@ -136,7 +125,7 @@ def _check_plots(plots) -> tuple:
 def parse_sweep(data: dict, *, base_dir: Path | None = None, reduced: bool = False) -> Sweep:
     """Check a sweep table (module docstring); refuse a bad one with a :class:`ScenarioError` naming
     the key. ``reduced``: the sweep of its ``[reduced]`` table (same points, fewer of them)."""
-    from .scenario import _scenario_text
+    from ..scenario import scenario_text
 
     known = {"command", "scenario", "seeds", "seed", "grid", "zip", "plot", "reduced"}
     for key in data:
@@ -159,7 +148,7 @@ def parse_sweep(data: dict, *, base_dir: Path | None = None, reduced: bool = Fal
     path = Path(scenario)
     if base_dir is not None and not path.is_absolute() and (base_dir / path).exists():
         scenario = str((base_dir / path).resolve())
-    text, scenario_dir, _ = _scenario_text(scenario)
+    text, scenario_dir, _ = scenario_text(scenario)
     valid = _valid_keys(command)
     tables = {}
     for table in ("grid", "zip"):
@@ -199,7 +188,7 @@ def parse_sweep(data: dict, *, base_dir: Path | None = None, reduced: bool = Fal
     sweep = Sweep(command=command, scenario=scenario, seeds=seeds, seed=seed, grid=tables["grid"],
                   zipped=tables["zip"], plots=plots, base_text=text,
                   base_dir=scenario_dir)
-    from .budget import check_fits
+    from ..budget import check_fits
 
     for t in trials(replace(sweep, seeds=1)):  # every point must make a valid scenario (the seed is any)
         check_fits(scenario_for(sweep, t))
@@ -210,7 +199,7 @@ def builtin_sweeps() -> dict[str, str]:
     """The built-in sweeps (the thesis's parameter studies) by name, each with its first comment line."""
     from importlib import resources
 
-    folder = Path(str(resources.files("swarmmap.sweeps")))
+    folder = Path(str(resources.files("swarmmap.sweep.builtin")))
     return {p.stem: p.read_text().splitlines()[0].lstrip("# ") for p in sorted(folder.glob("*.toml"))}
 
 
@@ -236,7 +225,7 @@ def sweep_text(name_or_path: str | Path) -> tuple[str, Path]:
             raise ScenarioError(f"sweep file {str(p)!r}: cannot read it ({exc.strerror})") from None
         except UnicodeDecodeError:
             raise ScenarioError(f"sweep file {str(p)!r}: not text; expected a TOML file") from None
-    folder = Path(str(resources.files("swarmmap.sweeps")))
+    folder = Path(str(resources.files("swarmmap.sweep.builtin")))
     if not (folder / f"{p}.toml").is_file():
         raise ScenarioError(f"sweep {str(p)!r}: neither a file nor a built-in sweep; expected one of "
                             + ", ".join(builtin_sweeps()))
@@ -283,7 +272,7 @@ def trials(sweep: Sweep) -> list[Trial]:
 def scenario_for(sweep: Sweep, trial: Trial):
     """The trial's scenario: the base with the trial's keys set and its seed (validated as the
     command's own parser does)."""
-    from .scenario import _kind
+    from ..scenario import kind_by_command, kind_of
 
     data = config.parse_toml(sweep.base_text, sweep.scenario)
     for key, value in trial.params.items():
@@ -293,243 +282,7 @@ def scenario_for(sweep: Sweep, trial: Trial):
             node = node.setdefault(t, {})
         node[leaf] = value
     data["seed"] = trial.seed
-    table = _KIND_TABLE.get(sweep.command)
-    if (table is None and any(t in data for t in _KIND_TABLE.values())) or (table is not None and table not in data):
+    kind = kind_of(data)
+    if kind is not kind_by_command(sweep.command):
         raise ScenarioError(f"scenario {sweep.scenario!r} is not a `swarmmap {sweep.command}` scenario")
-    return _kind(data)(data, base_dir=sweep.base_dir)
-
-
-def flatten(obj, prefix: str = "") -> dict:
-    """The numbers, strings, booleans and lists of numbers (curves such as ``explore.series``) of a
-    nested dict with dotted names; other lists are left out."""
-    out = {}
-    for key, value in obj.items():
-        name = f"{prefix}.{key}" if prefix else key
-        if isinstance(value, dict):
-            out.update(flatten(value, name))
-        elif isinstance(value, (int, float, str, bool)) or value is None:
-            out[name] = value
-        elif (isinstance(value, list) and value and all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                                          for v in value)):
-            out[name] = [float(v) for v in value] if any(isinstance(v, float) for v in value) else list(value)
-    return out
-
-
-def run_trial(sweep: Sweep, trial: Trial, *, keep_dir: str | None = None) -> dict:
-    """Run one trial and return its record: id, parameters, seed, the flattened summary, status
-    (``ok`` or ``failed``), the error's line, wall time (s) and worker. Never raises for the trial's
-    own errors, so one bad trial does not stop the sweep."""
-    from .io.rundir import run_directory
-    from .pipeline import explore_run, field_run, pde_run, run_scenario
-
-    os.environ.setdefault("MPLBACKEND", "Agg")
-    t0 = time.perf_counter()
-    record = {"trial": trial.id, **{f"param.{k}": v for k, v in trial.params.items()}, "replicate": trial.replicate,
-              "seed": trial.seed}
-    stage = {"run": lambda sc, w: run_scenario(sc, w, map_=True), "pde": lambda sc, w: pde_run(sc, w),
-             "field": lambda sc, w: field_run(sc, w), "explore": lambda sc, w: explore_run(sc, w)}[sweep.command]
-    tmp = None
-    try:
-        sc = scenario_for(sweep, trial)
-        if keep_dir is None:
-            tmp = tempfile.mkdtemp(prefix="swarmmap-trial-")
-            out = Path(tmp) / trial.id
-        else:
-            out = Path(keep_dir) / trial.id
-        with run_directory(out, force=True) as writer:
-            summary = stage(sc, writer)
-        record.update({f"summary.{k}": v for k, v in flatten(summary).items()})
-        record.update(status="ok", error="")
-    except Exception as exc:  # the trial fails, the sweep goes on
-        record.update(status="failed", error=f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}")
-    finally:
-        if tmp is not None:
-            shutil.rmtree(tmp, ignore_errors=True)
-    record.update(wall_s=time.perf_counter() - t0, worker=f"{socket.gethostname()}:{os.getpid()}")
-    return record
-
-
-def _done(out: Path, *, retry_failed: bool) -> dict[str, dict]:
-    done = {}
-    for p in (out / "trials").glob("*.json"):
-        rec = json.loads(p.read_text())
-        if rec.get("status") == "ok" or not retry_failed:
-            done[rec["trial"]] = rec
-    return done
-
-
-def results_table(records: list[dict]):
-    """The tidy table of trial records (pyarrow), one row per trial, columns in a fixed order."""
-    import pyarrow as pa
-
-    columns = sorted({k for r in records for k in r}, key=lambda k: (not k == "trial", k))
-    return pa.Table.from_pylist([{c: r.get(c) for c in columns} for r in records])
-
-
-def _client(stack: ExitStack, workers: int, scheduler: str | None):
-    """A Dask client of the cluster at ``scheduler``, or of a new ``LocalCluster`` of ``workers``
-    single-thread processes (numba's threads set to one as well); closed with ``stack``."""
-    from dask.distributed import Client, LocalCluster
-
-    from .errors import SwarmmapError
-
-    if scheduler:
-        try:
-            return stack.enter_context(Client(scheduler, timeout="10s"))
-        except (OSError, TimeoutError, ValueError, TypeError) as exc:
-            raise SwarmmapError(f"--scheduler {scheduler!r}: cannot reach it ({type(exc).__name__}); expected the "
-                                "address of a running Dask scheduler, e.g. tcp://host:8786") from None
-    os.environ["NUMBA_NUM_THREADS"] = "1"  # inherited by the worker processes
-    cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                               dashboard_address=":0"))
-    return stack.enter_context(Client(cluster))
-
-
-def check_sweep_dir(sweep: Sweep, out: str | Path) -> None:
-    """Refuse an ``out`` that holds something other than this sweep (a rerun of the same sweep
-    resumes it)."""
-    from .errors import RunDirError
-
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise RunDirError(f"--out {str(out)!r}: a file; expected a sweep folder")
-    if out.is_dir() and any(out.iterdir()):
-        old = out / "sweep.toml"
-        if not old.is_file():
-            raise RunDirError(f"--out {str(out)!r}: a non-empty folder that holds no sweep; expected a new or a sweep folder")
-        if old.read_text() != sweep.to_toml():
-            raise RunDirError(f"--out {str(out)!r}: holds another sweep (its sweep.toml differs); expected this sweep's "
-                              "folder or a new one")
-
-
-def run_sweep(sweep: Sweep, out: str | Path, *, workers: int = 2, scheduler: str | None = None,
-              keep_runs: bool = False, retry_failed: bool = False, progress=None, dashboard=None) -> dict:
-    """Run the sweep's missing trials into ``out`` and write ``results.parquet``, ``sweep.toml`` and
-    ``summary.json`` {trials, completed, failed, wall_s}. ``workers`` = 0 runs in this process;
-    otherwise a Dask ``LocalCluster`` of that many single-thread worker processes, or the cluster at
-    ``scheduler``. A worker that dies has its trial retried on another (Dask's ``retries``).
-    ``progress(task, fraction)`` is told the share of trials done, ``dashboard(link)`` Dask's
-    dashboard address."""
-    import pyarrow.parquet as pq
-
-    from .io import atomic
-
-    out = Path(out)
-    check_sweep_dir(sweep, out)
-    t0 = time.perf_counter()
-    todo_all = trials(sweep)
-    done = _done(out, retry_failed=retry_failed)
-    todo = [t for t in todo_all if t.id not in done]
-    keep = str((out / "runs").resolve()) if keep_runs else None
-    with ExitStack() as stack:
-        client = _client(stack, workers, scheduler) if todo and (workers > 0 or scheduler) else None  # before writing
-        (out / "trials").mkdir(parents=True, exist_ok=True)
-        atomic.write_text(out / "sweep.toml", sweep.to_toml())
-
-        def finished(rec: dict) -> None:
-            atomic.write_json(out / "trials" / f"{rec['trial']}.json", rec)
-            done[rec["trial"]] = rec
-            if progress is not None:
-                progress("trials", len(done) / len(todo_all))
-
-        if client is None:
-            for t in todo:
-                finished(run_trial(sweep, t, keep_dir=keep))
-        else:
-            from dask.distributed import as_completed
-
-            if dashboard is not None:
-                dashboard(client.dashboard_link)
-            futures = [client.submit(run_trial, sweep, t, keep_dir=keep, key=f"trial-{t.id}", retries=2, pure=False)
-                       for t in todo]
-            for fut in as_completed(futures):
-                finished(fut.result())
-    records = [done[t.id] for t in todo_all if t.id in done]
-    atomic.write_atomic(out / "results.parquet", lambda p: pq.write_table(results_table(records), p))
-    failed = sum(r["status"] != "ok" for r in records)
-    summary = {"trials": len(todo_all), "completed": len(records) - failed, "failed": failed,
-               "wall_s": time.perf_counter() - t0}
-    write_report(sweep, out, summary, rows=[r for r in records if r["status"] == "ok"])
-    atomic.write_json(out / "summary.json", summary)
-    return summary
-
-
-_HEADLINE = {"run": ("metric.mae", "topology.correct", "rips.correct"), "pde": ("iou", "objective_final"),
-             "field": ("rmse", "relative_error"),
-             "explore": ("explore.coverage_union_final", "explore.entropy_final_bits")}
-
-
-def _column(columns: list[str], key: str, prefix: str, what: str) -> str:
-    """The column of ``key`` given with or without its ``param.``/``summary.`` prefix; refuses a
-    missing one naming the closest choice."""
-    for c in (key, f"{prefix}.{key}"):
-        if c in columns:
-            return c
-    choices = [c[len(prefix) + 1:] for c in columns if c.startswith(prefix + ".")]
-    near = difflib.get_close_matches(key, choices, n=1)
-    raise ScenarioError(f"--{what} {key!r}: not a column of the sweep" + (f" (did you mean {near[0]!r}?)" if near
-                                                                          else f"; expected one of {', '.join(choices[:8])}"))
-
-
-def ok_rows(sweep_dir: str | Path) -> list[dict]:
-    """The completed trials of a sweep folder's ``results.parquet``."""
-    import pyarrow.parquet as pq
-
-    from .errors import LogFormatError
-
-    path = Path(sweep_dir) / "results.parquet"
-    if not path.is_file():
-        raise LogFormatError(f"{str(path)!r}: no results.parquet; expected a sweep folder (swarmmap sweep)")
-    return [r for r in pq.read_table(path).to_pylist() if r.get("status") == "ok"]
-
-
-def plot_columns(rows: list[dict], *, x: str, y: str, hue: str | None = None, facet: str | None = None) -> dict:
-    """The columns of a plot: ``x``, ``hue`` and ``facet`` swept keys (``swarm.robots`` or
-    ``param.swarm.robots``) or, for ``x``, a summary curve (``explore.series.t_s``), ``y`` a summary
-    number or curve (``metric.mae`` or ``summary.metric.mae``)."""
-    columns = sorted({k for r in rows for k in r})
-    try:
-        xc = _column(columns, x, "param", "x")
-    except ScenarioError:
-        xc = _column(columns, x, "summary", "x")
-    return {"x": xc, "y": _column(columns, y, "summary", "y"),
-            "hue": _column(columns, hue, "param", "hue") if hue else None,
-            "facet": _column(columns, facet, "param", "facet") if facet else None}
-
-
-def default_plots(sweep: Sweep, rows: list[dict]) -> list[dict]:
-    """The plots of a sweep without ``[[plot]]``: its command's headline numbers against the first
-    key with several values, one line per value of the second."""
-    varied = [k for k, v in {**sweep.grid, **sweep.zipped}.items() if len({json.dumps(e) for e in v}) > 1]
-    if not varied:
-        return []
-    present = {k for r in rows for k in r}
-    return [{"x": varied[0], "y": y, **({"hue": varied[1]} if len(varied) > 1 else {})}
-            for y in _HEADLINE[sweep.command] if f"summary.{y}" in present]
-
-
-def write_report(sweep: Sweep, out: str | Path, summary: dict, *, rows: list[dict] | None = None) -> list[str]:
-    """``figures/*.png`` of the sweep's plots (its ``[[plot]]`` tables, else :func:`default_plots`)
-    and ``report.html``; returns the figures' paths relative to ``out``. ``rows``: the completed
-    trials' records (default: read from ``results.parquet``)."""
-    from . import viz
-    from .io import atomic
-    from .io.report import render_report
-
-    out = Path(out)
-    rows = ok_rows(out) if rows is None else rows
-    figures = []
-    for k, spec in enumerate(sweep.plots or default_plots(sweep, rows)):
-        if not rows:
-            break
-        try:
-            cols = plot_columns(rows, **{key: spec.get(key) for key in ("x", "y", "hue", "facet")})
-        except ScenarioError as exc:  # a y the trials' summaries lack: the sweep's results stand, the plot is skipped
-            summary.setdefault("warnings", []).append(f"plot[{k}] skipped: {exc}")
-            continue
-        name = f"figures/plot{k + 1}_{cols['y'].split('.', 1)[-1].replace('.', '_')}.png"
-        atomic.write_png(out / name, viz.sweep_figure(rows, **cols, stat=spec.get("stat", STATS[0])))
-        figures.append(name)
-    atomic.write_text(out / "report.html", render_report(summary, figures, title=f"swarmmap sweep: {out.name}",
-                                                         scenario_toml=sweep.to_toml()))
-    return figures
+    return kind.parse(data, base_dir=sweep.base_dir)
