@@ -158,3 +158,26 @@ def test_simulate_with_animation(tmp_path):
     assert 'seed = 4' in (out / "scenario.toml").read_text()
     assert main(["--quiet", "simulate", str(tmp_path / "s.toml"), "--out", str(tmp_path / "x"), "--seed", "-1"]) == 2
     assert not (tmp_path / "x").exists()
+
+
+def test_command_families_are_real_subcommands(capsys):
+    """Each subcommand has only its own options; the group's default keeps the short form."""
+    from swarmmap.cli.base import DefaultGroup
+
+    assert main(["map", "occupancy", "--help"]) == 0
+    assert "--resolution-m" in capsys.readouterr().out
+    assert main(["map", "evidence", "--help"]) == 0
+    assert "--resolution-m" not in capsys.readouterr().out
+    assert main(["sweep", "show", "fig6-9-robots"]) == 0
+    assert 'command = "run"' in capsys.readouterr().out
+    assert main(["sweep", "list"]) == 0
+    assert "fig6-9-robots" in capsys.readouterr().out
+    assert main(["sweep", "plot", "--help"]) == 0 and "--workers" not in capsys.readouterr().out
+    groups = {name: cmd.default for name, cmd in cli.commands.items() if isinstance(cmd, DefaultGroup)}
+    assert groups == {"map": "evidence", "field": "run", "sweep": "run"}
+
+
+def test_map_occupancy_is_its_own_command(tmp_path, capsys):
+    (tmp_path / "run").mkdir()
+    assert main(["map", str(tmp_path / "run"), "--method", "occupancy"]) == 2
+    assert "swarmmap map occupancy RUN_DIR" in capsys.readouterr().err

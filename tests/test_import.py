@@ -117,7 +117,7 @@ def test_import_then_map_occupancy_writes_a_ros_map(tmp_path):
     assert main(["-q", "import", str(tmp_path / "sim.log"), "--out", str(run), "--sigma-m", "0.02"]) == 0
     s = json.loads((run / "summary.json").read_text())
     assert s["import"]["scans"] == 40 and s["truth"] is None and (run / "scans.parquet").is_file()
-    assert main(["-q", "map", str(run), "--method", "occupancy", "--resolution-m", "0.02"]) == 0
+    assert main(["-q", "map", "occupancy", str(run), "--resolution-m", "0.02"]) == 0
     o = json.loads((run / "summary.json").read_text())["occupancy"]
     assert o["occupied_cells"] > 0 and o["occupied_cells"] + o["free_cells"] + o["unknown_cells"] == o["width"] * o["height"]
     d = read_ros_map_domain(run / "map.yaml")  # map_server's format, read back by our domain loader

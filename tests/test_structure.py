@@ -60,7 +60,7 @@ def test_only_viz_and_the_cli_import_matplotlib(module):
 def test_plotting_imports_live_in_viz_and_cli():
     for path in SRC.rglob("*.py"):
         rel = path.relative_to(SRC).as_posix()
-        if rel.startswith("viz/") or rel == "cli.py":
+        if rel.startswith(("viz/", "cli/")):
             continue
         tree = ast.parse(path.read_text())
         names = [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
@@ -89,7 +89,7 @@ def _private_imports(root: Path = SRC) -> list[str]:
     found = []
     for path in root.rglob("*.py"):
         rel = path.relative_to(root).as_posix()
-        if rel.startswith("cli/") or rel == "cli.py":
+        if rel.startswith("cli/"):
             continue
         tree = ast.parse(path.read_text())
         aliases = set()

@@ -270,7 +270,7 @@ def import_run(source, writer: RunWriter, *, format: str = "auto", topics=None, 
 
 
 def occupancy_run(run_dir, writer: RunWriter, *, config, range_cap_m: float | None = None, progress=None) -> dict:
-    """``swarmmap map DIR --method occupancy`` on an imported run: its laser scans into one
+    """``swarmmap map occupancy DIR`` on an imported run: its laser scans into one
     occupancy grid (:func:`swarmmap.explore.occupancy.map_scans`), written as ``map.yaml`` + ``map.pgm``
     (observed cells at or above the model's fixed threshold occupied, unobserved unknown), a
     figure and ``summary.json`` {import, occupancy}."""
@@ -296,7 +296,7 @@ def occupancy_run(run_dir, writer: RunWriter, *, config, range_cap_m: float | No
                              "free_cells": int((obs & ~occupied).sum()), "unknown_cells": int((~obs).sum()),
                              "threshold": config.fixed_threshold, "range_cap_m": range_cap_m,
                              "scans_per_s": len(scans) / seconds, "seconds": round(seconds, 3)}}
-    rundir.finish_run(writer, summary, title=f"swarmmap map --method occupancy: {run_dir}")
+    rundir.finish_run(writer, summary, title=f"swarmmap map occupancy: {run_dir}")
     return summary
 
 
