@@ -248,8 +248,21 @@ def test_measured_readings_reconstruct_as_the_simulated_ones(tmp_path):
     assert main(["-q", "field", str(tmp_path / "s.toml"), "--out", str(tmp_path / "out")]) == 0
     s = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert s["rmse"] is None and s["accessible"] == len(sim.accessible)
-    with np.load(tmp_path / "out" / "field.npz") as z:
-        assert np.allclose(z["x_estimate"], sim.reconstruction.x0, rtol=1e-9, atol=1e-12) and "x_true" not in z.files
+    from swarmmap.io.runfiles import read_field
+
+    z = read_field(tmp_path / "out")
+    assert np.allclose(z["x_estimate"], sim.reconstruction.x0, rtol=1e-9, atol=1e-12) and "x_true" not in z
     (tmp_path / "r.csv").write_text("t_s,node,value\n" + "\n".join(rows[:-1]) + "\n")
     assert main(["-q", "field", str(tmp_path / "s.toml"), "--out", str(tmp_path / "bad")]) == 2
     assert not (tmp_path / "bad").exists()
+
+
+def test_a_shown_builtin_scenario_runs_where_it_is_saved(tmp_path, capsys, monkeypatch):
+    """``scenario show field-salinity-grid > s.toml`` names the packaged CSV by a package: path."""
+    from swarmmap.cli import main
+
+    assert main(["scenario", "show", "field-salinity-grid"]) == 0
+    (tmp_path / "s.toml").write_text(capsys.readouterr().out.replace("duration_s = 50.0", "duration_s = 5.0"))
+    monkeypatch.chdir(tmp_path)
+    assert main(["-q", "field", "s.toml", "--out", str(tmp_path / "out")]) == 0
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["accessible"] == 30

@@ -214,7 +214,7 @@ def test_the_intel_log_imports_to_910_scans_and_its_map_agrees_with_a_reference(
 def test_a_simulated_log_through_csv_maps_without_its_scenario(tmp_path):
     """The demo's PoseLog as a CSV, imported and mapped on its bounding box: the same two obstacles
     as the run that knew its domain, and no truth."""
-    from swarmmap.io.rundir import read_poses
+    from swarmmap.io.runfiles import read_poses
 
     assert main(["-q", "simulate", "demo", "--out", str(tmp_path / "sim")]) == 0
     log = read_poses(tmp_path / "sim")

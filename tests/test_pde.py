@@ -323,6 +323,7 @@ heading_deg = 90.0
 
 def test_cli_pde(tmp_path, capsys):
     from swarmmap.cli import main
+    from swarmmap.io.runfiles import read_feature
 
     (tmp_path / "p.toml").write_text(SMALL)
     assert main(["--quiet", "pde", str(tmp_path / "p.toml"), "--out", str(tmp_path / "run")]) == 0
@@ -337,12 +338,12 @@ def test_cli_pde(tmp_path, capsys):
     assert set(s["objective_by_start"]) == ({"tube"} if reached else {"tube", "empty"})
     assert s["objective_final"] == s["objective_by_start"][s["start"]] == min(s["objective_by_start"].values())
     assert s["indicator_threshold"] in INDICATOR_LEVELS and s["indicator_objective"] > 0.0
-    with np.load(tmp_path / "run" / "K.npz") as z:
-        assert z["K"].shape == z["indicator"].shape == (21, 21)
-        if s["indicator_source"] == "final":
-            assert np.array_equal(z["indicator"], z["K"] >= s["indicator_threshold"])
-        assert s["indicator_perimeter_m"] == perimeter(z["indicator"], h=1.0 / 21)
-        assert s["indicator_iou"] == iou(z["indicator"], z["truth"])
+    z = read_feature(tmp_path / "run")
+    assert z["K"].shape == z["indicator"].shape == (21, 21)
+    if s["indicator_source"] == "final":
+        assert np.array_equal(z["indicator"], z["K"] >= s["indicator_threshold"])
+    assert s["indicator_perimeter_m"] == perimeter(z["indicator"], h=1.0 / 21)
+    assert s["indicator_iou"] == iou(z["indicator"], z["truth"])
     for f in ("feature", "objective", "active_fraction"):
         assert (tmp_path / "run" / "figures" / f"{f}.png").is_file()
     (tmp_path / "bad.toml").write_text(SMALL.replace("start_m = [0.15, 0.5]", "start_m = [1.5, 0.5]"))

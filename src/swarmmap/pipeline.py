@@ -2,7 +2,7 @@
 
 Every stage computes in its own module and returns a frozen result (:func:`swarmmap.sim.simulate`,
 :func:`swarmmap.maps.stage.make_maps`, :func:`swarmmap.pde.experiment.map_feature`,
-:func:`swarmmap.field.experiment.estimate_field`); :mod:`swarmmap.io.rundir` writes the artefacts
+:func:`swarmmap.field.experiment.estimate_field`); :mod:`swarmmap.io.runfiles` writes the artefacts
 and :mod:`swarmmap.viz.figures` draws the figures. The functions here only call them in order and
 assemble ``summary.json``. The CLI stays thin: it parses, loads the scenario and calls these.
 """
@@ -18,7 +18,7 @@ import numpy as np
 from . import __version__
 from .config import scenario_keys
 from .grid import GridGeometry
-from .io import rundir
+from .io import rundir, runfiles
 from .domains.sources import build_domain
 from .io.rundir import RunWriter
 from .progress import ProgressFn
@@ -64,7 +64,7 @@ def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True
     domain = build_domain(scenario.domain)
     if simulate:
         check_fits(scenario, domain=domain, out_dir=writer.root)
-    toml_text = rundir.write_scenario(writer, scenario)
+    toml_text = runfiles.write_scenario(writer, scenario)
     truth = domain.topology()
     writer.figure("domain.png", viz.domain_figure(domain))
     summary = _header(scenario)
@@ -108,7 +108,7 @@ def map_log(log, scenario: Scenario, domain, writer: RunWriter, *, progress: Pro
     maps = make_maps(log, grid, cfg, localization_model=scenario.localization.model,
                      truth=domain.rasterize(grid) if with_truth else None,
                      truth_topology=(truth_topology or domain.topology()) if with_truth else None, rng=rips_rng)
-    rundir.write_maps(writer, maps)
+    runfiles.write_maps(writer, maps)
     _figures(writer, viz.map_figures(maps))
     out = maps.summary()
     if with_truth and log.has_truth:  # what the robots' data can at best show (the count's ceiling)
@@ -123,7 +123,7 @@ def map_log(log, scenario: Scenario, domain, writer: RunWriter, *, progress: Pro
 def remap_run(run_dir, scenario: Scenario, writer: RunWriter, *, progress: ProgressFn | None = None) -> dict:
     """``swarmmap map``: the maps of a run's PoseLog into ``writer`` (a copy of the run or a new one),
     its summary's map sections replaced."""
-    log = rundir.open_poses(run_dir)
+    log = runfiles.open_poses(run_dir)
     domain = build_domain(scenario.domain)
     summary = rundir.read_summary(run_dir)
     for key in ("evidence", "topology", "segmentation", "roadmap", "metric", "rips", "truth"):
@@ -132,9 +132,9 @@ def remap_run(run_dir, scenario: Scenario, writer: RunWriter, *, progress: Progr
     summary.update(map_log(log, scenario, domain, writer, progress=progress, with_truth=not imported))
     if imported:
         summary["truth"] = None
-    toml_text = rundir.write_scenario(writer, scenario)
+    toml_text = runfiles.write_scenario(writer, scenario)
     if not (writer.root / rundir.POSES).is_file():  # a new run directory, not the run updated in place
-        rundir.write_poses(writer, log)
+        runfiles.write_poses(writer, log)
     rundir.finish_run(writer, summary, title=f"swarmmap run: {scenario.name}", scenario_toml=toml_text)
     return summary
 
@@ -146,11 +146,11 @@ def field_run(sc: FieldScenario, writer: RunWriter, *, progress: ProgressFn | No
     from .field.experiment import estimate_field
 
     check_fits(sc, out_dir=writer.root)
-    toml_text = rundir.write_scenario(writer, sc)
+    toml_text = runfiles.write_scenario(writer, sc)
     with scenario_keys(FIELD_KEYS):
         result = estimate_field(sc.field, seed=sc.seed, progress=progress)
     summary = {**_header(sc, python=False), **result.summary()}
-    rundir.write_field(writer, result)
+    runfiles.write_field(writer, result)
     _figures(writer, viz.field_figures(result))
     rundir.finish_run(writer, summary, title=f"swarmmap field: {sc.name}", scenario_toml=toml_text)
     return summary
@@ -183,11 +183,11 @@ def pde_run(sc: PdeScenario, writer: RunWriter, *, progress: ProgressFn | None =
 
     domain = build_domain(sc.domain)
     check_fits(sc, domain=domain, out_dir=writer.root)
-    toml_text = rundir.write_scenario(writer, sc)
+    toml_text = runfiles.write_scenario(writer, sc)
     with scenario_keys("pde"):
         result = map_feature(domain, sc.pde, seed=sc.seed, progress=progress)
     summary = {**_header(sc, python=False), **result.summary()}
-    rundir.write_feature(writer, result)
+    runfiles.write_feature(writer, result)
     _figures(writer, viz.feature_figures(result))
     rundir.finish_run(writer, summary, title=f"swarmmap pde: {sc.name}", scenario_toml=toml_text)
     return summary
@@ -206,7 +206,7 @@ def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False
 
     domain = build_domain(sc.domain)
     check_fits(sc, domain=domain, out_dir=writer.root)
-    toml_text = rundir.write_scenario(writer, sc)
+    toml_text = runfiles.write_scenario(writer, sc)
     truth = domain.topology()
     result = explore(domain, exploration=sc.exploration, lidar=sc.lidar, occupancy=sc.occupancy,
                      communication=sc.communication, rng=np.random.default_rng(sc.seed),
@@ -236,7 +236,7 @@ def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False
                                       "coverage_union": result.coverage_union[every].tolist(),
                                       "entropy_bits": result.entropy_bits[every].mean(axis=1).tolist()}},
                "truth": {"betti0": truth.betti0, "betti1": truth.betti1}}
-    rundir.write_exploration(writer, result, threshold=threshold)
+    runfiles.write_exploration(writer, result, threshold=threshold)
     _figures(writer, viz.exploration_figures(result, domain, pers))
     if animate:
         anim = viz.animate_exploration(result, domain)[1]
@@ -255,10 +255,10 @@ def import_run(source, writer: RunWriter, *, format: str = "auto", topics=None, 
 
     t0 = time.perf_counter()
     if (format if format != "auto" else detect_format(source)) == "rosbag":  # streamed: flat in memory
-        imported = rundir.write_bag_import(writer, source, topics=topics, sigma_m=sigma_m)
+        imported = runfiles.write_bag_import(writer, source, topics=topics, sigma_m=sigma_m)
     else:
         imported = read_log(source, format=format, topics=topics, columns=columns, sigma_m=sigma_m)
-        rundir.write_import(writer, imported)
+        runfiles.write_import(writer, imported)
     summary = {"swarmmap": __version__, "import": summarise(imported), "truth": None}
     fig, ax = viz.new_figure(size_in=(6.0, 6.0))
     viz.plot_imported(imported.log, imported.scans, ax=ax, title=f"{summary['import']['format']}: "
@@ -280,7 +280,7 @@ def occupancy_run(run_dir, writer: RunWriter, *, config, range_cap_m: float | No
     from .explore.occupancy import map_scans
 
     t0 = time.perf_counter()
-    scans = rundir.read_scans(run_dir)
+    scans = runfiles.read_scans(run_dir)
     m = map_scans(scans, config=config, range_cap_m=range_cap_m, progress=progress)
     p, obs = m.occupancy()
     occupied = obs & (p >= config.fixed_threshold)

@@ -215,7 +215,7 @@ def map_evidence(ctx, run_dir: Path, method, out, force):
     """
     from dataclasses import replace
 
-    from ..io.rundir import read_scenario
+    from ..io.runfiles import read_scenario
     from ..pipeline import remap_run
 
     methods = map_methods(method)
@@ -296,11 +296,11 @@ def plan(ctx, run_dir: Path, start, goal, clearance, mode):
       swarmmap plan runs/demo --start 0.2 0.2 --goal 1.8 1.8 --clearance-m 0.12 --mode safest
     """
     from .. import viz
-    from ..io import rundir
+    from ..io import rundir, runfiles
     from ..io.atomic import write_png
     from ..maps.plan import RoutePlanner
 
-    saved = rundir.read_maps(run_dir, need_roadmap=True)
+    saved = runfiles.read_maps(run_dir, need_roadmap=True)
     if clearance is None:
         sigma = rundir.read_summary(run_dir).get("simulation", {}).get("final_mean_sigma_m")
         clearance = 2.0 * sigma if sigma is not None else 0.0
@@ -310,7 +310,7 @@ def plan(ctx, run_dir: Path, start, goal, clearance, mode):
     planner = RoutePlanner.build(saved.clearance_m, saved.agvd_cells, saved.grid)
     with renamed_parameters({"start": "--start", "goal": "--goal", "clearance_m": "--clearance-m", "mode": "--mode"}):
         route = planner.plan(start, goal, clearance_m=clearance, mode=mode)
-    rundir.write_route(run_dir, route.geojson())
+    runfiles.write_route(run_dir, route.geojson())
     write_png(run_dir / "figures" / "route.png", viz.route_figure(saved, route, route.corridor(saved.grid)))
     echo(ctx, f"plan: {route.mode} route {route.length_m:.3f} m, minimum clearance {route.min_clearance_m:.3f} m "
               f"(asked {route.clearance_requested_m:.3f} m: {origin}); wrote {run_dir / rundir.ROUTE}")

@@ -5,7 +5,7 @@ section-5.4.1 filtration -> threshold alpha_opt -> obstacle segmentation (Algori
 the steepest edge where the evidence is blurred over cells) ->
 AGVD roadmap (Algorithm 3) and metric map (chapter 6), and optionally the chapter-4 Rips
 barcode; it computes only and returns a frozen :class:`MapResult`. Writing its files is
-:mod:`swarmmap.io.rundir`'s, drawing it :mod:`swarmmap.viz`'s.
+:mod:`swarmmap.io.runfiles`'s, drawing it :mod:`swarmmap.viz`'s.
 """
 from __future__ import annotations
 

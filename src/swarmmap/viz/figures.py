@@ -59,7 +59,7 @@ def map_figures(maps) -> dict:
 
 
 def route_figure(saved, route, corridor=None):
-    """A route (:class:`~swarmmap.maps.plan.Route`) on a run's roadmap (:class:`~swarmmap.io.rundir.SavedMaps`),
+    """A route (:class:`~swarmmap.maps.plan.Route`) on a run's roadmap (:class:`~swarmmap.io.runfiles.SavedMaps`),
     with its clearance ``corridor`` (bool (ny, nx)) shaded."""
     from ..maps.roadmap import AGVD
 
