@@ -21,7 +21,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.grid import GridGeometry
 from swarmmap.maps.stage import MappingConfig, make_maps
 from swarmmap.maps.segment import segment_obstacles

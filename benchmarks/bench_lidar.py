@@ -20,9 +20,10 @@ import time
 
 import numpy as np
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.grid import GridGeometry
-from swarmmap.explore.occupancy import OccupancyConfig, OccupancyMap, beam_cells, exchange, thesis_l, update
+from swarmmap.explore.consensus import exchange
+from swarmmap.explore.occupancy import OccupancyConfig, OccupancyMap, beam_cells, thesis_l, update
 from swarmmap.explore.lidar import cast_rays
 
 

@@ -15,7 +15,7 @@ import time
 import numpy as np
 from scipy import special, stats
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.maps import evidence, roadmap, segment, topology
 from swarmmap.grid import GridGeometry
 from swarmmap.poselog import PoseLog

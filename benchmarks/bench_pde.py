@@ -2,7 +2,7 @@
 
 * For every built-in ``adr-*`` scenario: IoU with the true feature of K >= 0.5 and of the indicator
   map (the shortest-boundary level set of K or an iterate that fits the data to the noise,
-  :func:`~swarmmap.pde.invert.indicator_map`; column "level": the level and K or the iterate), the final
+  :func:`~swarmmap.pde.indicator.indicator_map`; column "level": the level and K or the iterate), the final
   objective as a fraction of the initial one and of the data's noise level
   (:func:`~swarmmap.pde.invert.noise_objective`), which initial guess won, iterations and PDE solves.
 * The thesis's qualitative findings (section 3.7), checked on each seed's rows, for both IoUs.
@@ -93,12 +93,13 @@ def findings(rows, key="iou"):
 
 def candidate_fit(name, seed):
     """Why the indicator map needs a prior: every distinct level set of the final K and of the iterates
-    (:func:`~swarmmap.pde.invert.candidate_maps`) of one scenario's inversion at ``seed``, with its J
+    (:func:`~swarmmap.pde.indicator.candidate_maps`) of one scenario's inversion at ``seed``, with its J
     (as a multiple of the noise level delta^2) and IoU, and the map
     :func:`indicator_map` keeps by each metric with its cost."""
     import dataclasses
 
-    from swarmmap.pde.invert import candidate_maps, iou, noise_objective
+    from swarmmap.pde.indicator import candidate_maps, iou
+    from swarmmap.pde.invert import noise_objective
 
     sc = dataclasses.replace(load_any_scenario(name), seed=seed)
     cfg = sc.pde

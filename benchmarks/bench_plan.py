@@ -19,7 +19,7 @@ import time
 import numpy as np
 from scipy.sparse import csgraph
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.maps import roadmap, segment
 from swarmmap.errors import SwarmmapError
 from swarmmap.grid import GridGeometry

@@ -14,7 +14,7 @@ import time
 import numba
 import numpy as np
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.sim.config import LocalizationConfig, SwarmConfig
 from swarmmap.sim import World, init_state, sort_by_cell, step
 from swarmmap.sim.swarm import _Scratch

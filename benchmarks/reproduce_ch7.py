@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.explore.run import CommunicationConfig, ExplorationConfig, explore
 from swarmmap.explore.occupancy import OccupancyConfig
 from swarmmap.maps.topology import count_features, occupancy_persistence

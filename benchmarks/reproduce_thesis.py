@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.grid import GridGeometry
 from swarmmap.maps.stage import MappingConfig, make_maps
 from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate

@@ -162,7 +162,6 @@ SIZE_CASES = [
     ("pde", "pde", "macro_grid", 10**6, "pde.macro_grid"),
     ("pde", "pde", "micro_dt_s", 1e-300, "pde.micro_dt_s"),
     ("pde", "pde", "robots", 2**62, "pde.robots"),
-    ("pde", "pde", "workers", 2**62, "pde.workers"),
     ("explore", "occupancy", "tile_cells", 10**6, "occupancy.tile_cells"),
     ("field", "field", "side", 10**6, "field.side"),
     ("field", "field", "rate_hz", 1e300, "field.rate_hz"),

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.errors import DomainError
 from swarmmap.grid import GridGeometry
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.scenario import load_any_scenario
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.explore.run import CommunicationConfig, ExplorationConfig, explore, levy_steps
 from swarmmap.explore.occupancy import OccupancyConfig
 from swarmmap.explore.lidar import LidarConfig

@@ -61,7 +61,7 @@ def test_the_byte_reader_equals_the_rosbags_deserializer(tmp_path):
 
 def _lidar_scans(n=25):
     """Scans of a simulated lidar driving across the demo domain."""
-    from swarmmap.domains import domain as dm
+    from swarmmap import domains as dm
     from swarmmap.grid import GridGeometry
     from swarmmap.explore.lidar import LidarConfig, scan
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.errors import LogFormatError
 from swarmmap.grid import GridGeometry
 from swarmmap.maps.stage import MappingConfig, check_log_in_grid, make_maps, resolve_score

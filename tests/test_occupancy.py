@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.grid import GridGeometry
-from swarmmap.explore.occupancy import (OccupancyConfig, OccupancyMap, beam_cells, exchange, random_matching, thesis_l,
-                                update)
+from swarmmap.explore.consensus import exchange, random_matching
+from swarmmap.explore.occupancy import OccupancyConfig, OccupancyMap, beam_cells, thesis_l, update
 
 
 def test_beam_cells_match_dense_sampling(rng):

@@ -10,7 +10,8 @@ from scipy.special import ndtr
 from swarmmap.pde._tuning import SpacingTuner
 from swarmmap.pde import (ADRModel, Deployment, indicator_map, invert, iou, noise_objective, perimeter,
                           simulate_encounters, square_grid, tube_initial_guess)
-from swarmmap.pde.invert import INDICATOR_LEVELS, tube_end_time
+from swarmmap.pde.indicator import INDICATOR_LEVELS
+from swarmmap.pde.invert import tube_end_time
 
 
 def _model(n, deps, *, T=20.0, D=5e-4, k=1.0, **kw):
@@ -358,15 +359,6 @@ def test_cli_pde(tmp_path, capsys):
         (tmp_path / "bad.toml").write_text(SMALL.replace("discrepancy = 1.0", line))
         assert main(["scenario", "check", str(tmp_path / "bad.toml")]) == 2
         assert key in capsys.readouterr().err
-
-
-def test_invert_in_a_process_pool_equals_the_serial_run():
-    model = _square_data_model()
-    serial = invert(model, max_iter=8, regularization=1e-3, starts=("tube", "empty"))
-    pooled = invert(model, max_iter=8, regularization=1e-3, starts=("tube", "empty"), workers=2)
-    np.testing.assert_array_equal(pooled.K, serial.K)
-    np.testing.assert_array_equal(pooled.history, serial.history)
-    assert pooled.pde_solves == serial.pde_solves and pooled.start == serial.start
 
 
 def test_invert_counts_its_own_solves_and_leaves_the_models_counter_running():

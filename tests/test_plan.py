@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.maps import roadmap, segment
 from swarmmap.errors import ParameterError
 from swarmmap.grid import GridGeometry

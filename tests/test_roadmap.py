@@ -4,7 +4,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from swarmmap.domains.domain import BUILTINS, builtin
+from swarmmap.domains import BUILTINS, builtin
 from swarmmap.maps import roadmap, segment
 from swarmmap.grid import GridGeometry
 
@@ -97,7 +97,7 @@ def _cycle_rank(g):
 def test_roadmap_has_one_cycle_per_obstacle(name):
     """The GVD is a deformation retract of the free space: one independent cycle per hole, and one
     component (none in the empty domain, whose walls are one source)."""
-    from swarmmap.domains import domain as dm
+    from swarmmap import domains as dm
 
     d = dm.builtin(name)
     g = _roadmap_of(d, 0.02 if d.size_m[0] < 5 else 0.1)
@@ -118,7 +118,7 @@ def test_roadmap_cycle_rank_on_random_domains(seed):
 def test_roadmap_runs_no_edge_along_the_walls():
     """Walls and the obstacles on them are one source: no AGVD cell hugs a wall (the corner bisectors
     and the fronts between a wall and a blob on it are gone)."""
-    from swarmmap.domains import domain as dm
+    from swarmmap import domains as dm
 
     d = dm.from_shapes((2.0, 2.0), obstacles=[[(1.95, 0.9), (2.0, 0.9), (2.0, 1.1), (1.95, 1.1)],
                                               [(0.8, 0.8), (1.2, 0.8), (1.2, 1.2), (0.8, 1.2)]])

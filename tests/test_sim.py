@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.errors import LogFormatError, ScenarioError
 from swarmmap.poselog import PoseLog, read_parquet, write_parquet
 from swarmmap.sim import LocalizationConfig, SwarmConfig, World, init_state, simulate, sort_by_cell, step

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from swarmmap.domains import domain as dm
+from swarmmap import domains as dm
 from swarmmap.sim import kernels
 from swarmmap.sim.world import CollisionMap
 

@@ -69,7 +69,7 @@ def test_keys_come_from_the_generator():
 ])
 def test_a_run_that_outgrows_the_counter_is_refused(change, field):
     """One line naming the option, before anything is placed or drawn."""
-    from swarmmap.domains import domain as dm
+    from swarmmap import domains as dm
     from swarmmap.sim import LocalizationConfig, SwarmConfig
     from swarmmap.sim.swarm import _check_counter_capacity
 

@@ -37,7 +37,7 @@ def test_same_seed_same_domain_and_bad_options():
 
 
 def test_true_clearance_and_boundary_error_closed_forms():
-    from swarmmap.domains import domain as dm
+    from swarmmap import domains as dm
     from swarmmap.maps.testbed import boundary_error, true_clearance
 
     d = dm.from_shapes((2.0, 2.0), obstacles=[[(0.8, 0.8), (1.2, 0.8), (1.2, 1.2), (0.8, 1.2)]])
@@ -60,7 +60,7 @@ def test_visited_topology_merges_obstacles_whose_gap_nobody_crossed():
     through the gap two; a log without truth is refused."""
     import numpy as np
 
-    from swarmmap.domains import domain as dm
+    from swarmmap import domains as dm
     from swarmmap.poselog import PoseLog
     from swarmmap.maps.testbed import visited_topology
 

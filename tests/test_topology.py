@@ -227,7 +227,7 @@ def test_cubicalripser_gives_gudhis_diagrams(construction):
     random grids, smoothed ones, grids with ties, and the p_f-like rasters of the thesis domains."""
     from scipy import ndimage
 
-    from swarmmap.domains import domain as dm
+    from swarmmap import domains as dm
     from swarmmap.grid import GridGeometry
     from swarmmap.maps.topology import cubical_pairs
 

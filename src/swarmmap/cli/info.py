@@ -21,7 +21,7 @@ def domains(ctx, as_json: bool):
       swarmmap domains
       swarmmap domains --json | jq '.[].name'
     """
-    from ..domains.domain import BUILTINS
+    from ..domains import BUILTINS
 
     rows = []
     for name, spec in BUILTINS.items():

@@ -2,7 +2,7 @@
 
 The thesis explores Stage's cave (16 m x 16 m), Autonomy Lab (40 m x 30 m) and Freiburg
 (90 m x 80 m) floor plans. These generators give floor plans of the same kinds on any machine, from
-a seed, as rasters; :func:`swarmmap.domains.domain.generate` makes them domains, whose topology is exact
+a seed, as rasters; :func:`swarmmap.domains.catalogue.generate` makes them domains, whose topology is exact
 (:meth:`swarmmap.domains.domain.Domain.topology` labels the raster itself).
 """
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Where a domain comes from: the ``[domain]`` table and every source a command accepts.
 
 The one place that decides how a :class:`~swarmmap.domains.domain.Domain` is built from its source: a
-built-in name (:func:`swarmmap.domains.domain.builtin`), polygons and discs
+built-in name (:func:`swarmmap.domains.catalogue.builtin`), polygons and discs
 (:func:`swarmmap.domains.domain.from_shapes`), a ROS map_server YAML (:mod:`swarmmap.io.rosmap`) or a
 floor-plan image (:mod:`swarmmap.io.images`). :func:`build_domain` builds the domain a validated
 :class:`DomainConfig` describes; :func:`load_domain` takes what a user types (a name or a file) and
@@ -64,7 +64,7 @@ def check_domain_config(d: DomainConfig, *, base_dir: Path | None) -> DomainConf
     if src in ("builtin", "ros_map", "generator") and d.origin_m is not None:
         raise ScenarioError(f"domain.origin_m = {list(d.origin_m)!r}: not allowed with domain.{src} (it has its own)")
     if src == "builtin":
-        from .domain import BUILTINS
+        from .catalogue import BUILTINS
 
         if d.builtin not in BUILTINS:
             raise ScenarioError(f"domain.builtin = {d.builtin!r}: expected one of " + ", ".join(BUILTINS))
@@ -81,7 +81,7 @@ def check_domain_config(d: DomainConfig, *, base_dir: Path | None) -> DomainConf
 
 def build_domain(cfg: DomainConfig):
     """The :class:`~swarmmap.domains.domain.Domain` a (checked) ``[domain]`` table describes."""
-    from . import domain as dm
+    from .. import domains as dm
     from ..io import images, rosmap
 
     if cfg.builtin is not None:
@@ -106,7 +106,7 @@ def load_domain(source: str | Path, *, size_m=None, resolution_m=None,
                 unknown: Literal["occupied", "free"] = "occupied"):
     """The domain a user names: a built-in name, a scenario ``.toml`` (its ``[domain]``), a ROS map
     ``.yaml`` or an image (with ``size_m`` or ``resolution_m``)."""
-    from .domain import BUILTINS
+    from .catalogue import BUILTINS
 
     source = str(source)
     p = Path(source)

@@ -12,7 +12,7 @@ assumption) under one of three strategies (``[exploration] strategy``):
 * ``frontier``: to the nearest frontier of the robot's own map (:mod:`swarmmap.explore.frontier`).
 
 Every scan period each robot scans (:mod:`swarmmap.explore.lidar`) and, every exchange period, robots
-within broadcast range are paired (:func:`swarmmap.explore.occupancy.random_matching`) and average their
+within broadcast range are paired (:func:`swarmmap.explore.consensus.random_matching`) and average their
 maps before they add their own scans (eq. 7.13: averaging first, then the robot's own scan). It
 records, every ``record_every_s``, each robot's coverage (its observed cells of the reachable free
 space over all of them), the swarm's union coverage, each robot's map entropy (eq. 7.1 with its
@@ -31,7 +31,8 @@ from numba import njit
 from ..config import at_most, nonneg, option, positive, positive_speed
 from ..errors import ParameterError
 from ..grid import GridGeometry
-from .occupancy import OccupancyConfig, OccupancyMap, exchange, random_matching, update
+from .consensus import exchange, random_matching
+from .occupancy import OccupancyConfig, OccupancyMap, update
 from .lidar import LidarConfig, scan
 
 

@@ -18,7 +18,7 @@ from typing import Literal
 import numpy as np
 from scipy import ndimage
 
-from ..domains import domain as dm
+from .. import domains as dm
 from ..errors import ParameterError
 from ..grid import GridGeometry
 

@@ -57,5 +57,3 @@ class PdeConfig:
         ("tube", "empty"), check=lambda v: None if v else "at least one of 'tube', 'empty'",
         doc="the optimiser runs from each (tube of section 3.6 | K = 0) in turn and keeps the lowest objective (with "
             "discrepancy: the first to reach the noise level)")
-    workers: int = option(1, check=at_most(256), doc="processes solving deployments in parallel (1 was faster "
-                          "where measured: the deployments run together on numba's threads; docs/benchmarks.md)")

@@ -3,7 +3,7 @@
 :func:`map_feature` is the stage behind ``swarmmap pde``: the microscopic model (section 3.3) gives
 each deployment's fraction of active robots g_i(t) on the scenario's domain (its obstacle is the
 feature), :func:`~swarmmap.pde.invert.invert` estimates K and
-:func:`~swarmmap.pde.invert.indicator_map` turns it into the indicator map. It computes only and
+:func:`~swarmmap.pde.indicator.indicator_map` turns it into the indicator map. It computes only and
 returns a frozen :class:`FeatureMap`.
 """
 from __future__ import annotations
@@ -17,7 +17,8 @@ from scipy import ndimage
 
 from ..grid import GridGeometry
 from .config import PdeConfig
-from .invert import Indicator, Inversion, indicator_map, invert, iou, noise_objective
+from .indicator import Indicator, indicator_map, iou
+from .invert import Inversion, invert, noise_objective
 from .micro import raster_sensor, simulate_encounters
 from .model import ADRModel, Deployment, square_grid
 
@@ -107,13 +108,13 @@ def build_model(domain, config: PdeConfig, *, seed: int | np.random.SeedSequence
 def run_inversion(model: ADRModel, config: PdeConfig) -> Inversion:
     """:func:`~swarmmap.pde.invert.invert` with the options of a :class:`PdeConfig`."""
     return invert(model, method=config.optimizer, regularization=config.regularization, max_iter=config.max_iter,
-                  min_transitions=config.min_transitions, workers=config.workers,
-                  tube_loss_quantile=config.tube_loss_quantile, starts=config.initial_guesses,
+                  min_transitions=config.min_transitions, tube_loss_quantile=config.tube_loss_quantile,
+                  starts=config.initial_guesses,
                   discrepancy=config.discrepancy or None)
 
 
 def choose_indicator(model: ADRModel, inv: Inversion, config: PdeConfig, noise: float) -> Indicator:
-    """:func:`~swarmmap.pde.invert.indicator_map` of an inversion with a :class:`PdeConfig`'s options
+    """:func:`~swarmmap.pde.indicator.indicator_map` of an inversion with a :class:`PdeConfig`'s options
     (``noise``: delta^2 of the deployments used)."""
     return indicator_map(model, inv.K, inv.used, regularization=config.regularization, candidates=inv.iterates,
                          noise=noise if config.indicator_tolerance else None, tolerance=config.indicator_tolerance,

@@ -9,16 +9,12 @@ where the robots' data cannot see it (on the corner square it ends in a local mi
 one reached from the empty map; docs/benchmarks.md).
 With ``discrepancy`` the optimiser stops once J falls to a multiple of the data's noise level
 (:func:`noise_objective`; a discrepancy principle) instead of fitting the noise too.
-:func:`indicator_map` turns the relaxed estimate into the indicator map the thesis's K stands for: of
-the level sets of the estimate and of the iterates that fit the data to its noise, the one with the
-shortest boundary (:func:`perimeter`).
+:func:`~swarmmap.pde.indicator.indicator_map` turns the relaxed estimate into the indicator map.
 """
 from __future__ import annotations
 
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from multiprocessing import get_context
 from typing import Literal
 
 import numpy as np
@@ -111,19 +107,10 @@ def noise_objective(model: ADRModel, used) -> float:
     return total
 
 
-def _one(args):
-    model, K, i = args
-    return model.objective_and_gradient(K, use=[i], regularization=0.0)
-
-
-def _evaluate(model: ADRModel, K, used, regularization, pool):
-    """J and its gradient, summed over the deployments in the same order serially and in the pool
-    (so ``workers`` never changes a result, not even by round-off)."""
-    if pool is None:
-        parts = model.parts(K, used)  # the deployments together, on numba's threads
-    else:
-        parts = list(pool.map(_one, [(model, K, i) for i in used]))
-        model.solves += 2 * len(parts)
+def _evaluate(model: ADRModel, K, used, regularization):
+    """J and its gradient, summed over the deployments in order (solved together on numba's
+    threads: a process pool over them was twice as slow, docs/benchmarks.md)."""
+    parts = model.parts(K, used)
     J = sum(p[0] for p in parts) + 0.5 * regularization * model.h ** 2 * float(K.ravel() @ K.ravel())
     g = sum(p[1] for p in parts) + regularization * model.h ** 2 * K.ravel()
     return J, g
@@ -153,7 +140,7 @@ def _projected_gradient(fun, x, record, *, k_bounds, max_iter: int, ftol: float,
 
 def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"] = "l-bfgs-b",
            regularization: float = 1e-6, k_bounds=(0.0, 1.0), max_iter: int = 200, min_transitions: float = 0.02,
-           delta_m: float | None = None, starts: Sequence[str | np.ndarray] = ("tube",), workers: int = 1,
+           delta_m: float | None = None, starts: Sequence[str | np.ndarray] = ("tube",),
            ftol: float = 1e-10, tube_loss_quantile: float = 0.99, lbfgs_first_step: float = 100.0,
            discrepancy: float | None = None) -> Inversion:
     """Estimate K from the deployments' g_i (those where at least ``min_transitions`` of the robots
@@ -169,8 +156,7 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
     default (the trade-off is measured in docs/benchmarks.md, "The noise level and the discrepancy stop").
 
     A start is ``"tube"`` (:func:`tube_initial_guess`, each tube ending at :func:`tube_end_time` for
-    ``tube_loss_quantile``), ``"empty"`` (K = 0) or an (n, n) array. ``workers`` > 1 solves the
-    deployments in a process pool. ``lbfgs_first_step`` is how far L-BFGS-B's first step would move
+    ``tube_loss_quantile``), ``"empty"`` (K = 0) or an (n, n) array. ``lbfgs_first_step`` is how far L-BFGS-B's first step would move
     the cell of steepest gradient before projection onto the bounds (in units of K)."""
     if method not in ("l-bfgs-b", "projected-gradient"):
         raise ParameterError("method", method, "'l-bfgs-b' or 'projected-gradient'")
@@ -197,8 +183,6 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
     noise = None if discrepancy is None else noise_objective(model, used)
     stop_below = -np.inf if noise is None else discrepancy * noise
     solves_before = model.solves  # the model's counter is the caller's: count this call's solves from it
-    # spawned, not forked: a fork after numba's threads have started can crash the child
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) if workers > 1 else None
     runs = {}
     # BLAS on one thread: L-BFGS-B's small vector products gain nothing from threads, and threaded
     # OpenBLAS competes with numba's threads over the deployments (measured: 35 s against 21 s for
@@ -206,7 +190,7 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
     blas = threadpool_limits(limits=1, user_api="blas")
     try:
         for name, K0 in guesses.items():
-            runs[name] = _minimise(model, np.clip(K0.ravel(), *k_bounds), used, regularization, pool, method=method,
+            runs[name] = _minimise(model, np.clip(K0.ravel(), *k_bounds), used, regularization, method=method,
                                    k_bounds=k_bounds, max_iter=max_iter, ftol=ftol, lbfgs_first_step=lbfgs_first_step,
                                    stop_below=stop_below)
             if runs[name][1][-1] <= stop_below:
@@ -214,8 +198,6 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
             stop_below = -np.inf  # the noise level was out of reach: the later starts run to convergence
     finally:
         blas.restore_original_limits()
-        if pool is not None:
-            pool.shutdown()
     best = min(runs, key=lambda name: runs[name][1][-1])
     x, history, spent, _ = runs[best]
     return Inversion(K=x.reshape(model.n, model.n), history=np.array(history),
@@ -225,7 +207,7 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
                      noise_objective=noise, iterates=np.concatenate([r[3] for r in runs.values()]))
 
 
-def _minimise(model, x0, used, regularization, pool, *, method, k_bounds, max_iter, ftol, lbfgs_first_step, stop_below):
+def _minimise(model, x0, used, regularization, *, method, k_bounds, max_iter, ftol, lbfgs_first_step, stop_below):
     """One run of ``method`` from x0, stopped at the first iterate with J <= ``stop_below``:
     (x, objective history, PDE solves spent at each history value, the iterates (m, n, n), float32)."""
     history: list[float] = []
@@ -236,7 +218,7 @@ def _minimise(model, x0, used, regularization, pool, *, method, k_bounds, max_it
 
     def fun(x):
         if last.get("x") is None or not np.array_equal(last["x"], x):
-            last["x"], last["val"] = x.copy(), _evaluate(model, x, used, regularization, pool)
+            last["x"], last["val"] = x.copy(), _evaluate(model, x, used, regularization)
         return last["val"]
 
     def record(x, J):
@@ -272,136 +254,3 @@ def _minimise(model, x0, used, regularization, pool, *, method, k_bounds, max_it
     x = optimize.minimize(scaled, x0, jac=True, method="L-BFGS-B", bounds=[k_bounds] * x0.size, callback=callback,
                           options={"maxiter": max_iter, "ftol": ftol, "gtol": 1e-12}).x
     return result(x)
-
-
-@dataclass(frozen=True, eq=False)
-class Indicator:
-    """The indicator map chosen from a relaxed estimate: cells (n, n) where the candidate ``source``
-    (None: the final estimate; j: row j of the candidates) is >= ``threshold``, its objective and
-    boundary length (m), and the objective of the final estimate's level set at every threshold tried."""
-
-    K: np.ndarray
-    threshold: float
-    objective: float
-    objective_by_threshold: dict[float, float]
-    perimeter_m: float
-    source: int | None = None
-
-
-INDICATOR_LEVELS = tuple(round(0.05 * j, 2) for j in range(1, 20))
-
-
-PerimeterMetric = Literal["axis", "crofton"]
-
-
-def perimeter(B: np.ndarray, *, h: float, metric: PerimeterMetric = "axis") -> float:
-    """The length, m, of the boundary between the True and False cells of B (cell size ``h``, m).
-    The domain's walls are not boundary.
-
-    ``metric="axis"``: the cell edges, h (N_0 + N_90), N_d the neighbour pairs along direction d that
-    differ: the L1 (anisotropic total-variation) length, exact for axis-parallel edges and sqrt 2 too
-    long on a diagonal. Every monotone staircase between two corners has the same length, so the
-    corners of a map cost nothing either way. ``metric="crofton"``: the Cauchy-Crofton formula over
-    the four grid directions, pi / 8 h (N_0 + N_90 + (N_45 + N_135) / sqrt 2), which errs by -5.4 % to
-    +2.2 % on a square at 0-45 degrees and by 0.2 % on a disc (400 x 400 cells; tested to 6 %) and
-    so rounds corners off. (scikit-image's perimeter_crofton computes the same; a few lines here
-    spare the dependency.)"""
-    B = np.asarray(B, bool)
-    axis = (B[1:] != B[:-1]).sum() + (B[:, 1:] != B[:, :-1]).sum()
-    if metric == "axis":
-        return float(h * axis)
-    diagonal = (B[1:, 1:] != B[:-1, :-1]).sum() + (B[1:, :-1] != B[:-1, 1:]).sum()
-    return float(np.pi / 8 * h * (axis + diagonal / np.sqrt(2)))
-
-
-def candidate_maps(K: np.ndarray, candidates: np.ndarray | None = None, *, h: float,
-                   levels: Sequence[float] = INDICATOR_LEVELS,
-                   metric: PerimeterMetric = "axis") -> dict[bytes, tuple[float, int | None, float]]:
-    """The distinct non-empty level sets {C >= tau}, tau in ``levels``, of K and of every candidate
-    (m, n, n): ``numpy.packbits`` of the map -> (its :func:`perimeter`, m, for cell size ``h`` and
-    ``metric``; None for K or the candidate's index; the first tau that gives it)."""
-    maps: dict[bytes, tuple[float, int | None, float]] = {}
-    stack = [np.asarray(K)] if candidates is None else [np.asarray(K), *np.asarray(candidates)]
-    for j, C in enumerate(stack):
-        for t in levels:
-            B = C >= t
-            key = np.packbits(B).tobytes()
-            if key not in maps and B.any():
-                maps[key] = (perimeter(B, h=h, metric=metric), None if j == 0 else j - 1, float(t))
-    return maps
-
-
-def indicator_map(model: ADRModel, K: np.ndarray, used, *, regularization: float, levels: Sequence[float] = INDICATOR_LEVELS,
-                  candidates: np.ndarray | None = None, noise: float | None = None,
-                  tolerance: float = 1.5, metric: PerimeterMetric = "axis") -> Indicator:
-    """The indicator map of the feature: a level set {K >= tau}, tau in ``levels``, chosen by the data.
-
-    Without ``noise``: the level set of the final estimate K with the lowest objective J (eq. 3.10)
-    on the deployments ``used``. With ``noise`` = delta^2 (:func:`noise_objective`): of the level sets
-    of K and of every candidate (m, n, n) (the optimiser's iterates, :attr:`Inversion.iterates`),
-    those with J <= ``tolerance`` delta^2 fit the data to its noise, and the one with the shortest
-    boundary (:func:`perimeter` by ``metric``; the lowest J among equals) is kept; if none does, the
-    level set of K with the lowest J.
-
-    The thesis's K is an indicator, K(x) in {0, 1} (section 3.4); the inversion relaxes it to
-    [K_min, K_max]. Where the swarms reach a feature widely spread, the data fix how many robots it
-    absorbs but hardly how sharp it is, so the relaxed optimum can be a soft patch in the right
-    place with K below 0.5 everywhere, which the fixed threshold 0.5 misses entirely. And binary
-    maps fit the noise too: many level sets fit the data to within the tolerance, over a wide range of
-    IoU, so the data alone cannot choose among them, and the shortest boundary (the perimeter prior of
-    shape reconstruction) keeps the compact one. Each map costs one forward solve per deployment; the
-    candidates are tried shortest boundary first, each given up once its partial J exceeds the bound
-    (or the best J of its length). By cell edges (``metric="axis"``) a cut corner is no shorter, so
-    the data decide the corners; Crofton's length rounds them off (docs/benchmarks.md, "Why the
-    indicator map needs a prior").
-    """
-    K = np.asarray(K)
-    h = model.h
-    reg_term = 0.5 * regularization * h ** 2
-
-    def J_within(B, bound):
-        """J of the indicator B, or inf once a partial sum exceeds ``bound``."""
-        J = reg_term * float(B.sum())
-        for i in used:
-            J += model.objective(B, use=[i])
-            if J > bound:
-                return np.inf
-        return J
-
-    solved: dict[bytes, float] = {}  # levels above max K (and between close values) give the same map
-    by = {}
-    for t in levels:
-        B = K >= t
-        key = np.packbits(B).tobytes()
-        if key not in solved:
-            solved[key] = J_within(B, np.inf)
-        by[float(t)] = solved[key]
-    tau = min(by, key=by.get)
-    fallback = Indicator(K=K >= tau, threshold=tau, objective=by[tau], objective_by_threshold=by,
-                         perimeter_m=perimeter(K >= tau, h=h, metric=metric))
-    if noise is None:
-        return fallback
-    bound = tolerance * noise
-    by_length: dict[float, list] = {}  # equal lengths up to round-off
-    for key, (length, j, t) in candidate_maps(K, candidates, levels=levels, h=h, metric=metric).items():
-        by_length.setdefault(round(length, 9), []).append((key, length, j, t))
-    for rounded in sorted(by_length):
-        best = None  # (J, length, j, t, B) of the best fit of this length so far
-        for key, length, j, t in by_length[rounded]:
-            B = (K if j is None else candidates[j]) >= t
-            cap = bound if best is None else best[0]
-            J = solved[key] if key in solved else J_within(B, cap)
-            if J <= cap and (best is None or J < best[0]):
-                best = (J, length, j, t, B)
-        if best is not None:
-            J, length, j, t, B = best
-            return Indicator(K=B, threshold=t, objective=J, objective_by_threshold=by, perimeter_m=length, source=j)
-    return fallback
-
-
-def iou(K: np.ndarray, truth: np.ndarray, *, threshold: float = 0.5) -> float:
-    """Intersection over union of K >= threshold with the true feature cells."""
-    a = np.asarray(K) >= threshold
-    b = np.asarray(truth, bool)
-    union = np.logical_or(a, b).sum()
-    return float(np.logical_and(a, b).sum() / union) if union else 1.0

@@ -22,14 +22,13 @@ from dataclasses import dataclass, replace
 
 import numba
 import numpy as np
-from scipy import ndimage
 
 from ..domains.domain import Domain
 from ..errors import ParameterError
 from ..poselog import PoseLog, PoseLogFile, PoseLogWriter
 from . import kernels, streams
 from .config import LocalizationConfig, SwarmConfig
-from .world import CollisionMap
+from .world import World
 
 
 @dataclass(eq=False)
@@ -67,44 +66,6 @@ class SwarmState:
         return self.cov[:, :2, :2]
 
 
-@dataclass(frozen=True, eq=False)
-class World:
-    """What stays fixed during a run: the domain, its collision map and the cell-list layout."""
-
-    domain: Domain
-    collision: CollisionMap
-    cell_m: float
-    ncx: int
-    ncy: int
-
-    @classmethod
-    def build(cls, domain: Domain, swarm: SwarmConfig) -> "World":
-        res = swarm.collision_resolution_m or (swarm.sensing_radius_m / 4.0 if swarm.sensing_radius_m > 0 else 0.01)
-        cmap = CollisionMap.from_domain(domain, resolution_m=res, clearance_m=swarm.obstacle_clearance_m)
-        w, h = domain.size_m
-        # about 4 cells a robot; with a counter-based stream, whose results do not depend on the
-        # cell list, about 1: fewer cells to clear and count each step, for a few more candidates
-        # per neighbour search (with the serial cell list, 1.4-1.5 against 1.6-1.7 ms a step at
-        # 100,000 robots on two threads, the motion kernel's time the same; a session script)
-        side = 1.0 if swarm.random_stream == "counter" else 0.5
-        cell = max(swarm.sensing_radius_m, 1e-3, side * math.sqrt(w * h / max(swarm.robots, 1)))
-        return cls(domain, cmap, cell, max(1, int(math.ceil(w / cell))), max(1, int(math.ceil(h / cell))))
-
-
-def _outer_wall_distance(world: World) -> np.ndarray | None:
-    """Distance, m, from each collision-map cell to the nearest blocked cell joined to the map's
-    edge (the outer walls of a floor plan, however thick), or None when no blocked cell touches
-    the edge (then the rectangle's sides are the walls)."""
-    blocked = np.pad(world.collision.blocked != 0, 1, constant_values=True)
-    labels, _ = ndimage.label(blocked, structure=np.ones((3, 3), bool))
-    outer = labels == labels[0, 0]
-    outer[0, :] = outer[-1, :] = outer[:, 0] = outer[:, -1] = False
-    if not outer.any():
-        return None
-    g = world.collision.grid
-    return ndimage.distance_transform_edt(~outer, sampling=(g.cell_m[1], g.cell_m[0]))[1:-1, 1:-1]
-
-
 def _start_positions(world: World, swarm: SwarmConfig, rng: np.random.Generator) -> np.ndarray:
     n = swarm.robots
     xmin, xmax, ymin, ymax = world.domain.bounds_m
@@ -116,7 +77,7 @@ def _start_positions(world: World, swarm: SwarmConfig, rng: np.random.Generator)
             raise ParameterError(f"swarm.start_positions_m[{k}]", p[k].tolist(), "a free point in the domain")
         return p
     band = swarm.start_band_m
-    walls = _outer_wall_distance(world) if swarm.start == "boundary" else None
+    walls = world.outer_wall_distance() if swarm.start == "boundary" else None
     out = np.empty((0, 2))
     for _ in range(200):
         m = 4 * n + 64

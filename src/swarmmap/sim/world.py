@@ -1,6 +1,7 @@
 """The collision map the simulator moves robots on: a conservative occupancy bitmap of a domain."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -8,6 +9,7 @@ from scipy import ndimage
 
 from ..domains.domain import Domain
 from ..grid import GridGeometry
+from .config import SwarmConfig
 from .kernels import COARSE_SHIFT
 
 
@@ -101,3 +103,40 @@ def _inflate(occ: np.ndarray, grid: GridGeometry, clearance_m: float) -> np.ndar
         return occ
     dist = ndimage.distance_transform_edt(~occ, sampling=(grid.cell_m[1], grid.cell_m[0]))
     return occ | (dist < clearance_m)
+
+
+@dataclass(frozen=True, eq=False)
+class World:
+    """What stays fixed during a run: the domain, its collision map and the cell-list layout."""
+
+    domain: Domain
+    collision: CollisionMap
+    cell_m: float
+    ncx: int
+    ncy: int
+
+    @classmethod
+    def build(cls, domain: Domain, swarm: SwarmConfig) -> "World":
+        res = swarm.collision_resolution_m or (swarm.sensing_radius_m / 4.0 if swarm.sensing_radius_m > 0 else 0.01)
+        cmap = CollisionMap.from_domain(domain, resolution_m=res, clearance_m=swarm.obstacle_clearance_m)
+        w, h = domain.size_m
+        # about 4 cells a robot; with a counter-based stream, whose results do not depend on the
+        # cell list, about 1: fewer cells to clear and count each step, for a few more candidates
+        # per neighbour search (with the serial cell list, 1.4-1.5 against 1.6-1.7 ms a step at
+        # 100,000 robots on two threads, the motion kernel's time the same; a session script)
+        side = 1.0 if swarm.random_stream == "counter" else 0.5
+        cell = max(swarm.sensing_radius_m, 1e-3, side * math.sqrt(w * h / max(swarm.robots, 1)))
+        return cls(domain, cmap, cell, max(1, int(math.ceil(w / cell))), max(1, int(math.ceil(h / cell))))
+
+    def outer_wall_distance(self) -> np.ndarray | None:
+        """Distance, m, from each collision-map cell to the nearest blocked cell joined to the map's
+        edge (the outer walls of a floor plan, however thick), or None when no blocked cell touches
+        the edge (then the rectangle's sides are the walls)."""
+        blocked = np.pad(self.collision.blocked != 0, 1, constant_values=True)
+        labels, _ = ndimage.label(blocked, structure=np.ones((3, 3), bool))
+        outer = labels == labels[0, 0]
+        outer[0, :] = outer[-1, :] = outer[:, 0] = outer[:, -1] = False
+        if not outer.any():
+            return None
+        g = self.collision.grid
+        return ndimage.distance_transform_edt(~outer, sampling=(g.cell_m[1], g.cell_m[0]))[1:-1, 1:-1]
