@@ -61,10 +61,10 @@ through on purpose (a mutation beyond the guard is refused by ``check`` and coun
 @functools.cache
 def _base_work(kind: str) -> float:
     from swarmmap.budget import estimate
-    from swarmmap.scenario import _kind
+    from swarmmap.scenario import kind_of
 
     data = base(kind)
-    return estimate(_kind(data)(data))["work"]
+    return estimate(kind_of(data).parse(data))["work"]
 
 
 def affordable(kind: str, path: str) -> bool:

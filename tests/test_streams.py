@@ -71,9 +71,9 @@ def test_a_run_that_outgrows_the_counter_is_refused(change, field):
     """One line naming the option, before anything is placed or drawn."""
     from swarmmap import domains as dm
     from swarmmap.sim import LocalizationConfig, SwarmConfig
-    from swarmmap.sim.swarm import _check_counter_capacity
+    from swarmmap.sim.streams import check_counter_capacity
 
     swarm = SwarmConfig(random_stream="counter", **change)
     with pytest.raises(ParameterError, match=re.escape(field)):
-        _check_counter_capacity(swarm, LocalizationConfig(), dm.builtin("two-obstacles"))
-    _check_counter_capacity(SwarmConfig(random_stream="counter"), LocalizationConfig(), dm.builtin("two-obstacles"))
+        check_counter_capacity(swarm, LocalizationConfig(), dm.builtin("two-obstacles"))
+    check_counter_capacity(SwarmConfig(random_stream="counter"), LocalizationConfig(), dm.builtin("two-obstacles"))

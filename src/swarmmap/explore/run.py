@@ -265,7 +265,18 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     """Explore ``domain`` (see the module docstring); ``rng`` drives the start, the walks, the noise
     and the pairings. The robots start at random cells of the largest free component, and coverage
     counts that component's cells. ``frames`` > 0 keeps that many evenly spaced snapshots of the
-    robots and robot 0's map for an animation."""
+    robots and robot 0's map for an animation.
+
+    Examples
+    --------
+    Three robots on Lévy walks in the 16 m cave for 60 s, sharing maps by consensus:
+
+    >>> from swarmmap.domains import builtin
+    >>> from swarmmap.explore.run import ExplorationConfig, explore
+    >>> r = explore(builtin("cave-16m"), exploration=ExplorationConfig(robots=3, duration_s=60.0), rng=1)
+    >>> r.coverage.shape, 0.0 < float(r.coverage_union[-1]) < 1.0, r.exchanges > 0
+    ((61, 3), True, True)
+    """
     rng = np.random.default_rng(rng)
     ex = exploration
     sense = GridGeometry.covering(domain.origin_m, domain.size_m, min(0.02, occupancy.resolution_m / 2))

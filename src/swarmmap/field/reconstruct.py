@@ -44,7 +44,21 @@ def gradient(dyn: Dynamics, x0: np.ndarray, y_hat: np.ndarray, regularization: f
 def reconstruct(dyn: Dynamics, y_hat: np.ndarray, *, regularization: float = 1e-6,
                 solver: Literal["cg", "gradient-descent"] = "cg", tol: float = 1e-8, max_iter: int = 5000,
                 x_init: np.ndarray | None = None) -> Reconstruction:
-    """Minimise J (eq. 8.8) from ``x_init`` (zeros by default) until the relative residual <= ``tol``."""
+    """Minimise J (eq. 8.8) from ``x_init`` (zeros by default) until the relative residual <= ``tol``.
+
+    Examples
+    --------
+    A 4 x 4 grid network observed at its four left nodes for 20 s at 10 Hz, without noise:
+
+    >>> import numpy as np
+    >>> from swarmmap.field import Dynamics, Sampling, accessible_nodes, grid_network, reconstruct
+    >>> net = grid_network(4)
+    >>> dyn = Dynamics(net, accessible_nodes(net, "side", 4, side="left"), Sampling.uniform(20.0, 10.0))
+    >>> x0 = np.linspace(0.0, 1.0, net.n)
+    >>> rec = reconstruct(dyn, dyn.forward(x0), regularization=1e-12, tol=1e-12)
+    >>> bool(np.abs(rec.x0 - x0).max() < 1e-3)
+    True
+    """
     n = dyn.net.n
     x = np.zeros(n) if x_init is None else np.asarray(x_init, float).copy()
     b = dyn.adjoint(y_hat)

@@ -212,6 +212,25 @@ class RoutePlanner:
         the map, in an obstacle or nearer than ``clearance_m`` to one, naming ``clearance_m`` when it
         is negative or no route keeps it (with the largest clearance any route keeps), and naming
         ``mode`` when it is neither mode.
+
+        Examples
+        --------
+        The shortest route across a 2 m domain with two obstacles that keeps 0.1 m from both:
+
+        >>> import numpy as np
+        >>> from scipy import ndimage
+        >>> from swarmmap import GridGeometry
+        >>> from swarmmap.maps.plan import RoutePlanner
+        >>> from swarmmap.maps.roadmap import agvd
+        >>> from swarmmap.maps.segment import segment_obstacles
+        >>> grid = GridGeometry.covering((0.0, 0.0), (2.0, 2.0), 0.04)
+        >>> p = np.ones(grid.shape)
+        >>> p[10:20, 10:20] = p[30:40, 28:42] = 0.0
+        >>> p = ndimage.gaussian_filter(p, 1.5)
+        >>> a = agvd(p >= 0.5, segment_obstacles(p, 0.5).labels, grid)
+        >>> route = RoutePlanner.build(a.clearance_m, a.cells, grid).plan((0.2, 0.2), (1.8, 1.8), clearance_m=0.1)
+        >>> round(route.length_m, 2), route.min_clearance_m >= 0.1
+        (2.65, True)
         """
         if not np.isfinite(clearance_m) or clearance_m < 0:
             raise ParameterError("clearance_m", clearance_m, "a clearance >= 0 in metres")

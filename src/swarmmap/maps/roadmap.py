@@ -44,6 +44,23 @@ def agvd(free: np.ndarray, obstacle_labels: np.ndarray, grid: GridGeometry) -> A
     ----------
     free : (ny, nx) bool, True where free.
     obstacle_labels : (ny, nx) int, 0 for free cells, k > 0 for obstacle k (:mod:`swarmmap.maps.segment`).
+
+    Examples
+    --------
+    The AGVD of a 2 m domain with two obstacles, on 0.04 m cells:
+
+    >>> import numpy as np
+    >>> from scipy import ndimage
+    >>> from swarmmap import GridGeometry
+    >>> from swarmmap.maps.roadmap import agvd
+    >>> from swarmmap.maps.segment import segment_obstacles
+    >>> grid = GridGeometry.covering((0.0, 0.0), (2.0, 2.0), 0.04)
+    >>> p = np.ones(grid.shape)
+    >>> p[10:20, 10:20] = p[30:40, 28:42] = 0.0
+    >>> p = ndimage.gaussian_filter(p, 1.5)
+    >>> a = agvd(p >= 0.5, segment_obstacles(p, 0.5).labels, grid)
+    >>> int(a.cells.sum()), round(float(a.clearance_m.max()), 2)
+    (165, 0.58)
     """
     free = np.asarray(free, bool)
     ny, nx = free.shape

@@ -39,6 +39,17 @@ def segment_obstacles(p_free: np.ndarray, threshold: float, *, extent: float | N
     ``p_free < extent`` that hold a cell below ``threshold`` (hysteresis, as in Canny's edge
     detector): each obstacle the threshold finds reaches out to where its evidence fades, and
     noise blobs below ``extent`` that reach no such cell are dropped (:func:`steepest_extent`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scipy import ndimage
+    >>> from swarmmap.maps.segment import segment_obstacles
+    >>> p = np.ones((50, 50))
+    >>> p[10:20, 10:20] = p[30:40, 28:42] = 0.0
+    >>> seg = segment_obstacles(ndimage.gaussian_filter(p, 1.5), 0.5)
+    >>> seg.obstacles, sorted(np.unique(seg.labels).tolist())
+    (2, [0, 1, 2])
     """
     p_free = np.asarray(p_free)
     occ = p_free < (threshold if extent is None else max(extent, threshold))

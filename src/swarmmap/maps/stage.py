@@ -300,6 +300,21 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
     truth : (ny, nx) bool true occupancy on ``grid``, for the metric map's error (MAE).
     truth_topology : the domain's :class:`~swarmmap.domains.domain.Topology`, reported beside the barcode.
     rng : the stream of the Rips point cloud (Algorithm 1).
+
+    Examples
+    --------
+    Thesis section 5.7 (the demo): 50 robots with odometry for 160 s count the two obstacles.
+
+    >>> from swarmmap import GridGeometry
+    >>> from swarmmap.domains import builtin
+    >>> from swarmmap.maps.stage import MappingConfig, make_maps
+    >>> from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
+    >>> d = builtin("two-obstacles")
+    >>> sim = simulate(d, SwarmConfig(robots=50, duration_s=160.0), LocalizationConfig(), rng=7)
+    >>> grid = GridGeometry.covering(d.origin_m, d.size_m, 0.02)
+    >>> maps = make_maps(sim.log, grid, MappingConfig(), truth=d.rasterize(grid))
+    >>> maps.persistence.betti(1), maps.segmentation.obstacles, d.topology().betti1
+    (2, 2, 2)
     """
     from . import evidence, metric, roadmap, segment, topology
 

@@ -244,6 +244,19 @@ def grid_persistence(p_free: np.ndarray, *, delta_range=(0.1, 0.9)) -> Persisten
 
     Implements the filtration delta = 1 - alpha of section 5.4.1 (8-connectivity: the cubical
     T-construction, :func:`cubical_pairs`).
+
+    Examples
+    --------
+    A p_f grid of a 2 m domain with two blurred obstacles has one component and two holes:
+
+    >>> import numpy as np
+    >>> from scipy import ndimage
+    >>> from swarmmap.maps.topology import grid_persistence
+    >>> p = np.ones((50, 50))
+    >>> p[10:20, 10:20] = p[30:40, 28:42] = 0.0
+    >>> pers = grid_persistence(ndimage.gaussian_filter(p, 1.5))
+    >>> pers.betti(0), pers.betti(1)
+    (1, 2)
     """
     f, lo, hi = _range_values(p_free, delta_range)
     return Persistence(_clip_to_range(cubical_pairs(f, construction="T"), lo, hi), (lo, hi))

@@ -157,7 +157,26 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
 
     A start is ``"tube"`` (:func:`tube_initial_guess`, each tube ending at :func:`tube_end_time` for
     ``tube_loss_quantile``), ``"empty"`` (K = 0) or an (n, n) array. ``lbfgs_first_step`` is how far L-BFGS-B's first step would move
-    the cell of steepest gradient before projection onto the bounds (in units of K)."""
+    the cell of steepest gradient before projection onto the bounds (in units of K).
+
+    Examples
+    --------
+    Three deployments whose data are the model's own answer for a 5 x 5 cell feature:
+
+    >>> import numpy as np
+    >>> from swarmmap.pde import ADRModel, Deployment, invert, square_grid
+    >>> truth = np.zeros((21, 21))
+    >>> truth[8:13, 9:14] = 1.0
+    >>> def model(deployments):
+    ...     return ADRModel(square_grid(21), deployments, diffusion_m2_per_s=5e-4, rate_per_s=1.0, duration_s=60.0)
+    >>> deps = []
+    >>> for start, v in (((0.15, 0.5), (0.012, 0.0)), ((0.5, 0.15), (0.0, 0.012)), ((0.85, 0.5), (-0.012, 0.0))):
+    ...     m = model([Deployment(start, v, 0.05)])
+    ...     deps.append(Deployment(start, v, 0.05, m.times, m.forward(truth, 0)[0]))
+    >>> inv = invert(model(deps), max_iter=30, regularization=1e-6)
+    >>> bool(inv.history[-1] < 0.05 * inv.history[0]), inv.iterations <= 30, inv.K.shape
+    (True, True, (21, 21))
+    """
     if method not in ("l-bfgs-b", "projected-gradient"):
         raise ParameterError("method", method, "'l-bfgs-b' or 'projected-gradient'")
     used = tuple(i for i, g in enumerate(model.g) if g is not None and 1.0 - g[-1] >= min_transitions)

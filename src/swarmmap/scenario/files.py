@@ -20,7 +20,15 @@ def load_any_scenario(name_or_path: str | Path) -> Scenario | FieldScenario | Pd
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load a swarm scenario from a TOML file, or a built-in scenario by name."""
+    """Load a swarm scenario from a TOML file, or a built-in scenario by name.
+
+    Examples
+    --------
+    >>> from swarmmap.scenario import load_scenario
+    >>> s = load_scenario("demo")
+    >>> s.domain.builtin, s.swarm.robots, s.swarm.duration_s, s.localization.model
+    ('two-obstacles', 50, 160.0, 'odometry')
+    """
     text, base, label = scenario_text(name_or_path)
     data = config.parse_toml(text, label)
     kind = kind_of(data)

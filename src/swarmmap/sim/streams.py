@@ -13,9 +13,16 @@ generators", OOPSLA 2014; the finaliser of Java's ``SplittableRandom``).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit, prange
+
+from ..errors import ParameterError
+
+if TYPE_CHECKING:
+    from ..domains.domain import Domain
+    from .config import LocalizationConfig, SwarmConfig
 
 ROBOT_BITS, SLOT_BITS = 24, 14
 STEP_BITS = 64 - ROBOT_BITS - SLOT_BITS
@@ -80,3 +87,29 @@ def fill_normals(key, step, robot, out):
             out[i, p] = a
             if p + 1 < k:
                 out[i, p + 1] = b
+
+
+SENSOR_NORMALS = {"odometry": 3, "odometry+boundary-fix": 5, "rssi": 0, "exact": 0}
+"""Normal draws per robot and step of each localization model's sensors (beside W's two), where
+they do not depend on the domain."""
+
+
+def normals_per_robot(loc: LocalizationConfig, domain: Domain) -> int:
+    """Normal draws per robot and step with a counter-based stream: W (2), then the sensors' noise
+    (the RSSI model's velocity (2) and signal (one per transmitter); the exact model's error (2))."""
+    extra = {"rssi": 2 + len(domain.transmitters), "exact": 2}.get(loc.model, SENSOR_NORMALS[loc.model])
+    return 2 + extra
+
+
+def check_counter_capacity(swarm: SwarmConfig, loc: LocalizationConfig, domain: Domain) -> None:
+    """Refuse, naming the option, a run that would outgrow the counter stream's fields
+    (:data:`MAX_ROBOTS` and the others)."""
+    extra_normals = normals_per_robot(loc, domain) - len(domain.transmitters) if loc.model == "rssi" else 0
+    for field, value, most in (
+            ("swarm.robots", swarm.robots, MAX_ROBOTS),
+            ("swarm.duration_s / swarm.dt_s", swarm.steps, MAX_STEPS),
+            ("swarm.max_retries", swarm.max_retries, MAX_UNIFORMS - 2),
+            ("the number of domain.transmitters", len(domain.transmitters) if loc.model == "rssi" else 0,
+             MAX_NORMALS - extra_normals)):
+        if value > most:
+            raise ParameterError(field, value, f"at most {most} with swarm.random_stream = 'counter'")

@@ -125,7 +125,7 @@ def init_state(world: World, swarm: SwarmConfig, loc: LocalizationConfig, rng: n
         lost[who] = rng.uniform(0.0, swarm.duration_s, n_lost)
     keys = None
     if swarm.random_stream == "counter":
-        _check_counter_capacity(swarm, loc, world.domain)
+        streams.check_counter_capacity(swarm, loc, world.domain)
         keys = streams.stream_keys(rng, 2)
     return SwarmState(t_s=0.0, step=0, robot=np.arange(n), true_xy=pos, heading=heading, mean=mean, cov=cov,
                       active=np.ones(n, bool), lost_at_s=lost, keys=keys)
@@ -139,30 +139,6 @@ PARALLEL_MIN_ROBOTS = 200
 (``bench_sim.run`` prints both), and where several runs share the cores the idle OpenMP threads
 spin between a step's short parallel regions and slow every run many times over
 (docs/simulator.md). The results are the same at any thread count."""
-
-_N_SENSOR_NORMALS = {"odometry": 3, "odometry+boundary-fix": 5, "rssi": 0, "exact": 0}
-
-
-def _normals(loc: LocalizationConfig, domain: Domain) -> int:
-    """Normal draws per robot and step with a counter-based stream: W (2), then the sensors' noise
-    (the RSSI model's velocity (2) and signal (one per transmitter); the exact model's error (2))."""
-    extra = {"rssi": 2 + len(domain.transmitters), "exact": 2}.get(loc.model, _N_SENSOR_NORMALS[loc.model])
-    return 2 + extra
-
-
-def _check_counter_capacity(swarm: SwarmConfig, loc: LocalizationConfig, domain: Domain) -> None:
-    """Refuse, naming the option, a run that would outgrow the counter stream's fields
-    (:data:`streams.MAX_ROBOTS` and the others)."""
-    extra_normals = _normals(loc, domain) - len(domain.transmitters) if loc.model == "rssi" else 0
-    for field, value, most in (
-            ("swarm.robots", swarm.robots, streams.MAX_ROBOTS),
-            ("swarm.duration_s / swarm.dt_s", swarm.steps, streams.MAX_STEPS),
-            ("swarm.max_retries", swarm.max_retries, streams.MAX_UNIFORMS - 2),
-            ("the number of domain.transmitters", len(domain.transmitters) if loc.model == "rssi" else 0,
-             streams.MAX_NORMALS - extra_normals)):
-        if value > most:
-            raise ParameterError(field, value, f"at most {most} with swarm.random_stream = 'counter'")
-
 
 class _Scratch:
     """Work arrays reused between steps: the cell list, per-step motion outputs, the counter
@@ -215,13 +191,13 @@ def step(state: SwarmState, world: World, swarm: SwarmConfig, loc: LocalizationC
     fused = counter and odometry  # motion and EKF in one parallel loop, every draw made in it
     if counter:  # each robot's draws hashed from (step, robot, draw), in the kernels and in parallel
         u = _NO_DRAWS
-        normals = _NO_NORMALS if fused else sc.normals_of(n, _normals(loc, world.domain))
+        normals = _NO_NORMALS if fused else sc.normals_of(n, streams.normals_per_robot(loc, world.domain))
         if not fused:
             streams.fill_normals(state.keys[1], state.step, state.robot, normals)
         stream = (True, state.keys[0], state.keys[1], state.step, state.robot)
     else:
         u = rng.random(2 * n + n // 4 + 64)  # turn tests, new headings, then the avoidance pool
-        normals = rng.standard_normal((n, 2 + _N_SENSOR_NORMALS[model]))  # W (2), then the sensors' noise
+        normals = rng.standard_normal((n, 2 + streams.SENSOR_NORMALS[model]))  # W (2), then the sensors' noise
         stream = (False, np.uint64(0), np.uint64(0), state.step, state.robot)
     g = world.collision.grid
     xmin, xmax, ymin, ymax = world.domain.bounds_m
@@ -348,6 +324,16 @@ def simulate(domain: Domain, swarm: SwarmConfig, loc: LocalizationConfig, *,
     grow with the run's duration. ``progress(task, fraction)`` is called about a hundred times.
     RSSI localization refuses transmitter layouts it cannot observe
     (:meth:`~swarmmap.domains.domain.Domain.check_transmitters`).
+
+    Examples
+    --------
+    Ten robots with odometry in the two-obstacle domain for 4 s, recorded every 0.4 s:
+
+    >>> from swarmmap.domains import builtin
+    >>> from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
+    >>> sim = simulate(builtin("two-obstacles"), SwarmConfig(robots=10, duration_s=4.0), LocalizationConfig(), rng=7)
+    >>> len(sim.log), float(sim.log["t"].max())
+    (110, 4.0)
     """
     rng = np.random.default_rng(rng)
     if loc.model == "rssi":
