@@ -1,6 +1,6 @@
 """Counting rules side by side on domains nobody tuned for, and on the thesis's domains.
 
-A bed of random 2 m x 2 m domains (:func:`swarmmap.maps.testbed.random_domain`: 1-5 obstacles of six
+A bed of random 2 m x 2 m domains (:func:`swarmmap.domains.testbed.random_domain`: 1-5 obstacles of six
 kinds, 0.21-0.45 m or 0.1-0.45 m thick (the diameter of the largest inscribed disc), gaps of at
 least 0.25 m) is
 explored with the thesis's section-5.7 settings (50 robots, 160 s) under each localization model;
@@ -26,7 +26,8 @@ from swarmmap.grid import GridGeometry
 from swarmmap.maps.stage import MappingConfig, make_maps
 from swarmmap.maps.segment import segment_obstacles
 from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
-from swarmmap.maps.testbed import random_domain, visited_topology
+from swarmmap.domains.testbed import random_domain
+from swarmmap.maps.truth import visited_topology
 from swarmmap.maps.topology import COUNT_RULES, count_features
 
 MODELS = {"odometry": ("boundary", 160.0), "odometry+boundary-fix": ("boundary", 160.0), "rssi": ("wall", 300.0)}
@@ -183,7 +184,7 @@ def scale() -> list[dict]:
     seeds 1-2) and Fig. 6.8 (200 robots, 1200 s, RSSI; the default score, which is relative to each
     sample's peak where sigma exceeds a cell) on the default 0.02 m cells for seeds 1-3, and on 0.2,
     0.1 and 0.05 m cells for seed 1: (b0, b1) per rule, the topology of the free space the robots
-    truly visited (:func:`swarmmap.maps.testbed.visited_topology`), the score used and the metric map's
+    truly visited (:func:`swarmmap.maps.truth.visited_topology`), the score used and the metric map's
     error."""
     d = dm.builtin("complex-20m")
     rows = []

@@ -1,7 +1,7 @@
 """Routes a robot can drive: true clearances of planned routes, and queries per second.
 
 1. On maps the robots made (the thesis's section-5.7 settings: 50 robots, 160 s, Type II odometry)
-   of the thesis's four domains and of random domains (:mod:`swarmmap.maps.testbed`), random queries
+   of the thesis's four domains and of random domains (:mod:`swarmmap.domains.testbed`), random queries
    whose start and goal keep the clearance C (twice the final sigma) from every *true* obstacle
    and wall are planned on the estimated map in both modes. Each route's true clearance is
    measured on a 5 mm raster of the true domain (exact distance transform). Printed: queries
@@ -26,7 +26,8 @@ from swarmmap.grid import GridGeometry
 from swarmmap.maps.stage import MappingConfig, make_maps
 from swarmmap.maps.plan import RoutePlanner
 from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
-from swarmmap.maps.testbed import boundary_error, random_domain, true_clearance
+from swarmmap.domains.testbed import random_domain
+from swarmmap.maps.truth import boundary_error, true_clearance
 
 
 def queries(domains, *, n_queries: int, seed: int = 7) -> dict:

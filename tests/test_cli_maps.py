@@ -80,6 +80,9 @@ def test_plan_writes_a_route(own_run, capsys):
     assert props["mode"] == "shortest" and props["clearance_requested_m"] == pytest.approx(2 * sigma)
     assert props["min_clearance_m"] >= props["clearance_requested_m"]
     assert "twice the final sigma" in capsys.readouterr().out
+    route = json.loads((run_dir / "summary.json").read_text())["route"]  # the run's summary and report know it
+    assert route["length_m"] == props["length_m"] and route["start_m"] == [0.2, 0.2] and route["mode"] == "shortest"
+    assert "route.png" in (run_dir / "report.html").read_text() and "metric_map.png" in (run_dir / "report.html").read_text()
     assert main(["-q", "plan", str(run_dir), "--start", "0.2", "0.2", "--goal", "1.8", "1.8", "--mode", "safest",
                  "--clearance-m", "0.05"]) == 0
     safest = json.loads((run_dir / "route.geojson").read_text())["properties"]
@@ -91,6 +94,7 @@ def test_plan_writes_a_route(own_run, capsys):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert flag in err and err.count("\n") == 1
+        assert json.loads((run_dir / "summary.json").read_text())["route"]["mode"] == "safest"  # left as it was
 
 
 def test_map_needs_a_run(tmp_path):

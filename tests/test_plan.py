@@ -113,7 +113,8 @@ def test_routes_on_estimated_maps_keep_c_minus_the_maps_error_from_the_truth(whi
     true obstacle never come closer to one than C minus the map's boundary error, and never cross one."""
     from swarmmap.maps.stage import MappingConfig, make_maps
     from swarmmap.sim import LocalizationConfig, SwarmConfig, simulate
-    from swarmmap.maps.testbed import boundary_error, random_domain, true_clearance
+    from swarmmap.domains.testbed import random_domain
+    from swarmmap.maps.truth import boundary_error, true_clearance
 
     d = dm.builtin("two-obstacles") if which == "two-obstacles" else random_domain(3).domain
     sim = simulate(d, SwarmConfig(), LocalizationConfig(), rng=5)

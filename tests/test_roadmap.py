@@ -108,7 +108,7 @@ def test_roadmap_has_one_cycle_per_obstacle(name):
 
 @pytest.mark.parametrize("seed", range(8))
 def test_roadmap_cycle_rank_on_random_domains(seed):
-    from swarmmap.maps.testbed import random_domain
+    from swarmmap.domains.testbed import random_domain
 
     r = random_domain(seed, obstacles=(1, 5), width_m=(0.1, 0.4), gap_m=0.2)
     g = _roadmap_of(r.domain, 0.02)

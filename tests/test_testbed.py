@@ -3,7 +3,7 @@ import pytest
 
 from swarmmap.errors import ParameterError
 from swarmmap.grid import GridGeometry
-from swarmmap.maps.testbed import OBSTACLE_KINDS, random_domain
+from swarmmap.domains.testbed import OBSTACLE_KINDS, random_domain
 
 
 @pytest.mark.parametrize("seed", range(12))
@@ -38,7 +38,7 @@ def test_same_seed_same_domain_and_bad_options():
 
 def test_true_clearance_and_boundary_error_closed_forms():
     from swarmmap import domains as dm
-    from swarmmap.maps.testbed import boundary_error, true_clearance
+    from swarmmap.maps.truth import boundary_error, true_clearance
 
     d = dm.from_shapes((2.0, 2.0), obstacles=[[(0.8, 0.8), (1.2, 0.8), (1.2, 1.2), (0.8, 1.2)]])
     fine, c = true_clearance(d, cell_m=0.005)
@@ -62,7 +62,7 @@ def test_visited_topology_merges_obstacles_whose_gap_nobody_crossed():
 
     from swarmmap import domains as dm
     from swarmmap.poselog import PoseLog
-    from swarmmap.maps.testbed import visited_topology
+    from swarmmap.maps.truth import visited_topology
 
     sq = lambda x0: [(x0, 0.8), (x0 + 0.4, 0.8), (x0 + 0.4, 1.2), (x0, 1.2)]  # noqa: E731
     d = dm.from_shapes((2.0, 2.0), obstacles=[sq(0.5), sq(1.1)])

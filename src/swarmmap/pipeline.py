@@ -98,7 +98,7 @@ def map_log(log, scenario: Scenario, domain, writer: RunWriter, *, progress: Pro
     compared."""
     from . import viz
     from .maps.stage import make_maps
-    from .maps.testbed import visited_topology
+    from .maps.truth import visited_topology
 
     cfg = scenario.mapping
     if progress is not None:
@@ -139,38 +139,46 @@ def remap_run(run_dir, scenario: Scenario, writer: RunWriter, *, progress: Progr
     return summary
 
 
+def _stage_run(sc, writer: RunWriter, command: str, compute, *, write, figures, summary=lambda r: r.summary(),
+               after=None, domain=None) -> dict:
+    """The one runner of the pde, field and explore stages: the size check, ``scenario.toml``, the
+    stage's result (``compute()``), its artefacts (``write(result)``), its figures
+    (``figures(result)``, then ``after(result)``), ``summary.json`` (the header and
+    ``summary(result)``) and ``report.html``. Returns the summary."""
+    check_fits(sc, domain=domain, out_dir=writer.root)
+    toml_text = runfiles.write_scenario(writer, sc)
+    result = compute()
+    out = {**_header(sc, python=False), **summary(result)}
+    write(result)
+    _figures(writer, figures(result))
+    if after is not None:
+        after(result)
+    rundir.finish_run(writer, out, title=f"swarmmap {command}: {sc.name}", scenario_toml=toml_text)
+    return out
+
+
 def field_run(sc: FieldScenario, writer: RunWriter, *, progress: ProgressFn | None = None) -> dict:
     """Chapter 8 (:func:`~swarmmap.field.experiment.estimate_field`) into a run directory: ``field.npz``,
     figures, ``summary.json`` and ``report.html``."""
     from . import viz
     from .field.experiment import estimate_field
 
-    check_fits(sc, out_dir=writer.root)
-    toml_text = runfiles.write_scenario(writer, sc)
-    with scenario_keys(FIELD_KEYS):
-        result = estimate_field(sc.field, seed=sc.seed, progress=progress)
-    summary = {**_header(sc, python=False), **result.summary()}
-    runfiles.write_field(writer, result)
-    _figures(writer, viz.field_figures(result))
-    rundir.finish_run(writer, summary, title=f"swarmmap field: {sc.name}", scenario_toml=toml_text)
-    return summary
+    def compute():
+        with scenario_keys(FIELD_KEYS):
+            return estimate_field(sc.field, seed=sc.seed, progress=progress)
+
+    return _stage_run(sc, writer, "field", compute, write=lambda r: runfiles.write_field(writer, r),
+                      figures=viz.field_figures)
 
 
 def field_analysis_run(writer: RunWriter, *, duration_s: float = 50.0) -> dict:
-    """Figs. 8.5-8.6 into a run directory: the Gramian trace and its bounds against the sensor ratio
-    for chain and grid networks of 100 and 400 nodes, and the Laplacian energy against N."""
+    """Figs. 8.5-8.6 into a run directory (:func:`~swarmmap.field.experiment.analyse_fields`)."""
     from . import viz
-    from .field.experiment import energy_curves, gramian_curves
+    from .field.experiment import analyse_fields
 
-    curves = gramian_curves(duration_s=duration_s)
-    energy = energy_curves()
-    _figures(writer, viz.field_analysis_figures(curves, energy))
-    summary = {"swarmmap": __version__, "duration_s": duration_s,
-               "gramian": {k: v.tolist() for k, v in curves.items()}, "energy": energy,
-               "bounds_hold": bool(all(np.all((c[:, 2] <= c[:, 1] + 1e-9) & (c[:, 1] <= c[:, 3] + 1e-9))
-                                       for c in curves.values())),
-               "grid_energy_smaller": bool(all(g[1] < c[1] for g, c in zip(energy["grid"], energy["chain"])
-                                               if g[0] > 1))}
+    analysis = analyse_fields(duration_s=duration_s)
+    _figures(writer, viz.field_analysis_figures(analysis.gramian, analysis.energy))
+    summary = {"swarmmap": __version__, **analysis.summary()}
     rundir.finish_run(writer, summary, title="swarmmap field analysis (Figs. 8.5-8.6)")
     return summary
 
@@ -182,66 +190,73 @@ def pde_run(sc: PdeScenario, writer: RunWriter, *, progress: ProgressFn | None =
     from .pde.experiment import map_feature
 
     domain = build_domain(sc.domain)
-    check_fits(sc, domain=domain, out_dir=writer.root)
-    toml_text = runfiles.write_scenario(writer, sc)
-    with scenario_keys("pde"):
-        result = map_feature(domain, sc.pde, seed=sc.seed, progress=progress)
-    summary = {**_header(sc, python=False), **result.summary()}
-    runfiles.write_feature(writer, result)
-    _figures(writer, viz.feature_figures(result))
-    rundir.finish_run(writer, summary, title=f"swarmmap pde: {sc.name}", scenario_toml=toml_text)
-    return summary
+
+    def compute():
+        with scenario_keys("pde"):
+            return map_feature(domain, sc.pde, seed=sc.seed, progress=progress)
+
+    return _stage_run(sc, writer, "pde", compute, write=lambda r: runfiles.write_feature(writer, r),
+                      figures=viz.feature_figures, domain=domain)
 
 
 def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False,
                 progress: ProgressFn | None = None) -> dict:
-    """Chapter 7 (:func:`~swarmmap.explore.run.explore`) into a run directory: ``metrics.parquet``,
-    ``maps.npz``, ``map.yaml`` + ``map.pgm``, the figures, ``summary.json`` and ``report.html``. The
-    threshold of the maps is that of the section-7.5.2 cubical filtration (values on vertices) of
-    robot 0's P, counted by the default rule. ``animate``: also ``figures/explore.gif``, the swarm
-    beside robot 0's map."""
-    from .maps import topology
+    """Chapter 7 (:func:`~swarmmap.explore.run.explore`, assessed by
+    :func:`~swarmmap.explore.summary.assess`) into a run directory: ``metrics.parquet``,
+    ``maps.npz``, ``map.yaml`` + ``map.pgm``, the figures, ``summary.json`` and ``report.html``.
+    ``animate``: also ``figures/explore.gif``, the swarm beside robot 0's map."""
     from . import viz
     from .explore.run import explore
+    from .explore.summary import assess, exploration_summary
 
     domain = build_domain(sc.domain)
-    check_fits(sc, domain=domain, out_dir=writer.root)
-    toml_text = runfiles.write_scenario(writer, sc)
     truth = domain.topology()
-    result = explore(domain, exploration=sc.exploration, lidar=sc.lidar, occupancy=sc.occupancy,
-                     communication=sc.communication, rng=np.random.default_rng(sc.seed),
-                     frames=60 if animate else 0, progress=progress)
-    p, obs = result.maps[0].occupancy()
-    pers = topology.occupancy_persistence(p, obs)
-    count = topology.count_features(pers)
-    threshold = count.delta_opt  # cells with P above it are occupied
-    true_occ = domain.rasterize(result.maps[0].grid)
-    misclassified = float(np.mean((p[obs] >= threshold) != true_occ[obs])) if obs.any() else float("nan")
-    reached = np.flatnonzero(result.coverage_union >= 0.9)
-    every = np.unique(np.linspace(0, len(result.times_s) - 1, 61).round().astype(int))  # Figs. 7.8-7.9's curves
-    summary = {**_header(sc, python=False),
-               "explore": {"strategy": sc.exploration.strategy, "robots": sc.exploration.robots,
-                           "duration_s": sc.exploration.duration_s,
-                           "coverage_final": float(result.coverage[-1].mean()),
-                           "coverage_union_final": float(result.coverage_union[-1]),
-                           "entropy_final_bits": float(result.entropy_bits[-1].mean()),
-                           "time_to_90pct_coverage_s": float(result.times_s[reached[0]]) if reached.size else None,
-                           "consensus_spread": float(1.0 - result.consensus_spread().min()),
-                           "exchanges": result.exchanges, "misclassified": misclassified, "threshold": threshold,
-                           "fixed_threshold": result.threshold,
-                           "misclassified_fixed_threshold": float(np.nanmean(result.misclassified[-1])),
-                           "betti0": count.betti0, "betti1": count.betti1,
-                           "series": {"t_s": result.times_s[every].tolist(),
-                                      "coverage": result.coverage[every].mean(axis=1).tolist(),
-                                      "coverage_union": result.coverage_union[every].tolist(),
-                                      "entropy_bits": result.entropy_bits[every].mean(axis=1).tolist()}},
-               "truth": {"betti0": truth.betti0, "betti1": truth.betti1}}
-    runfiles.write_exploration(writer, result, threshold=threshold)
-    _figures(writer, viz.exploration_figures(result, domain, pers))
-    if animate:
-        anim = viz.animate_exploration(result, domain)[1]
-        writer.animation("explore.gif", lambda t: viz.save_gif(anim, t))
-    rundir.finish_run(writer, summary, title=f"swarmmap explore: {sc.name}", scenario_toml=toml_text)
+
+    def compute():
+        result = explore(domain, exploration=sc.exploration, lidar=sc.lidar, occupancy=sc.occupancy,
+                         communication=sc.communication, rng=np.random.default_rng(sc.seed),
+                         frames=60 if animate else 0, progress=progress)
+        return result, assess(result, domain)
+
+    def animation(r):
+        anim = viz.animate_exploration(r[0], domain)[1]
+        writer.animation("explore.gif", lambda tmp: viz.save_gif(anim, tmp))
+
+    return _stage_run(sc, writer, "explore", compute, domain=domain,
+                      summary=lambda r: {"explore": exploration_summary(*r, sc.exploration),
+                                         "truth": {"betti0": truth.betti0, "betti1": truth.betti1}},
+                      write=lambda r: runfiles.write_exploration(writer, r[0], threshold=r[1].threshold),
+                      figures=lambda r: viz.exploration_figures(r[0], domain, r[1].persistence),
+                      after=animation if animate else None)
+
+
+def plan_run(run_dir, writer: RunWriter, *, start, goal, clearance_m: float | None = None,
+             mode: str = "shortest") -> dict:
+    """``swarmmap plan``: a route on the roadmap of a mapped run (:class:`~swarmmap.maps.plan.RoutePlanner`)
+    into ``writer`` (the run updated in one step): ``route.geojson``, ``figures/route.png``, the
+    summary's ``route`` section and the report. ``clearance_m`` None: twice the robots' final
+    localization sigma (the summary's ``simulation.final_mean_sigma_m``), 0 where the run has none."""
+    from . import viz
+    from .maps.plan import RoutePlanner
+
+    saved = runfiles.read_maps(run_dir, need_roadmap=True)
+    summary = rundir.read_summary(run_dir)
+    if clearance_m is None:
+        sigma = summary.get("simulation", {}).get("final_mean_sigma_m")
+        clearance_m = 2.0 * sigma if sigma is not None else 0.0
+        source = f"twice the final sigma {sigma:.3f} m" if sigma is not None else "no localization sigma in the run"
+    else:
+        source = "given"
+    planner = RoutePlanner.build(saved.clearance_m, saved.agvd_cells, saved.grid)
+    route = planner.plan(start, goal, clearance_m=clearance_m, mode=mode)
+    runfiles.write_route(writer, route.geojson())
+    writer.figure("route.png", viz.route_figure(saved, route, route.corridor(saved.grid)))
+    summary["route"] = {"start_m": [float(v) for v in start], "goal_m": [float(v) for v in goal], "mode": route.mode,
+                        "length_m": route.length_m, "min_clearance_m": route.min_clearance_m,
+                        "clearance_requested_m": route.clearance_requested_m, "clearance_source": source}
+    scenario = Path(run_dir) / rundir.SCENARIO
+    rundir.finish_run(writer, summary, title=f"swarmmap run: {summary.get('scenario', Path(run_dir).name)}",
+                      scenario_toml=scenario.read_text() if scenario.is_file() else None)
     return summary
 
 
@@ -282,18 +297,15 @@ def occupancy_run(run_dir, writer: RunWriter, *, config, range_cap_m: float | No
     t0 = time.perf_counter()
     scans = runfiles.read_scans(run_dir)
     m = map_scans(scans, config=config, range_cap_m=range_cap_m, progress=progress)
+    occupied, counts = m.census(config.fixed_threshold)
     p, obs = m.occupancy()
-    occupied = obs & (p >= config.fixed_threshold)
     write_ros_map(writer.path(rundir.ROS_MAP), m.grid, metric.occupancy_for_ros(occupied, observed=obs))
     fig, ax = viz.new_figure(size_in=(7.0, 6.0))
     viz.plot_occupancy(p, obs, m.grid, ax=ax, title=f"occupancy ({config.model}, {config.resolution_m:g} m cells)")
     writer.figure("occupancy.png", fig)
-    ny, nx = m.grid.shape
     seconds = time.perf_counter() - t0
     summary = {**rundir.read_summary(run_dir),
-               "occupancy": {"model": config.model, "resolution_m": config.resolution_m, "width": nx, "height": ny,
-                             "origin_m": list(m.grid.origin_m), "occupied_cells": int(occupied.sum()),
-                             "free_cells": int((obs & ~occupied).sum()), "unknown_cells": int((~obs).sum()),
+               "occupancy": {"model": config.model, "resolution_m": config.resolution_m, **counts,
                              "threshold": config.fixed_threshold, "range_cap_m": range_cap_m,
                              "scans_per_s": len(scans) / seconds, "seconds": round(seconds, 3)}}
     rundir.finish_run(writer, summary, title=f"swarmmap map occupancy: {run_dir}")

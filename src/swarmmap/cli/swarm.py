@@ -288,29 +288,22 @@ def plan(ctx, run_dir: Path, start, goal, clearance, mode):
     outer walls. The default clearance is twice the robots' final localization sigma
     (summary.json). --mode shortest takes the shortest such route, safest the route of largest
     clearance and then the shortest. Writes route.geojson (a LineString in metres; length_m,
-    min_clearance_m, clearance_requested_m, mode) and figures/route.png (the clearance corridor).
+    min_clearance_m, clearance_requested_m, mode) and figures/route.png (the clearance corridor)
+    into RUN_DIR, and adds the route to its summary.json {route} and report.html, in one step.
 
     \b
     Example:
       swarmmap plan runs/demo --start 0.2 0.2 --goal 1.8 1.8
       swarmmap plan runs/demo --start 0.2 0.2 --goal 1.8 1.8 --clearance-m 0.12 --mode safest
     """
-    from .. import viz
-    from ..io import rundir, runfiles
-    from ..io.atomic import write_png
-    from ..maps.plan import RoutePlanner
+    from ..io.rundir import ROUTE
+    from ..pipeline import plan_run
 
-    saved = runfiles.read_maps(run_dir, need_roadmap=True)
-    if clearance is None:
-        sigma = rundir.read_summary(run_dir).get("simulation", {}).get("final_mean_sigma_m")
-        clearance = 2.0 * sigma if sigma is not None else 0.0
-        origin = f"twice the final sigma {sigma:.3f} m" if sigma is not None else "no localization sigma in the run"
-    else:
-        origin = "--clearance-m"
-    planner = RoutePlanner.build(saved.clearance_m, saved.agvd_cells, saved.grid)
     with renamed_parameters({"start": "--start", "goal": "--goal", "clearance_m": "--clearance-m", "mode": "--mode"}):
-        route = planner.plan(start, goal, clearance_m=clearance, mode=mode)
-    runfiles.write_route(run_dir, route.geojson())
-    write_png(run_dir / "figures" / "route.png", viz.route_figure(saved, route, route.corridor(saved.grid)))
-    echo(ctx, f"plan: {route.mode} route {route.length_m:.3f} m, minimum clearance {route.min_clearance_m:.3f} m "
-              f"(asked {route.clearance_requested_m:.3f} m: {origin}); wrote {run_dir / rundir.ROUTE}")
+        s = in_run_dir(ctx, run_dir, True, lambda w, progress: plan_run(run_dir, w, start=start, goal=goal,
+                                                                         clearance_m=clearance, mode=mode),
+                       keep=run_dir)
+    r = s["route"]
+    source = "--clearance-m" if r["clearance_source"] == "given" else r["clearance_source"]
+    echo(ctx, f"plan: {r['mode']} route {r['length_m']:.3f} m, minimum clearance {r['min_clearance_m']:.3f} m "
+              f"(asked {r['clearance_requested_m']:.3f} m: {source}); wrote {run_dir / ROUTE}")

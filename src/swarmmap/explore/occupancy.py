@@ -246,6 +246,16 @@ class OccupancyMap:
         p = np.exp(-vals) if self.config.model == "thesis" else 1.0 / (1.0 + np.exp(-vals))
         return p, obs
 
+    def census(self, threshold: float) -> tuple[np.ndarray, dict]:
+        """(the occupied cells (ny, nx): observed with P >= ``threshold``, and the map's counts:
+        width, height (cells), origin_m, occupied_cells, free_cells, unknown_cells)."""
+        p, obs = self.occupancy()
+        occupied = obs & (p >= threshold)
+        ny, nx = self.grid.shape
+        return occupied, {"width": nx, "height": ny, "origin_m": list(self.grid.origin_m),
+                          "occupied_cells": int(occupied.sum()), "free_cells": int((obs & ~occupied).sum()),
+                          "unknown_cells": int((~obs).sum())}
+
     def metrics(self, free: np.ndarray, *, threshold: float, cache=None) -> tuple[int, float, int, int]:
         """From the tiles alone: (the observed cells that are True in ``free`` (ny, nx), the map's
         entropy in bits (eq. 7.1 with its minus sign, unobserved cells at p = 0.5, 1 bit each), the

@@ -181,3 +181,34 @@ def energy_curves(*, sides=tuple(range(3, 21))) -> dict[str, list[list[float]]]:
     """Fig. 8.6: [N, first-order Laplacian energy (eq. 8.21)] of chain and grid networks of side l."""
     return {kind: [[s * s, laplacian_energy(spectral_basis(make(s)).lam)] for s in sides]
             for kind, make in (("chain", chain_network), ("grid", grid_network))}
+
+
+@dataclass(frozen=True, eq=False)
+class FieldAnalysis:
+    """Figs. 8.5-8.6: the Gramian curves (:func:`gramian_curves`) and the Laplacian energies
+    (:func:`energy_curves`) over ``duration_s`` (s), and whether they show what the thesis says."""
+
+    duration_s: float
+    gramian: dict[str, np.ndarray]
+    energy: dict[str, list[list[float]]]
+
+    @property
+    def bounds_hold(self) -> bool:
+        """Every Gramian trace lies between its bounds of eq. 8.13 (to 1e-9)."""
+        return bool(all(np.all((c[:, 2] <= c[:, 1] + 1e-9) & (c[:, 1] <= c[:, 3] + 1e-9)) for c in self.gramian.values()))
+
+    @property
+    def grid_energy_smaller(self) -> bool:
+        """The grid's Laplacian energy is below the chain's at every N > 1 (Fig. 8.6)."""
+        return bool(all(g[1] < c[1] for g, c in zip(self.energy["grid"], self.energy["chain"]) if g[0] > 1))
+
+    def summary(self) -> dict:
+        """The run's ``summary.json`` numbers: duration_s, gramian, energy, bounds_hold, grid_energy_smaller."""
+        return {"duration_s": self.duration_s, "gramian": {k: v.tolist() for k, v in self.gramian.items()},
+                "energy": self.energy, "bounds_hold": self.bounds_hold, "grid_energy_smaller": self.grid_energy_smaller}
+
+
+def analyse_fields(*, duration_s: float = 50.0) -> FieldAnalysis:
+    """Figs. 8.5-8.6 for chain and grid networks of 100 and 400 nodes over ``duration_s`` (s)."""
+    return FieldAnalysis(duration_s, gramian_curves(duration_s=duration_s), energy_curves())
+

@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import RunDirError
-from . import atomic
 from .rundir import (DAMAGED, EVIDENCE, FEATURE, FIELD, MAPS, METRICS, POSES, ROADMAP, ROS_MAP, ROUTE, SCANS,
                      SCENARIO, RunWriter, unreadable)
 
@@ -130,9 +129,9 @@ def read_maps(run_dir: str | Path, *, need_roadmap: bool = False) -> SavedMaps:
     return SavedMaps(grid=grid, p_free=p_free, occupied=occupied, roadmap=graph, **extra)
 
 
-def write_route(run_dir: str | Path, route_geojson: dict) -> Path:
-    """``route.geojson`` of ``swarmmap plan`` (written atomically into a finished run)."""
-    return atomic.write_json(Path(run_dir) / ROUTE, route_geojson)
+def write_route(writer: RunWriter, route_geojson: dict) -> Path:
+    """``route.geojson`` of ``swarmmap plan``: a GeoJSON LineString in metres with its properties."""
+    return writer.json(ROUTE, route_geojson)
 
 
 # ---- chapter 3 and chapter 8 ---------------------------------------------------------------------
