@@ -27,7 +27,7 @@ bench: $(VENV)/.installed
 
 # the thesis's parameter studies, reduced (2 Dask workers), into runs/reproduce and docs/reproduction.md
 reproduce: $(VENV)/.installed
-	$(BIN)/python benchmarks/reproduce.py
+	$(BIN)/python studies/reproduce.py
 
 # the README's figures: the demo's, a field and a chapter-3 map, copied into docs/figures
 figures: demo

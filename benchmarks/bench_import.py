@@ -83,7 +83,8 @@ def main(argv=None):
                     path.unlink()
     if INTEL.is_file():
         from swarmmap.io.logs import read_carmen
-        from swarmmap.explore.occupancy import OccupancyConfig, map_scans
+        from swarmmap.explore.occupancy import OccupancyConfig
+        from swarmmap.maps.laser import map_scans
 
         scans = read_carmen(INTEL, sigma_m=0.05).scans
         map_scans(scans, config=OccupancyConfig(model="log-odds", resolution_m=0.1))  # numba's first call compiles

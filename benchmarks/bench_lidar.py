@@ -157,7 +157,7 @@ def freiburg_realtime(duration_s: float = 3600.0, robots: int = 50) -> dict:
     simulated seconds per wall second, and the maps' memory in tiles against dense grids."""
     from reproduce_ch7 import environment
 
-    from swarmmap.explore.run import ExplorationConfig, explore
+    from swarmmap.explore import ExplorationConfig, explore
 
     d, source = environment("freiburg")
     cfg = OccupancyConfig(resolution_m=0.1)

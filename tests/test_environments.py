@@ -54,7 +54,7 @@ def test_generator_in_a_scenario_and_its_errors(tmp_path):
 
 
 def test_exploration_starts_and_covers_only_the_reachable_free_space():
-    from swarmmap.explore.run import ExplorationConfig, explore
+    from swarmmap.explore import ExplorationConfig, explore
 
     # a closed 1 m x 1 m room in a 4 m x 4 m box: no robot may start inside, and coverage 1 is reachable
     walls = [[(1.0, 1.0), (2.1, 1.0), (2.1, 1.1), (1.0, 1.1)], [(1.0, 2.0), (2.1, 2.0), (2.1, 2.1), (1.0, 2.1)],

@@ -4,7 +4,8 @@ import pytest
 from scipy import stats
 
 from swarmmap import domains as dm
-from swarmmap.explore.run import CommunicationConfig, ExplorationConfig, explore, levy_steps
+from swarmmap.explore import CommunicationConfig, ExplorationConfig, explore
+from swarmmap.explore.levy import levy_steps
 from swarmmap.explore.occupancy import OccupancyConfig
 from swarmmap.explore.lidar import LidarConfig
 
@@ -173,20 +174,3 @@ def test_mi_levy_explores_faster_than_levy_early():
     cov = {s: np.mean([explore(d, exploration=ExplorationConfig(robots=5, duration_s=60.0, strategy=s), rng=k)
                        .coverage_union[-1] for k in (1, 2, 3)]) for s in ("levy", "mi-levy")}
     assert cov["mi-levy"] > cov["levy"]
-
-
-def test_fig_7_11b_plots_coverage_at_each_requested_time():
-    """The reproduction's Freiburg figure: one coverage line per requested fraction of the run,
-    labelled with its time, and no entropy figure without small-domain rows."""
-    from swarmmap.viz import exploration_study_figures
-
-    t = np.arange(0.0, 601.0, 1.0)
-    swarm = [{"robots": n, "t": t, "coverage": np.minimum(1.0, t * n / 6000.0), "norms": np.linspace(0.9, 1.0, n)}
-             for n in (10, 20, 30)]
-    figs = exploration_study_figures([], swarm, coverage_at=(1 / 6, 1 / 3, 1.0))
-    assert set(figs) == {"ch7_freiburg.png"}
-    ax = figs["ch7_freiburg.png"].axes[1]
-    labels = [text.get_text() for text in ax.get_legend().get_texts()]
-    assert labels == ["100 s", "200 s", "600 s"]
-    at_100 = ax.containers[0].lines[0].get_ydata()  # the first errorbar's medians
-    np.testing.assert_allclose(at_100, [1 / 6, 1 / 3, 0.5])

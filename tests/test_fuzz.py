@@ -3,7 +3,7 @@ run directories, and asserts the input contract of :mod:`fuzzing` on each.
 
 ``make test`` runs a small fast profile (checks of many mutations, runs of a few); the ``slow``
 tests (``make test-all``) run at least 2,000 mutations, each through ``scenario check`` and, where
-it is accepted, through its command. ``benchmarks/fuzz_campaign.py`` runs every mutation in turn
+it is accepted, through its command. ``studies/fuzz_campaign.py`` runs every mutation in turn
 and prints the counts of docs/accuracy.md.
 """
 import shutil

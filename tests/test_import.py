@@ -198,7 +198,8 @@ def _reference_occupied(scans, grid, *, l_occ=0.85, l_free=-0.4, l_min=-2.0, l_m
 
 @pytest.mark.skipif(not INTEL.is_file(), reason="../shared/data is absent")
 def test_the_intel_log_imports_to_910_scans_and_its_map_agrees_with_a_reference():
-    from swarmmap.explore.occupancy import OccupancyConfig, map_scans
+    from swarmmap.explore.occupancy import OccupancyConfig
+    from swarmmap.maps.laser import map_scans
 
     imp = read_carmen(INTEL, sigma_m=0.05)
     assert len(imp.scans) == 910 and len(imp.log) == 910 and imp.info["start_time_s"] == pytest.approx(32.9068)
@@ -270,7 +271,8 @@ def test_the_ros1_walker_reads_what_rosbags_reads(tmp_path):
 
 def test_invalid_ranges_are_left_out_and_inf_is_a_no_return():
     """REP 117: NaN, -inf and 0 carry nothing (the beam is dropped), +inf is a no-return."""
-    from swarmmap.explore.occupancy import OccupancyConfig, map_scans
+    from swarmmap.explore.occupancy import OccupancyConfig
+    from swarmmap.maps.laser import map_scans
 
     cfg = OccupancyConfig(model="log-odds", resolution_m=0.05)
     row = (0, 0.0, 0.0, 0.0, 0.0, -0.5, 0.25, 2.0)  # 5 beams from -0.5 rad

@@ -286,13 +286,13 @@ def import_run(source, writer: RunWriter, *, format: str = "auto", topics=None, 
 
 def occupancy_run(run_dir, writer: RunWriter, *, config, range_cap_m: float | None = None, progress=None) -> dict:
     """``swarmmap map occupancy DIR`` on an imported run: its laser scans into one
-    occupancy grid (:func:`swarmmap.explore.occupancy.map_scans`), written as ``map.yaml`` + ``map.pgm``
+    occupancy grid (:func:`swarmmap.maps.laser.map_scans`), written as ``map.yaml`` + ``map.pgm``
     (observed cells at or above the model's fixed threshold occupied, unobserved unknown), a
     figure and ``summary.json`` {import, occupancy}."""
     from .maps import metric
     from . import viz
     from .io.rosmap import write_ros_map
-    from .explore.occupancy import map_scans
+    from .maps.laser import map_scans
 
     t0 = time.perf_counter()
     scans = runfiles.read_scans(run_dir)

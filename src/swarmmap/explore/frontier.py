@@ -12,6 +12,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..grid import GridGeometry
+from .occupancy import OccupancyMap
+
 
 @njit(cache=True)
 def _bfs(free, frontier, sy, sx):
@@ -85,3 +88,95 @@ def nearest_frontier(p: np.ndarray, observed: np.ndarray, start: tuple[int, int]
     path = _bfs(free, frontier, int(start[0]), int(start[1]))
     nx = p.shape[1]
     return np.column_stack([path // nx, path % nx])
+
+
+class NearestFrontier:
+    """``frontier``, the baseline strategy (:class:`swarmmap.explore.strategy.Strategy`): per robot the path to its goal (world
+    waypoints), the goal cell, the cells it bumped into (a contact sensor: never planned through
+    again), the goals it gave up (bumped into three times: blacklisted, 0.25 m round) and whether it
+    has no frontier left (then it stands still; every second it looks again, as exchanges may bring
+    new frontiers). A robot re-plans on arrival, when its goal is no longer a frontier of its map
+    (checked every ``replan_every`` steps) and when it is blocked."""
+
+    def __init__(self, first_steps: np.ndarray, *, exploration, occupancy, grid: GridGeometry, **_):
+        n = len(first_steps)  # the Lévy lengths every strategy draws first; unused here
+        self.grid, self.free_below = grid, occupancy.free_below
+        self.every = max(1, int(round(1.0 / exploration.dt_s)))
+        self.n = n
+        self.paths: list = [np.zeros((0, 2))] * n
+        self.goals: list = [None] * n
+        self.black: list = [np.zeros(grid.shape, bool) for _ in range(n)]  # the given-up goals' discs
+        self.bumped: list = [np.zeros(grid.shape, bool) for _ in range(n)]
+        self.bumps = np.zeros(n, int)  # bumps on the way to the current goal
+        self.stuck = np.zeros(n, bool)
+        self.pending = np.ones(n, bool)
+        self.r = int(np.ceil(0.25 / min(grid.cell_m)))  # the blacklist's disc, in cells
+        yy, xx = np.mgrid[-self.r:self.r + 1, -self.r:self.r + 1]
+        self.disc = yy ** 2 + xx ** 2 <= self.r ** 2
+
+    def _plan(self, i: int, m: OccupancyMap, xy) -> None:
+        p, obs = m.occupancy()
+        iy, ix, _ = self.grid.to_index(np.asarray(xy).reshape(1, 2), outside="mask")
+        start = (int(iy[0]), int(ix[0]))
+        kw = dict(free_below=self.free_below, exclude=self.black[i], blocked=self.bumped[i])
+        cells = nearest_frontier(p, obs, start, **kw)
+        if not len(cells):  # hemmed in by the one-cell margin (the robot stands by a wall): without it
+            cells = nearest_frontier(p, obs, start, inflate=0, **kw)
+        if self.goals[i] is None or not len(cells) or tuple(cells[-1]) != self.goals[i]:
+            self.bumps[i] = 0
+        self.stuck[i] = len(cells) == 0
+        self.goals[i] = tuple(cells[-1]) if len(cells) else None
+        self.paths[i] = self.grid.to_world(cells[1:, 0], cells[1:, 1]).reshape(-1, 2) if len(cells) else np.zeros((0, 2))
+        self.pending[i] = False
+
+    def replan(self, k: int, maps, xy) -> None:
+        for i, m in enumerate(maps):
+            if k % self.every == 0 and not self.pending[i]:
+                self.pending[i] = self.stuck[i] or (self.goals[i] is not None and not self._still_frontier(m, *self.goals[i]))
+            if self.pending[i] or (len(self.paths[i]) == 0 and not self.stuck[i]):
+                self._plan(i, m, xy[i])
+
+    def _still_frontier(self, m: OccupancyMap, gy: int, gx: int) -> bool:
+        _, p, obs = m.window(gy - 1, gx - 1, 3, 3)
+        inside = np.ones((3, 3), bool)
+        ny, nx = m.grid.shape
+        inside[[gy - 1 < 0, False, gy + 1 >= ny], :] = False
+        inside[:, [gx - 1 < 0, False, gx + 1 >= nx]] = False
+        unknown = ~obs & inside
+        return bool(obs[1, 1] and p[1, 1] < self.free_below
+                    and (unknown[0, 1] or unknown[2, 1] or unknown[1, 0] or unknown[1, 2]))
+
+    def steer(self, k: int, maps, xy, heading, step):
+        self.replan(k, maps, xy)
+        heading, step = heading.copy(), step.copy()
+        for i, path in enumerate(self.paths):
+            while len(path) and np.hypot(*(path[0] - xy[i])) < 1e-6:
+                path = path[1:]
+            self.paths[i] = path
+            if not len(path):
+                step[i] = 0.0
+                continue
+            d = path[0] - xy[i]
+            heading[i] = np.arctan2(d[1], d[0])
+            step[i] = min(step[i], float(np.hypot(*d)))
+        return heading, step
+
+    def movable(self) -> np.ndarray:
+        return np.ones(self.n, bool)
+
+    def moved(self, maps, xy, tried, ok, step, heading, rng) -> None:
+        """After a step: robots not ``ok`` and not standing still were blocked on the way to
+        ``tried`` (n, 2) m."""
+        ok = ok | (step == 0)
+        r, disc = self.r, self.disc
+        ny, nx = self.grid.shape
+        for i in np.flatnonzero(~ok):
+            iy, ix, _ = self.grid.to_index(tried[i].reshape(1, 2), outside="mask")
+            self.bumped[i][iy[0], ix[0]] = True
+            self.bumps[i] += 1
+            if self.bumps[i] >= 3 and self.goals[i] is not None:  # give the goal up
+                gy, gx = self.goals[i]
+                y0, x0 = max(gy - r, 0), max(gx - r, 0)
+                self.black[i][y0:gy + r + 1, x0:gx + r + 1] |= disc[y0 - gy + r:min(gy + r + 1, ny) - gy + r,
+                                                                      x0 - gx + r:min(gx + r + 1, nx) - gx + r]
+            self.pending[i] = True

@@ -246,6 +246,20 @@ class OccupancyMap:
         p = np.exp(-vals) if self.config.model == "thesis" else 1.0 / (1.0 + np.exp(-vals))
         return p, obs
 
+    def changes(self, seen: dict) -> list[tuple[tuple[slice, slice], np.ndarray]]:
+        """The tiles changed since the versions in ``seen`` (tile key -> version, a dict the caller
+        keeps; updated here), each as (its cells' slices in the grid, its observed mask cut to the
+        grid): OctoMap's change detection, so a caller follows the map without reading every cell."""
+        tc, (ny, nx) = self.config.tile_cells, self.grid.shape
+        out = []
+        for key, t in self.tiles.items():
+            if seen.get(key) != t.version:
+                seen[key] = t.version
+                sy = slice(key[0] * tc, min((key[0] + 1) * tc, ny))
+                sx = slice(key[1] * tc, min((key[1] + 1) * tc, nx))
+                out.append(((sy, sx), t.observed[: sy.stop - sy.start, : sx.stop - sx.start]))
+        return out
+
     def census(self, threshold: float) -> tuple[np.ndarray, dict]:
         """(the occupied cells (ny, nx): observed with P >= ``threshold``, and the map's counts:
         width, height (cells), origin_m, occupied_cells, free_cells, unknown_cells)."""
@@ -349,39 +363,3 @@ def _apply_window(values, observed, win, iy0, ix0, cy0, cx0, ny, nx, thesis, l_o
             else:
                 values[a, b] = min(l_max, max(l_min, values[a, b] + (l_occ if v == 1.0 else l_free)))
             observed[a, b] = True
-
-
-def map_scans(scans, *, config: OccupancyConfig, margin_m: float = 1.0, range_cap_m: float | None = None,
-              progress=None) -> OccupancyMap:
-    """One occupancy map of every row of a Scans table (:mod:`swarmmap.io.scans`; an imported log's
-    laser scans), over the box of the scan poses and the hit points with ``margin_m`` round it.
-
-    A beam at or above its scan's ``range_max`` (or +inf) is a no-return (a miss, not a hit); a
-    NaN, -inf or non-positive range is left out (REP 117's invalid readings). ``range_cap_m``
-    shortens every beam to at most that range and treats those it cuts as no-returns (a SICK's
-    81.83 m no-return reading then clears only the first ``range_cap_m``)."""
-    from ..grid import GridGeometry
-
-    hx, hy = [scans["x"]], [scans["y"]]
-    for k in range(len(scans)):
-        r = scans.ranges[k]
-        hit = (r < scans["range_max"][k]) & (r > 0) & np.isfinite(r)
-        if range_cap_m is not None:
-            hit &= r < range_cap_m
-        a = scans["theta"][k] + scans.angles(k)[hit]
-        hx.append(scans["x"][k] + r[hit] * np.cos(a))
-        hy.append(scans["y"][k] + r[hit] * np.sin(a))
-    x, y = np.concatenate(hx), np.concatenate(hy)
-    lo = (float(x.min()) - margin_m, float(y.min()) - margin_m)
-    res = config.resolution_m  # whole cells, so that they stay square (a ROS map has one resolution)
-    size = tuple(math.ceil((float(v.max()) - o + margin_m) / res) * res for v, o in ((x, lo[0]), (y, lo[1])))
-    m = OccupancyMap(GridGeometry.covering(lo, size, config.resolution_m), config)
-    for k in range(len(scans)):
-        rmax = float(scans["range_max"][k]) if range_cap_m is None else min(float(scans["range_max"][k]), range_cap_m)
-        r = scans.ranges[k]
-        keep = (r > 0) & ~np.isnan(r)  # REP 117: +inf is a no-return; NaN, -inf and 0 carry nothing
-        update(m, (scans["x"][k], scans["y"][k], scans["theta"][k]), scans.angles(k)[keep],
-               np.minimum(r[keep], rmax), range_max=rmax)
-        if progress is not None and k % 50 == 0:
-            progress("occupancy", (k + 1) / len(scans))
-    return m

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..maps import topology
-from .run import Exploration, ExplorationConfig
+from .config import ExplorationConfig
+from .run import Exploration
 
 
 @dataclass(frozen=True, eq=False)

@@ -23,7 +23,7 @@ import numpy as np
 from .. import config
 from ..config import check_multiple, fail, nonneg, option, scenario_keys
 from ..errors import DomainError, ScenarioError
-from ..explore.run import CommunicationConfig, ExplorationConfig
+from ..explore.config import CommunicationConfig, ExplorationConfig
 from ..field.config import FieldConfig
 from ..domains.sources import DomainConfig, build_domain, check_domain_config
 from ..maps.stage import MAP_METHODS, MappingConfig

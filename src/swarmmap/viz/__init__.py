@@ -14,13 +14,12 @@ from .field import plot_energy, plot_field_reconstruction, plot_gramian_curves, 
 from .pde import plot_active_fraction, plot_feature_estimate
 from .maps import plot_agvd, plot_barcode, plot_free_probability, plot_metric_map, plot_occupancy, plot_segmentation
 from .swarm import animate_exploration, animate_swarm, plot_error_growth, plot_imported, plot_trajectories, save_gif
-from .figures import (detection_figure, domain_figure, exploration_figures, exploration_study_figures, feature_figures,
-                      field_analysis_figures, field_figures, map_figures, route_figure, simulation_figures,
-                      sweep_figure)
+from .figures import (domain_figure, exploration_figures, feature_figures, field_analysis_figures, field_figures,
+                      map_figures, route_figure, simulation_figures, sweep_figure)
 
 __all__ = ["new_figure", "ensure_axes", "plot_domain", "plot_trajectories", "plot_imported", "plot_occupancy", "plot_error_growth", "animate_swarm",
            "animate_exploration", "save_gif", "plot_free_probability", "plot_barcode", "plot_segmentation", "plot_agvd", "plot_metric_map",
            "plot_field_reconstruction", "plot_residuals", "plot_gramian_curves", "plot_energy",
            "plot_feature_estimate", "plot_active_fraction", "domain_figure", "simulation_figures", "map_figures",
-           "route_figure", "feature_figures", "field_figures", "field_analysis_figures", "detection_figure",
-           "exploration_figures", "exploration_study_figures", "sweep_figure"]
+           "route_figure", "feature_figures", "field_figures", "field_analysis_figures",
+           "exploration_figures", "sweep_figure"]

@@ -150,7 +150,7 @@ def cubical(n: int = 30, seed: int = 2026) -> list[dict]:
     of 0.05 m cells shared within 1 m); robot 0's final P counted on the cubical V-construction by
     every rule, in the thesis's model and in log-odds; and the misclassified fraction of the observed
     cells at the default rule's threshold and at the fixed threshold."""
-    from swarmmap.explore.run import CommunicationConfig, ExplorationConfig, explore
+    from swarmmap.explore import CommunicationConfig, ExplorationConfig, explore
     from swarmmap.explore.occupancy import OccupancyConfig
     from swarmmap.explore.lidar import LidarConfig
     from swarmmap.maps.topology import occupancy_persistence
@@ -305,7 +305,7 @@ def main(argv=None):
         return
     if args.detection:
         from swarmmap.io.atomic import write_png
-        from swarmmap.viz import detection_figure
+        from figures import detection_figure
 
         t0 = time.perf_counter()
         rows = detection()

@@ -5,7 +5,7 @@ bytes.
 Each commit is checked out into a temporary git worktree and run with its own ``src`` first on
 ``PYTHONPATH`` (the same interpreter and libraries for both).
 
-    python benchmarks/same_results.py BEFORE [AFTER] [--only NAME ...]
+    python studies/same_results.py BEFORE [AFTER] [--only NAME ...]
 
 AFTER defaults to the working tree. Prints one line per scenario (same / differs, and the keys
 that differ) and exits 1 when any differs.

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from swarmmap import domains as dm
-from swarmmap.explore.run import CommunicationConfig, ExplorationConfig, explore
+from swarmmap.explore import CommunicationConfig, ExplorationConfig, explore
 from swarmmap.explore.occupancy import OccupancyConfig
 from swarmmap.maps.topology import count_features, occupancy_persistence
 
@@ -131,7 +131,7 @@ def main(argv=None):
                   f"{c.delta_opt:.3g} (truth b0={truth.betti0} b1={truth.betti1})")
     if args.figures:
         from swarmmap.io.atomic import write_png
-        from swarmmap.viz import exploration_study_figures
+        from figures import exploration_study_figures
 
         out = Path(args.figures)
         out.mkdir(parents=True, exist_ok=True)
