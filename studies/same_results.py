@@ -56,7 +56,7 @@ def main(argv=None) -> int:
     ap.add_argument("after", nargs="?", default=None)
     ap.add_argument("--only", nargs="*", default=None, help="these built-in scenarios only")
     args = ap.parse_args(argv)
-    scenarios = sorted(p.stem for p in (ROOT / "src" / "swarmmap").rglob("scenarios/*.toml"))
+    scenarios = sorted(p.stem for p in (ROOT / "src" / "swarmmap" / "scenario" / "builtin").glob("*.toml"))
     names = args.only or scenarios
     tmp = Path(tempfile.mkdtemp(prefix="swarmmap-same-"))
     trees = {}
