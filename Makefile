@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test test-all bench reproduce figures docs clean
+.PHONY: demo test test-all bench accuracy reproduce figures docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -22,8 +22,13 @@ test: $(VENV)/.installed
 test-all: $(VENV)/.installed
 	$(BIN)/python -m pytest -q
 
+# speed and memory, each figure beside its same-run reference, into docs/performance.md
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/run_all.py
+
+# the correctness studies at scale (thesis cases, random domains, chapter 7, fuzzing) into docs/accuracy.md
+accuracy: $(VENV)/.installed
+	$(BIN)/python studies/run_all.py
 
 # the thesis's parameter studies, reduced (2 Dask workers), into runs/reproduce and docs/reproduction.md
 reproduce: $(VENV)/.installed

@@ -1,4 +1,5 @@
-"""`make bench`: every benchmark, each figure beside its reference measured in the same run."""
+"""`make bench`: every speed and memory benchmark, each figure beside its reference measured in the
+same run, into docs/performance.md (the correctness studies are `make accuracy`, studies/run_all.py)."""
 from __future__ import annotations
 
 import sys
@@ -6,7 +7,6 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import bench_counting  # noqa: E402
 import bench_field  # noqa: E402
 import bench_import  # noqa: E402
 import bench_lidar  # noqa: E402
@@ -16,19 +16,31 @@ import bench_pde  # noqa: E402
 import bench_plan  # noqa: E402
 import bench_sim  # noqa: E402
 import bench_sweep  # noqa: E402
-import reproduce_ch7  # noqa: E402
-import reproduce_thesis  # noqa: E402
+from page import ROOT, write_page  # noqa: E402
+
+
+def _what(module) -> str:
+    """The first paragraph of a benchmark's docstring: what it measures against what."""
+    return " ".join(module.__doc__.split("\n\n")[0].split())
+
+
+SECTIONS = [("Simulator", "python benchmarks/bench_sim.py", bench_sim, lambda: bench_sim.main()),
+            ("Maps: evidence grid, persistence, roadmap", "python benchmarks/bench_maps.py", bench_maps,
+             lambda: bench_maps.main()),
+            ("Memory of simulate + map", "python benchmarks/bench_memory.py", bench_memory,
+             lambda: bench_memory.main([])),
+            ("Routes", "python benchmarks/bench_plan.py", bench_plan, lambda: bench_plan.main([])),
+            ("Chapter 7: lidar, maps, consensus", "python benchmarks/bench_lidar.py", bench_lidar,
+             lambda: bench_lidar.main([])),
+            ("Chapter 8: fields", "python benchmarks/bench_field.py", bench_field, lambda: bench_field.main()),
+            ("Chapter 3: the inversion", "python benchmarks/bench_pde.py", bench_pde, lambda: bench_pde.main([])),
+            ("Sweeps", "python benchmarks/bench_sweep.py", bench_sweep, lambda: bench_sweep.main([])),
+            ("Import", "python benchmarks/bench_import.py", bench_import, lambda: bench_import.main([]))]
 
 if __name__ == "__main__":
-    bench_sim.main()
-    bench_maps.main()
-    bench_memory.main([])
-    reproduce_thesis.main()
-    bench_counting.main([])
-    bench_plan.main([])
-    bench_lidar.main([])
-    reproduce_ch7.main([])
-    bench_field.main()
-    bench_pde.main([])
-    bench_sweep.main([])
-    bench_import.main([])
+    write_page(ROOT / "docs" / "performance.md", title="Performance", command="make bench",
+               intro="How fast swarmmap is, today, subsystem by subsystem. Each figure is printed beside a "
+                     "reference measured in the same run (a plain NumPy or scipy implementation, the thesis's "
+                     "method, or the same step on one thread), so ratios hold on a loaded machine; wall times "
+                     "are upper bounds there. How accurate it is: [accuracy.md](accuracy.md).",
+               sections=[(h, cmd, _what(mod), run) for h, cmd, mod, run in SECTIONS])

@@ -280,3 +280,34 @@ def test_invalid_ranges_are_left_out_and_inf_is_a_no_return():
     clean = Scans.from_rows([row[:5] + (-0.5, 1.0, 2.0), row], [[1.0, 2.0], [1.5] * 5])  # beams 0 and 4 only
     a, b = map_scans(dirty, config=cfg), map_scans(clean, config=cfg)
     assert a.grid == b.grid and all(np.array_equal(x, y) for x, y in zip(a.occupancy(), b.occupancy()))
+
+
+def test_a_carmen_log_imports_without_sigma_and_only_the_evidence_maps_ask_for_it(tmp_path, capsys):
+    """A CARMEN log has no covariance: it imports without --sigma-m, its scans map, and the
+    evidence maps (which need one) refuse in one line naming the fix."""
+    scans, _ = _lidar_scans(20)
+    write_carmen(tmp_path / "sim.log", scans)
+    run = tmp_path / "run"
+    assert main(["-q", "import", str(tmp_path / "sim.log"), "--out", str(run)]) == 0
+    s = json.loads((run / "summary.json").read_text())["import"]
+    assert s["covariance"].startswith("none") and s["samples"] == 20
+    from swarmmap.poselog import PoseLogFile
+
+    assert not PoseLogFile(run / "poses.parquet").has_covariance
+    assert main(["-q", "map", "occupancy", str(run), "--resolution-m", "0.05"]) == 0
+    before = (run / "summary.json").read_bytes()
+    capsys.readouterr()
+    assert main(["-q", "map", str(run)]) == 2
+    err = capsys.readouterr().err
+    assert "--sigma-m" in err and err.count("\n") == 1 and (run / "summary.json").read_bytes() == before
+    assert main(["-q", "import", str(tmp_path / "sim.log"), "--out", str(tmp_path / "r2"), "--sigma-m", "0.05"]) == 0
+    assert json.loads((tmp_path / "r2" / "summary.json").read_text())["import"]["covariance"] == "isotropic, --sigma-m 0.05 m"
+
+
+def test_a_pose_log_has_all_three_covariance_columns_or_none():
+    from swarmmap.errors import LogFormatError
+    from swarmmap.poselog import PoseLog
+
+    PoseLog.from_arrays(robot=[0], t=[0.0], x=[0.0], y=[0.0]).validate()
+    with pytest.raises(LogFormatError, match="cxx, cxy without cyy"):
+        PoseLog.from_arrays(robot=[0], t=[0.0], x=[0.0], y=[0.0], cxx=[1.0], cxy=[0.0]).validate()

@@ -183,8 +183,10 @@ def test_poselog_validation():
         PoseLog.from_arrays(**{**good, "x": [0.1, np.nan]}).validate()
     with pytest.raises(LogFormatError, match="positive definite"):
         PoseLog.from_arrays(**{**good, "cxy": [0.0, 2e-4]}).validate()
-    with pytest.raises(LogFormatError, match="'cyy' is missing"):
+    with pytest.raises(LogFormatError, match="without cyy; expected all three or none"):
         PoseLog.from_arrays(**{k: v for k, v in good.items() if k != "cyy"}).validate()
+    with pytest.raises(LogFormatError, match="'y' is missing"):
+        PoseLog.from_arrays(**{k: v for k, v in good.items() if k != "y"}).validate()
 
 
 def test_summary_of_a_run_and_of_a_log_without_truth():

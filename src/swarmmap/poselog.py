@@ -1,7 +1,10 @@
 """PoseLog: the table every map is made from, one row per recorded sample (DESIGN.md contract).
 
 Columns: ``robot`` (int), ``t`` (s), ``x``, ``y`` (estimated mean, m), ``cxx``, ``cxy``, ``cyy``
-(position covariance, m^2) and, in simulation, ``true_x``, ``true_y`` (m).
+(position covariance, m^2) and, in simulation, ``true_x``, ``true_y`` (m). The covariance is all
+three columns or none: a log imported without one (a CARMEN log or a CSV of positions, no
+``--sigma-m``) has none, which the occupancy grid of its scans does not need and the evidence maps
+refuse (:attr:`PoseLog.has_covariance`).
 
 A log is held in memory (:class:`PoseLog`) or read from Parquet one row group at a time
 (:class:`PoseLogFile`, which :class:`PoseLogWriter` fills as a run records). Both offer ``len``,
@@ -18,8 +21,11 @@ import numpy as np
 
 from .errors import LogFormatError
 
-REQUIRED = ("robot", "t", "x", "y", "cxx", "cxy", "cyy")
+REQUIRED = ("robot", "t", "x", "y")
+COVARIANCE = ("cxx", "cxy", "cyy")
 OPTIONAL = ("true_x", "true_y")
+COLUMNS = REQUIRED + COVARIANCE + OPTIONAL
+"""Every column, in the order of the Parquet files."""
 CHUNK_ROWS = 1 << 16
 """Rows per chunk of :meth:`PoseLog.chunks`, and per Parquet row group of the files written here
 (4.7 MB of the nine columns)."""
@@ -34,7 +40,7 @@ class PoseLog:
     @classmethod
     def from_arrays(cls, **cols) -> "PoseLog":
         out = {}
-        for name in REQUIRED + OPTIONAL:
+        for name in COLUMNS:
             if name in cols and cols[name] is not None:
                 out[name] = np.asarray(cols[name], dtype=np.int64 if name == "robot" else np.float64)
         return cls(out)
@@ -61,6 +67,10 @@ class PoseLog:
     @property
     def has_truth(self) -> bool:
         return "true_x" in self.columns and "true_y" in self.columns
+
+    @property
+    def has_covariance(self) -> bool:
+        return all(c in self.columns for c in COVARIANCE)
 
     @property
     def means(self) -> np.ndarray:
@@ -93,6 +103,10 @@ class PoseLog:
         for name in REQUIRED:
             if name not in self.columns:
                 raise LogFormatError(f"{source}: column {name!r} is missing; expected columns {', '.join(REQUIRED)}")
+        have = [c for c in COVARIANCE if c in self.columns]
+        if have and len(have) < 3:
+            raise LogFormatError(f"{source}: covariance columns {', '.join(have)} without "
+                                 f"{', '.join(c for c in COVARIANCE if c not in have)}; expected all three or none")
         n = len(self.columns["t"])
         if n == 0:
             raise LogFormatError(f"{source}: the pose log has no rows; expected at least one sample")
@@ -103,6 +117,8 @@ class PoseLog:
                 k = int(np.flatnonzero(~np.isfinite(col))[0])
                 raise LogFormatError(f"{source}: column {name!r} row {first_row + k} = {col[k]}: "
                                      "expected a finite number")
+        if not have:
+            return self
         a, b, c = self["cxx"], self["cxy"], self["cyy"]
         bad = ~((a > 0) & (c > 0) & (a * c - b * b > 0))
         if bad.any():
@@ -116,13 +132,13 @@ class PoseLog:
     def to_arrow(self):
         import pyarrow as pa
 
-        return pa.table({k: self.columns[k] for k in REQUIRED + OPTIONAL if k in self.columns})
+        return pa.table({k: self.columns[k] for k in COLUMNS if k in self.columns})
 
     @classmethod
     def from_arrow(cls, table, *, source: str = "pose log", validate: bool = True, first_row: int = 0) -> "PoseLog":
         cols = {}
         for name in table.column_names:
-            if name in REQUIRED + OPTIONAL:
+            if name in COLUMNS:
                 arr = table.column(name).to_numpy(zero_copy_only=False)
                 if arr.dtype.kind not in "iuf":
                     raise LogFormatError(f"{source}: column {name!r} has type {table.schema.field(name).type}, expected numbers")
@@ -158,6 +174,10 @@ class PoseLogFile:
     @property
     def has_truth(self) -> bool:
         return "true_x" in self.names and "true_y" in self.names
+
+    @property
+    def has_covariance(self) -> bool:
+        return all(c in self.names for c in COVARIANCE)
 
     def chunks(self, *, columns=None, validate: bool = False):
         """The log one row group at a time, as PoseLogs of the ``columns`` asked for (all by default)."""

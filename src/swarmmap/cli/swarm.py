@@ -155,18 +155,20 @@ def simulate(ctx, scenario_file: str, out: Path, force: bool, animate: bool, see
 @click.option("--topic", "topics", multiple=True, help="rosbag: a pose or LaserScan topic (repeatable; default all).")
 @click.option("--columns", default=None, help="csv: our field=their header, comma-separated (robot,t,x,y,cxx,cxy,cyy).")
 @click.option("--sigma-m", type=float, default=None,
-              help="Position std (m) for logs without a covariance; replaces the log's covariances.")
+              help="Position std (m): an isotropic covariance in place of the log's (the evidence maps need "
+                   "one, map occupancy does not).")
 @click.pass_obj
 def import_cmd(ctx, log: Path, out: Path, force: bool, fmt: str, topics, columns, sigma_m):
     """Import a real robot log (ROS 1/2 bag, CARMEN log, CSV) into a run directory.
 
     Writes poses.parquet (the PoseLog, times from 0), scans.parquet (laser scans, where the log
     has them), summary.json {import}, figures/trajectories.png and report.html. Then
-    `swarmmap map occupancy OUT` maps the scans.
+    `swarmmap map occupancy OUT` maps the scans. A log without a covariance (CARMEN, a CSV of
+    positions) imports without one; the evidence maps (`swarmmap map OUT`) need --sigma-m.
 
     \b
     Example:
-      swarmmap import intel-corrected.log.gz --out runs/intel --sigma-m 0.05
+      swarmmap import intel-corrected.log.gz --out runs/intel
       swarmmap import test1.bag --topic /husky_velocity_controller/odom --out runs/husky
     """
     from ..pipeline import import_run

@@ -73,10 +73,10 @@ def resolve_score(score: EvidenceScore, localization_model: str | None, *, sigma
     """``"auto"``: for RSSI localization (chapter 6) eq. 6.3's mean above rho, relative to each
     sample's largest cell integral where the median position sigma ``sigma_m`` exceeds the cell
     ``cell_m`` (then eq. 6.3 as printed discards the samples: the thesis's 20 m Fig. 6.8 maps right
-    only on 0.2 m cells, the relative score on 0.05-0.2 m cells; docs/benchmarks.md); for Type I
+    only on 0.2 m cells, the relative score on 0.05-0.2 m cells; docs/notes/counting.md); for Type I
     odometry, whose boundary fixes make sigma small at the walls and large in the middle,
     ``"visits"`` (eq. 5.2 weighs the sharp samples more, and a large open domain's interior then
-    reads as one obstacle; docs/benchmarks.md, "Open domains"); else eq. 5.2's sum."""
+    reads as one obstacle; docs/notes/counting.md, "Open domains"); else eq. 5.2's sum."""
     if score != "auto":
         return score
     if localization_model == "odometry+boundary-fix":
@@ -230,7 +230,7 @@ def dotted_evidence(log: PoseLog, grid: GridGeometry, sigma: float) -> str | Non
     a robot lie further apart than two cells and than a sample's +-2 sigma footprint, so free cells
     between them get no evidence and read as obstacles (Type I odometry, 0.08 m between samples and
     sigma about 0.01 m, counts no run right on 0.02 m cells and every run on 0.05 m cells; Type II,
-    sigma about 0.04 m, maps well on 0.02 m cells: docs/benchmarks.md)."""
+    sigma about 0.04 m, maps well on 0.02 m cells: docs/notes/counting.md)."""
     steps = _robot_steps(log)
     if steps is None:
         return None
@@ -318,6 +318,10 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
     """
     from . import evidence, metric, roadmap, segment, topology
 
+    if not log.has_covariance:
+        raise LogFormatError("the pose log has no covariance (cxx, cxy, cyy), which the evidence maps need: import "
+                             "the log again with --sigma-m S (the position std, m); `swarmmap map occupancy` maps "
+                             "its laser scans without one")
     check_log_in_grid(log, grid, max_outside_fraction=config.max_outside_fraction)
     sigma = median_sigma(log)
     score = resolve_score(config.score, localization_model, sigma_m=sigma, cell_m=max(grid.cell_m))

@@ -156,7 +156,7 @@ def count_features(persistence: "Persistence", *, rule: CountRule = "noise", min
     * ``"persistence"``: the arrows, and every bar that persists over at least ``min_persistence``
       of the filtration (an obstacle whose interior is that much less free than the ring around it).
       ``min_persistence`` = 0.35 and ``significance`` = 0.01 were chosen on tuning beds of random
-      domains and are measured on others (docs/benchmarks.md, "Counting rules").
+      domains and are measured on others (docs/notes/counting.md, "Counting rules").
     * ``"gap"``: the bars above the largest gap in the sorted persistences (a common TDA
       heuristic with no parameter; it always counts at least one bar).
     """

@@ -39,7 +39,7 @@ def _rows(s, N, ra=1, rb=-1):
     """Rows ra..rb-1 of the padded ``s`` (rb = -1: rows 1..N-2, the grid's rows, each with the
     frame's two columns) and the same cells' neighbours below, left, right and above, as slices
     indexed from 0. Numba then drops its negative-index wraparound and LLVM vectorises the loops
-    over them, which indexing s[i - N] directly prevents (several times slower; docs/benchmarks.md)."""
+    over them, which indexing s[i - N] directly prevents (several times slower; docs/notes/chapter3-speed.md)."""
     if rb < 0:
         rb = N - 1
     return (s[(ra - 1) * N:(rb - 1) * N], s[ra * N - 1:rb * N - 1], s[ra * N:rb * N],
@@ -111,7 +111,7 @@ def _sum(x):
 # step's band a row behind the last step's, so that a band's inputs are still in L1 when the next
 # step reads them (temporal blocking). That pays from WAVE_MIN_SIDE padded cells a side, where a
 # step's four arrays outgrow a 48 KB L1; below, one step a pass over the whole grid is faster
-# (docs/benchmarks.md).
+# (docs/notes/chapter3-speed.md).
 WAVE_STEPS, WAVE_ROWS, WAVE_MIN_SIDE = 8, 8, 40
 
 

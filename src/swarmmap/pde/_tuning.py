@@ -10,7 +10,7 @@ class SpacingTuner:
     median of its latest SAMPLES times, and every RETRY calls a burst of another, since another
     job's load on the machine can change which is faster. A call is timed only after WARM calls
     in a row of the same option: keeping every state runs slowly for its first several calls
-    after the gradient has kept checkpoints (docs/benchmarks.md), and the first call of an option
+    after the gradient has kept checkpoints (docs/notes/chapter3-speed.md), and the first call of an option
     also allocates its states. The median keeps one slow or fast run, of which a shared machine's
     other jobs make many, from deciding alone. The results are the same bits at any spacing, so
     only the speed depends on it."""

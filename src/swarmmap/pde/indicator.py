@@ -90,7 +90,7 @@ def indicator_map(model: ADRModel, K: np.ndarray, used, *, regularization: float
     shape reconstruction) keeps the compact one. Each map costs one forward solve per deployment; the
     candidates are tried shortest boundary first, each given up once its partial J exceeds the bound
     (or the best J of its length). By cell edges (``metric="axis"``) a cut corner is no shorter, so
-    the data decide the corners; Crofton's length rounds them off (docs/benchmarks.md, "Why the
+    the data decide the corners; Crofton's length rounds them off (docs/notes/chapter3.md, "Why the
     indicator map needs a prior").
     """
     K = np.asarray(K)

@@ -6,7 +6,7 @@ The initial guess is K = 1 on the union of balls of radius delta = 3 sigma0 arou
 trajectories (section 3.6), K = 0 elsewhere. The inversion can start from several guesses (the tube,
 the empty map K = 0, given arrays) and keep the answer of lowest objective: the tube's K = 1 survives
 where the robots' data cannot see it (on the corner square it ends in a local minimum well above the
-one reached from the empty map; docs/benchmarks.md).
+one reached from the empty map; docs/notes/chapter3.md).
 With ``discrepancy`` the optimiser stops once J falls to a multiple of the data's noise level
 (:func:`noise_objective`; a discrepancy principle) instead of fitting the noise too.
 :func:`~swarmmap.pde.indicator.indicator_map` turns the relaxed estimate into the indicator map.
@@ -54,7 +54,7 @@ def tube_initial_guess(grid: GridGeometry, model: ADRModel, used, *, delta_m: fl
 
     With ``exclude_starts`` (the default) the balls of radius ``delta_m`` around the start points are
     left at 0: the thesis assumes every swarm starts away from the feature, and K = 1 there would
-    absorb the whole swarm at t = 0 and flatten the gradient (docs/benchmarks.md, "The initial guesses").
+    absorb the whole swarm at t = 0 and flatten the gradient (docs/notes/chapter3.md, "The initial guesses").
     """
     c = grid.centres().reshape(-1, 2)
     K = np.zeros(len(c))
@@ -80,7 +80,7 @@ def tube_end_time(model: ADRModel, i: int, *, loss_quantile: float = 0.99) -> fl
     The thesis's tube follows the swarm centre for the whole of [0, T] (``loss_quantile`` = 1). Once a
     swarm has passed the feature it loses no more robots, so the rest of its path is known to be free;
     K = 1 there starts the optimiser next to a local minimum where the far ends of the tubes stay at
-    K = 1 and absorb the late robots a shrunken feature misses (docs/benchmarks.md, "The initial guesses").
+    K = 1 and absorb the late robots a shrunken feature misses (docs/notes/chapter3.md, "The initial guesses").
     """
     if loss_quantile >= 1.0:
         return model.T
@@ -95,7 +95,7 @@ def noise_objective(model: ADRModel, used) -> float:
     Each of deployment i's N_i robots is still active at time t independently with probability
     p_i(t), so g_i(t) is a binomial fraction with variance p_i (1 - p_i) / N_i, and the expected
     squared L2(0, T) misfit of the true p_i is the time integral of that variance; g_i stands in for
-    p_i. The tests check it against simulated data sets; docs/benchmarks.md compares it with the
+    p_i. The tests check it against simulated data sets; docs/notes/chapter3.md compares it with the
     misfit of the true feature on the built-in scenarios.
     """
     total = 0.0
@@ -109,7 +109,7 @@ def noise_objective(model: ADRModel, used) -> float:
 
 def _evaluate(model: ADRModel, K, used, regularization):
     """J and its gradient, summed over the deployments in order (solved together on numba's
-    threads: a process pool over them was twice as slow, docs/benchmarks.md)."""
+    threads: a process pool over them was twice as slow, docs/notes/chapter3-speed.md)."""
     parts = model.parts(K, used)
     J = sum(p[0] for p in parts) + 0.5 * regularization * model.h ** 2 * float(K.ravel() @ K.ravel())
     g = sum(p[1] for p in parts) + regularization * model.h ** 2 * K.ravel()
@@ -153,7 +153,7 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
     cannot get there, the model's own error exceeds the noise and there is no level to stop at, so
     the later starts run to convergence. tau = 1 is Morozov's choice; it maps small features
     almost exactly but stops large ones before they sharpen, so the scenarios run to convergence by
-    default (the trade-off is measured in docs/benchmarks.md, "The noise level and the discrepancy stop").
+    default (the trade-off is measured in docs/notes/chapter3.md, "The noise level and the discrepancy stop").
 
     A start is ``"tube"`` (:func:`tube_initial_guess`, each tube ending at :func:`tube_end_time` for
     ``tube_loss_quantile``), ``"empty"`` (K = 0) or an (n, n) array. ``lbfgs_first_step`` is how far L-BFGS-B's first step would move
@@ -205,7 +205,7 @@ def invert(model: ADRModel, *, method: Literal["l-bfgs-b", "projected-gradient"]
     runs = {}
     # BLAS on one thread: L-BFGS-B's small vector products gain nothing from threads, and threaded
     # OpenBLAS competes with numba's threads over the deployments (measured: 35 s against 21 s for
-    # adr-center-square-8, docs/benchmarks.md)
+    # adr-center-square-8, docs/notes/chapter3-speed.md)
     blas = threadpool_limits(limits=1, user_api="blas")
     try:
         for name, K0 in guesses.items():
@@ -258,7 +258,7 @@ def _minimise(model, x0, used, regularization, *, method, k_bounds, max_iter, ft
     # units set how far the first iteration goes. Scaling J so that the first step moves the
     # cell of steepest gradient by lbfgs_first_step (>> K_max - K_min) makes it a projected
     # bang-bang step that the line search shortens (ten times fewer PDE solves to 1 % of J0 on
-    # adr-triangle; docs/benchmarks.md). scipy's ftol is relative once |J| > 1.
+    # adr-triangle; docs/notes/chapter3.md). scipy's ftol is relative once |J| > 1.
     scale = lbfgs_first_step / max(float(np.abs(fun(x0)[1]).max()), 1e-300)
 
     def scaled(x):

@@ -36,7 +36,7 @@ from ._tuning import SpacingTuner
 # threads together; beyond it they keep checkpoints and recompute the states between them
 # (swarmmap.pde._sweeps.adjoint_sweep), one forward pass more. Below it they time both ways and
 # use the faster (swarmmap.pde._tuning.SpacingTuner): keeping every state is faster while the
-# states stay in cache, and slower once they do not (docs/benchmarks.md).
+# states stay in cache, and slower once they do not (docs/notes/chapter3-speed.md).
 ALL_STATES_BYTES = 256 * 2 ** 20
 
 

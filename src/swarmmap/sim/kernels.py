@@ -59,7 +59,7 @@ def build_cell_list(pos, cx0, cy0, csize, ncx, ncy, start, order, spos, cell, bl
     ``start[c]`` counts up to the end of cell c, and robots taken last first count it back down
     to the cell's first slot. A block's robots follow the blocks below it, whose counts a serial
     sum of ``blocks`` numbers gives. Splitting the robots instead (strips of rows, each sorted
-    over its cells) was slower than the serial sort (docs/benchmarks.md).
+    over its cells) was slower than the serial sort (docs/notes/simulator-speed.md).
     """
     n = pos.shape[0]
     ncell = ncx * ncy
@@ -98,7 +98,7 @@ def build_cell_list(pos, cx0, cy0, csize, ncx, ncy, start, order, spos, cell, bl
 @njit(cache=True, parallel=True)
 def gather_rows(p, src, out):
     """out[i] = src[p[i]] for (N, k) arrays, in parallel: the storage sort's copy of every state
-    array, faster than NumPy's indexing, which is serial (docs/benchmarks.md)."""
+    array, faster than NumPy's indexing, which is serial (docs/notes/simulator-speed.md)."""
     for i in prange(p.shape[0]):
         for j in range(src.shape[1]):
             out[i, j] = src[p[i], j]
@@ -193,7 +193,7 @@ def motion_step(pos, heading, active, collision, motion, draws, cells, out, esti
         counter-based stream and the odometry models), each robot's :func:`odometry_ekf_step`
         follows its move in the same loop, its sensors' normals pairs 1-3 under ``normal_key``:
         one parallel region a step in place of three, as a short region loses more of its time
-        to waking and waiting for the threads (docs/benchmarks.md). ``ekf`` as there.
+        to waking and waiting for the threads (docs/notes/simulator-speed.md). ``ekf`` as there.
 
     Every robot's moves read only the step's start positions, so they run in parallel (numba
     ``prange``) with the result of the serial loop at any thread count. With NumPy's stream the
@@ -422,7 +422,7 @@ def record_frame(robot, active, lost_at_s, t_s, mean, cov, true_xy, where, ids, 
     robot id: ids[k] and cols[:, k] = (x, y, cxx, cxy, cyy, true_x, true_y) for k < the returned
     count. ``robot`` is a permutation of 0..N-1 (the state's storage order); ``where`` (N,) is a
     work array that inverts it, which takes O(N) where sorting the ids took O(N log N): at
-    100,000 robots the sort took as long as a step on two threads (docs/benchmarks.md)."""
+    100,000 robots the sort took as long as a step on two threads (docs/notes/simulator-speed.md)."""
     n = robot.shape[0]
     for i in range(n):
         where[robot[i]] = i

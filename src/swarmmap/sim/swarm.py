@@ -144,7 +144,7 @@ class _Scratch:
     """Work arrays reused between steps: the cell list, per-step motion outputs, the counter
     stream's normals and the arrays of states the loop is done with (:meth:`recycle`). A fresh
     12 MB a step at 100,000 robots costs its page faults again each step, and on two threads
-    they take longer than on one (docs/benchmarks.md)."""
+    they take longer than on one (docs/notes/simulator-speed.md)."""
 
     def __init__(self, world: World, n: int):
         self.start = np.zeros(world.ncx * world.ncy + 1, np.int64)

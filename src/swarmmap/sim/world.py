@@ -40,7 +40,7 @@ class CollisionMap:
         transform, the grid padded with a blocked ring for the walls: a blocked cell i cells
         across and j up lies at least max(|i|, |j|) shorter sides away. It is several times faster
         than the exact Euclidean transform on large grids, with the same PoseLogs
-        (docs/benchmarks.md). Blocked cells get 0 from it, free ones at least 1.
+        (docs/notes/simulator-speed.md). Blocked cells get 0 from it, free ones at least 1.
         """
         cached = self.__dict__.get("_clearance")
         if cached is None:

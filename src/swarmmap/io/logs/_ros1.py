@@ -16,7 +16,7 @@ class Ros1Walker:
     """A ROS 1 bag (format 2.0) read front to back one chunk at a time: the part of an AnyReader
     that :mod:`swarmmap.io.logs.rosbag` uses (``connections``, ``messages``, ``deserialize``, ``is2``). Written
     by hand because rosbags' ROS 1 reader holds the bag's whole message index (196 MB after opening
-    a 1e6-message bag against 44 MB for 1e5, docs/benchmarks.md), and a long bag must import in
+    a 1e6-message bag against 44 MB for 1e5, docs/notes/import.md), and a long bag must import in
     flat memory. Only the records needed are parsed: the bag header, the connection records at its
     index position, and the message data records inside the (none, bz2 or lz4) chunks."""
 

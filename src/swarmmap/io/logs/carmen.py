@@ -11,7 +11,7 @@ import numpy as np
 from ...errors import LogFormatError
 from ...poselog import PoseLog
 from ..scans import Scans
-from .common import Imported, check_times, isotropic, wrap
+from .common import Imported, check_times, covariance_source, isotropic, wrap
 
 
 def carmen_beam_angles(n: int) -> tuple[float, float]:
@@ -35,7 +35,8 @@ def read_carmen(path: str | Path, *, sigma_m: float | None = None, range_max_m: 
     timestamps. Times are the ipc timestamps from 0; ones that run backwards or repeat are counted
     in the info, never reordered. Ranges at or above ``range_max_m`` (the SICK LMS's no-return
     reading, 81.83 m) are no-returns. A CARMEN log has no pose covariance: ``sigma_m`` (m) gives
-    an isotropic one."""
+    an isotropic one; without it the PoseLog has none (the occupancy grid of the scans does not
+    need one)."""
     path = Path(path)
     opener = gzip.open if path.suffix == ".gz" else open
     cols = {c: array("d") for c in ("t", "x", "y", "theta")}
@@ -76,7 +77,7 @@ def read_carmen(path: str | Path, *, sigma_m: float | None = None, range_max_m: 
         raise LogFormatError(f"CARMEN log {path.name}: no FLASER lines; expected a CARMEN laser log")
     t = np.frombuffer(cols["t"])
     t0 = float(t[0])
-    cxx, cxy, cyy = isotropic(len(t), sigma_m, f"CARMEN log {path.name}")
+    cxx, cxy, cyy = isotropic(len(t), sigma_m)
     theta = wrap(np.frombuffer(cols["theta"]))
     log = PoseLog.from_arrays(robot=np.zeros(len(t), int), t=t - t0, x=np.frombuffer(cols["x"]),
                               y=np.frombuffer(cols["y"]), cxx=cxx, cxy=cxy, cyy=cyy).validate(source=path.name)
@@ -84,7 +85,8 @@ def read_carmen(path: str | Path, *, sigma_m: float | None = None, range_max_m: 
     scans.columns["t"] = scans["t"] - t0
     scans.columns["theta"] = theta
     return Imported(log, scans, {"format": "carmen", "source": str(path), "topics": ["FLASER"],
-                                 "start_time_s": t0, "ignored_lines": ignored, **check_times(t)})
+                                 "start_time_s": t0, "ignored_lines": ignored, **check_times(t),
+                                 "covariance": covariance_source(sigma_m, in_log=False)})
 
 
 def write_carmen(path: str | Path, scans: Scans) -> Path:

@@ -33,11 +33,20 @@ def check_sigma(sigma_m: float) -> None:
         raise LogFormatError(f"--sigma-m {sigma_m!r}: expected a positive number of metres")
 
 
-def isotropic(n: int, sigma_m: float | None, what: str):
+def isotropic(n: int, sigma_m: float | None):
+    """(cxx, cxy, cyy) of ``n`` poses with the isotropic position std ``sigma_m`` (m), or three
+    Nones without it: the log then has no covariance, which only the evidence maps need."""
     if sigma_m is None:
-        raise LogFormatError(f"{what}: no pose covariance; expected --sigma-m (the position std, m)")
+        return None, None, None
     check_sigma(sigma_m)
     return np.full(n, sigma_m ** 2), np.zeros(n), np.full(n, sigma_m ** 2)
+
+
+def covariance_source(sigma_m: float | None, *, in_log: bool) -> str:
+    """The summary's ``import.covariance``: where the PoseLog's covariance came from."""
+    if sigma_m is not None:
+        return f"isotropic, --sigma-m {sigma_m:g} m"
+    return "from the log" if in_log else "none (the log has none; --sigma-m gives one for the evidence maps)"
 
 
 def check_times(t: np.ndarray) -> dict:

@@ -7,7 +7,7 @@ import numpy as np
 
 from ...errors import LogFormatError
 from ...poselog import PoseLog
-from .common import Imported, check_times, isotropic
+from .common import Imported, check_times, covariance_source, isotropic
 
 
 CSV_FIELDS = ("robot", "t", "x", "y", "cxx", "cxy", "cyy")
@@ -15,8 +15,9 @@ CSV_FIELDS = ("robot", "t", "x", "y", "cxx", "cxy", "cyy")
 
 def read_csv(path: str | Path, *, columns: dict[str, str] | None = None, sigma_m: float | None = None) -> Imported:
     """A CSV of poses: ``columns`` maps our fields (``robot``, ``t``, ``x``, ``y`` and optionally
-    ``cxx``, ``cxy``, ``cyy``, m^2) to the file's headers (default: the same names). Without a
-    covariance, ``sigma_m`` gives an isotropic one; without ``robot``, every row is robot 0."""
+    ``cxx``, ``cxy``, ``cyy``, m^2) to the file's headers (default: the same names). ``sigma_m``
+    gives an isotropic covariance in place of the file's (without either the PoseLog has none);
+    without ``robot``, every row is robot 0."""
     import pyarrow as pa
 
     from ..tables import read_csv as read_table
@@ -41,13 +42,11 @@ def read_csv(path: str | Path, *, columns: dict[str, str] | None = None, sigma_m
                                  + ", ".join(table.column_names))
     t = col("t")
     n = len(t)
-    if all(names[f] in have for f in ("cxx", "cxy", "cyy")):
+    in_log = all(names[f] in have for f in ("cxx", "cxy", "cyy"))
+    if in_log and sigma_m is None:
         cxx, cxy, cyy = col("cxx"), col("cxy"), col("cyy")
-        if sigma_m is not None:
-            cxx, cxy, cyy = isotropic(n, sigma_m, "")
     else:
-        cxx, cxy, cyy = isotropic(n, sigma_m, f"CSV {path.name} (no columns {names['cxx']}, {names['cxy']}, "
-                                               f"{names['cyy']})")
+        cxx, cxy, cyy = isotropic(n, sigma_m)
     robot = col("robot") if names["robot"] in have else np.zeros(n)
     odd = np.flatnonzero(~((robot == np.round(robot)) & (robot >= 0)))
     if odd.size:
@@ -58,4 +57,4 @@ def read_csv(path: str | Path, *, columns: dict[str, str] | None = None, sigma_m
     log = PoseLog.from_arrays(robot=robot, t=t - t0, x=col("x"), y=col("y"), cxx=cxx, cxy=cxy,
                               cyy=cyy).validate(source=f"CSV {path.name}")
     return Imported(log, None, {"format": "csv", "source": str(path), "topics": [], "start_time_s": t0,
-                                **check_times(t)})
+                                **check_times(t), "covariance": covariance_source(sigma_m, in_log=in_log)})
