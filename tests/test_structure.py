@@ -120,7 +120,7 @@ def test_the_private_name_check_sees_one(tmp_path):
     assert _private_imports(tmp_path) == ["a.py: from .scenario import _kind", "a.py: g._square"]
 
 
-#: modules of numba kernels, long because a kernel must be one loop (DESIGN.md: numba for loops that must be loops)
+#: modules of numba kernels, long because a kernel must be one loop (numba for the loops that must be loops)
 KERNEL_MODULES = {"sim/kernels.py", "pde/_sweeps.py"}
 
 

@@ -182,16 +182,13 @@ def explore_estimate(scenario, *, domain=None) -> dict:
 
 
 def estimate(scenario, *, domain=None) -> dict:
-    """The estimate of any scenario kind (the functions above)."""
-    from .scenario import ExploreScenario, FieldScenario, PdeScenario
+    """The estimate of any scenario kind (the functions above, by the kind's command)."""
+    from .scenario import KINDS
 
-    if isinstance(scenario, FieldScenario):
+    command = next(k.command for k in KINDS if isinstance(scenario, k.cls))
+    if command == "field":
         return field_estimate(scenario)
-    if isinstance(scenario, PdeScenario):
-        return pde_estimate(scenario, domain=domain)
-    if isinstance(scenario, ExploreScenario):
-        return explore_estimate(scenario, domain=domain)
-    return swarm_estimate(scenario, domain=domain)
+    return {"run": swarm_estimate, "pde": pde_estimate, "explore": explore_estimate}[command](scenario, domain=domain)
 
 
 def _refuse(key: str, value, what: str, hint: str):

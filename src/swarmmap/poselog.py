@@ -1,4 +1,5 @@
-"""PoseLog: the table every map is made from, one row per recorded sample (DESIGN.md contract).
+"""PoseLog: the table every map is made from, one row per recorded sample (``poses.parquet``,
+docs/outputs.md).
 
 Columns: ``robot`` (int), ``t`` (s), ``x``, ``y`` (estimated mean, m), ``cxx``, ``cxy``, ``cyy``
 (position covariance, m^2) and, in simulation, ``true_x``, ``true_y`` (m). The covariance is all

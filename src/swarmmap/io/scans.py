@@ -1,4 +1,4 @@
-"""The Scans table (DESIGN.md contract): one row per laser scan.
+"""The Scans table (``scans.parquet``, docs/outputs.md): one row per laser scan.
 
 Columns ``robot`` (int), ``t`` (s), the sensor's pose ``x``, ``y`` (m), ``theta`` (rad),
 ``angle_min``, ``angle_increment`` (rad, beam k at ``theta + angle_min + k * angle_increment``),
