@@ -38,11 +38,12 @@ import json
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Literal, get_args
 
 from .. import config
+from ..config import option
 from ..errors import ScenarioError
 
-COMMANDS = ("run", "pde", "field", "explore")
 MAX_TRIALS = 100_000
 """The most trials a sweep may have (points x seeds): 14 hours at a second a trial on 2 workers."""
 
@@ -85,8 +86,33 @@ def _valid_keys(command: str) -> list[str]:
     return [k for k, *_ in config.describe(kind_by_command(command).cls) if "[]" not in k]
 
 
-_PLOT_KEYS = {"x", "y", "hue", "facet", "stat"}
-STATS = ("mean-ci95", "median-iqr")
+Command = Literal["run", "pde", "field", "explore"]
+COMMANDS: tuple[str, ...] = get_args(Command)
+Stat = Literal["mean-ci95", "median-iqr"]
+STATS: tuple[str, ...] = get_args(Stat)
+
+
+@dataclass(frozen=True)
+class PlotSpec:
+    """A ``[[plot]]`` table (checked by :func:`swarmmap.config.build`)."""
+
+    x: str = option(doc="the swept key (or a summary curve) on the x axis")
+    y: str = option(doc="the summary number (or curve) on the y axis")
+    hue: str | None = option(None, doc="a swept key drawn as separate lines")
+    facet: str | None = option(None, doc="a swept key drawn as separate panels")
+    stat: Stat = option(STATS[0], doc="mean with its 95 % interval, or median with the quartiles")
+
+
+@dataclass(frozen=True)
+class SweepHeader:
+    """The sweep file's own keys (checked by :func:`swarmmap.config.build`); ``[grid]`` and
+    ``[zip]`` name scenario keys, which :func:`parse_sweep` checks against the command's scenario."""
+
+    command: Command = option(doc="the command every trial runs")
+    scenario: str = option(doc="the base scenario: a built-in name or a file, relative to the sweep file")
+    seeds: int = option(1, check=config.positive, doc="trials per point")
+    seed: int = option(0, check=config.nonneg, doc="the root seed the trials' seeds derive from")
+    plot: tuple[PlotSpec, ...] = option((), doc="the report's figures")
 
 
 def _reduce(data: dict) -> dict:
@@ -107,21 +133,6 @@ def _reduce(data: dict) -> dict:
     return out
 
 
-def _check_plots(plots) -> tuple:
-    if not isinstance(plots, list) or not all(isinstance(p, dict) for p in plots):
-        raise ScenarioError(f"plot = {config.shown(plots)}: expected [[plot]] tables of x, y, hue, facet, stat")
-    for k, p in enumerate(plots):
-        for key in p:
-            if key not in _PLOT_KEYS:
-                raise ScenarioError(f"plot[{k}].{key}: unknown key; expected one of " + ", ".join(sorted(_PLOT_KEYS)))
-        for key in ("x", "y"):
-            if not isinstance(p.get(key), str):
-                raise ScenarioError(f"plot[{k}].{key} = {config.shown(p.get(key))}: expected a column name")
-        if p.get("stat", STATS[0]) not in STATS:
-            raise ScenarioError(f"plot[{k}].stat = {config.shown(p['stat'])}: expected one of " + ", ".join(STATS))
-    return tuple(plots)
-
-
 def parse_sweep(data: dict, *, base_dir: Path | None = None, reduced: bool = False) -> Sweep:
     """Check a sweep table (module docstring); refuse a bad one with a :class:`ScenarioError` naming
     the key. ``reduced``: the sweep of its ``[reduced]`` table (same points, fewer of them)."""
@@ -134,17 +145,8 @@ def parse_sweep(data: dict, *, base_dir: Path | None = None, reduced: bool = Fal
                                 + ", ".join(sorted(known)))
     if reduced:
         data = _reduce(data)
-    command = data.get("command")
-    if command not in COMMANDS:
-        raise ScenarioError(f"command = {config.shown(command)}: expected one of " + ", ".join(COMMANDS))
-    if not isinstance(data.get("scenario"), str):
-        raise ScenarioError(f"scenario = {config.shown(data.get('scenario'))}: expected a built-in name or a file")
-    seeds, seed = data.get("seeds", 1), data.get("seed", 0)
-    if not isinstance(seeds, int) or isinstance(seeds, bool) or seeds < 1:
-        raise ScenarioError(f"seeds = {config.shown(seeds)}: expected a positive integer")
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise ScenarioError(f"seed = {config.shown(seed)}: expected a non-negative integer")
-    scenario = data["scenario"]
+    head = config.build(SweepHeader, {k: data[k] for k in ("command", "scenario", "seeds", "seed", "plot") if k in data})
+    command, seeds, seed, scenario = head.command, head.seeds, head.seed, head.scenario
     path = Path(scenario)
     if base_dir is not None and not path.is_absolute() and (base_dir / path).exists():
         scenario = str((base_dir / path).resolve())
@@ -173,7 +175,7 @@ def parse_sweep(data: dict, *, base_dir: Path | None = None, reduced: bool = Fal
     overlap = set(tables["grid"]) & set(tables["zip"])
     if overlap:
         raise ScenarioError(f"zip.{sorted(overlap)[0]!r}: also in [grid]; expected each key once")
-    plots = _check_plots(data.get("plot", []))
+    plots = tuple(data.get("plot", []))  # as written (sweep.toml keeps them), checked by SweepHeader
     swept = {*tables["grid"], *tables["zip"]}
     sections = {k.split(".")[0] for k in valid if "." in k}
     for k, p in enumerate(plots):  # before any trial runs: the swept keys a plot names must be swept
