@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Literal, get_args
+from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
 
@@ -20,6 +20,15 @@ from ..config import at_most, cell, nonneg, open_probability, option, positive, 
 from ..errors import LogFormatError
 from ..grid import GridGeometry
 from ..poselog import PoseLog
+
+if TYPE_CHECKING:  # the stages are imported when make_maps runs; their types name the fields here
+    import networkx as nx
+
+    from ..domains.domain import Topology
+    from .evidence import EvidenceGrid
+    from .roadmap import AGVD
+    from .segment import Segmentation
+    from .topology import FeatureCount, Persistence
 from .topology import CountRule
 
 MapMethod = Literal["topological", "metric", "rips"]
@@ -156,19 +165,19 @@ class MapResult:
     grid: GridGeometry
     config: MappingConfig
     score: str
-    evidence: object
+    evidence: EvidenceGrid
     evidence_s: float
-    persistence: object
-    count: object
-    segmentation: object
+    persistence: Persistence
+    count: FeatureCount
+    segmentation: Segmentation
     extent: float
     occupied: np.ndarray
     truth: np.ndarray | None = None
-    truth_topology: object | None = None
-    agvd: object | None = None
-    roadmap: object | None = None
+    truth_topology: Topology | None = None
+    agvd: AGVD | None = None
+    roadmap: nx.Graph | None = None
     metric: dict | None = None
-    rips: object | None = None
+    rips: Persistence | None = None
     landmarks: np.ndarray | None = None
     rips_delta_m: float | None = None
     warnings: tuple[str, ...] = ()
