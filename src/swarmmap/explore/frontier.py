@@ -91,18 +91,17 @@ def nearest_frontier(p: np.ndarray, observed: np.ndarray, start: tuple[int, int]
 
 
 class NearestFrontier:
-    """``frontier``, the baseline strategy (:class:`swarmmap.explore.strategy.Strategy`): per robot the path to its goal (world
-    waypoints), the goal cell, the cells it bumped into (a contact sensor: never planned through
-    again), the goals it gave up (bumped into three times: blacklisted, 0.25 m round) and whether it
-    has no frontier left (then it stands still; every second it looks again, as exchanges may bring
+    """``frontier``, the baseline strategy (:class:`swarmmap.explore.strategy.Strategy`): per robot
+    the path to its goal (world waypoints), the goal cell, the cells it bumped into (a contact
+    sensor: never planned through again), the goals it gave up (bumped into three times:
+    blacklisted, 0.25 m round) and whether it has no frontier left (then it stands still; every second it looks again, as exchanges may bring
     new frontiers). A robot re-plans on arrival, when its goal is no longer a frontier of its map
-    (checked every ``replan_every`` steps) and when it is blocked."""
+    (checked every second) and when it is blocked."""
 
     def __init__(self, first_steps: np.ndarray, *, exploration, occupancy, grid: GridGeometry, **_):
-        n = len(first_steps)  # the Lévy lengths every strategy draws first; unused here
+        self.n = n = len(first_steps)  # the Lévy lengths every strategy draws first; unused here
         self.grid, self.free_below = grid, occupancy.free_below
-        self.every = max(1, int(round(1.0 / exploration.dt_s)))
-        self.n = n
+        self.every = max(1, int(round(1.0 / exploration.dt_s)))  # steps a second
         self.paths: list = [np.zeros((0, 2))] * n
         self.goals: list = [None] * n
         self.black: list = [np.zeros(grid.shape, bool) for _ in range(n)]  # the given-up goals' discs
