@@ -155,7 +155,11 @@ def freiburg_realtime(duration_s: float = 3600.0, robots: int = 50) -> dict:
     """50 robots with lidar, information-driven headings and consensus on the Freiburg plan (Stage's
     bitmap, 90 m x 80 m; a generated 90 m x 80 m office without ../shared/data) at 0.1 m cells:
     simulated seconds per wall second, and the maps' memory in tiles against dense grids."""
-    from reproduce_ch7 import environment
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "studies"))
+    from reproduce_ch7 import environment  # the chapter-7 study's environments (Stage's bitmaps)
 
     from swarmmap.explore import ExplorationConfig, explore
 

@@ -153,3 +153,28 @@ def test_spurs_ending_near_an_obstacle_are_pruned_by_clearance():
         g.add_edge("j", n, length_m=0.5)
     roadmap._prune_spurs(g, 0.1, 0.04)
     assert set(g.nodes) == {"j", "a", "b", "open"}
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_one_centre_per_obstacle_decides_as_every_obstacle_cell_does(seed, monkeypatch):
+    """The empty-cycle test samples one cell of each 4-connected obstacle component; the roadmap
+    is the one the test of every obstacle cell's centre gives (the slow reference, patched in)."""
+    from swarmmap.domains.testbed import random_domain
+
+    d = random_domain(seed, obstacles=(1, 5), width_m=(0.1, 0.4), gap_m=0.2).domain
+    fast = _roadmap_of(d, 0.02)
+    import scipy.ndimage
+
+    fast_break = roadmap._break_empty_cycles
+
+    def every_cell(mask, *args, **kwargs):  # each obstacle cell its own component
+        return np.where(mask, np.arange(1, mask.size + 1).reshape(mask.shape), 0), int(mask.sum())
+
+    def slow_break(road, a):
+        with monkeypatch.context() as m:
+            m.setattr(scipy.ndimage, "label", every_cell)
+            fast_break(road, a)
+
+    monkeypatch.setattr(roadmap, "_break_empty_cycles", slow_break)
+    slow = _roadmap_of(d, 0.02)
+    assert sorted(fast.edges) == sorted(slow.edges)

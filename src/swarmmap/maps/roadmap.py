@@ -210,11 +210,19 @@ def roadmap_graph(a: AGVD, *, prune_m: float = 0.1, prune_clearance_m: float = 0
 def _break_empty_cycles(road: nx.Graph, a: AGVD) -> None:
     """Remove, from every cycle of the roadmap that encloses no obstacle cell, its edge of least
     clearance: the GVD has one cycle per obstacle, and a loop of AGVD cells around free cells only
-    is a digitisation artefact. The polygon of the cycle's polylines is tested against every obstacle
-    cell's centre (:func:`swarmmap.domains.domain.points_in_polygon`)."""
+    is a digitisation artefact. The polygon of the cycle's polylines is tested against one cell
+    centre of each 4-connected obstacle component (:func:`swarmmap.domains.domain.points_in_polygon`):
+    a ring through free cells' centres, each step to one of the 8 neighbours, cannot cross a step
+    between 4-adjacent obstacle cells, so a component lies wholly inside a cycle or wholly outside
+    it, and one centre decides as all would (all of them made the test grow with the map: 17 s on
+    1000 x 1000 cells)."""
+    from scipy import ndimage
+
     from ..domains.domain import points_in_polygon
 
-    obstacles = a.grid.to_world(*np.nonzero(a.clearance_m <= 0)).reshape(-1, 2)
+    labels, _ = ndimage.label(a.clearance_m <= 0)
+    ids, first = np.unique(labels.ravel(), return_index=True)
+    obstacles = a.grid.to_world(*np.unravel_index(first[ids > 0], labels.shape)).reshape(-1, 2)
     changed = True
     while changed:
         changed = False
