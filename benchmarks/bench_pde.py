@@ -271,7 +271,7 @@ def main(argv=None):
                   f"{by['tube'] / by['empty']:.3g}" if {"tube", "empty"} <= set(by) else "-",
                   str(r["iterations"]), str(r["pde_solves"]),
                   f"{r['wall_s']:.1f}")
-    Console(width=170).print(t)
+    Console(width=230).print(t)
     for key, label in (("iou", "K >= 0.5"), ("indicator_iou", "indicator")):
         for seed in sorted({r["seed"] for r in rows}):
             for finding, holds in findings([r for r in rows if r["seed"] == seed], key).items():
