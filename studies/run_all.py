@@ -29,6 +29,7 @@ def _fuzz(argv):
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fuzz-limit", type=int, default=None, help="at most this many scenario mutations")
     args = ap.parse_args(argv)
