@@ -214,8 +214,7 @@ def _break_empty_cycles(road: nx.Graph, a: AGVD) -> None:
     centre of each 4-connected obstacle component (:func:`swarmmap.domains.domain.points_in_polygon`):
     a ring through free cells' centres, each step to one of the 8 neighbours, cannot cross a step
     between 4-adjacent obstacle cells, so a component lies wholly inside a cycle or wholly outside
-    it, and one centre decides as all would (all of them made the test grow with the map: 17 s on
-    1000 x 1000 cells)."""
+    it, and one centre decides as all would (testing all of them made the test grow with the map)."""
     from scipy import ndimage
 
     from ..domains.domain import points_in_polygon
