@@ -84,12 +84,12 @@ def field_run(ctx, scenario_file: str, out: Path, force: bool, solver):
     """
     from dataclasses import replace
 
-    from ..pipeline import field_run
+    from .. import pipeline
 
     sc = load_kind(scenario_file, "field")
     if solver:
         sc = replace(sc, field=replace(sc.field, solver=solver))
-    s = in_run_dir(ctx, out, force, lambda w, progress: field_run(sc, w, progress=progress))
+    s = in_run_dir(ctx, out, force, lambda w, progress: pipeline.field_run(sc, w, progress=progress))
     error = ("measured readings, no truth" if s["relative_error"] is None else
              f"relative error {s['relative_error']:.4f} (baseline {s['baseline_relative_error']:.4f})")
     echo(ctx, f"field: {s['network']} of {s['n_nodes']} nodes, {s['accessible']} accessible: {error}, "

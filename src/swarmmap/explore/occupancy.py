@@ -260,10 +260,10 @@ class OccupancyMap:
                 out.append(((sy, sx), t.observed[: sy.stop - sy.start, : sx.stop - sx.start]))
         return out
 
-    def census(self, threshold: float) -> tuple[np.ndarray, dict]:
-        """(the occupied cells (ny, nx): observed with P >= ``threshold``, and the map's counts:
+    def census(self, p: np.ndarray, obs: np.ndarray, threshold: float) -> tuple[np.ndarray, dict]:
+        """For this map's :meth:`occupancy` (``p``, ``obs``; passed in, as the caller draws them
+        too): (the occupied cells (ny, nx): observed with P >= ``threshold``, and the map's counts:
         width, height (cells), origin_m, occupied_cells, free_cells, unknown_cells)."""
-        p, obs = self.occupancy()
         occupied = obs & (p >= threshold)
         ny, nx = self.grid.shape
         return occupied, {"width": nx, "height": ny, "origin_m": list(self.grid.origin_m),
