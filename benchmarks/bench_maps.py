@@ -102,8 +102,8 @@ def _synthetic_pf(n: int, rng) -> tuple[np.ndarray, GridGeometry]:
 
 
 def _gudhi_cubical(p):
-    """The section-5.4.1 barcode by GUDHI's cubical complex (what grid_persistence used before
-    CubicalRipser): the reference of the persistence timing."""
+    """The section-5.4.1 barcode by GUDHI's general cubical complex: the reference of the
+    persistence timing (the fast path's own reference is bench_persistence)."""
     import gudhi
 
     cc = gudhi.CubicalComplex(top_dimensional_cells=1.0 - p)

@@ -12,6 +12,7 @@ import bench_import  # noqa: E402
 import bench_lidar  # noqa: E402
 import bench_maps  # noqa: E402
 import bench_memory  # noqa: E402
+import bench_persistence  # noqa: E402
 import bench_pde  # noqa: E402
 import bench_plan  # noqa: E402
 import bench_sim  # noqa: E402
@@ -27,6 +28,8 @@ def _what(module) -> str:
 SECTIONS = [("Simulator", "python benchmarks/bench_sim.py", bench_sim, lambda: bench_sim.main()),
             ("Maps: evidence grid, persistence, roadmap", "python benchmarks/bench_maps.py", bench_maps,
              lambda: bench_maps.main()),
+            ("Persistence", "python benchmarks/bench_persistence.py", bench_persistence,
+             lambda: bench_persistence.main([])),
             ("Memory of simulate + map", "python benchmarks/bench_memory.py", bench_memory,
              lambda: bench_memory.main([])),
             ("Routes", "python benchmarks/bench_plan.py", bench_plan, lambda: bench_plan.main([])),

@@ -221,22 +221,49 @@ def _same_diagram(a, b):
     return all(key(a[d]) == key(b[d]) for d in (0, 1))
 
 
-@pytest.mark.parametrize("construction", ["T", "V"])
-def test_cubicalripser_gives_gudhis_diagrams(construction):
-    """CubicalRipser (our cubical persistence) against GUDHI's cubical complex: the same pairs on
-    random grids, smoothed ones, grids with ties, and the p_f-like rasters of the thesis domains."""
+def _test_grids(rng):
+    """Random grids, smoothed ones, grids with many ties, degenerate shapes, and the p_f-like
+    rasters of the thesis domains."""
     from scipy import ndimage
 
     from swarmmap import domains as dm
     from swarmmap.grid import GridGeometry
-    from swarmmap.maps.topology import cubical_pairs
 
-    rng = np.random.default_rng(11)
     grids = [rng.random((30, 41)), ndimage.gaussian_filter(rng.random((64, 64)), 2.0),
-             np.round(ndimage.gaussian_filter(rng.random((50, 40)), 1.0), 2)]
+             np.round(ndimage.gaussian_filter(rng.random((50, 40)), 1.0), 2),
+             rng.integers(0, 3, (37, 23)).astype(float), np.zeros((5, 7)),
+             rng.random((1, 9)), rng.random((2, 9)), rng.random((9, 2)), rng.integers(0, 2, (3, 3)).astype(float)]
     for name in ("one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles"):
         d = dm.builtin(name)
         occ = d.rasterize(GridGeometry.covering(d.origin_m, d.size_m, 0.04)).astype(float)
         grids.append(ndimage.gaussian_filter(occ, 1.5) + 0.01 * rng.random(occ.shape))
-    for g in grids:
+    return grids
+
+
+@pytest.mark.parametrize("construction", ["T", "V"])
+def test_cubical_pairs_are_gudhis_general_diagrams(construction):
+    """The fast path (and, for V, the duality) against GUDHI's general cubical complex."""
+    from swarmmap.maps.topology import cubical_pairs
+
+    for g in _test_grids(np.random.default_rng(11)):
         assert _same_diagram(cubical_pairs(g, construction=construction), _gudhi_pairs(g, construction))
+
+
+@pytest.mark.parametrize("construction", ["T", "V"])
+def test_cubical_pairs_are_cubicalripsers(construction):
+    """The pairs of the implementation before GUDHI's fast path (CubicalRipser), on random grids
+    with ties. Grids one cell thin are left out: CubicalRipser's V-construction reads every
+    vertex of a 1 x n grid as its own essential component (GUDHI's general complex, above, and
+    the fast path find one)."""
+    cripser = pytest.importorskip("cripser" if construction == "V" else "tcripser")
+    from swarmmap.maps.topology import cubical_pairs
+
+    for g in _test_grids(np.random.default_rng(12)):
+        if min(g.shape) == 1:
+            continue
+        r = cripser.computePH(np.ascontiguousarray(g), maxdim=1)
+        ref = {d: r[r[:, 0] == d][:, 1:3].copy() for d in (0, 1)}
+        for d in (0, 1):
+            ref[d][ref[d][:, 1] > 1e300, 1] = np.inf
+            ref[d] = ref[d][ref[d][:, 1] > ref[d][:, 0]]  # CubicalRipser keeps zero-length pairs
+        assert _same_diagram(cubical_pairs(g, construction=construction), ref)

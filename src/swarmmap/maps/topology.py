@@ -219,24 +219,38 @@ def _range_values(p_free: np.ndarray, delta_range) -> tuple[np.ndarray, float, f
     return f, lo, hi
 
 
+def _top_cell_pairs(values: np.ndarray) -> list[np.ndarray]:
+    """H0 and H1 of the T-construction by GUDHI's 2-D fast path (``Persistence_on_rectangle``),
+    which its public ``CubicalPersistence`` runs for top-dimensional cells."""
+    from gudhi.sklearn.cubical_persistence import CubicalPersistence
+
+    cp = CubicalPersistence(homology_dimensions=[0, 1], input_type="top_dimensional_cells", n_jobs=1)
+    return cp.fit_transform([values])[0]
+
+
 def cubical_pairs(values: np.ndarray, *, construction: Literal["V", "T"]) -> dict[int, np.ndarray]:
     """Sublevel-set persistence pairs (birth, death; death inf for an essential class) in
     dimensions 0 and 1 of a 2-D array on a cubical complex: the T-construction (values on the
     pixels, 8-connected: the section-5.4.1 filtration) or the V-construction (values on the
-    vertices, 4-connected: section 7.5.2). Computed by CubicalRipser (``cripser`` / ``tcripser``),
-    about six times faster than GUDHI's cubical complex on 1000 x 1000 grids with the same
-    diagrams (a test compares them; ``benchmarks/bench_maps.py`` times both)."""
-    import cripser
-    import tcripser
+    vertices, 4-connected: section 7.5.2).
 
-    module = cripser if construction == "V" else tcripser
-    r = module.computePH(np.ascontiguousarray(values, dtype=np.float64), maxdim=1)
-    out = {}
-    for d in (0, 1):
-        pairs = r[r[:, 0] == d][:, 1:3].copy()
-        pairs[pairs[:, 1] > 1e300, 1] = np.inf  # CubicalRipser's DBL_MAX: never dies
-        out[d] = pairs
-    return out
+    Both run GUDHI's 2-D fast path for top-dimensional cells. The V-construction gets there by
+    the duality of Bleile et al. (arXiv:2102.11397, GUDHI issue 1384): the V-diagram of ``f`` in
+    dimension k is the T-diagram of ``-f``, framed by a border at ``-inf``, in dimension 1 - k,
+    each pair (b, d) read as (-d, -b); the frame's own essential class is dropped. Tests check
+    both against GUDHI's general cubical complex on grids with ties."""
+    v = np.ascontiguousarray(values, dtype=np.float64)
+    if v.ndim != 2:
+        raise ParameterError("values", f"an array of shape {v.shape}", "a 2-D grid")
+    if construction == "T":
+        h0, h1 = _top_cell_pairs(v)
+        return {0: np.asarray(h0, float).reshape(-1, 2), 1: np.asarray(h1, float).reshape(-1, 2)}
+    framed = np.empty((v.shape[0] + 2, v.shape[1] + 2))
+    framed[[0, -1], :] = framed[:, [0, -1]] = -np.inf
+    np.negative(v, out=framed[1:-1, 1:-1])
+    t0, t1 = (np.asarray(d, float).reshape(-1, 2) for d in _top_cell_pairs(framed))
+    t0 = t0[np.isfinite(t0[:, 0])]  # the frame's component, born at -inf
+    return {0: -t1[:, ::-1], 1: -t0[:, ::-1]}
 
 
 def grid_persistence(p_free: np.ndarray, *, delta_range=(0.1, 0.9)) -> Persistence:
