@@ -249,6 +249,15 @@ def test_cubical_pairs_are_gudhis_general_diagrams(construction):
         assert _same_diagram(cubical_pairs(g, construction=construction), _gudhi_pairs(g, construction))
 
 
+def test_fast_path_is_gudhis_public_door():
+    """The compiled fast path called directly gives the pairs of GUDHI's public CubicalPersistence."""
+    from swarmmap.maps.topology import _top_cell_pairs
+
+    for g in _test_grids(np.random.default_rng(13)):
+        g = np.ascontiguousarray(g)
+        assert _same_diagram(dict(enumerate(_top_cell_pairs(g))), dict(enumerate(_top_cell_pairs(g, public=True))))
+
+
 @pytest.mark.parametrize("construction", ["T", "V"])
 def test_cubical_pairs_are_cubicalripsers(construction):
     """The pairs of the implementation before GUDHI's fast path (CubicalRipser), on random grids

@@ -120,7 +120,14 @@ class Domain:
         p = np.asarray(points_m, dtype=float)
         free = self.contains(p)
         for poly in self.polygons:
-            free &= ~points_in_polygon(p, poly)
+            # only the points in the polygon's bounding box (padded by far more than a rounding
+            # error) are tested: outside it the crossing count is 0 or even, so the answer is the same
+            v = np.asarray(poly, dtype=float)
+            lo, hi = v.min(axis=0), v.max(axis=0)
+            pad = 1e-9 * (1.0 + np.abs(v).max())
+            px, py = p[..., 0], p[..., 1]
+            near = free & (px >= lo[0] - pad) & (px <= hi[0] + pad) & (py >= lo[1] - pad) & (py <= hi[1] + pad)
+            free[near] = ~points_in_polygon(p[near], v)
         for cx, cy, r in self.circles:
             free &= (p[..., 0] - cx) ** 2 + (p[..., 1] - cy) ** 2 > r * r
         if self.bitmap is not None:

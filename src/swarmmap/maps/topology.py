@@ -219,9 +219,20 @@ def _range_values(p_free: np.ndarray, delta_range) -> tuple[np.ndarray, float, f
     return f, lo, hi
 
 
-def _top_cell_pairs(values: np.ndarray) -> list[np.ndarray]:
-    """H0 and H1 of the T-construction by GUDHI's 2-D fast path (``Persistence_on_rectangle``),
-    which its public ``CubicalPersistence`` runs for top-dimensional cells."""
+def _top_cell_pairs(values: np.ndarray, *, public: bool = False) -> list[np.ndarray]:
+    """H0 and H1 of the T-construction by GUDHI's 2-D fast path (``Persistence_on_rectangle``).
+
+    Its public door, ``gudhi.sklearn``'s ``CubicalPersistence``, imports scikit-learn, a second
+    at start-up, so grids of at least 3 x 3 call the compiled function that class calls (the
+    class handles thinner grids itself); the door is the fallback should GUDHI move it, and
+    ``public=True`` takes it (a test checks both give the same pairs)."""
+    if not public and min(values.shape) >= 3:
+        try:
+            from gudhi._pers_cub_low_dim_ext import _persistence_on_rectangle_from_top_cells
+        except ImportError:
+            pass
+        else:
+            return _persistence_on_rectangle_from_top_cells(values, 0.0)
     from gudhi.sklearn.cubical_persistence import CubicalPersistence
 
     cp = CubicalPersistence(homology_dimensions=[0, 1], input_type="top_dimensional_cells", n_jobs=1)

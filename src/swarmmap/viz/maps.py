@@ -30,13 +30,16 @@ def plot_barcode(persistence, *, ax=None, title="barcode", xlabel="delta = 1 - a
         order = np.argsort(bars[:, 0], kind="stable")
         kept = count.counted[dim][order] if count is not None else ~np.isfinite(bars[order, 1])
         start = y
-        for (b, d), k in zip(bars[order], kept):
-            end = hi if not np.isfinite(d) else d
-            ax.plot([b, end], [y, y], color=color, lw=2.4 if k else 1.2, alpha=1.0 if k else 0.35)
-            if not np.isfinite(d):
-                ax.annotate("", xy=(hi + 0.03 * (hi - lo), y), xytext=(hi, y),
-                            arrowprops=dict(arrowstyle="->", color=color, lw=1.5))
-            y += 1
+        b, d = bars[order, 0], bars[order, 1]
+        rows = y + np.arange(len(b))
+        end = np.where(np.isfinite(d), d, hi)
+        for sel, lw, alpha in ((~kept, 1.2, 0.35), (kept, 2.4, 1.0)):  # one collection each: maps hold 10^4 bars
+            if sel.any():
+                ax.hlines(rows[sel], b[sel], end[sel], colors=color, lw=lw, alpha=alpha)
+        for r in rows[~np.isfinite(d)]:
+            ax.annotate("", xy=(hi + 0.03 * (hi - lo), r), xytext=(hi, r),
+                        arrowprops=dict(arrowstyle="->", color=color, lw=1.5))
+        y += len(b)
         n = int(kept.sum())
         label = f"H{dim} ({n} counted)" if count is not None else f"H{dim} ({persistence.betti(dim)} arrows)"
         ticks.append(((start + y - 1) / 2 if y > start else start, label))
