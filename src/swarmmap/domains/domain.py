@@ -118,6 +118,8 @@ class Domain:
         Points on a polygon edge may go either way (measure zero); the rectangle is closed.
         """
         p = np.asarray(points_m, dtype=float)
+        shape = p.shape[:-1]
+        p = p.reshape(-1, 2)  # flat, so that one point works too: ``free`` is assigned to below
         free = self.contains(p)
         for poly in self.polygons:
             # only the points in the polygon's bounding box (padded by far more than a rounding
@@ -125,7 +127,7 @@ class Domain:
             v = np.asarray(poly, dtype=float)
             lo, hi = v.min(axis=0), v.max(axis=0)
             pad = 1e-9 * (1.0 + np.abs(v).max())
-            px, py = p[..., 0], p[..., 1]
+            px, py = p[:, 0], p[:, 1]
             near = free & (px >= lo[0] - pad) & (px <= hi[0] + pad) & (py >= lo[1] - pad) & (py <= hi[1] + pad)
             free[near] = ~points_in_polygon(p[near], v)
         for cx, cy, r in self.circles:
@@ -134,7 +136,7 @@ class Domain:
             geom, occ = self.bitmap
             iy, ix, inside = geom.to_index(p, outside="mask")
             free &= inside & ~occ[iy, ix]
-        return free
+        return free.reshape(shape)
 
     def rasterize(self, grid: GridGeometry) -> np.ndarray:
         """Occupancy of ``grid``: bool array (ny, nx), True = obstacle or outside, sampled at cell centres."""

@@ -51,6 +51,9 @@ class MappingConfig:
     rho: float = option(0.05, check=probability, doc="tolerance rho of eq. 6.3")
     scale_c: float = option(5.0, check=positive, doc="C of the sum and visits scores' rescale to [0, C]")
     filter_size: int | None = option(None, check=at_most(999), doc="moving-average side (default 3 for eq. 6.3, else 1)")
+    evidence: Literal["fast", "exact"] = option(
+        "fast", doc="cell integrals: exact normal CDFs for every sample | fast: the same, except the midpoint rule with "
+        "its curvature term for correlated samples whose sigma spans at least 4 cells (p_f within 1e-3 of exact)")
     window_sigma: float = option(6.0, check=lambda v: None if 0 < v <= 50 else "a number of sigma in (0, 50]",
                                  doc="cells within this many sigma are integrated")
     delta_range: tuple[float, float] = option((0.1, 0.9), doc="filtration range of delta = 1 - alpha")
@@ -191,7 +194,8 @@ class MapResult:
         """The sections of ``summary.json`` (docs/outputs.md)."""
         grid, ev, count, seg = self.grid, self.evidence, self.count, self.segmentation
         out: dict = {"evidence": {"score": self.score, "cells": list(grid.shape), "resolution_m": min(grid.cell_m),
-                                  "integrals": ev.integrals, "seconds": round(self.evidence_s, 3)}}
+                                  "integrals": ev.integrals, "method": self.config.evidence,
+                                  "seconds": round(self.evidence_s, 3)}}
         if self.truth_topology is not None:
             out["truth"] = {"betti0": self.truth_topology.betti0, "betti1": self.truth_topology.betti1}
         if self.roadmap is not None:
@@ -338,7 +342,8 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
                discarded_samples(sigma, grid, config.rho) if score == "mean-above-rho" else None)
     t0 = time.perf_counter()
     ev = evidence.free_probability(log, grid, score=score, rho=config.rho, scale_c=config.scale_c,
-                                   filter_size=config.filter_size, window_sigma=config.window_sigma)
+                                   filter_size=config.filter_size, window_sigma=config.window_sigma,
+                                   method=config.evidence)
     t_ev = time.perf_counter() - t0
     pers = topology.grid_persistence(ev.p_free, delta_range=config.delta_range)
     count = topology.count_features(pers, rule=config.count_rule, min_persistence=config.count_min_persistence,
