@@ -24,7 +24,7 @@ from swarmmap import domains as dm
 from swarmmap.grid import GridGeometry
 from swarmmap.explore.consensus import exchange
 from swarmmap.explore.occupancy import OccupancyConfig, OccupancyMap, beam_cells, thesis_l, update
-from swarmmap.explore.lidar import cast_rays
+from swarmmap.explore.lidar import cast_rays, free_squares
 
 
 def _numpy_march(occ, grid, poses, angles, s_max, step=None):
@@ -53,11 +53,16 @@ def rays(n_poses: int = 2000, beams: int = 360, seed: int = 0) -> dict:
     poses = np.column_stack([rng.uniform(1, 39, n_poses), rng.uniform(1, 29, n_poses), rng.uniform(-3, 3, n_poses)])
     angles = np.linspace(-np.pi, np.pi, beams, endpoint=False)
     out = np.empty((n_poses, beams))
-    args = (occ, 0.0, 0.0, 0.05, 0.05, poses, angles, 2.0, np.zeros((0, 2)), 0.0, out)
+    args = (occ, free_squares(occ), 0.0, 0.0, 0.05, 0.05, poses, angles, 2.0, np.zeros((0, 2)), 0.0, out)
     cast_rays(*args)  # compile
     t0 = time.perf_counter()
     n = cast_rays(*args)
     fast = n / (time.perf_counter() - t0)
+    plain = np.empty_like(out)
+    t0 = time.perf_counter()
+    cast_rays(occ, np.zeros((0, 0), np.uint8), *args[2:-1], plain)
+    cell_by_cell = n / (time.perf_counter() - t0)
+    assert np.allclose(plain, out, atol=1e-9)
     sub = slice(0, 200)
     t0 = time.perf_counter()
     ref = _numpy_march(occ.astype(bool), grid, poses[sub], angles, 2.0)
@@ -65,7 +70,7 @@ def rays(n_poses: int = 2000, beams: int = 360, seed: int = 0) -> dict:
     # agreement with a fine march (0.5 mm; the quarter-cell march steps over cells a ray only grazes)
     fine = _numpy_march(occ.astype(bool), grid, poses[:10], angles, 2.0, step=5e-4)
     differ = np.abs(fine - out[:10]) > 1e-3
-    return {"rays_per_s": fast, "numpy_rays_per_s": slow, "differ": int(differ.sum()), "checked": differ.size}
+    return {"rays_per_s": fast, "cell_by_cell_rays_per_s": cell_by_cell, "numpy_rays_per_s": slow, "differ": int(differ.sum()), "checked": differ.size}
 
 
 def _python_update(m, pose, angles, ranges, *, range_max, sigma=0.0):
@@ -208,7 +213,7 @@ def main(argv=None):
     ap.add_argument("--freiburg-seconds", type=float, default=3600.0, help="the Freiburg run's simulated time, s")
     args = ap.parse_args(argv)
     r = rays()
-    print(f"ray casting: {r['rays_per_s']:.3g} rays/s on one core (goal >= 5e6), a NumPy ray march "
+    print(f"ray casting: {r['rays_per_s']:.3g} rays/s jumping free squares ({r['cell_by_cell_rays_per_s']:.3g} cell by cell; goal >= 5e6), a NumPy ray march "
           f"{r['numpy_rays_per_s']:.3g} rays/s ({r['rays_per_s'] / r['numpy_rays_per_s']:.0f}x); against a 0.5 mm march "
           f"{r['differ']} of {r['checked']} ranges differ by more than 1 mm (rays that clip a cell's corner by less "
           f"than the march's step)")

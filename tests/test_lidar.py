@@ -55,3 +55,35 @@ def test_robots_occlude_as_discs_and_noise_is_seeded():
 def test_beam_angles():
     np.testing.assert_allclose(LidarConfig(beams=4).angles(), [-np.pi, -np.pi / 2, 0.0, np.pi / 2])
     np.testing.assert_allclose(LidarConfig(beams=3, span_rad=np.pi).angles(), [-np.pi / 2, 0.0, np.pi / 2])
+
+
+@pytest.mark.parametrize("density", [0.0, 0.002, 0.02, 0.2])
+def test_jumping_free_squares_changes_no_range(density):
+    """cast_rays across free squares (free_squares) against cell by cell: the same ranges to
+    rounding, on open and cluttered rasters, rays that leave the grid and ones that reach s_max."""
+    from swarmmap.explore.lidar import cast_rays, free_squares
+
+    rng = np.random.default_rng(int(density * 1000) + 1)
+    grid = GridGeometry.covering((0.0, 0.0), (6.0, 4.0), 0.02)
+    occ = np.ascontiguousarray(rng.random(grid.shape) < density, dtype=np.uint8)
+    occ[50:60, 100:180] = 1
+    poses = np.column_stack([rng.uniform(0, 6, 300), rng.uniform(0, 4, 300), rng.uniform(-np.pi, np.pi, 300)])
+    angles = np.linspace(-np.pi, np.pi, 90, endpoint=False)
+    fast, plain = np.empty((300, 90)), np.empty((300, 90))
+    others = rng.uniform(0, 4, (20, 2))
+    for sq, out in ((free_squares(occ), fast), (np.zeros((0, 0), np.uint8), plain)):
+        cast_rays(occ, sq, 0.0, 0.0, 0.02, 0.02, poses, angles, 2.5, others, 0.05, out)
+    assert np.allclose(fast, plain, rtol=0, atol=1e-9)
+    assert (plain < 2.5).any() and ((plain == 2.5).any() or density > 0.1)
+
+
+def test_free_squares_are_free():
+    from swarmmap.explore.lidar import free_squares
+
+    occ = np.random.default_rng(3).random((40, 50)) < 0.05
+    sq = free_squares(occ)
+    for iy, ix in np.argwhere(sq >= 2)[::7]:
+        h = int(sq[iy, ix]) - 1
+        assert iy - h >= 0 and ix - h >= 0 and iy + h < 40 and ix + h < 50
+        assert not occ[iy - h:iy + h + 1, ix - h:ix + h + 1].any()
+    assert (sq[occ] == 0).all()

@@ -27,7 +27,7 @@ from ..grid import GridGeometry
 from .config import CommunicationConfig, ExplorationConfig
 from .consensus import exchange, random_matching
 from .levy import levy_steps
-from .lidar import LidarConfig, scan
+from .lidar import LidarConfig, free_squares, scan
 from .occupancy import OccupancyConfig, OccupancyMap, update
 from .strategy import STRATEGIES
 
@@ -115,6 +115,7 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     sense = GridGeometry.covering(domain.origin_m, domain.size_m, min(0.02, occupancy.resolution_m / 2))
     occ = domain.rasterize(sense)
     occ_u8 = np.ascontiguousarray(occ, dtype=np.uint8)
+    free_sq = free_squares(occ_u8, cap=int(min(255, math.ceil(lidar.range_max_m / min(sense.cell_m)) + 2)))
     room = reachable(occ)
     maps_grid = GridGeometry.covering(domain.origin_m, domain.size_m, occupancy.resolution_m)
     iy, ix, _ = sense.to_index(maps_grid.centres().reshape(-1, 2), outside="mask")
@@ -149,7 +150,7 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
                 exchanges += 1
         if k % scan_every == 0:
             poses = np.column_stack([xy, heading])
-            ranges = scan(occ_u8, sense, poses, lidar, others=xy, rng=rng)
+            ranges = scan(occ_u8, sense, poses, lidar, others=xy, rng=rng, free_sq=free_sq)
             for m, pose, z in zip(maps, poses, ranges):
                 update(m, pose, angles, z, range_max=lidar.range_max_m, sigma=lidar.range_std_m)
         if k % record_every == 0 or k == steps:
