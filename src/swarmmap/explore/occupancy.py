@@ -112,9 +112,12 @@ def thesis_l(s: np.ndarray, z: float, *, range_max: float, sigma: float, p_free:
 def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, range_max, sigma, thesis, p_free, p_far,
                  p_hit, iy0, ix0, win):
     """One scan's update of every cell it touches, combined over its beams, into ``win`` (a window of
-    the grid whose cell (0, 0) is the grid's (iy0, ix0); -1 where untouched): the thesis's l (the
-    largest over the beams, Algorithm 4's max), or for log-odds 1 where a beam ends on a hit and 0.5
-    where one passes (occupied wins over free)."""
+    the grid whose cell (0, 0) is the grid's (iy0, ix0); set to -1 first, and -1 where untouched):
+    the thesis's l (the largest over the beams, Algorithm 4's max), or for log-odds 1 where a beam
+    ends on a hit and 0.5 where one passes (occupied wins over free). Returns the grid's rows and
+    columns [y_lo, y_hi) x [x_lo, x_hi) that hold the touched cells (y_hi = y_lo where none is)."""
+    win[:, :] = -1.0
+    y_lo, y_hi, x_lo, x_hi = ny, 0, nx, 0
     cap = win.shape[0] + win.shape[1] + 4
     iy_b, ix_b, s_b = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap)
     for a in range(angles.shape[0]):
@@ -133,6 +136,8 @@ def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, range_max, 
             else:
                 v = 1.0 if hit and c == k - 1 else 0.5
             win[wy, wx] = max(win[wy, wx], v)
+            y_lo, y_hi, x_lo, x_hi = min(y_lo, iy), max(y_hi, iy + 1), min(x_lo, ix), max(x_hi, ix + 1)
+    return y_lo, max(y_hi, y_lo), x_lo, max(x_hi, x_lo)
 
 
 @njit(cache=True)
@@ -156,6 +161,8 @@ def _tile_stats(values, observed, free, thesis, threshold):
 
 
 _CONTENTS = itertools.count(1)
+_WINDOWS: dict = {}
+"""update()'s scan windows by shape, reused from scan to scan."""
 
 
 @dataclass(eq=False)
@@ -310,13 +317,15 @@ def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, ran
     dx, dy = g.cell_m
     reach = range_max + 2.0 * max(dx, dy)
     iy0, ix0 = math.floor((y - reach - g.origin_m[1]) / dy), math.floor((x - reach - g.origin_m[0]) / dx)
-    win = np.full((math.ceil(2 * reach / dy) + 2, math.ceil(2 * reach / dx) + 2), -1.0)
-    _scan_window(g.origin_m[0], g.origin_m[1], dx, dy, ny, nx, x, y, th, np.asarray(angles, float),
-                 np.asarray(ranges, float), float(range_max), float(sigma), cfg.model == "thesis", cfg.p_free,
-                 cfg.p_far, cfg.p_hit, iy0, ix0, win)
-    n = cfg.tile_cells
+    shape = (math.ceil(2 * reach / dy) + 2, math.ceil(2 * reach / dx) + 2)
+    win = _WINDOWS.get(shape)
+    if win is None:
+        win = _WINDOWS[shape] = np.empty(shape)  # reused: the kernel sets it to -1 first
     thesis = cfg.model == "thesis"
-    y_lo, y_hi, x_lo, x_hi = _touched_box(win, iy0, ix0, ny, nx)
+    y_lo, y_hi, x_lo, x_hi = _scan_window(g.origin_m[0], g.origin_m[1], dx, dy, ny, nx, x, y, th,
+                                          np.asarray(angles, float), np.asarray(ranges, float), float(range_max),
+                                          float(sigma), thesis, cfg.p_free, cfg.p_far, cfg.p_hit, iy0, ix0, win)
+    n = cfg.tile_cells
     for ty in range(y_lo // n, (y_hi - 1) // n + 1 if y_hi > y_lo else 0):
         for tx in range(x_lo // n, (x_hi - 1) // n + 1 if x_hi > x_lo else 0):
             t = m.tile(ty, tx)
@@ -326,35 +335,14 @@ def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, ran
 
 
 @njit(cache=True)
-def _touched_box(win, iy0, ix0, ny, nx):
-    """The grid's rows and columns [y_lo, y_hi) x [x_lo, x_hi) that hold the window's touched cells
-    (>= 0; the window's cell (0, 0) is the grid's (iy0, ix0)); empty (y_hi = y_lo) where none is."""
-    y_lo, y_hi, x_lo, x_hi = ny, 0, nx, 0
-    for a in range(win.shape[0]):
-        iy = iy0 + a
-        if iy < 0 or iy >= ny:
-            continue
-        for b in range(win.shape[1]):
-            ix = ix0 + b
-            if ix < 0 or ix >= nx or win[a, b] < 0:
-                continue
-            y_lo, y_hi, x_lo, x_hi = min(y_lo, iy), max(y_hi, iy + 1), min(x_lo, ix), max(x_hi, ix + 1)
-    return y_lo, max(y_hi, y_lo), x_lo, max(x_hi, x_lo)
-
-
-@njit(cache=True)
 def _apply_window(values, observed, win, iy0, ix0, cy0, cx0, ny, nx, thesis, l_occ, l_free, l_min, l_max):
     """Add the window's touched cells to the tile whose cell (0, 0) is the grid's (cy0, cx0): the
     thesis's -ln l (50 where l = 0) or the clamped log-odds step; mark them observed."""
     n = values.shape[0]
-    for a in range(n):
+    for a in range(max(0, iy0 - cy0), min(n, iy0 + win.shape[0] - cy0, ny - cy0)):  # the tile's rows in the window
         wy = cy0 + a - iy0
-        if wy < 0 or wy >= win.shape[0] or cy0 + a >= ny:
-            continue
-        for b in range(n):
+        for b in range(max(0, ix0 - cx0), min(n, ix0 + win.shape[1] - cx0, nx - cx0)):
             wx = cx0 + b - ix0
-            if wx < 0 or wx >= win.shape[1] or cx0 + b >= nx:
-                continue
             v = win[wy, wx]
             if v < 0:
                 continue
