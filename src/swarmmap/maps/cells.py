@@ -219,7 +219,7 @@ sample's largest) is computed exactly, so that p > rho and the peak decide as th
 
 @njit(cache=True)
 def _accumulate(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, rho, mode, score, count,
-                gl_x, gl_w, gl_n, fast_cells):
+                gl_x, gl_w, gl_n, fast_cells, start=0, stride=1):
     """Add every sample's cell integrals to ``score`` (and ``count``); returns the number of integrals.
 
     mode 0: score += -log1p(-p) for every cell; mode 1 (and 2, on relative integrals): only where
@@ -236,7 +236,7 @@ def _accumulate(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, rho, mode, sc
     qh = np.empty(nx + 1)
     kk = np.empty(ny + 1)
     qk = np.empty(ny + 1)
-    for s in range(means.shape[0]):
+    for s in range(start, means.shape[0], stride):  # the samples start, start + stride, ...
         mx = means[s, 0]
         my = means[s, 1]
         sxx = covs[s, 0, 0]
@@ -327,20 +327,17 @@ def _accumulate(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, rho, mode, sc
 
 @njit(cache=True, parallel=True)
 def accumulate_blocks(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, rho, mode, scores, counts,
-                      gl_x, gl_w, gl_n, fast_cells, offset, total):
-    """:func:`_accumulate` in parallel on ``len(scores)`` blocks of the log's ``total`` samples, the
-    t-th block of contiguous samples into ``scores[t]`` and ``counts[t]``; these samples are the
-    log's ``offset``-th on. The blocks are the log's, not this chunk's, so the sums, added in block
-    order afterwards, are the same read at once or chunk by chunk, on any number of threads."""
+                      gl_x, gl_w, gl_n, fast_cells, offset):
+    """:func:`_accumulate` in parallel on ``len(scores)`` blocks of samples, block t (the log's
+    samples t, t + nb, t + 2 nb, ...) into ``scores[t]`` and ``counts[t]``; ``means[0]`` is the
+    log's ``offset``-th sample. The blocks are the log's, not this chunk's, so the sums, added in
+    block order afterwards, are the same read at once or chunk by chunk, on any number of threads,
+    and every chunk keeps every block busy."""
     nb = scores.shape[0]
-    n = means.shape[0]
     totals = np.zeros(nb, np.int64)
     for t in prange(nb):
-        lo = max(t * total // nb - offset, 0)
-        hi = min((t + 1) * total // nb - offset, n)
-        if lo < hi:
-            totals[t] = _accumulate(means[lo:hi], covs[lo:hi], x0, y0, dx, dy, nx, ny, window_sigma, rho, mode,
-                                    scores[t], counts[t], gl_x, gl_w, gl_n, fast_cells)
+        totals[t] = _accumulate(means, covs, x0, y0, dx, dy, nx, ny, window_sigma, rho, mode, scores[t], counts[t],
+                                gl_x, gl_w, gl_n, fast_cells, (t - offset) % nb, nb)
     return totals.sum()
 
 

@@ -96,8 +96,7 @@ def free_probability(log: PoseLog, grid: GridGeometry, *,
     for c in log.chunks(columns=("x", "y", "cxx", "cxy", "cyy")):  # the same sums, in the same order, as at once
         n += accumulate_blocks(np.ascontiguousarray(c.means), np.ascontiguousarray(c.covariances), grid.origin_m[0],
                                grid.origin_m[1], grid.cell_m[0], grid.cell_m[1], nx, ny, window_sigma, rho, mode,
-                               scores, counts, GL_X, GL_W, GL_N, FAST_CELLS if method == "fast" else 0.0, offset,
-                               len(log))
+                               scores, counts, GL_X, GL_W, GL_N, FAST_CELLS if method == "fast" else 0.0, offset)
         offset += len(c)
     s = scores[0] if blocks == 1 else scores[0] + scores[1]
     count = counts[0] if blocks == 1 else counts[0] + counts[1]
