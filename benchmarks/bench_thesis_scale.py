@@ -125,6 +125,7 @@ def main(argv=None) -> dict:
     return {"fig68": f, "simulate": c}
 
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # bench_sim, beside this file
+
 if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     main()

@@ -17,6 +17,7 @@ import bench_pde  # noqa: E402
 import bench_plan  # noqa: E402
 import bench_sim  # noqa: E402
 import bench_sweep  # noqa: E402
+import bench_thesis_scale  # noqa: E402
 from page import ROOT, write_page  # noqa: E402
 
 
@@ -28,6 +29,8 @@ def _what(module) -> str:
 SECTIONS = [("Simulator", "python benchmarks/bench_sim.py", bench_sim, lambda: bench_sim.main()),
             ("Maps: evidence grid, persistence, roadmap", "python benchmarks/bench_maps.py", bench_maps,
              lambda: bench_maps.main()),
+            ("Thesis scale", "python benchmarks/bench_thesis_scale.py", bench_thesis_scale,
+             lambda: bench_thesis_scale.main([])),
             ("Persistence", "python benchmarks/bench_persistence.py", bench_persistence,
              lambda: bench_persistence.main([])),
             ("Memory of simulate + map", "python benchmarks/bench_memory.py", bench_memory,
