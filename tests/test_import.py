@@ -198,13 +198,13 @@ def _reference_occupied(scans, grid, *, l_occ=0.85, l_free=-0.4, l_min=-2.0, l_m
 
 @pytest.mark.skipif(not INTEL.is_file(), reason="../shared/data is absent")
 def test_the_intel_log_imports_to_910_scans_and_its_map_agrees_with_a_reference():
-    from swarmmap.explore.occupancy import OccupancyConfig
-    from swarmmap.maps.laser import map_scans
+    from swarmmap.maps.laser import LaserConfig, map_scans
 
     imp = read_carmen(INTEL, sigma_m=0.05)
     assert len(imp.scans) == 910 and len(imp.log) == 910 and imp.info["start_time_s"] == pytest.approx(32.9068)
     sub = Scans({k: v[::10] for k, v in imp.scans.columns.items()}, imp.scans.ranges[::10])  # 91 scans, for speed
-    m = map_scans(sub, config=OccupancyConfig(model="log-odds", resolution_m=0.2), range_cap_m=20.0)
+    m = map_scans(sub, config=LaserConfig(model="log-odds", resolution_m=0.2, range_cap_m=20.0,
+                                          max_usable_range_m=20.0))
     p, obs = m.occupancy()
     ours = int((obs & (p >= 0.5)).sum())
     capped = Scans({**sub.columns, "range_max": np.full(len(sub), 20.0)}, [np.minimum(r, 20.0) for r in sub.ranges])
@@ -271,10 +271,9 @@ def test_the_ros1_walker_reads_what_rosbags_reads(tmp_path):
 
 def test_invalid_ranges_are_left_out_and_inf_is_a_no_return():
     """REP 117: NaN, -inf and 0 carry nothing (the beam is dropped), +inf is a no-return."""
-    from swarmmap.explore.occupancy import OccupancyConfig
-    from swarmmap.maps.laser import map_scans
+    from swarmmap.maps.laser import LaserConfig, map_scans
 
-    cfg = OccupancyConfig(model="log-odds", resolution_m=0.05)
+    cfg = LaserConfig(model="log-odds", resolution_m=0.05, max_usable_range_m=2.0)
     row = (0, 0.0, 0.0, 0.0, 0.0, -0.5, 0.25, 2.0)  # 5 beams from -0.5 rad
     dirty = Scans.from_rows([row, row], [[1.0, np.nan, 0.0, -np.inf, np.inf], [1.5, 1.5, 1.5, 1.5, 1.5]])
     clean = Scans.from_rows([row[:5] + (-0.5, 1.0, 2.0), row], [[1.0, 2.0], [1.5] * 5])  # beams 0 and 4 only

@@ -284,11 +284,11 @@ def import_run(source, writer: RunWriter, *, format: str = "auto", topics=None, 
     return summary
 
 
-def occupancy_run(run_dir, writer: RunWriter, *, config, range_cap_m: float | None = None, progress=None) -> dict:
-    """``swarmmap map occupancy DIR`` on an imported run: its laser scans into one
-    occupancy grid (:func:`swarmmap.maps.laser.map_scans`), written as ``map.yaml`` + ``map.pgm``
-    (observed cells at or above the model's fixed threshold occupied, unobserved unknown), a
-    figure and ``summary.json`` {import, occupancy}."""
+def occupancy_run(run_dir, writer: RunWriter, *, config, progress=None) -> dict:
+    """``swarmmap map occupancy DIR`` on an imported run: its laser scans into one occupancy grid
+    (:func:`swarmmap.maps.laser.map_scans` with ``config``, a :class:`~swarmmap.maps.laser.LaserConfig`),
+    written as ``map.yaml`` + ``map.pgm`` (observed cells at or above the model's threshold occupied,
+    unobserved unknown), a figure and ``summary.json`` {import, occupancy}."""
     from .maps import metric
     from . import viz
     from .io.rosmap import write_ros_map
@@ -296,18 +296,20 @@ def occupancy_run(run_dir, writer: RunWriter, *, config, range_cap_m: float | No
 
     t0 = time.perf_counter()
     scans = runfiles.read_scans(run_dir)
-    m = map_scans(scans, config=config, range_cap_m=range_cap_m, progress=progress)
+    m = map_scans(scans, config=config, progress=progress)
     p, obs = m.occupancy()
-    occupied, counts = m.census(p, obs, config.fixed_threshold)
+    occupied, counts = m.census(config.fixed_threshold)
     write_ros_map(writer.path(rundir.ROS_MAP), m.grid, metric.occupancy_for_ros(occupied, observed=obs))
     fig, ax = viz.new_figure(size_in=(7.0, 6.0))
-    viz.plot_occupancy(p, obs, m.grid, ax=ax, title=f"occupancy ({config.model}, {config.resolution_m:g} m cells)")
+    viz.plot_occupancy(p, obs, m.grid, ax=ax, threshold=config.fixed_threshold,
+                       title=f"occupancy ({config.model}, {config.resolution_m:g} m cells; unknown grey)")
     writer.figure("occupancy.png", fig)
     seconds = time.perf_counter() - t0
     summary = {**rundir.read_summary(run_dir),
                "occupancy": {"model": config.model, "resolution_m": config.resolution_m, **counts,
-                             "threshold": config.fixed_threshold, "range_cap_m": range_cap_m,
-                             "scans_per_s": len(scans) / seconds, "seconds": round(seconds, 3)}}
+                             "threshold": config.fixed_threshold, "range_cap_m": config.range_cap_m,
+                             "max_usable_range_m": m.usable_range_m, "scans_per_s": len(scans) / seconds,
+                             "seconds": round(seconds, 3)}}
     rundir.finish_run(writer, summary, title=f"swarmmap map occupancy: {run_dir}")
     return summary
 

@@ -242,35 +242,41 @@ def map_evidence(ctx, run_dir: Path, method, out, force):
               help="Write a new run directory instead of updating RUN_DIR.")
 @force_option("Replace a non-empty --out directory.")
 @click.option("--resolution-m", type=float, default=0.1, show_default=True, help="The cell size, m.")
-@click.option("--model", type=click.Choice(["log-odds", "thesis"]), default="log-odds", show_default=True,
-              help="The inverse sensor model (log-odds, or the chapter-7 heuristic).")
-@click.option("--range-cap-m", type=float, default=None, help="Beams are cut at this range, m.")
+@click.option("--model", type=click.Choice(["counting", "log-odds", "thesis"]), default="counting", show_default=True,
+              help="hits / (hits + passes) per cell, chapter 7's log-odds, or its Algorithm 4.")
+@click.option("--range-cap-m", type=float, default=None, help="Hits beyond this range are cut there, m.")
+@click.option("--max-usable-range-m", type=float, default=None,
+              help="No-returns clear free space up to this range, m [default: the 99th percentile of the log's "
+                   "hit ranges].")
 @click.pass_obj
-def map_occupancy(ctx, run_dir: Path, out, force, resolution_m, model, range_cap_m):
+def map_occupancy(ctx, run_dir: Path, out, force, resolution_m, model, range_cap_m, max_usable_range_m):
     """Make an occupancy grid from the laser scans of an imported run (scans.parquet).
 
-    Writes map.yaml + map.pgm (ROS map_server), occupancy.npz, summary.json {occupancy},
-    figures/occupancy.png and report.html; without --out RUN_DIR is updated in one step.
+    Writes map.yaml + map.pgm (ROS map_server: free 254, occupied 0, unknown 205), summary.json
+    {occupancy}, figures/occupancy.png and report.html; without --out RUN_DIR is updated in one
+    step. A beam at the scanner's maximum is a no-return: no obstacle, and free space only up to
+    --max-usable-range-m. Cells no beam reached stay unknown.
 
     \b
     Example:
-      swarmmap import intel-corrected.log.gz --out runs/intel --sigma-m 0.05
+      swarmmap import intel-corrected.log.gz --out runs/intel
       swarmmap map occupancy runs/intel --resolution-m 0.05
     """
-    from ..explore.occupancy import OccupancyConfig
+    from ..maps.laser import LaserConfig
     from ..pipeline import occupancy_run
 
-    if not (resolution_m > 0):
-        raise click.BadParameter(f"{resolution_m!r}: expected a positive cell size", param_hint="--resolution-m")
-    if range_cap_m is not None and not (range_cap_m > 0):
-        raise click.BadParameter(f"{range_cap_m!r}: expected a positive range", param_hint="--range-cap-m")
-    cfg = OccupancyConfig(model=model, resolution_m=resolution_m)
+    for name, v in (("--resolution-m", resolution_m), ("--range-cap-m", range_cap_m),
+                    ("--max-usable-range-m", max_usable_range_m)):
+        if v is not None and not (v > 0):
+            raise click.BadParameter(f"{v!r}: expected a positive number of metres", param_hint=name)
+    cfg = LaserConfig(model=model, resolution_m=resolution_m, range_cap_m=range_cap_m,
+                      max_usable_range_m=max_usable_range_m)
     target = out or run_dir
     summary = in_run_dir(ctx, target, force or out is None, lambda w, progress: occupancy_run(
-        run_dir, w, config=cfg, range_cap_m=range_cap_m, progress=progress), keep=None if out else run_dir)
+        run_dir, w, config=cfg, progress=progress), keep=None if out else run_dir)
     o = summary["occupancy"]
     echo(ctx, f"map: occupancy {o['width']} x {o['height']} cells of {o['resolution_m']:g} m, "
-              f"{o['occupied_cells']} occupied, {o['free_cells']} free; wrote {target}")
+              f"{o['occupied_cells']} occupied, {o['free_cells']} free, {o['unknown_cells']} unknown; wrote {target}")
 
 
 @command(cli)

@@ -109,10 +109,12 @@ def thesis_l(s: np.ndarray, z: float, *, range_max: float, sigma: float, p_free:
 
 
 @njit(cache=True)
-def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, range_max, sigma, thesis, p_free, p_far,
+def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, limits, sigma, thesis, p_free, p_far,
                  p_hit, iy0, ix0, win):
     """One scan's update of every cell it touches, combined over its beams, into ``win`` (a window of
-    the grid whose cell (0, 0) is the grid's (iy0, ix0); set to -1 first, and -1 where untouched):
+    the grid whose cell (0, 0) is the grid's (iy0, ix0); set to -1 first, and -1 where untouched);
+    beam a reaches at most ``limits[a]`` m, and a range at or above ``limits[a] - sigma`` is a
+    no-return there:
     the thesis's l (the largest over the beams, Algorithm 4's max), or for log-odds 1 where a beam
     ends on a hit and 0.5 where one passes (occupied wins over free). Returns the grid's rows and
     columns [y_lo, y_hi) x [x_lo, x_hi) that hold the touched cells (y_hi = y_lo where none is)."""
@@ -122,6 +124,7 @@ def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, range_max, 
     iy_b, ix_b, s_b = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap)
     for a in range(angles.shape[0]):
         z = ranges[a]
+        range_max = limits[a]
         k = beam_cells(gx0, gy0, dx, dy, x, y, math.cos(th + angles[a]), math.sin(th + angles[a]),
                        min(z, range_max), iy_b, ix_b, s_b)
         hit = z < range_max - sigma  # at or above: a no-return (with sigma 0, a range of exactly range_max)
@@ -304,27 +307,43 @@ class OccupancyMap:
         return sum(t.values.nbytes + t.observed.nbytes for t in self.tiles.values())
 
 
-def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, range_max: float,
-           sigma: float = 0.0) -> None:
-    """Apply one scan: ``pose`` (x, y, theta) of the sensor, beam ``angles`` relative to theta (rad),
-    measured ``ranges`` (m); a range at or above ``range_max - sigma`` is a no-return (l_u).
-
-    The beams are traversed in a numba kernel into a window around the sensor (every cell within
-    s_max), combined per cell there, and the window is added to the tiles it overlaps."""
-    cfg, g = m.config, m.grid
+def scan_window(grid: GridGeometry, pose, angles: np.ndarray, ranges: np.ndarray, limits: np.ndarray, *,
+                sigma: float = 0.0, config: OccupancyConfig) -> tuple[np.ndarray, int, int, tuple[int, int, int, int]]:
+    """One scan's cells, each once however many beams touch it: (the window, the grid's (iy0, ix0)
+    at its cell (0, 0), the grid's rows and columns (y_lo, y_hi, x_lo, x_hi) it touched). The window
+    holds -1 where untouched, else the thesis's l (``config.model == "thesis"``) or 1 where a beam
+    ends on a hit and 0.5 where one only passes. Beam a reaches at most ``limits[a]`` m, and a range
+    at or above ``limits[a] - sigma`` is a no-return there. The window is reused by the next call."""
     x, y, th = (float(v) for v in pose)
-    ny, nx = g.shape
-    dx, dy = g.cell_m
-    reach = range_max + 2.0 * max(dx, dy)
-    iy0, ix0 = math.floor((y - reach - g.origin_m[1]) / dy), math.floor((x - reach - g.origin_m[0]) / dx)
+    ny, nx = grid.shape
+    dx, dy = grid.cell_m
+    limits = np.asarray(limits, float)
+    reach = (float(limits.max()) if limits.size else 0.0) + 2.0 * max(dx, dy)
+    iy0, ix0 = math.floor((y - reach - grid.origin_m[1]) / dy), math.floor((x - reach - grid.origin_m[0]) / dx)
     shape = (math.ceil(2 * reach / dy) + 2, math.ceil(2 * reach / dx) + 2)
     win = _WINDOWS.get(shape)
     if win is None:
         win = _WINDOWS[shape] = np.empty(shape)  # reused: the kernel sets it to -1 first
+    box = _scan_window(grid.origin_m[0], grid.origin_m[1], dx, dy, ny, nx, x, y, th, np.asarray(angles, float),
+                       np.asarray(ranges, float), limits, float(sigma), config.model == "thesis", config.p_free,
+                       config.p_far, config.p_hit, iy0, ix0, win)
+    return win, iy0, ix0, box
+
+
+def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, range_max,
+           sigma: float = 0.0) -> None:
+    """Apply one scan: ``pose`` (x, y, theta) of the sensor, beam ``angles`` relative to theta (rad),
+    measured ``ranges`` (m); a range at or above ``range_max - sigma`` is a no-return (l_u).
+    ``range_max`` is one range for every beam or one per beam (m).
+
+    The beams are traversed in a numba kernel into a window around the sensor (every cell within
+    s_max), combined per cell there (:func:`scan_window`), and the window is added to the tiles it
+    overlaps."""
+    cfg, g = m.config, m.grid
+    ny, nx = g.shape
+    limits = np.ascontiguousarray(np.broadcast_to(np.asarray(range_max, float), np.shape(angles)))
+    win, iy0, ix0, (y_lo, y_hi, x_lo, x_hi) = scan_window(g, pose, angles, ranges, limits, sigma=sigma, config=cfg)
     thesis = cfg.model == "thesis"
-    y_lo, y_hi, x_lo, x_hi = _scan_window(g.origin_m[0], g.origin_m[1], dx, dy, ny, nx, x, y, th,
-                                          np.asarray(angles, float), np.asarray(ranges, float), float(range_max),
-                                          float(sigma), thesis, cfg.p_free, cfg.p_far, cfg.p_hit, iy0, ix0, win)
     n = cfg.tile_cells
     for ty in range(y_lo // n, (y_hi - 1) // n + 1 if y_hi > y_lo else 0):
         for tx in range(x_lo // n, (x_hi - 1) // n + 1 if x_hi > x_lo else 0):

@@ -107,12 +107,18 @@ def plot_metric_map(occupied, grid, *, truth=None, axes=None, threshold=None):
     return axes
 
 
-def plot_occupancy(p, observed, grid, *, ax=None, title=None):
-    """An occupancy grid: 1 - P in grey (white free, black occupied), unobserved cells light blue."""
+def plot_occupancy(p, observed, grid, *, ax=None, title=None, threshold=None):
+    """An occupancy grid: 1 - P in grey (white free, black occupied), unobserved cells light blue;
+    with ``threshold``, as ROS draws a map: occupied (observed, P >= threshold) black, free white,
+    unknown grey (map_server's 205)."""
     ax = ensure_axes(ax, size_in=(6.0, 6.0))
-    ax.set_facecolor("#dde8f0")
-    ax.imshow(np.where(observed, 1 - p, np.nan), origin="lower", extent=grid.bounds_m, cmap="gray", vmin=0, vmax=1,
-              interpolation="nearest")
+    if threshold is not None:
+        shade = np.where(~observed, 205 / 255, np.where(p >= threshold, 0.0, 1.0))
+        ax.imshow(shade, origin="lower", extent=grid.bounds_m, cmap="gray", vmin=0, vmax=1, interpolation="nearest")
+    else:
+        ax.set_facecolor("#dde8f0")
+        ax.imshow(np.where(observed, 1 - p, np.nan), origin="lower", extent=grid.bounds_m, cmap="gray", vmin=0,
+                  vmax=1, interpolation="nearest")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     if title:
