@@ -14,6 +14,7 @@ sys.path.insert(0, str(HERE.parent / "benchmarks"))
 import counting  # noqa: E402
 import evidence_fast  # noqa: E402
 import fuzz_campaign  # noqa: E402
+import laser_accuracy  # noqa: E402
 import reproduce_ch7  # noqa: E402
 import reproduce_thesis  # noqa: E402
 from page import ROOT, write_page  # noqa: E402
@@ -40,6 +41,8 @@ def main(argv=None) -> int:
                 ("Counting rules on random domains", "python studies/counting.py", counting, lambda: counting.main([])),
                 ("The fast evidence path against the exact one", "python studies/evidence_fast.py", evidence_fast,
                  lambda: evidence_fast.main([])),
+                ("Laser-log maps against an independent grid", "python studies/laser_accuracy.py", laser_accuracy,
+                 lambda: laser_accuracy.main([])),
                 ("Chapter 7: exploration", "python studies/reproduce_ch7.py", reproduce_ch7,
                  lambda: reproduce_ch7.main([])),
                 ("The input contract under fuzzing", "python studies/fuzz_campaign.py " + " ".join(fuzz_argv),
