@@ -4,7 +4,7 @@ Its names are imported from their submodules on first use.
 """
 from __future__ import annotations
 
-import importlib
+from ..lazy import lazy_exports
 
 _EXPORTS = {
     "FieldConfig": "config", "Dynamics": "dynamics", "Sampling": "dynamics", "spectral_basis": "dynamics",
@@ -16,15 +16,4 @@ _EXPORTS = {
 }
 """Each public name and the submodule that defines it."""
 __all__ = list(_EXPORTS)
-
-
-def __getattr__(name: str):
-    # PEP 562: a submodule is imported when one of its names is first asked for, so that reading
-    # this package's config (the CLI does, at start-up) does not import numba and scipy's solvers
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
