@@ -22,9 +22,11 @@ are evaluated; outside, p < 1e-9. The integrals are folded into a score per cell
   rho of a sample, eq. 6.3 discards every sample and p_f is small everywhere, while relative to
   the peak the score keeps the cells a sample covers (the thesis's Fig. 6.8 at 0.05 m cells).
 
-The loops are numba kernels (one sample's window at a time, the CDF evaluated once per cell
-corner and shared by the four cells around it); ``tests/test_evidence.py`` checks them against
-high-precision quadrature and scipy.
+The loops are numba kernels (:mod:`swarmmap.maps.cells`: one sample's window at a time, cut to
+the cells that can change the score, the CDF evaluated once per cell corner and shared by the
+four cells around it; ``method="fast"`` integrates wide correlated samples by the midpoint rule);
+``tests/test_evidence.py`` checks them against high-precision quadrature, scipy, uncut windows
+and the exact path.
 """
 from __future__ import annotations
 
