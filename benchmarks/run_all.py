@@ -18,6 +18,7 @@ import bench_plan  # noqa: E402
 import bench_sim  # noqa: E402
 import bench_sweep  # noqa: E402
 import bench_thesis_scale  # noqa: E402
+import profile_freiburg  # noqa: E402
 from page import ROOT, write_page  # noqa: E402
 
 
@@ -38,6 +39,8 @@ SECTIONS = [("Simulator", "python benchmarks/bench_sim.py", bench_sim, lambda: b
             ("Routes", "python benchmarks/bench_plan.py", bench_plan, lambda: bench_plan.main([])),
             ("Chapter 7: lidar, maps, consensus", "python benchmarks/bench_lidar.py", bench_lidar,
              lambda: bench_lidar.main([])),
+            ("Chapter 7: where the time goes", "python benchmarks/profile_freiburg.py", profile_freiburg,
+             lambda: profile_freiburg.main([])),
             ("Chapter 8: fields", "python benchmarks/bench_field.py", bench_field, lambda: bench_field.main()),
             ("Chapter 3: the inversion", "python benchmarks/bench_pde.py", bench_pde, lambda: bench_pde.main([])),
             ("Sweeps", "python benchmarks/bench_sweep.py", bench_sweep, lambda: bench_sweep.main([])),
