@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
+DURATION_S = 120.0
+"""explore_rows: each built-in exploration cut to this many seconds."""
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "carmen_logs"
 
 
@@ -101,20 +103,22 @@ def log_rows(models=("counting", "log-odds", "thesis")) -> list[dict]:
     return rows
 
 
-def explore_rows(seeds=(1, 2)) -> list[dict]:
+def explore_rows(seeds=(1, 2), duration_s: float = DURATION_S) -> list[dict]:
     """Chapter 7's built-in explorations (cave, office, plain; reduced to 120 s) under each occupancy
     model: the final coverage and misclassified share of robot 0's map."""
     from dataclasses import replace
 
+    from swarmmap.domains.sources import build_domain
     from swarmmap.explore import explore
-    from swarmmap.scenario import load_scenario
+    from swarmmap.scenario import load_any_scenario
 
     rows = []
     for name in ("explore-cave", "explore-office", "explore-plain"):
-        sc = load_scenario(name)
+        sc = load_any_scenario(name)
+        domain = build_domain(sc.domain)
         for model in ("thesis", "log-odds"):
             for seed in seeds:
-                r = explore(sc.domain, exploration=replace(sc.exploration, duration_s=min(sc.exploration.duration_s, 120.0)),
+                r = explore(domain, exploration=replace(sc.exploration, duration_s=min(sc.exploration.duration_s, duration_s)),
                             lidar=sc.lidar, occupancy=replace(sc.occupancy, model=model),
                             communication=sc.communication, rng=seed)
                 rows.append({"scenario": name, "model": model, "seed": seed, "coverage": float(r.coverage[-1, 0]),
