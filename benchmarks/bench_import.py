@@ -8,7 +8,7 @@ against the bag's length, and scans per second into the occupancy grid on the In
    ceiling: reading without decoding), and each process's peak resident memory, VmHWM (goal: the same at
    both lengths).
 2. The Intel CARMEN log (``../shared/data``, skipped where absent): its 910 scans into a 0.1 m
-   log-odds grid, scans per second (``map_scans``).
+   grid with ``map occupancy``'s default (counting) model, scans per second (``map_scans``).
 """
 from __future__ import annotations
 
@@ -83,13 +83,12 @@ def main(argv=None):
                     path.unlink()
     if INTEL.is_file():
         from swarmmap.io.logs import read_carmen
-        from swarmmap.explore.occupancy import OccupancyConfig
-        from swarmmap.maps.laser import map_scans
+        from swarmmap.maps.laser import LaserConfig, map_scans
 
         scans = read_carmen(INTEL, sigma_m=0.05).scans
-        map_scans(scans, config=OccupancyConfig(model="log-odds", resolution_m=0.1))  # numba's first call compiles
+        map_scans(scans, config=LaserConfig(resolution_m=0.1))  # numba's first call compiles
         t0 = time.perf_counter()
-        m = map_scans(scans, config=OccupancyConfig(model="log-odds", resolution_m=0.1))
+        m = map_scans(scans, config=LaserConfig(resolution_m=0.1))
         dt = time.perf_counter() - t0
         print(f"Intel log: {len(scans)} scans of 180 beams into a {m.grid.shape[1]} x {m.grid.shape[0]} grid of "
               f"0.1 m cells: {len(scans) / dt:,.0f} scans/s ({dt:.2f} s)")
