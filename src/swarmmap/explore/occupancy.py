@@ -274,11 +274,7 @@ class OccupancyMap:
         """For this map's :meth:`occupancy` (``p``, ``obs``; passed in, as the caller draws them
         too): (the occupied cells (ny, nx): observed with P >= ``threshold``, and the map's counts:
         width, height (cells), origin_m, occupied_cells, free_cells, unknown_cells)."""
-        occupied = obs & (p >= threshold)
-        ny, nx = self.grid.shape
-        return occupied, {"width": nx, "height": ny, "origin_m": list(self.grid.origin_m),
-                          "occupied_cells": int(occupied.sum()), "free_cells": int((obs & ~occupied).sum()),
-                          "unknown_cells": int((~obs).sum())}
+        return census(self.grid, p, obs, threshold)
 
     def metrics(self, free: np.ndarray, *, threshold: float, cache=None) -> tuple[int, float, int, int]:
         """From the tiles alone: (the observed cells that are True in ``free`` (ny, nx), the map's
@@ -328,6 +324,16 @@ def scan_window(grid: GridGeometry, pose, angles: np.ndarray, ranges: np.ndarray
                        np.asarray(ranges, float), limits, float(sigma), config.model == "thesis", config.p_free,
                        config.p_far, config.p_hit, iy0, ix0, win)
     return win, iy0, ix0, box
+
+
+def census(grid: GridGeometry, p: np.ndarray, obs: np.ndarray, threshold: float) -> tuple[np.ndarray, dict]:
+    """(the occupied cells (ny, nx) of a map on ``grid``: observed with P >= ``threshold``, and its
+    counts: width, height (cells), origin_m, occupied_cells, free_cells, unknown_cells)."""
+    occupied = obs & (p >= threshold)
+    ny, nx = grid.shape
+    return occupied, {"width": nx, "height": ny, "origin_m": list(grid.origin_m),
+                      "occupied_cells": int(occupied.sum()), "free_cells": int((obs & ~occupied).sum()),
+                      "unknown_cells": int((~obs).sum())}
 
 
 def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, range_max,

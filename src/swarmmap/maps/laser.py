@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from ..config import cell, option, positive, probability
-from ..explore.occupancy import OccupancyConfig, OccupancyMap, scan_window, update
+from ..explore.occupancy import OccupancyConfig, OccupancyMap, census, scan_window, update
 from ..grid import GridGeometry
 
 
@@ -83,13 +83,9 @@ class LaserMap:
         return self.p_occupied, self.observed
 
     def census(self, threshold: float) -> tuple[np.ndarray, dict]:
-        """(the occupied cells: observed with P >= ``threshold``, and the map's counts: width, height
-        (cells), origin_m, occupied_cells, free_cells, unknown_cells)."""
-        occupied = self.observed & (self.p_occupied >= threshold)
-        ny, nx = self.grid.shape
-        return occupied, {"width": nx, "height": ny, "origin_m": list(self.grid.origin_m),
-                          "occupied_cells": int(occupied.sum()), "free_cells": int((self.observed & ~occupied).sum()),
-                          "unknown_cells": int((~self.observed).sum())}
+        """(the occupied cells: observed with P >= ``threshold``, and the map's counts), as
+        :meth:`OccupancyMap.census`."""
+        return census(self.grid, self.p_occupied, self.observed, threshold)
 
 
 def _beams(scans, k: int, cap: float | None):
@@ -103,11 +99,12 @@ def _beams(scans, k: int, cap: float | None):
     return scans.angles(k)[keep], r, r < top, top
 
 
-def usable_range(scans, *, range_cap_m: float | None = None) -> float:
+def usable_range(scans, *, range_cap_m: float | None = None, beams=None) -> float:
     """The default ``max_usable_range_m``: the 99th percentile of the log's hit ranges (m), at most
-    its scanner's ``range_max``; the scanner's range where the log has no hit."""
-    hits = [r[h] for k in range(len(scans)) for _, r, h, _ in [_beams(scans, k, range_cap_m)]]
-    hits = np.concatenate(hits) if hits else np.zeros(0)
+    its scanner's ``range_max``; the scanner's range where the log has no hit. ``beams``: every
+    scan's :func:`_beams`, where the caller has them."""
+    beams = beams if beams is not None else [_beams(scans, k, range_cap_m) for k in range(len(scans))]
+    hits = np.concatenate([r[h] for _, r, h, _ in beams]) if beams else np.zeros(0)
     top = float(np.max(scans["range_max"])) if len(scans) else 1.0
     return float(min(np.quantile(hits, 0.99), top)) if hits.size else top
 
@@ -133,10 +130,11 @@ def map_scans(scans, *, config: LaserConfig = LaserConfig(), progress=None) -> L
     the usable range and marks no obstacle. A NaN, -inf or non-positive range is left out (REP 117's
     invalid readings). ``config.range_cap_m`` cuts longer hits there and treats them as no-returns."""
     cap = config.range_cap_m
-    usable = config.max_usable_range_m if config.max_usable_range_m is not None else usable_range(scans, range_cap_m=cap)
+    beams = [_beams(scans, k, cap) for k in range(len(scans))]  # each scan's, read once
+    usable = config.max_usable_range_m if config.max_usable_range_m is not None else usable_range(scans, beams=beams)
     hx, hy = [scans["x"]], [scans["y"]]
     for k in range(len(scans)):  # the box holds every beam's end: a hit, or a no-return's usable range
-        a, r, hit, _ = _beams(scans, k, cap)
+        a, r, hit, _ = beams[k]
         a = scans["theta"][k] + a
         reach = np.where(hit, r, usable)
         hx.append(scans["x"][k] + reach * np.cos(a))
@@ -152,7 +150,7 @@ def map_scans(scans, *, config: LaserConfig = LaserConfig(), progress=None) -> L
     hits = np.zeros(grid.shape, np.int32) if counting else None
     passes = np.zeros(grid.shape, np.int32) if counting else None
     for k in range(len(scans)):
-        a, r, hit, top = _beams(scans, k, cap)
+        a, r, hit, top = beams[k]
         # a hit keeps its range (below the scan's top); a no-return reaches the usable range, where
         # it ends without a hit
         limits = np.where(hit, top, usable)
