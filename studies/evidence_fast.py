@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -115,14 +114,20 @@ def main(argv=None) -> list[dict]:
     ap.add_argument("--no-fig68", action="store_true")
     args = ap.parse_args(argv)
     rows = random_logs(args.logs, args.seed) + bed(args.runs, args.seed) + ([] if args.no_fig68 else fig68())
+    groups = {"random logs": [r for r in rows if r["case"].startswith("random log")],
+              "random-domain bed": [r for r in rows if r["case"].startswith("bed")]}
+    for name, group in groups.items():  # one line per group: a page holds figures, not every run
+        if group:
+            same = sum(r["same_count"] if "same_count" in r else r["counts"][0] == r["counts"][1] for r in group)
+            print(f"{name}: {len(group)} maps, {100 * np.mean([r['fast_share'] for r in group]):.0f} % of samples "
+                  f"approximated on average, max |dp_f| {max(r['max_dp'] for r in group):.2g}, the same counts "
+                  f"(or |P_i|) in {same}/{len(group)}")
     for r in rows:
-        extra = "" if r.get("counts") is None else (
-            f" counts exact {r['counts'][0]} fast {r['counts'][1]}, same segmentation {r['same_segmentation']},"
-            f" |d metric error| {r.get('dmae', float('nan')):.2g}, mapping exact {r['exact_s']:.1f} s fast {r['fast_s']:.1f} s")
-        if "same_count" in r:
-            extra = f" same |P_i| {r['same_count']}"
-        print(f"{r['case']}: {r['samples']} samples, {100 * r['fast_share']:.0f} % approximated, "
-              f"max |dp_f| {r['max_dp']:.2g};{extra}")
+        if r["case"].startswith("Fig."):
+            print(f"{r['case']}: {r['samples']} samples, {100 * r['fast_share']:.0f} % approximated, max |dp_f| "
+                  f"{r['max_dp']:.2g}; counts exact {r['counts'][0]} fast {r['counts'][1]}, same segmentation "
+                  f"{r['same_segmentation']}, |d metric error| {r.get('dmae', float('nan')):.2g}, mapping exact "
+                  f"{r['exact_s']:.1f} s fast {r['fast_s']:.1f} s")
     mapped = [r for r in rows if r.get("counts") is not None]
     print(f"worst max |dp_f| {max(r['max_dp'] for r in rows):.2g} (goal <= 1e-3); counts equal in "
           f"{sum(r['counts'][0] == r['counts'][1] for r in mapped)}/{len(mapped)} maps; worst |d metric error| "
