@@ -232,7 +232,7 @@ def main(argv=None):
     f = freiburg_realtime(args.freiburg_seconds)
     print(f"50 robots on the {f['source']} Freiburg plan (90 m x 80 m, 0.1 m cells, mi-levy, lidar, consensus), "
           f"{args.freiburg_seconds:g} s: "
-          f"{f['realtime']:.0f}x real time (goal >= 20x; Stage about 1x), {f['wall_s']:.0f} s; maps {f['tiles_mib']:.0f} MiB "
+          f"{f['realtime']:.0f}x real time (goal >= 60x; Stage about 1x), {f['wall_s']:.0f} s; maps {f['tiles_mib']:.0f} MiB "
           f"in tiles against {f['dense_mib']:.0f} MiB as dense grids (goal: well under 1 GB); coverage {f['coverage']:.3f}, "
           f"map norms within {f['spread']:.1%}")
 

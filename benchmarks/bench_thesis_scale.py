@@ -7,7 +7,8 @@
    time beside what its 300 steps cost at the kernel's rate (the same step loop in this process on
    one thread), the fixed cost between them split into start-up, the simulation's set-up and
    recording, and the figures and files; and ``simulation.robot_steps_per_s`` beside the kernel's
-   rate (goals: at most 1.5 s of fixed cost, a rate within 3x of the kernel's).
+   rate (goals: at most 1.5 s of fixed cost, a rate within 3x of the kernel's); beside it the floor
+   of that fixed cost: a process that only imports the same libraries and loads one cached kernel.
 """
 from __future__ import annotations
 
@@ -89,6 +90,32 @@ def kernel_seconds(robots: int = 1000, steps: int = 300) -> float:
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
 
 
+FLOOR = """import time
+t0 = time.perf_counter()
+import click, matplotlib.backends.backend_agg, matplotlib.figure, numba, numpy, pyarrow.parquet, scipy.ndimage
+t1 = time.perf_counter()
+from swarmmap.sim.kernels import _wrap
+t2 = time.perf_counter()
+_wrap(0.5)
+print(t1 - t0, time.perf_counter() - t2)
+"""
+
+
+def floor_costs() -> dict:
+    """What a process that simulates and draws cannot avoid: starting Python and importing the
+    libraries the command uses, and numba's first load of a cached kernel (its compiler's set-up);
+    the best of 3 fresh processes."""
+    best = None
+    for _ in range(3):
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-c", FLOOR], check=True, capture_output=True, text=True).stdout
+        wall = time.perf_counter() - t0
+        libs, first = (float(v) for v in out.split())
+        if best is None or wall < best["wall_s"]:
+            best = {"wall_s": wall, "imports_s": libs, "first_kernel_s": first}
+    return best
+
+
 def simulate_costs(tmp: Path) -> dict:
     scen = tmp / "sim.toml"
     scen.write_text(SIM)
@@ -104,7 +131,8 @@ def simulate_costs(tmp: Path) -> dict:
     sim = s["simulation"]
     return {"wall_s": wall, "kernel_s": steps, "fixed_s": wall - steps, "imports_s": imports,
             "simulate_s": sim["wall_s"], "after_simulate_s": s["elapsed_s"] - sim["wall_s"],
-            "startup_s": wall - s["elapsed_s"], "rate": sim["robot_steps_per_s"], "kernel_rate": 1000 * 300 / steps}
+            "startup_s": wall - s["elapsed_s"], "rate": sim["robot_steps_per_s"], "kernel_rate": 1000 * 300 / steps,
+            "floor": floor_costs()}
 
 
 def main(argv=None) -> dict:
@@ -122,6 +150,11 @@ def main(argv=None) -> dict:
           f"simulate() {c['simulate_s']:.2f} s (set-up, steps, recording), figures and files "
           f"{c['after_simulate_s']:.2f} s; simulation.robot_steps_per_s {c['rate']:.3g} against the kernel's "
           f"{c['kernel_rate']:.3g} ({c['kernel_rate'] / c['rate']:.1f}x; goal <= 3x)")
+    fl = c["floor"]
+    print(f"the floor under that fixed cost: a process that only imports the libraries simulate uses (numpy, numba, "
+          f"scipy.ndimage, matplotlib's Agg figures, pyarrow, click) and loads one cached numba kernel takes "
+          f"{fl['wall_s']:.2f} s (best of 3): the imports {fl['imports_s']:.2f} s, numba's first cached kernel "
+          f"{fl['first_kernel_s']:.2f} s")
     return {"fig68": f, "simulate": c}
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "studies"))
 
-KERNELS = ("_tile_stats", "_scan_window", "_apply_window", "_scores", "cast_rays", "_free_paths")
+KERNELS = ("_tiles_stats", "_scan_windows", "_apply_window", "_scores", "cast_rays", "_free_paths")
 
 
 def main(argv=None) -> dict:

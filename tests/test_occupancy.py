@@ -7,7 +7,9 @@ import pytest
 from swarmmap import domains as dm
 from swarmmap.grid import GridGeometry
 from swarmmap.explore.consensus import exchange, random_matching
-from swarmmap.explore.occupancy import OccupancyConfig, OccupancyMap, beam_cells, thesis_l, update
+from swarmmap.explore.occupancy import (OccupancyConfig, OccupancyMap, beam_cells, thesis_l, update,
+                                        update_scans)
+from swarmmap.explore.tilestats import SwarmStats
 
 
 def test_beam_cells_match_dense_sampling(rng):
@@ -164,3 +166,38 @@ def test_cached_metrics_equal_a_fresh_count(rng):
         exchange(*maps)
         for m in maps:
             assert m.metrics(free, threshold=0.8, cache="k") == m.metrics(free, threshold=0.8)
+
+
+@pytest.mark.parametrize("model", ["thesis", "log-odds"])
+def test_batched_scans_and_stats_equal_one_map_at_a_time(rng, model):
+    """The exploration's batched path (every robot's scan in one kernel, the record step's counts of
+    the changed tiles only) gives, to the bit, the maps and metrics of update() one map after another
+    and of a fresh metrics() count, through updates and exchanges; maps of 7 x 7 tiles, the last
+    row and column partial."""
+    d = dm.builtin("two-obstacles")
+    cfg = OccupancyConfig(model=model, resolution_m=0.05, tile_cells=6)
+    batched, single = ([OccupancyMap.over(d, cfg) for _ in range(4)] for _ in range(2))
+    free = ~d.rasterize(batched[0].grid)
+    stats = SwarmStats(batched, free, threshold=0.8 if model == "thesis" else 0.5)
+    angles = np.linspace(-np.pi, np.pi, 36, endpoint=False)
+    for k in range(12):
+        poses = np.column_stack([rng.uniform(0.1, 1.9, (4, 2)), rng.uniform(-np.pi, np.pi, 4)])
+        ranges = rng.uniform(0.1, 1.2, (4, 36))
+        ranges[:, ::7] = 1.0  # no-returns
+        update_scans(batched, poses, angles, ranges, range_max=1.0, sigma=0.01)
+        for m, pose, z in zip(single, poses, ranges):
+            update(m, pose, angles, z, range_max=1.0, sigma=0.01)
+        if k % 3 == 2:
+            for maps in (batched, single):
+                exchange(maps[0], maps[1])
+                exchange(maps[2], maps[0])
+        if k % 2:
+            continue
+        totals, changed = stats()
+        for m, s, row, keys in zip(batched, single, totals, changed):
+            np.testing.assert_array_equal(m.dense()[0], s.dense()[0])
+            np.testing.assert_array_equal(m.dense()[1], s.dense()[1])
+            assert tuple(row) == m.metrics(free, threshold=stats.threshold) == s.metrics(free, threshold=stats.threshold)
+            assert set(keys) <= set(m.tiles) and not m.changed
+    stats()
+    assert stats()[1] == [[], [], [], []]  # nothing changed since the last call

@@ -23,11 +23,12 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..config import at_most, cell, option, probability
 from ..grid import GridGeometry
 from .lidar import traversal_start, traversal_step
+from .tilestats import tile_stats
 
 
 @dataclass(frozen=True)
@@ -143,24 +144,15 @@ def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, limits, sig
     return y_lo, max(y_hi, y_lo), x_lo, max(x_hi, x_lo)
 
 
-@njit(cache=True)
-def _tile_stats(values, observed, free, thesis, threshold):
-    """(observed true-free cells, entropy bits of the observed cells, observed cells, misclassified
-    ones) of one tile; ``free`` is the truth over the tile's part inside the map."""
-    covered, bits, seen, wrong = 0.0, 0.0, 0.0, 0.0
-    for a in range(free.shape[0]):
-        for b in range(free.shape[1]):
-            if not observed[a, b]:
-                continue
-            p = math.exp(-values[a, b]) if thesis else 1.0 / (1.0 + math.exp(-values[a, b]))
-            seen += 1.0
-            if free[a, b]:
-                covered += 1.0
-            if (p >= threshold) == free[a, b]:
-                wrong += 1.0
-            p = min(max(p, 1e-12), 1.0 - 1e-12)
-            bits -= p * math.log2(p) + (1.0 - p) * math.log2(1.0 - p)
-    return np.array([covered, bits, seen, wrong])
+@njit(cache=True, parallel=True)
+def _scan_windows(gx0, gy0, dx, dy, ny, nx, poses, angles, ranges, limits, sigma, thesis, p_free, p_far, p_hit,
+                  iy0, ix0, wins, boxes):
+    """:func:`_scan_window` of scans i = 0.. (``poses[i]``, ``ranges[i]``) into ``wins[i]`` from the
+    grid's (``iy0[i]``, ``ix0[i]``), their boxes into ``boxes[i]``, in parallel."""
+    for i in prange(poses.shape[0]):
+        boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3] = _scan_window(
+            gx0, gy0, dx, dy, ny, nx, poses[i, 0], poses[i, 1], poses[i, 2], angles, ranges[i], limits, sigma,
+            thesis, p_free, p_far, p_hit, iy0[i], ix0[i], wins[i])
 
 
 _CONTENTS = itertools.count(1)
@@ -181,12 +173,17 @@ class Tile:
     version: int = 0
     content: int = 0
     memo: dict = field(default_factory=dict)  # what OccupancyMap.metrics counted in this content
+    key: tuple = ()  # (ty, tx) in its map
+    row: int = 0  # its place among its map's tiles, in the order they were made
+    changed: set | None = None  # its map's keys of the tiles changed since a SwarmStats last read them
 
     def touch(self) -> None:
         """Mark the tile changed."""
         self.version += 1
         self.content = next(_CONTENTS)
         self.memo = {}
+        if self.changed is not None:
+            self.changed.add(self.key)
 
 
 @dataclass(eq=False)
@@ -196,6 +193,7 @@ class OccupancyMap:
     grid: GridGeometry
     config: OccupancyConfig
     tiles: dict = field(default_factory=dict)
+    changed: set = field(default_factory=set)  # the keys of tiles touched since a SwarmStats last read them
 
     @classmethod
     def over(cls, domain, config: OccupancyConfig) -> OccupancyMap:
@@ -205,7 +203,8 @@ class OccupancyMap:
         t = self.tiles.get((ty, tx))
         if t is None:
             n = self.config.tile_cells
-            t = Tile(np.zeros((n, n)), np.zeros((n, n), bool))
+            t = Tile(np.zeros((n, n)), np.zeros((n, n), bool), key=(ty, tx), row=len(self.tiles),
+                     changed=self.changed)
             self.tiles[(ty, tx)] = t
         return t
 
@@ -256,20 +255,6 @@ class OccupancyMap:
         p = np.exp(-vals) if self.config.model == "thesis" else 1.0 / (1.0 + np.exp(-vals))
         return p, obs
 
-    def changes(self, seen: dict) -> list[tuple[tuple[slice, slice], np.ndarray]]:
-        """The tiles changed since the versions in ``seen`` (tile key -> version, a dict the caller
-        keeps; updated here), each as (its cells' slices in the grid, its observed mask cut to the
-        grid): OctoMap's change detection, so a caller follows the map without reading every cell."""
-        tc, (ny, nx) = self.config.tile_cells, self.grid.shape
-        out = []
-        for key, t in self.tiles.items():
-            if seen.get(key) != t.version:
-                seen[key] = t.version
-                sy = slice(key[0] * tc, min((key[0] + 1) * tc, ny))
-                sx = slice(key[1] * tc, min((key[1] + 1) * tc, nx))
-                out.append(((sy, sx), t.observed[: sy.stop - sy.start, : sx.stop - sx.start]))
-        return out
-
     def census(self, p: np.ndarray, obs: np.ndarray, threshold: float) -> tuple[np.ndarray, dict]:
         """For this map's :meth:`occupancy` (``p``, ``obs``; passed in, as the caller draws them
         too): (the occupied cells (ny, nx): observed with P >= ``threshold``, and the map's counts:
@@ -293,7 +278,7 @@ class OccupancyMap:
             if hit is None:
                 ty, tx = key
                 part = free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n]
-                hit = tuple(float(v) for v in _tile_stats(t.values, t.observed, part, thesis, float(threshold)))
+                hit = tuple(float(v) for v in tile_stats(t.values, t.observed, part, thesis, float(threshold)))
                 if cache is not None:
                     t.memo[cache] = hit
             covered, bits, observed, wrong = covered + hit[0], bits + hit[1], observed + hit[2], wrong + hit[3]
@@ -314,9 +299,8 @@ def scan_window(grid: GridGeometry, pose, angles: np.ndarray, ranges: np.ndarray
     ny, nx = grid.shape
     dx, dy = grid.cell_m
     limits = np.asarray(limits, float)
-    reach = (float(limits.max()) if limits.size else 0.0) + 2.0 * max(dx, dy)
+    shape, reach = _window_shape(grid, limits)
     iy0, ix0 = math.floor((y - reach - grid.origin_m[1]) / dy), math.floor((x - reach - grid.origin_m[0]) / dx)
-    shape = (math.ceil(2 * reach / dy) + 2, math.ceil(2 * reach / dx) + 2)
     win = _WINDOWS.get(shape)
     if win is None:
         win = _WINDOWS[shape] = np.empty(shape)  # reused: the kernel sets it to -1 first
@@ -324,6 +308,13 @@ def scan_window(grid: GridGeometry, pose, angles: np.ndarray, ranges: np.ndarray
                        np.asarray(ranges, float), limits, float(sigma), config.model == "thesis", config.p_free,
                        config.p_far, config.p_hit, iy0, ix0, win)
     return win, iy0, ix0, box
+
+
+def _window_shape(grid: GridGeometry, limits: np.ndarray) -> tuple[tuple[int, int], float]:
+    """The scan window's shape (cells) for beams reaching ``limits`` (m), and its half side (m)."""
+    dx, dy = grid.cell_m
+    reach = (float(limits.max()) if limits.size else 0.0) + 2.0 * max(dx, dy)
+    return (math.ceil(2 * reach / dy) + 2, math.ceil(2 * reach / dx) + 2), reach
 
 
 def census(grid: GridGeometry, p: np.ndarray, obs: np.ndarray, threshold: float) -> tuple[np.ndarray, dict]:
@@ -357,6 +348,36 @@ def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, ran
             _apply_window(t.values, t.observed, win, iy0, ix0, ty * n, tx * n, ny, nx, thesis, cfg.l_occ,
                           cfg.l_free, cfg.l_min, cfg.l_max)
             t.touch()
+
+
+def update_scans(maps, poses: np.ndarray, angles: np.ndarray, ranges: np.ndarray, *, range_max: float,
+                 sigma: float = 0.0) -> None:
+    """:func:`update` of map i by the scan ``poses[i]``, ``ranges[i]`` (beams ``angles``) for every
+    map at once, the same maps as one :func:`update` after another: the scans' windows are computed
+    in one parallel kernel (each scan into its own window), then added to each map's tiles."""
+    if not maps:
+        return
+    cfg, g = maps[0].config, maps[0].grid
+    ny, nx = g.shape
+    dx, dy = g.cell_m
+    angles = np.ascontiguousarray(angles, float)
+    limits = np.full(angles.shape, float(range_max))
+    shape, reach = _window_shape(g, limits)
+    poses = np.ascontiguousarray(poses, float).reshape(-1, 3)
+    iy0 = np.floor((poses[:, 1] - reach - g.origin_m[1]) / dy).astype(np.int64)
+    ix0 = np.floor((poses[:, 0] - reach - g.origin_m[0]) / dx).astype(np.int64)
+    wins, boxes = np.empty((len(poses), *shape)), np.empty((len(poses), 4), np.int64)
+    thesis = cfg.model == "thesis"
+    _scan_windows(g.origin_m[0], g.origin_m[1], dx, dy, ny, nx, poses, angles, np.ascontiguousarray(ranges, float),
+                  limits, float(sigma), thesis, cfg.p_free, cfg.p_far, cfg.p_hit, iy0, ix0, wins, boxes)
+    n = cfg.tile_cells
+    for m, win, wy0, wx0, (y_lo, y_hi, x_lo, x_hi) in zip(maps, wins, iy0.tolist(), ix0.tolist(), boxes.tolist()):
+        for ty in range(y_lo // n, (y_hi - 1) // n + 1 if y_hi > y_lo else 0):
+            for tx in range(x_lo // n, (x_hi - 1) // n + 1 if x_hi > x_lo else 0):
+                t = m.tile(ty, tx)
+                _apply_window(t.values, t.observed, win, wy0, wx0, ty * n, tx * n, ny, nx, thesis, cfg.l_occ,
+                              cfg.l_free, cfg.l_min, cfg.l_max)
+                t.touch()
 
 
 @njit(cache=True)

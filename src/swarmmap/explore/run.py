@@ -28,7 +28,8 @@ from .config import CommunicationConfig, ExplorationConfig
 from .consensus import exchange, random_matching
 from .levy import levy_steps
 from .lidar import LidarConfig, free_squares, scan
-from .occupancy import OccupancyConfig, OccupancyMap, update
+from .occupancy import OccupancyConfig, OccupancyMap, update_scans
+from .tilestats import SwarmStats
 from .strategy import STRATEGIES
 
 
@@ -141,7 +142,8 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     times, cov, cov_union, ent, wrong, snaps = [], [], [], [], [], []
     n_free = true_free.sum()
     walker = STRATEGIES[ex.strategy](first, exploration=ex, lidar=lidar, occupancy=occupancy, grid=maps_grid, xy=xy)
-    union, union_seen = np.zeros(true_free.shape, bool), [{} for _ in maps]
+    union, stats, tiles = np.zeros(true_free.shape, bool), SwarmStats(maps, true_free, threshold=threshold), \
+        occupancy.tile_cells
     exchanges = 0
     for k in range(steps + 1):
         if k % share_every == 0 and communication.broadcast_range_m > 0:
@@ -151,14 +153,14 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
         if k % scan_every == 0:
             poses = np.column_stack([xy, heading])
             ranges = scan(occ_u8, sense, poses, lidar, others=xy, rng=rng, free_sq=free_sq)
-            for m, pose, z in zip(maps, poses, ranges):
-                update(m, pose, angles, z, range_max=lidar.range_max_m, sigma=lidar.range_std_m)
+            update_scans(maps, poses, angles, ranges, range_max=lidar.range_max_m, sigma=lidar.range_std_m)
         if k % record_every == 0 or k == steps:
-            covered, bits, seen, bad = np.array([m.metrics(true_free, threshold=threshold, cache="explore")
-                                                 for m in maps]).T
-            for m, seen_versions in zip(maps, union_seen):  # the swarm's observed cells (they only grow)
-                for cells, observed in m.changes(seen_versions):
-                    union[cells] |= observed
+            totals, changed = stats()
+            covered, bits, seen, bad = totals.T
+            for m, keys in zip(maps, changed):  # the swarm's observed cells (they only grow)
+                for ty, tx in keys:
+                    cells = union[ty * tiles:(ty + 1) * tiles, tx * tiles:(tx + 1) * tiles]
+                    cells |= m.tiles[ty, tx].observed[:cells.shape[0], :cells.shape[1]]
             times.append(k * ex.dt_s)
             cov.append(covered / n_free)
             cov_union.append((union & true_free).sum() / n_free)
