@@ -88,7 +88,9 @@ THICKNESS_M = (0.05, 0.1, 0.15, 0.2, 0.3)
 def detection(seeds=range(5), rule: str = "noise") -> list[dict]:
     """The detection limit: one square obstacle of each thickness in the middle of the 2 m domain, for
     each localization model and robots-duration budget; the share of seeds whose barcode counts it
-    (b0 = 1, b1 = 1, and the one segmented obstacle on the square) under ``rule``, with the final sigma."""
+    (b0 = 1, b1 = 1, and the one segmented obstacle on the square) under ``rule``, and whose point-cloud
+    barcode (``swarmmap run --method rips``'s default construction) counts b0 = 1, b1 = 1, with the
+    final sigma."""
     rows = []
     for model, resolution in DETECTION.items():
         start = MODELS[model][0]
@@ -97,14 +99,15 @@ def detection(seeds=range(5), rule: str = "noise") -> list[dict]:
                 d = dm.from_shapes((2.0, 2.0), obstacles=[[(1 - w / 2, 1 - w / 2), (1 + w / 2, 1 - w / 2),
                                                            (1 + w / 2, 1 + w / 2), (1 - w / 2, 1 + w / 2)]],
                                    transmitters=dm.thesis_transmitters(2.0), name=f"square {w:g} m")
-                hits, sigmas = 0, []
+                hits, cloud_hits, sigmas = 0, 0, []
                 for seed in seeds:
                     sim = simulate(d, SwarmConfig(robots=robots, duration_s=duration, start=start),
                                    LocalizationConfig(model=model), rng=np.random.default_rng([seed, robots]))
                     grid = GridGeometry.covering(d.origin_m, d.size_m, resolution)
-                    maps = make_maps(sim.log, grid, replace(MappingConfig(resolution_m=resolution), methods=()),
-                                     localization_model=model)
+                    maps = make_maps(sim.log, grid, replace(MappingConfig(resolution_m=resolution), methods=("rips",)),
+                                     localization_model=model, rng=np.random.default_rng([seed, robots, 1]))
                     c = count_features(maps.persistence, rule=rule)
+                    cloud_hits += (maps.rips_count.betti0, maps.rips_count.betti1) == (1, 1)
                     seg = segment_obstacles(maps.evidence.p_free, c.alpha_opt)
                     truth = d.rasterize(grid)
                     located = any(((seg.labels == k) & truth).any() for k in seg.interior)
@@ -113,34 +116,7 @@ def detection(seeds=range(5), rule: str = "noise") -> list[dict]:
                     sigmas.append(float(np.sqrt(0.5 * (sim.log["cxx"][last] + sim.log["cyy"][last])).mean()))
                 rows.append({"model": model, "resolution_m": resolution, "robots": robots, "duration_s": duration,
                              "thickness_m": w, "sigma_m": float(np.mean(sigmas)), "counted": hits,
-                             "runs": len(seeds)})
-    return rows
-
-
-def rips(n: int = 20, seed: int = 2026) -> list[dict]:
-    """The chapter-4 path (Algorithm 1 point cloud, 1000 max-min landmarks, Rips up to 3 Delta) with the
-    thesis's chapter-4 settings (30 robots, 200 s, odometry) on ``n`` random domains (every obstacle
-    0.21-0.45 m thick) and the thesis's four: per rule, counted right. The least persistence of the
-    persistence and noise rules is the grid's 0.35 of the 0.8-wide range, scaled to 3 Delta."""
-    from swarmmap.maps import evidence, topology
-
-    cases = [random_domain(np.random.default_rng([seed, k, 77]), width_m=(0.21, 0.45)) for k in range(n)]
-    cases = [(r.domain, r.betti1, "random") for r in cases]
-    cases += [(dm.builtin(name), dm.builtin(name).topology().betti1, "thesis")
-              for name in ("one-obstacle", "two-obstacles", "three-obstacles", "four-obstacles")]
-    rows = []
-    for k, (d, b1, kind) in enumerate(cases):
-        log = simulate(d, SwarmConfig(robots=30, duration_s=200.0), LocalizationConfig(),
-                       rng=np.random.default_rng([seed, k])).log
-        grid = GridGeometry.covering(d.origin_m, d.size_m, 0.02)
-        ev = evidence.free_probability(log, grid)
-        rp, _, _ = topology.rips_persistence(ev.p_free, grid, rng=np.random.default_rng([seed, k, 1]))
-        floor = 0.35 / 0.8 * rp.range_[1]
-        row = {"kind": kind}
-        for rule in COUNT_RULES:
-            c = count_features(rp, rule=rule, min_persistence=floor)
-            row[rule] = c.betti0 == 1 and c.betti1 == b1
-        rows.append(row)
+                             "cloud_counted": cloud_hits, "runs": len(seeds)})
     return rows
 
 
@@ -253,7 +229,8 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=100, help="random domains for Type II (a third as many for the others)")
     ap.add_argument("--seed", type=int, default=2026, help="the bed's seed")
     ap.add_argument("--detection", metavar="PNG", help="only: the detection limit table, and its figure to PNG")
-    ap.add_argument("--rips", action="store_true", help="only: the rules on the chapter-4 Rips path")
+    ap.add_argument("--rips", action="store_true", help="only: the chapter-4 point-cloud constructions "
+                    "(studies/rips_constructions.py)")
     ap.add_argument("--scale", action="store_true", help="only: the thesis's 20 m cases (Figs. 5.9 and 6.8)")
     ap.add_argument("--cubical", action="store_true", help="only: the rules on explored occupancy maps (chapter 7)")
     ap.add_argument("--open", action="store_true", help="only: a large empty square under each localization model")
@@ -291,17 +268,9 @@ def main(argv=None):
         print(f"{len(rows)} runs in {time.perf_counter() - t0:.0f} s")
         return
     if args.rips:
-        t0 = time.perf_counter()
-        rows = rips()
-        t = Table(title="chapter-4 Rips path (30 robots, 200 s, odometry): runs counted right")
-        t.add_column("domains")
-        for rule in COUNT_RULES:
-            t.add_column(rule, justify="right")
-        for kind in ("random", "thesis"):
-            sub = [r for r in rows if r["kind"] == kind]
-            t.add_row(kind, *[_share(sub, rule) for rule in COUNT_RULES])
-        Console(width=150).print(t)
-        print(f"{len(rows)} runs in {time.perf_counter() - t0:.0f} s")
+        import rips_constructions
+
+        rips_constructions.main([])
         return
     if args.detection:
         from swarmmap.io.atomic import write_png
@@ -309,7 +278,8 @@ def main(argv=None):
 
         t0 = time.perf_counter()
         rows = detection()
-        t = Table(title="detection limit: seeds (of 5) whose barcode counts one central square (noise rule)")
+        t = Table(title="detection limit: seeds (of 5) whose barcode counts one central square (noise rule; in "
+                  "brackets the point-cloud barcode of --method rips)")
         for col in ("localization", "cells (m)", "robots", "duration (s)", "final sigma (m)",
                     *[f"{w:g} m" for w in THICKNESS_M]):
             t.add_column(col, justify="right")
@@ -317,7 +287,8 @@ def main(argv=None):
             for robots, duration in BUDGETS:
                 sub = [r for r in rows if r["model"] == model and r["robots"] == robots and r["duration_s"] == duration]
                 t.add_row(model, f"{sub[0]['resolution_m']:g}", str(robots), f"{duration:g}",
-                          f"{np.mean([r['sigma_m'] for r in sub]):.3f}", *[f"{r['counted']}/{r['runs']}" for r in sub])
+                          f"{np.mean([r['sigma_m'] for r in sub]):.3f}",
+                          *[f"{r['counted']}/{r['runs']} ({r['cloud_counted']})" for r in sub])
         Console(width=150).print(t)
         write_png(args.detection, detection_figure(rows))
         print(f"{len(rows) * 5} runs in {time.perf_counter() - t0:.0f} s; figure: {args.detection}")

@@ -4,29 +4,34 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarmmap.viz.axes import new_figure
 
 
 def detection_figure(rows: list[dict]):
     """The detection limit: the share of runs that count one obstacle against its thickness in final
-    localization sigmas, one line per localization model and robots-duration budget
+    localization sigmas, one line per localization model and robots-duration budget, for the grid
+    filtration (left) and the point-cloud barcode of ``--method rips`` (right)
     (``studies/counting.py --detection``)."""
-    fig, ax = new_figure(size_in=(6.5, 4.0))
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10.0, 4.0), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
     keys = sorted({(r["model"], r["robots"], r["duration_s"]) for r in rows})
-    for k, (model, robots, duration) in enumerate(keys):
-        sub = sorted((r for r in rows if (r["model"], r["robots"], r["duration_s"]) == (model, robots, duration)),
-                     key=lambda r: r["thickness_m"])
-        ax.plot([r["thickness_m"] / r["sigma_m"] for r in sub], [r["counted"] / r["runs"] for r in sub],
-                marker="o", ms=3,
-                color=f"C{sorted({m for m, _, _ in keys}).index(model)}",
-                ls=("-", "--", ":")[sorted({(n, d) for _, n, d in keys}).index((robots, duration)) % 3],
-                label=f"{model}, {robots} robots, {duration:g} s")
-    ax.set_xscale("log")
-    ax.set_xlabel("obstacle thickness / final localization sigma")
-    ax.set_ylabel("share of runs counted right")
-    ax.set_ylim(-0.05, 1.05)
-    ax.legend(fontsize="x-small")
-    ax.set_title("detection limit (one central square)")
+    for ax, key, title in ((axes[0], "counted", "grid filtration (chapter 5)"),
+                           (axes[1], "cloud_counted", "point cloud (--method rips)")):
+        for model, robots, duration in keys:
+            sub = sorted((r for r in rows if (r["model"], r["robots"], r["duration_s"]) == (model, robots, duration)),
+                         key=lambda r: r["thickness_m"])
+            ax.plot([r["thickness_m"] / r["sigma_m"] for r in sub], [r[key] / r["runs"] for r in sub],
+                    marker="o", ms=3,
+                    color=f"C{sorted({m for m, _, _ in keys}).index(model)}",
+                    ls=("-", "--", ":")[sorted({(n, d) for _, n, d in keys}).index((robots, duration)) % 3],
+                    label=f"{model}, {robots} robots, {duration:g} s")
+        ax.set_xscale("log")
+        ax.set_xlabel("obstacle thickness / final localization sigma")
+        ax.set_title(f"detection limit (one central square): {title}", fontsize="small")
+    axes[0].set_ylabel("share of runs counted right")
+    axes[0].set_ylim(-0.05, 1.05)
+    axes[0].legend(fontsize="x-small")
     return fig
 
 

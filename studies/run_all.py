@@ -17,6 +17,7 @@ import fuzz_campaign  # noqa: E402
 import laser_accuracy  # noqa: E402
 import reproduce_ch7  # noqa: E402
 import reproduce_thesis  # noqa: E402
+import rips_constructions  # noqa: E402
 from page import ROOT, write_page  # noqa: E402
 
 
@@ -39,6 +40,8 @@ def main(argv=None) -> int:
     sections = [("Chapters 4-6: the thesis's cases", "python studies/reproduce_thesis.py", reproduce_thesis,
                  lambda: reproduce_thesis.main()),
                 ("Counting rules on random domains", "python studies/counting.py", counting, lambda: counting.main([])),
+                ("Chapter 4's point-cloud constructions", "python studies/rips_constructions.py", rips_constructions,
+                 lambda: rips_constructions.main([])),
                 ("The fast evidence path against the exact one", "python studies/evidence_fast.py", evidence_fast,
                  lambda: evidence_fast.main([])),
                 ("Laser-log maps against an independent grid", "python studies/laser_accuracy.py", laser_accuracy,

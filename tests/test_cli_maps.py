@@ -41,6 +41,9 @@ def test_run_writes_every_artefact(run_dir):
     # noise blob here: it counts 2)
     assert (s["topology"]["betti0"], s["topology"]["betti1"]) == (1, 1)
     assert (s["rips"]["betti0"], s["rips"]["betti1"]) == (1, 1)
+    r = s["rips"]
+    assert (r["construction"], r["rule"], r["landmarks"], r["complex"]) == ("alpha-opt", "arrows", 300, "rips")
+    assert r["correct"] and r["margin"] > 0.1 * r["covering_radius_m"] * 3
     assert s["metric"]["mae"] < 0.03  # Type I localization maps the square to within a few % of the cells
     assert nx.read_graphml(run_dir / "roadmap.graphml").number_of_nodes() == s["roadmap"]["nodes"]
     assert len(read_parquet(run_dir / "poses.parquet")) == s["simulation"]["samples"]

@@ -68,23 +68,6 @@ def test_empty_bars_are_shaped():
     assert pers.bars(1).shape == (0, 2) and pers.betti(0) == 1 and pers.delta_opt == 0.1
 
 
-@pytest.mark.parametrize("complex_", ["rips", "alpha"])
-def test_rips_counts_the_hole(complex_):
-    grid = GridGeometry.covering((0, 0), (2.0, 2.0), 0.02)
-    occ = np.zeros((100, 100), bool)
-    occ[35:65, 35:65] = True  # a 0.6 m square: larger than 3 Delta
-    pers, marks, delta = tp.rips_persistence(_grid(occ), grid, samples=8000, landmarks=400, complex_=complex_, rng=3)
-    assert (pers.betti(0), pers.betti(1)) == (1, 1)
-    assert len(marks) == 400 and 0 < delta < 0.2
-
-
-def test_maxmin_landmarks_cover(rng):
-    pts = rng.random((2000, 2))
-    marks, delta = tp.maxmin_landmarks(pts, 100, rng=0)
-    d = np.min(np.linalg.norm(pts[:, None] - marks[None], axis=2), axis=1)
-    assert d.max() == pytest.approx(delta)
-
-
 def _blurred_obstacles(rng, minima):
     """A 120 x 120 p_f map: free space near 1 with noise, and discs whose p_f dips to ``minima`` (not 0),
     blurred as drifting estimates blur them."""

@@ -29,6 +29,7 @@ if TYPE_CHECKING:  # the stages are imported when make_maps runs; their types na
     from .roadmap import AGVD
     from .segment import Segmentation
     from .topology import FeatureCount, Persistence
+from .cloud import RipsConstruction
 from .topology import CountRule
 
 MapMethod = Literal["topological", "metric", "rips"]
@@ -68,10 +69,17 @@ class MappingConfig:
         "auto", doc="how far the obstacles alpha_opt finds extend: to alpha_opt (the thesis) | to the level of "
         "the steepest p_f edge (hysteresis) | auto (steepest where the median sigma exceeds a cell, else threshold)")
     methods: tuple[MapMethod, ...] = option(("topological", "metric"), doc="maps to make: topological, metric, rips")
+    rips_construction: RipsConstruction = option(
+        "alpha-opt", doc="the rips method's barcode: alpha-opt (Algorithm 1's cloud at the grid barcode's alpha_opt, "
+        "a rips_complex filtration up to 3 Delta, its arrows counted) | thesis (the same at rips_threshold) | p_f "
+        "(landmarks of uniform samples, their Delaunay triangulation filtered by 1 - p_f over delta_range, counted "
+        "by count_rule)")
     rips_samples: int = option(16000, check=at_most(10_000_000), doc="Algorithm 1 samples")
-    rips_threshold: float = option(0.2, check=probability, doc="Algorithm 1 rejection threshold on p_f")
-    rips_landmarks: int = option(1000, check=at_most(5_000), doc="max-min landmarks")
-    rips_complex: Literal["rips", "alpha"] = option("rips", doc="Rips (thesis) or alpha complex")
+    rips_threshold: float = option(0.2, check=probability, doc="thesis: Algorithm 1's rejection threshold on p_f")
+    rips_landmarks: int | None = option(
+        None, check=lambda v: None if v is None else at_most(5_000)(v),
+        doc="max-min landmarks (default: 1000, the thesis's; for p_f one per 3 grid cells, 1000 to 5000)")
+    rips_complex: Literal["rips", "alpha"] = option("rips", doc="thesis, alpha-opt: Rips (the thesis's) or alpha complex")
     prune_m: float = option(0.1, check=nonneg, doc="roadmap spurs shorter than this are pruned, m")
     prune_clearance_m: float = option(
         0.04, check=nonneg, doc="roadmap spurs ending nearer than this to an obstacle are pruned, m")
@@ -161,7 +169,8 @@ class MapResult:
     ``segmentation`` at the count's threshold grown to ``extent`` (``[mapping] extent``),
     ``occupied`` (ny, nx) bool; with ``topological``
     the ``agvd`` and its ``roadmap`` graph; with ``metric`` the ``metric`` numbers; with ``rips``
-    the ``rips`` barcode, its ``landmarks`` (k, 2) m and covering radius ``rips_delta_m``;
+    the ``rips`` barcode (:mod:`swarmmap.maps.cloud`), its count ``rips_count``, its ``landmarks``
+    (k, 2) m and their covering radius ``rips_delta_m``; ``warnings`` what no user should miss;
     ``truth`` the true occupancy raster when known.
     """
 
@@ -181,6 +190,7 @@ class MapResult:
     roadmap: nx.Graph | None = None
     metric: dict | None = None
     rips: Persistence | None = None
+    rips_count: FeatureCount | None = None
     landmarks: np.ndarray | None = None
     rips_delta_m: float | None = None
     warnings: tuple[str, ...] = ()
@@ -213,11 +223,15 @@ class MapResult:
         if self.warnings:
             out["warnings"] = list(self.warnings)
         if self.rips is not None:
-            out["rips"] = {"betti0": self.rips.betti(0), "betti1": self.rips.betti(1),
-                           "covering_radius_m": self.rips_delta_m, "complex": self.config.rips_complex}
+            rc = self.rips_count
+            out["rips"] = {"construction": self.config.rips_construction, "betti0": rc.betti0, "betti1": rc.betti1,
+                           "rule": rc.rule, "margin": rc.margin, "landmarks": len(self.landmarks),
+                           "covering_radius_m": self.rips_delta_m}
+            if self.config.rips_construction != "p_f":
+                out["rips"]["complex"] = self.config.rips_complex
             if self.truth_topology is not None:
-                out["rips"]["correct"] = (self.rips.betti(0), self.rips.betti(1)) == (self.truth_topology.betti0,
-                                                                                   self.truth_topology.betti1)
+                out["rips"]["correct"] = (rc.betti0, rc.betti1) == (self.truth_topology.betti0,
+                                                                   self.truth_topology.betti1)
         return out
 
 
@@ -329,7 +343,7 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
     >>> maps.persistence.betti(1), maps.segmentation.obstacles, d.topology().betti1
     (2, 2, 2)
     """
-    from . import evidence, metric, roadmap, segment, topology
+    from . import cloud, evidence, metric, roadmap, segment, topology
 
     if not log.has_covariance:
         raise LogFormatError("the pose log has no covariance (cxx, cxy, cyy), which the evidence maps need: import "
@@ -366,11 +380,23 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
             met["mae"] = metric.misclassification(occupied, truth)
         met.update(bound_6_27=metric.bound_6_27(sig_max, min(grid.cell_m), n_pi), sigma_max_m=sig_max,
                    median_P_i=n_pi)
+    warnings = [warning] if warning else []
+    rcount = None
     if "rips" in config.methods:
-        rp, marks, delta = topology.rips_persistence(
-            ev.p_free, grid, samples=config.rips_samples, threshold=config.rips_threshold,
-            landmarks=config.rips_landmarks, complex_=config.rips_complex, rng=rng)
+        if config.rips_construction != "p_f":
+            rp, marks, delta = cloud.rips_persistence(
+                ev.p_free, grid, samples=config.rips_samples, landmarks=config.rips_landmarks or 1000,
+                threshold=config.rips_threshold if config.rips_construction == "thesis" else count.alpha_opt,
+                complex_=config.rips_complex, rng=rng)
+            rcount = topology.count_features(rp, rule="arrows")
+        else:
+            rp, marks, delta = cloud.weighted_persistence(ev.p_free, grid, samples=config.rips_samples,
+                                                          landmarks=cloud.landmark_count(config.rips_landmarks, grid),
+                                                          delta_range=config.delta_range, rng=rng)
+            rcount = topology.count_features(rp, rule=config.count_rule, min_persistence=config.count_min_persistence,
+                                             significance=config.count_significance)
+        warnings += cloud.cloud_checks(rcount, rp, delta, grid_count=count, segmentation=seg, grid=grid)
     return MapResult(grid=grid, config=config, score=score, evidence=ev, evidence_s=t_ev, persistence=pers,
                      count=count, segmentation=seg, extent=extent, occupied=occupied, truth=truth, truth_topology=truth_topology,
-                     agvd=vd, roadmap=graph, metric=met, rips=rp, landmarks=marks, rips_delta_m=delta,
-                     warnings=(warning,) if warning else ())
+                     agvd=vd, roadmap=graph, metric=met, rips=rp, rips_count=rcount, landmarks=marks,
+                     rips_delta_m=delta, warnings=tuple(warnings))

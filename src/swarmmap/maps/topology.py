@@ -9,9 +9,7 @@
   :func:`flag_persistence` builds the clique complex explicitly (a SimplexTree) and the tests
   check the two agree.
 * :func:`cubical_persistence` with ``construction="V"``: values on vertices (section 7.5.2).
-* :func:`rips_persistence`: the chapter-4 path: point cloud by rejection sampling (Alg. 1),
-  max-min landmarks, a Rips filtration up to 3 Delta (Delta the covering radius), or an alpha
-  complex as the faster exact alternative in 2-D.
+* The chapter-4 point-cloud barcodes are in :mod:`swarmmap.maps.cloud`.
 """
 from __future__ import annotations
 
@@ -21,7 +19,6 @@ from typing import Literal
 import numpy as np
 
 from ..errors import ParameterError
-from ..grid import GridGeometry
 
 EMPTY = np.zeros((0, 2))
 
@@ -198,7 +195,9 @@ def count_features(persistence: "Persistence", *, rule: CountRule = "noise", min
                         delta_born=min(delta, float(births.max())) if births.size else delta)
 
 
-def _clip_to_range(pairs: dict[int, np.ndarray], lo: float, hi: float) -> dict[int, np.ndarray]:
+def clip_to_range(pairs: dict[int, np.ndarray], lo: float, hi: float) -> dict[int, np.ndarray]:
+    """Each dimension's (birth, death) pairs within [lo, hi]: births from lo, deaths after hi as
+    arrows (inf), bars born after hi or of no length dropped."""
     out = {}
     for dim, b in pairs.items():
         b = np.asarray(b, dtype=float).reshape(-1, 2)
@@ -210,7 +209,8 @@ def _clip_to_range(pairs: dict[int, np.ndarray], lo: float, hi: float) -> dict[i
     return out
 
 
-def _range_values(p_free: np.ndarray, delta_range) -> tuple[np.ndarray, float, float]:
+def range_values(p_free: np.ndarray, delta_range) -> tuple[np.ndarray, float, float]:
+    """(f = 1 - p_f raised to lo, and 2 (never entering) above hi; lo; hi) for ``delta_range``."""
     lo, hi = (float(v) for v in delta_range)
     if not 0.0 <= lo < hi <= 1.0:
         raise ParameterError("delta_range", list(delta_range), "[lo, hi] with 0 <= lo < hi <= 1")
@@ -283,8 +283,8 @@ def grid_persistence(p_free: np.ndarray, *, delta_range=(0.1, 0.9)) -> Persisten
     >>> pers.betti(0), pers.betti(1)
     (1, 2)
     """
-    f, lo, hi = _range_values(p_free, delta_range)
-    return Persistence(_clip_to_range(cubical_pairs(f, construction="T"), lo, hi), (lo, hi))
+    f, lo, hi = range_values(p_free, delta_range)
+    return Persistence(clip_to_range(cubical_pairs(f, construction="T"), lo, hi), (lo, hi))
 
 
 def cubical_persistence(values: np.ndarray, *, construction: Literal["V", "T"] = "V",
@@ -294,7 +294,7 @@ def cubical_persistence(values: np.ndarray, *, construction: Literal["V", "T"] =
     lo, hi = (float(v) for v in value_range)
     v = np.asarray(values, dtype=float)
     v = np.where(v > hi, 2.0, np.maximum(v, lo))
-    return Persistence(_clip_to_range(cubical_pairs(v, construction=construction), lo, hi), (lo, hi))
+    return Persistence(clip_to_range(cubical_pairs(v, construction=construction), lo, hi), (lo, hi))
 
 
 def occupancy_persistence(p_occupied: np.ndarray, observed: np.ndarray) -> Persistence:
@@ -309,7 +309,7 @@ def flag_persistence(p_free: np.ndarray, *, delta_range=(0.1, 0.9)) -> Persisten
     :func:`grid_persistence`."""
     import gudhi
 
-    f, lo, hi = _range_values(p_free, delta_range)
+    f, lo, hi = range_values(p_free, delta_range)
     ny, nx = f.shape
     idx = np.arange(ny * nx).reshape(ny, nx)
     st = gudhi.SimplexTree()
@@ -324,65 +324,4 @@ def flag_persistence(p_free: np.ndarray, *, delta_range=(0.1, 0.9)) -> Persisten
     st.insert_batch(tris, fv[tris].max(axis=0))
     st.compute_persistence(homology_coeff_field=2, min_persistence=0.0, persistence_dim_max=False)
     pairs = {dd: st.persistence_intervals_in_dimension(dd) for dd in (0, 1)}
-    return Persistence(_clip_to_range(pairs, lo, hi), (lo, hi))
-
-
-def point_cloud(p_free: np.ndarray, grid: GridGeometry, *, samples: int = 16_000, threshold: float = 0.2,
-                rng: np.random.Generator | int | None = None) -> np.ndarray:
-    """Algorithm 1: uniform samples over the grid, kept where the cell's p_f >= ``threshold``. (k, 2), m."""
-    rng = np.random.default_rng(rng)
-    xmin, xmax, ymin, ymax = grid.bounds_m
-    pts = np.column_stack([rng.uniform(xmin, xmax, samples), rng.uniform(ymin, ymax, samples)])
-    iy, ix = grid.to_index(pts)
-    return pts[p_free[iy, ix] >= threshold]
-
-
-def maxmin_landmarks(points: np.ndarray, n: int, *, rng: np.random.Generator | int | None = None
-                     ) -> tuple[np.ndarray, float]:
-    """Sequential max-min landmark selection (section 4.5); returns (landmarks (n, 2), covering radius Delta).
-
-    Written out (n distance updates of the whole cloud) because no installed library offers it.
-    """
-    rng = np.random.default_rng(rng)
-    k = min(n, len(points))
-    if k == 0:
-        return np.zeros((0, 2)), 0.0
-    chosen = np.empty(k, dtype=np.int64)
-    chosen[0] = rng.integers(len(points))
-    dist = np.linalg.norm(points - points[chosen[0]], axis=1)
-    for i in range(1, k):
-        chosen[i] = int(np.argmax(dist))
-        dist = np.minimum(dist, np.linalg.norm(points - points[chosen[i]], axis=1))
-    return points[chosen], float(dist.max())
-
-
-def rips_persistence(p_free: np.ndarray, grid: GridGeometry, *, samples: int = 16_000, threshold: float = 0.2,
-                     landmarks: int = 1000, scale: float = 3.0, complex_: Literal["rips", "alpha"] = "rips",
-                     rng: np.random.Generator | int | None = None) -> tuple[Persistence, np.ndarray, float]:
-    """The chapter-4 barcodes: Rips (edge length up to ``scale`` * Delta) or alpha complex
-    (radius up to ``scale`` * Delta / 2) on max-min landmarks of the Algorithm-1 point cloud.
-
-    Returns (persistence, landmarks, Delta); arrows are bars alive at the end of the range.
-    """
-    import gudhi
-
-    rng = np.random.default_rng(rng)
-    cloud = point_cloud(p_free, grid, samples=samples, threshold=threshold, rng=rng)
-    marks, delta = maxmin_landmarks(cloud, landmarks, rng=rng)
-    top = scale * delta
-    if complex_ == "rips":
-        st = gudhi.RipsComplex(points=marks, max_edge_length=top).create_simplex_tree(max_dimension=2)
-        hi = top
-    else:
-        st = gudhi.AlphaComplex(points=marks).create_simplex_tree()
-        hi = (top / 2.0) ** 2  # alpha filtration values are squared radii
-    st.compute_persistence(homology_coeff_field=2, min_persistence=0.0)
-    pairs = {}
-    for d in (0, 1):
-        b = np.asarray(st.persistence_intervals_in_dimension(d), dtype=float).reshape(-1, 2)
-        b = b[b[:, 0] <= hi]
-        b = np.column_stack([b[:, 0], np.where(b[:, 1] >= hi, np.inf, b[:, 1])])
-        if complex_ == "alpha":
-            b = 2.0 * np.sqrt(b)  # report as diameters, comparable with Rips edge lengths
-        pairs[d] = b[b[:, 1] > b[:, 0]]
-    return Persistence(pairs, (0.0, top)), marks, delta
+    return Persistence(clip_to_range(pairs, lo, hi), (lo, hi))

@@ -52,8 +52,10 @@ def map_figures(maps) -> dict:
         out["metric_map.png"] = axes[0].figure
     if maps.rips is not None:
         fig, ax = new_figure(size_in=(6.0, 4.0))
-        plot_barcode(maps.rips, ax=ax, title=f"{maps.config.rips_complex} barcode on {len(maps.landmarks)} landmarks",
-                     xlabel="scale (m)")
+        c, by_distance = maps.rips_count, maps.config.rips_construction != "p_f"
+        plot_barcode(maps.rips, ax=ax, count=c, xlabel="scale (m)" if by_distance else "delta = 1 - alpha",
+                     title=f"{maps.config.rips_complex if by_distance else 'p_f-filtered'} barcode on "
+                     f"{len(maps.landmarks)} landmarks: b0 = {c.betti0}, b1 = {c.betti1} (margin {c.margin:.2f})")
         out["rips_barcode.png"] = fig
     return out
 
