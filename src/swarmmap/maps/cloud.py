@@ -27,7 +27,7 @@ from typing import Literal
 import numpy as np
 
 from ..grid import GridGeometry
-from .topology import Persistence, clip_to_range, range_values
+from .topology import Persistence, clip_to_range, count_features, range_values
 
 RipsConstruction = Literal["alpha-opt", "thesis", "p_f"]
 
@@ -127,6 +127,29 @@ def weighted_persistence(p_free: np.ndarray, grid: GridGeometry, *, samples: int
     st.compute_persistence(homology_coeff_field=2, min_persistence=0.0, persistence_dim_max=False)
     pairs = {d: st.persistence_intervals_in_dimension(d) for d in (0, 1)}
     return Persistence(clip_to_range(pairs, lo, hi), (lo, hi)), marks, delta
+
+
+def cloud_count(p_free: np.ndarray, grid: GridGeometry, config, *, grid_count, segmentation,
+                rng: np.random.Generator | int | None = None):
+    """The ``rips`` map of :func:`swarmmap.maps.stage.make_maps` under ``config`` (its
+    :class:`~swarmmap.maps.stage.MappingConfig`): (the barcode, its count, the landmarks (k, 2) m,
+    their covering radius Delta m, the :func:`cloud_checks` warnings). ``grid_count`` is the grid
+    barcode's count of the same map (alpha-opt takes its alpha_opt) and ``segmentation`` its
+    obstacles."""
+    if config.rips_construction != "p_f":
+        threshold = config.rips_threshold if config.rips_construction == "thesis" else grid_count.alpha_opt
+        pers, marks, delta = rips_persistence(p_free, grid, samples=config.rips_samples, threshold=threshold,
+                                              landmarks=config.rips_landmarks or 1000, complex_=config.rips_complex,
+                                              rng=rng)
+        count = count_features(pers, rule="arrows")
+    else:
+        pers, marks, delta = weighted_persistence(p_free, grid, samples=config.rips_samples,
+                                                  landmarks=landmark_count(config.rips_landmarks, grid),
+                                                  delta_range=config.delta_range, rng=rng)
+        count = count_features(pers, rule=config.count_rule, min_persistence=config.count_min_persistence,
+                               significance=config.count_significance)
+    warnings = cloud_checks(count, pers, delta, grid_count=grid_count, segmentation=segmentation, grid=grid)
+    return pers, count, marks, delta, warnings
 
 
 CLOSE_MARGIN = 0.1

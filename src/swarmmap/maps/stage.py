@@ -383,19 +383,9 @@ def make_maps(log: PoseLog, grid: GridGeometry, config: MappingConfig, *, locali
     warnings = [warning] if warning else []
     rcount = None
     if "rips" in config.methods:
-        if config.rips_construction != "p_f":
-            rp, marks, delta = cloud.rips_persistence(
-                ev.p_free, grid, samples=config.rips_samples, landmarks=config.rips_landmarks or 1000,
-                threshold=config.rips_threshold if config.rips_construction == "thesis" else count.alpha_opt,
-                complex_=config.rips_complex, rng=rng)
-            rcount = topology.count_features(rp, rule="arrows")
-        else:
-            rp, marks, delta = cloud.weighted_persistence(ev.p_free, grid, samples=config.rips_samples,
-                                                          landmarks=cloud.landmark_count(config.rips_landmarks, grid),
-                                                          delta_range=config.delta_range, rng=rng)
-            rcount = topology.count_features(rp, rule=config.count_rule, min_persistence=config.count_min_persistence,
-                                             significance=config.count_significance)
-        warnings += cloud.cloud_checks(rcount, rp, delta, grid_count=count, segmentation=seg, grid=grid)
+        rp, rcount, marks, delta, more = cloud.cloud_count(ev.p_free, grid, config, grid_count=count,
+                                                           segmentation=seg, rng=rng)
+        warnings += more
     return MapResult(grid=grid, config=config, score=score, evidence=ev, evidence_s=t_ev, persistence=pers,
                      count=count, segmentation=seg, extent=extent, occupied=occupied, truth=truth, truth_topology=truth_topology,
                      agvd=vd, roadmap=graph, metric=met, rips=rp, rips_count=rcount, landmarks=marks,
