@@ -336,17 +336,21 @@ def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, ran
     The beams are traversed in a numba kernel into a window around the sensor (every cell within
     s_max), combined per cell there (:func:`scan_window`), and the window is added to the tiles it
     overlaps."""
-    cfg, g = m.config, m.grid
-    ny, nx = g.shape
     limits = np.ascontiguousarray(np.broadcast_to(np.asarray(range_max, float), np.shape(angles)))
-    win, iy0, ix0, (y_lo, y_hi, x_lo, x_hi) = scan_window(g, pose, angles, ranges, limits, sigma=sigma, config=cfg)
-    thesis = cfg.model == "thesis"
-    n = cfg.tile_cells
+    win, iy0, ix0, box = scan_window(m.grid, pose, angles, ranges, limits, sigma=sigma, config=m.config)
+    _add_window(m, win, iy0, ix0, box)
+
+
+def _add_window(m: OccupancyMap, win: np.ndarray, iy0: int, ix0: int, box) -> None:
+    """Add a scan window (:func:`scan_window`) whose cell (0, 0) is the grid's (iy0, ix0) to the
+    tiles of ``m`` its touched cells ``box`` = (y_lo, y_hi, x_lo, x_hi) overlap."""
+    cfg, (ny, nx), n = m.config, m.grid.shape, m.config.tile_cells
+    y_lo, y_hi, x_lo, x_hi = box
     for ty in range(y_lo // n, (y_hi - 1) // n + 1 if y_hi > y_lo else 0):
         for tx in range(x_lo // n, (x_hi - 1) // n + 1 if x_hi > x_lo else 0):
             t = m.tile(ty, tx)
-            _apply_window(t.values, t.observed, win, iy0, ix0, ty * n, tx * n, ny, nx, thesis, cfg.l_occ,
-                          cfg.l_free, cfg.l_min, cfg.l_max)
+            _apply_window(t.values, t.observed, win, iy0, ix0, ty * n, tx * n, ny, nx, cfg.model == "thesis",
+                          cfg.l_occ, cfg.l_free, cfg.l_min, cfg.l_max)
             t.touch()
 
 
@@ -367,17 +371,10 @@ def update_scans(maps, poses: np.ndarray, angles: np.ndarray, ranges: np.ndarray
     iy0 = np.floor((poses[:, 1] - reach - g.origin_m[1]) / dy).astype(np.int64)
     ix0 = np.floor((poses[:, 0] - reach - g.origin_m[0]) / dx).astype(np.int64)
     wins, boxes = np.empty((len(poses), *shape)), np.empty((len(poses), 4), np.int64)
-    thesis = cfg.model == "thesis"
     _scan_windows(g.origin_m[0], g.origin_m[1], dx, dy, ny, nx, poses, angles, np.ascontiguousarray(ranges, float),
-                  limits, float(sigma), thesis, cfg.p_free, cfg.p_far, cfg.p_hit, iy0, ix0, wins, boxes)
-    n = cfg.tile_cells
-    for m, win, wy0, wx0, (y_lo, y_hi, x_lo, x_hi) in zip(maps, wins, iy0.tolist(), ix0.tolist(), boxes.tolist()):
-        for ty in range(y_lo // n, (y_hi - 1) // n + 1 if y_hi > y_lo else 0):
-            for tx in range(x_lo // n, (x_hi - 1) // n + 1 if x_hi > x_lo else 0):
-                t = m.tile(ty, tx)
-                _apply_window(t.values, t.observed, win, wy0, wx0, ty * n, tx * n, ny, nx, thesis, cfg.l_occ,
-                              cfg.l_free, cfg.l_min, cfg.l_max)
-                t.touch()
+                  limits, float(sigma), cfg.model == "thesis", cfg.p_free, cfg.p_far, cfg.p_hit, iy0, ix0, wins, boxes)
+    for m, win, wy0, wx0, box in zip(maps, wins, iy0.tolist(), ix0.tolist(), boxes.tolist()):
+        _add_window(m, win, wy0, wx0, box)
 
 
 @njit(cache=True)
