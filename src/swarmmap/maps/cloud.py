@@ -46,7 +46,9 @@ def maxmin_landmarks(points: np.ndarray, n: int, *, rng: np.random.Generator | i
                      ) -> tuple[np.ndarray, float]:
     """Sequential max-min landmark selection (section 4.5); returns (landmarks (n, 2), covering radius Delta).
 
-    Written out (n distance updates of the whole cloud) because no installed library offers it.
+    Written out (n distance updates of the whole cloud). GUDHI's
+    ``subsampling.choose_n_farthest_points`` makes the same selection in C++, but its start and its
+    ties differ, so moving to it changes every landmark set and the figures measured with them.
     """
     rng = np.random.default_rng(rng)
     k = min(n, len(points))
