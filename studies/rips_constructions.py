@@ -56,19 +56,6 @@ def p_free_of(domain, seed) -> tuple[np.ndarray, GridGeometry]:
     return maps.evidence.p_free, grid
 
 
-def _pairs(st, hi: float, *, alpha: bool = False) -> dict:
-    st.compute_persistence(homology_coeff_field=2, min_persistence=0.0)
-    out = {}
-    for d in (0, 1):
-        b = np.asarray(st.persistence_intervals_in_dimension(d), dtype=float).reshape(-1, 2)
-        b = b[b[:, 0] <= hi]
-        b = np.column_stack([b[:, 0], np.where(b[:, 1] >= hi, np.inf, b[:, 1])])
-        if alpha:
-            b = 2.0 * np.sqrt(b)
-        out[d] = b[b[:, 1] > b[:, 0]]
-    return out
-
-
 def construct(name: str, p_free: np.ndarray, grid: GridGeometry, rng: np.random.Generator) -> Persistence:
     import gudhi
 
@@ -79,7 +66,7 @@ def construct(name: str, p_free: np.ndarray, grid: GridGeometry, rng: np.random.
         _, delta = cloud.maxmin_landmarks(pc, 1000, rng=rng)
         top = 3.0 * delta
         st = gudhi.AlphaComplex(points=pc).create_simplex_tree(max_alpha_square=(top / 2) ** 2)
-        return Persistence(_pairs(st, (top / 2) ** 2, alpha=True), (0.0, top))
+        return Persistence(cloud.distance_pairs(st, (top / 2) ** 2, alpha=True), (0.0, top))
     if name == "dtm":
         from gudhi.point_cloud.dtm import DistanceToMeasure
         from gudhi.weighted_rips_complex import WeightedRipsComplex
@@ -95,7 +82,7 @@ def construct(name: str, p_free: np.ndarray, grid: GridGeometry, rng: np.random.
         top = 3.0 * delta + 2.0 * float(np.median(dtm))
         st = WeightedRipsComplex(distance_matrix=cdist(marks, marks), weights=dtm,
                                  max_filtration=top).create_simplex_tree(max_dimension=2)
-        return Persistence(_pairs(st, top), (0.0, top))
+        return Persistence(cloud.distance_pairs(st, top), (0.0, top))
     if name == "alpha-opt":  # Algorithm 1 at the threshold the map's own grid barcode sets (its alpha_opt)
         alpha = count_features(topology.grid_persistence(p_free)).alpha_opt
         return cloud.rips_persistence(p_free, grid, threshold=alpha, rng=rng)[0]

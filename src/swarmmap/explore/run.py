@@ -142,8 +142,8 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     times, cov, cov_union, ent, wrong, snaps = [], [], [], [], [], []
     n_free = true_free.sum()
     walker = STRATEGIES[ex.strategy](first, exploration=ex, lidar=lidar, occupancy=occupancy, grid=maps_grid, xy=xy)
-    union, stats, tiles = np.zeros(true_free.shape, bool), SwarmStats(maps, true_free, threshold=threshold), \
-        occupancy.tile_cells
+    union, tiles = np.zeros(true_free.shape, bool), occupancy.tile_cells
+    stats = SwarmStats(maps, true_free, threshold=threshold)
     exchanges = 0
     for k in range(steps + 1):
         if k % share_every == 0 and communication.broadcast_range_m > 0:

@@ -83,23 +83,29 @@ def rips_persistence(p_free: np.ndarray, grid: GridGeometry, *, samples: int = 1
     else:
         st = gudhi.AlphaComplex(points=marks).create_simplex_tree()
         hi = (top / 2.0) ** 2  # alpha filtration values are squared radii
+    return Persistence(distance_pairs(st, hi, alpha=complex_ == "alpha"), (0.0, top)), marks, delta
+
+
+def distance_pairs(st, hi: float, *, alpha: bool = False) -> dict[int, np.ndarray]:
+    """H0 and H1 of a distance filtration (a GUDHI SimplexTree) up to ``hi``: bars born after it
+    dropped, deaths after it as arrows (inf); an alpha complex's squared radii (``alpha``) read as
+    diameters, comparable with Rips edge lengths."""
     st.compute_persistence(homology_coeff_field=2, min_persistence=0.0)
     pairs = {}
     for d in (0, 1):
         b = np.asarray(st.persistence_intervals_in_dimension(d), dtype=float).reshape(-1, 2)
         b = b[b[:, 0] <= hi]
         b = np.column_stack([b[:, 0], np.where(b[:, 1] >= hi, np.inf, b[:, 1])])
-        if complex_ == "alpha":
-            b = 2.0 * np.sqrt(b)  # report as diameters, comparable with Rips edge lengths
+        if alpha:
+            b = 2.0 * np.sqrt(b)
         pairs[d] = b[b[:, 1] > b[:, 0]]
-    return Persistence(pairs, (0.0, top)), marks, delta
+    return pairs
 
 
 def landmark_count(landmarks: int | None, grid: GridGeometry) -> int:
     """``landmarks``, or for the ``"p_f"`` construction one per 3 cells of ``grid``, from 1000 to 5000:
     about two cells apart, so that the landmarks sample p_f nearly as finely as the grid holds it
-    (on the tuning bed of ``studies/rips_constructions.py``, 1000 landmarks counted 35 of 40 random
-    domains right, 2000 36, one per 3 cells 39; the grid path 40)."""
+    (the tuning bed of ``studies/rips_constructions.py`` chose it over 1000 and 2000; docs/chapter4.md)."""
     return landmarks if landmarks is not None else int(np.clip(grid.shape[0] * grid.shape[1] // 3, 1000, 5000))
 
 
@@ -114,8 +120,7 @@ def weighted_persistence(p_free: np.ndarray, grid: GridGeometry, *, samples: int
     from scipy.spatial import Delaunay
 
     rng = np.random.default_rng(rng)
-    xmin, xmax, ymin, ymax = grid.bounds_m
-    pts = np.column_stack([rng.uniform(xmin, xmax, samples), rng.uniform(ymin, ymax, samples)])
+    pts = point_cloud(p_free, grid, samples=samples, threshold=0.0, rng=rng)  # every uniform sample
     marks, delta = maxmin_landmarks(pts, landmarks, rng=rng)
     iy, ix = grid.to_index(marks)
     f, lo, hi = range_values(p_free[iy, ix], delta_range)
