@@ -3,12 +3,17 @@
 The reference is written here, not with the product's code: every beam sampled every quarter cell
 (not traversed exactly), each beam counted on its own (no once-per-scan rule): a cell's hits are
 the beams that end in it, its misses the beams that pass it; occupied where hits / (hits + misses)
->= 0.25 and at least one hit, no-returns passing up to the same usable range. For every CARMEN log
-in ``../shared/data/carmen_logs`` (today the Intel Research Lab's), with ``swarmmap map occupancy``'s
-defaults and each model: recall (the reference's occupied cells with one of ours within 0.1 m) and
-precision (ours with one of the reference's within 0.1 m), the unknown share, and whether any free
-cell lies beyond the usable range of every scan. For chapter 7, the explore built-ins' final
-misclassified share and coverage under each occupancy model (the same code updates both).
+>= 0.25 and at least one hit; hits cut at and no-returns passing up to the same usable range, each
+no-return bounded as the map's rule says (``no_returns``: by the nearest hits on either side of it,
+found by walking the scan). For every CARMEN log in ``../shared/data/carmen_logs`` (today the
+Intel Research Lab's), with ``swarmmap map occupancy``'s defaults, each model and each no-return
+rule: recall (the reference's occupied cells with one of ours within 0.1 m) and precision (ours
+with one of the reference's within 0.1 m), the unknown share, the free cells outside the building
+(the region the hits alone observe, closed and filled) and whether any free cell lies beyond the
+usable range of every scan, and how many cells that at least three hits end in the map calls free
+(obstacles the no-returns erased, beside those moving people leave). For chapter 7, the explore
+built-ins' final misclassified share and coverage under each occupancy model (the same code
+updates both).
 """
 from __future__ import annotations
 
@@ -24,18 +29,37 @@ DURATION_S = 120.0
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "carmen_logs"
 
 
-def reference_counts(scans, grid, usable_m: float, *, cap_m: float | None = None):
-    """(hits, misses) per cell of ``grid``, by sampling each beam every quarter cell."""
+def _reach(ranges, hit, usable_m: float, rule: str) -> list[float]:
+    """Each beam's no-return reach, m, walking out from it to the nearest hit on either side."""
+    out = []
+    for i in range(len(ranges)):
+        bound = usable_m if rule != "ignore" else 0.0
+        if rule == "bounded":
+            for step in (-1, 1):
+                j = i + step
+                while 0 <= j < len(ranges) and not hit[j]:
+                    j += step
+                if 0 <= j < len(ranges):
+                    bound = min(bound, ranges[j])
+        out.append(bound)
+    return out
+
+
+def reference_counts(scans, grid, usable_m: float, *, cap_m: float | None = None, rule: str = "bounded"):
+    """(hits, misses) per cell of ``grid``, by sampling each beam every quarter cell; hits at or
+    beyond ``cap_m`` (or the scan's range_max) are no-returns, which clear as ``rule`` says
+    (``LaserConfig.no_returns``)."""
     (gx, gy), (dx, dy), (ny, nx) = grid.origin_m, grid.cell_m, grid.shape
     hits, misses = np.zeros((ny, nx), int), np.zeros((ny, nx), int)
     for k in range(len(scans)):
         x0, y0 = scans["x"][k], scans["y"][k]
         top = float(scans["range_max"][k]) if cap_m is None else min(float(scans["range_max"][k]), cap_m)
-        for rb, ab in zip(scans.ranges[k], scans["theta"][k] + scans.angles(k)):
-            if not (rb > 0) or np.isnan(rb):
-                continue
-            hit = rb < top
-            length = rb if hit else usable_m
+        valid = [(rb, ab) for rb, ab in zip(scans.ranges[k], scans["theta"][k] + scans.angles(k))
+                 if rb > 0 and not np.isnan(rb)]
+        is_hit = [rb < top for rb, _ in valid]
+        reach = _reach([rb for rb, _ in valid], is_hit, usable_m, rule)
+        for (rb, ab), hit, length in zip(valid, is_hit, reach):
+            length = rb if hit else length
             s = np.arange(0.0, length, dx / 4)
             ix = np.floor((x0 + s * np.cos(ab) - gx) / dx).astype(int)
             iy = np.floor((y0 + s * np.sin(ab) - gy) / dy).astype(int)
@@ -52,9 +76,19 @@ def reference_counts(scans, grid, usable_m: float, *, cap_m: float | None = None
     return hits, misses
 
 
-def reference_occupied(scans, grid, usable_m: float, *, threshold: float = 0.25) -> np.ndarray:
-    hits, misses = reference_counts(scans, grid, usable_m)
+def reference_occupied(scans, grid, usable_m: float, *, cap_m: float | None = None, rule: str = "bounded",
+                       threshold: float = 0.25) -> np.ndarray:
+    hits, misses = reference_counts(scans, grid, usable_m, cap_m=cap_m, rule=rule)
     return (hits > 0) & (hits >= threshold * (hits + misses))
+
+
+def building(scans, grid, usable_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(the building: the cells the hits within the usable range pass or end in, no-returns left
+    out, closed over 0.9 m and with their holes filled; the cells at least three of those hits end
+    in, obstacles no no-return should erase)."""
+    hits, misses = reference_counts(scans, grid, usable_m, cap_m=usable_m, rule="ignore")
+    closed = ndimage.binary_closing(hits + misses > 0, structure=np.ones((9, 9), bool), iterations=2)
+    return ndimage.binary_fill_holes(closed), hits >= 3
 
 
 def recall_precision(ours: np.ndarray, ref: np.ndarray, *, tolerance_cells: int = 1) -> tuple[float, float]:
@@ -77,29 +111,35 @@ def beyond_usable(scans, grid, free: np.ndarray, usable_m: float) -> int:
     return int((free & (d > usable_m + max(grid.cell_m))).sum())
 
 
-def log_rows(models=("counting", "log-odds", "thesis")) -> list[dict]:
+RULES = (("counting", "bounded"), ("counting", "usable"), ("counting", "ignore"), ("log-odds", "bounded"),
+         ("thesis", "bounded"))
+"""log_rows: (model, no_returns) mapped; the default first."""
+
+
+def log_rows(rules=RULES) -> list[dict]:
     from swarmmap.io.logs import read_carmen
     from swarmmap.maps.laser import LaserConfig, map_scans
 
     rows = []
     for path in sorted(DATA.glob("*.log*")) if DATA.is_dir() else []:
         scans = read_carmen(path).scans
-        ref = None
-        for model in models:
-            cfg = LaserConfig(model=model)
+        inside = {}  # the building on each grid (a rule that clears farther spans a larger box)
+        for model, rule in rules:
+            cfg = LaserConfig(model=model, no_returns=rule)
             m = map_scans(scans, config=cfg)
-            if ref is None:
-                ref = reference_occupied(scans, m.grid, m.usable_range_m)
+            if m.grid.shape not in inside:
+                inside[m.grid.shape] = building(scans, m.grid, m.usable_range_m)
+            ref = reference_occupied(scans, m.grid, m.usable_range_m, cap_m=m.range_cap_m, rule=rule)
             occupied, counts = m.census(cfg.fixed_threshold)
             free = m.observed & ~occupied
-            # hits lie within their scan's range; only no-returns are bounded by the usable range
-            longest = max(m.usable_range_m, float(np.max([np.max(r[r < t], initial=0.0) for r, t in
-                                                          zip(scans.ranges, scans["range_max"])])))
             rec, prec = recall_precision(occupied, ref)
-            rows.append({"log": path.name, "model": model, "recall": rec, "precision": prec,
+            rows.append({"log": path.name, "model": model, "no_returns": rule, "recall": rec, "precision": prec,
                          "unknown": counts["unknown_cells"] / (counts["width"] * counts["height"]),
-                         "usable_m": m.usable_range_m, "free_beyond_reach": beyond_usable(scans, m.grid, free, longest),
-                         "occupied": counts["occupied_cells"], "reference_occupied": int(ref.sum())})
+                         "usable_m": m.usable_range_m, "occupied": counts["occupied_cells"],
+                         "reference_occupied": int(ref.sum()),
+                         "free_outside": int((free & ~inside[m.grid.shape][0]).sum()),
+                         "hit_cells_free": int((free & inside[m.grid.shape][1]).sum()),
+                         "free_beyond_reach": beyond_usable(scans, m.grid, free, max(m.usable_range_m, m.range_cap_m))})
     return rows
 
 
@@ -134,10 +174,11 @@ def main(argv=None):
     if not logs:
         print("no CARMEN log in ../shared/data/carmen_logs: skipped")
     for r in logs:
-        print(f"{r['log']}, {r['model']}: recall {r['recall']:.3f}, precision {r['precision']:.3f} against the "
-              f"independent hit/miss grid (0.1 m; goal >= 0.9 both), {r['occupied']} occupied cells (reference "
-              f"{r['reference_occupied']}), unknown {100 * r['unknown']:.0f} % of the box, usable range "
-              f"{r['usable_m']:.2f} m, free cells beyond every scan's reach: {r['free_beyond_reach']}")
+        print(f"{r['log']}, {r['model']}, no-returns {r['no_returns']}: recall {r['recall']:.3f}, precision "
+              f"{r['precision']:.3f} against the independent hit/miss grid (0.1 m; goal >= 0.9 both), {r['occupied']} "
+              f"occupied cells (reference {r['reference_occupied']}), unknown {100 * r['unknown']:.0f} % of the box, "
+              f"usable range {r['usable_m']:.2f} m, free cells outside the building: {r['free_outside']}, beyond "
+              f"every scan's reach: {r['free_beyond_reach']}; cells 3+ hits end in but free: {r['hit_cells_free']}")
     if not args.no_explore:
         for r in explore_rows():
             print(f"{r['scenario']} ({r['model']}, seed {r['seed']}, 120 s): coverage {r['coverage']:.3f}, "

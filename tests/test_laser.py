@@ -97,17 +97,43 @@ def test_a_room_with_a_doorway_maps_to_the_room_within_one_cell():
     assert (hit_cells & found).sum() >= 0.97 * hit_cells.sum()  # grazing beams did not erase the north wall
     north = hit_cells & (m.grid.centres()[..., 1] > 3.85)
     assert north.sum() > 20 and (north & found).sum() >= 0.97 * north.sum()
-    # through the doorway: free up to the usable range from the poses (x <= 4.5 m), unknown beyond
+    # the no-returns through the doorway clear it, up to its frame: outside the room stays unknown
     x = m.grid.centres()[..., 0]
-    assert not m.observed[x > 4.5 + 2.0 + 0.1].any()
-    door = m.grid.to_index(np.array([[5.6, 2.5]]))
+    door = m.grid.to_index(np.array([[4.95, 2.5]]))
     assert m.observed[door].all() and not occupied[door].any()
+    assert not m.observed[x > 5.0 + 0.2].any()
+
+
+def test_unbounded_no_returns_clear_through_the_doorway_up_to_the_usable_range():
+    scans, _ = _room_scans()
+    m = map_scans(scans, config=LaserConfig(resolution_m=0.1, max_usable_range_m=2.0, no_returns="usable"))
+    x = m.grid.centres()[..., 0]
+    assert not m.observed[x > 4.5 + 2.0 + 0.1].any()  # the poses reach x <= 4.5 m
+    outside = m.grid.to_index(np.array([[5.6, 2.5]]))
+    assert m.observed[outside].all() and m.p_occupied[outside].item() == 0.0
+    assert not map_scans(scans, config=LaserConfig(resolution_m=0.1, max_usable_range_m=2.0,
+                                                   no_returns="ignore")).observed[outside].any()
+
+
+def test_a_no_return_clears_no_farther_than_the_nearest_hits_beside_it():
+    """Beams in angle order: hits at 1 m and 3 m around two no-returns; a no-return with no hit on
+    one side is bounded by the other; a scan without hits clears to the usable range."""
+    from swarmmap.maps.laser import no_return_reach
+
+    r = np.array([1.0, 10.0, 10.0, 3.0, 10.0])
+    hit = r < 10.0
+    assert no_return_reach(r, hit, 5.0)[~hit].tolist() == [1.0, 1.0, 3.0]
+    assert no_return_reach(r, hit, 2.0)[~hit].tolist() == [1.0, 1.0, 2.0]
+    assert no_return_reach(r, hit, 5.0, "usable")[~hit].tolist() == [5.0, 5.0, 5.0]
+    assert no_return_reach(r, hit, 5.0, "ignore")[~hit].tolist() == [0.0, 0.0, 0.0]
+    assert no_return_reach(np.full(3, 10.0), np.zeros(3, bool), 5.0).tolist() == [5.0, 5.0, 5.0]
 
 
 @pytest.mark.skipif(not INTEL.is_file(), reason="../shared/data is absent")
 def test_the_intel_map_against_an_independent_hit_miss_grid():
     """Every third scan of the Intel log: recall and precision of occupied cells at least 0.9 against
-    the study's independent grid (0.1 m), unknown cells, no free cell beyond any scan's reach."""
+    the study's independent grid (0.1 m), unknown cells, no free cell beyond any scan's reach, and
+    hardly any outside the building, where no-returns cleared to the usable range make thousands."""
     import laser_accuracy
     from swarmmap.io.logs import read_carmen
 
@@ -116,10 +142,15 @@ def test_the_intel_map_against_an_independent_hit_miss_grid():
     cfg = LaserConfig()
     m = map_scans(scans, config=cfg)
     occupied, counts = m.census(cfg.fixed_threshold)
-    ref = laser_accuracy.reference_occupied(scans, m.grid, m.usable_range_m)
+    ref = laser_accuracy.reference_occupied(scans, m.grid, m.usable_range_m, cap_m=m.range_cap_m)
     recall, precision = laser_accuracy.recall_precision(occupied, ref)
     assert recall >= 0.9 and precision >= 0.9, (recall, precision)
     assert counts["unknown_cells"] > 0.2 * counts["width"] * counts["height"]
-    longest = max(m.usable_range_m, max(float(np.max(r[r < t], initial=0)) for r, t in
-                                        zip(scans.ranges, scans["range_max"])))
-    assert laser_accuracy.beyond_usable(scans, m.grid, m.observed & ~occupied, longest) == 0
+    free = m.observed & ~occupied
+    assert m.range_cap_m == m.usable_range_m
+    assert laser_accuracy.beyond_usable(scans, m.grid, free, m.usable_range_m) == 0
+    outside = (free & ~laser_accuracy.building(scans, m.grid, m.usable_range_m)[0]).sum()
+    plain = map_scans(scans, config=LaserConfig(no_returns="usable"))
+    plain_free = plain.observed & ~plain.census(cfg.fixed_threshold)[0]
+    plain_outside = (plain_free & ~laser_accuracy.building(scans, plain.grid, plain.usable_range_m)[0]).sum()
+    assert outside <= 0.002 * free.sum() and plain_outside > 0.1 * free.sum(), (outside, plain_outside)

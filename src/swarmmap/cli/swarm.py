@@ -244,18 +244,23 @@ def map_evidence(ctx, run_dir: Path, method, out, force):
 @click.option("--resolution-m", type=float, default=0.1, show_default=True, help="The cell size, m.")
 @click.option("--model", type=click.Choice(["counting", "log-odds", "thesis"]), default="counting", show_default=True,
               help="hits / (hits + passes) per cell, chapter 7's log-odds, or its Algorithm 4.")
-@click.option("--range-cap-m", type=float, default=None, help="Hits beyond this range are cut there, m.")
+@click.option("--range-cap-m", type=float, default=None,
+              help="Hits beyond this range are cut there and count as no-returns, m [default: the usable range].")
 @click.option("--max-usable-range-m", type=float, default=None,
               help="No-returns clear free space up to this range, m [default: the 99th percentile of the log's "
                    "hit ranges].")
+@click.option("--no-returns", type=click.Choice(["bounded", "usable", "ignore"]), default="bounded",
+              show_default=True, help="A no-return clears up to the usable range but no farther than the nearest "
+              "hits beside it in its scan, up to the usable range, or not at all.")
 @click.pass_obj
-def map_occupancy(ctx, run_dir: Path, out, force, resolution_m, model, range_cap_m, max_usable_range_m):
+def map_occupancy(ctx, run_dir: Path, out, force, resolution_m, model, range_cap_m, max_usable_range_m, no_returns):
     """Make an occupancy grid from the laser scans of an imported run (scans.parquet).
 
     Writes map.yaml + map.pgm (ROS map_server: free 254, occupied 0, unknown 205), summary.json
     {occupancy}, figures/occupancy.png and report.html; without --out RUN_DIR is updated in one
     step. A beam at the scanner's maximum is a no-return: no obstacle, and free space only up to
-    --max-usable-range-m. Cells no beam reached stay unknown.
+    --max-usable-range-m, and by default no farther than the hits beside it (a window or doorway
+    clears up to its frame). Cells no beam reached stay unknown.
 
     \b
     Example:
@@ -270,7 +275,7 @@ def map_occupancy(ctx, run_dir: Path, out, force, resolution_m, model, range_cap
         if v is not None and not (v > 0):
             raise click.BadParameter(f"{v!r}: expected a positive number of metres", param_hint=name)
     cfg = LaserConfig(model=model, resolution_m=resolution_m, range_cap_m=range_cap_m,
-                      max_usable_range_m=max_usable_range_m)
+                      max_usable_range_m=max_usable_range_m, no_returns=no_returns)
     target = out or run_dir
     summary = in_run_dir(ctx, target, force or out is None, lambda w, progress: occupancy_run(
         run_dir, w, config=cfg, progress=progress), keep=None if out else run_dir)

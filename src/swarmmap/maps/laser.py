@@ -16,7 +16,11 @@ length do not erase it within the scan that hits it head-on. A beam at or above 
 ``range_max`` (or +inf) is a no-return (REP 117): no obstacle, and free space only up to the
 usable range (``max_usable_range_m``; by default the 99th percentile of the log's hit ranges, the
 distance the scanner reliably returns, as gmapping's ``maxUrange`` is set below ``maxRange``).
-Cells no beam reached stay unknown.
+Hits beyond the usable range are cut there and become no-returns, as gmapping's ``maxUrange`` cuts
+every beam (``range_cap_m``). By default (``no_returns = "bounded"``) a no-return clears no farther
+than the nearest hits on either side of it in its scan: a beam through a window or a doorway
+clears up to the frame, not the space outside, and a dropout on a dark surface does not erase the
+furniture behind it. Cells no beam reached stay unknown.
 """
 from __future__ import annotations
 
@@ -50,7 +54,11 @@ class LaserConfig:
         None, check=_optional_positive, doc="no-returns clear free space up to this range, m (default: the 99th "
         "percentile of the log's hit ranges)")
     range_cap_m: float | None = option(
-        None, check=_optional_positive, doc="hits beyond this range are cut there and count as no-returns, m")
+        None, check=_optional_positive, doc="hits beyond this range are cut there and count as no-returns, m "
+        "(default: the usable range)")
+    no_returns: Literal["bounded", "usable", "ignore"] = option(
+        "bounded", doc="a no-return clears up to the usable range, but no farther than the nearest hits on either "
+        "side of it in its scan | up to the usable range | not at all (costmap_2d's inf_is_valid: false)")
     margin_m: float = option(1.0, check=positive, doc="the grid covers the scan poses and hits with this margin, m")
 
     def occupancy(self) -> OccupancyConfig:
@@ -69,12 +77,14 @@ class LaserConfig:
 @dataclass(frozen=True, eq=False)
 class LaserMap:
     """A laser log's map: P(occupied) (ny, nx) on ``grid`` where ``observed``; for the counting
-    model its hit and pass counts too; the usable range the no-returns cleared to, m."""
+    model its hit and pass counts too; the usable range the no-returns cleared to and the range
+    longer hits were cut at, m."""
 
     grid: GridGeometry
     p_occupied: np.ndarray
     observed: np.ndarray
     usable_range_m: float
+    range_cap_m: float
     hits: np.ndarray | None = None
     passes: np.ndarray | None = None
 
@@ -99,14 +109,30 @@ def _beams(scans, k: int, cap: float | None):
     return scans.angles(k)[keep], r, r < top, top
 
 
-def usable_range(scans, *, range_cap_m: float | None = None, beams=None) -> float:
-    """The default ``max_usable_range_m``: the 99th percentile of the log's hit ranges (m), at most
-    its scanner's ``range_max``; the scanner's range where the log has no hit. ``beams``: every
-    scan's :func:`_beams`, where the caller has them."""
-    beams = beams if beams is not None else [_beams(scans, k, range_cap_m) for k in range(len(scans))]
+def usable_range(scans, *, range_cap_m: float | None = None) -> float:
+    """The default ``max_usable_range_m``: the 99th percentile of the log's hit ranges (m; those
+    below ``range_cap_m``), at most its scanner's ``range_max``; the scanner's range where the log
+    has no hit."""
+    beams = [_beams(scans, k, range_cap_m) for k in range(len(scans))]
     hits = np.concatenate([r[h] for _, r, h, _ in beams]) if beams else np.zeros(0)
     top = float(np.max(scans["range_max"])) if len(scans) else 1.0
     return float(min(np.quantile(hits, 0.99), top)) if hits.size else top
+
+
+def no_return_reach(ranges: np.ndarray, hit: np.ndarray, usable_m: float, rule: str = "bounded") -> np.ndarray:
+    """How far (m) each no-return of one scan (``~hit``; beams in angle order) clears free space:
+    ``usable_m``; for ``"bounded"`` no farther than the nearer of the nearest hits on either side
+    of it in the scan (where the scan has one); 0 for ``"ignore"``."""
+    if rule == "ignore":
+        return np.zeros(len(ranges))
+    reach = np.full(len(ranges), float(usable_m))
+    if rule == "bounded" and hit.any():
+        idx = np.arange(len(ranges))
+        left = np.maximum.accumulate(np.where(hit, idx, -1))  # the nearest hit at or before each beam
+        right = np.minimum.accumulate(np.where(hit, idx, len(ranges))[::-1])[::-1]  # at or after it
+        r = np.append(ranges, np.inf)  # index len(ranges) (no hit to the right): unbounded
+        reach = np.minimum(reach, np.minimum(np.where(left >= 0, r[left], np.inf), r[right]))
+    return reach
 
 
 @njit(cache=True)
@@ -128,17 +154,26 @@ def map_scans(scans, *, config: LaserConfig = LaserConfig(), progress=None) -> L
 
     A beam at or above its scan's ``range_max`` (or +inf) is a no-return: it clears free space up to
     the usable range and marks no obstacle. A NaN, -inf or non-positive range is left out (REP 117's
-    invalid readings). ``config.range_cap_m`` cuts longer hits there and treats them as no-returns."""
-    cap = config.range_cap_m
-    beams = [_beams(scans, k, cap) for k in range(len(scans))]  # each scan's, read once
-    usable = config.max_usable_range_m if config.max_usable_range_m is not None else usable_range(scans, beams=beams)
+    invalid readings). ``config.range_cap_m`` (by default the usable range) cuts longer hits there
+    and treats them as no-returns; ``config.no_returns`` says how far a no-return clears
+    (:func:`no_return_reach`)."""
+    usable = config.max_usable_range_m
+    if usable is None:
+        usable = usable_range(scans, range_cap_m=config.range_cap_m)
+    cap = config.range_cap_m if config.range_cap_m is not None else usable
+    beams = []  # each scan's beams, read once: (angles, where each ends (m), its limit (m)), hits first
+    for k in range(len(scans)):
+        a, r, hit, top = _beams(scans, k, cap)
+        reach = no_return_reach(r, hit, usable, config.no_returns)
+        keep = hit | (reach > 0)
+        # a hit keeps its range (below the scan's top); a no-return reaches its reach, where it ends
+        # without a hit
+        beams.append((a[keep], np.where(hit, r, reach)[keep], np.where(hit, top, reach)[keep]))
     hx, hy = [scans["x"]], [scans["y"]]
-    for k in range(len(scans)):  # the box holds every beam's end: a hit, or a no-return's usable range
-        a, r, hit, _ = beams[k]
+    for k, (a, ends, _) in enumerate(beams):  # the box holds every beam's end
         a = scans["theta"][k] + a
-        reach = np.where(hit, r, usable)
-        hx.append(scans["x"][k] + reach * np.cos(a))
-        hy.append(scans["y"][k] + reach * np.sin(a))
+        hx.append(scans["x"][k] + ends * np.cos(a))
+        hy.append(scans["y"][k] + ends * np.sin(a))
     x, y = np.concatenate(hx), np.concatenate(hy)
     lo = (float(x.min()) - config.margin_m, float(y.min()) - config.margin_m)
     res = config.resolution_m  # whole cells, so that they stay square (a ROS map has one resolution)
@@ -149,12 +184,7 @@ def map_scans(scans, *, config: LaserConfig = LaserConfig(), progress=None) -> L
     m = None if counting else OccupancyMap(grid, occ_cfg)
     hits = np.zeros(grid.shape, np.int32) if counting else None
     passes = np.zeros(grid.shape, np.int32) if counting else None
-    for k in range(len(scans)):
-        a, r, hit, top = beams[k]
-        # a hit keeps its range (below the scan's top); a no-return reaches the usable range, where
-        # it ends without a hit
-        limits = np.where(hit, top, usable)
-        ranges = np.where(hit, r, usable)
+    for k, (a, ranges, limits) in enumerate(beams):
         pose = (scans["x"][k], scans["y"][k], scans["theta"][k])
         if counting:
             win, iy0, ix0, box = scan_window(grid, pose, a, ranges, limits, config=occ_cfg)
@@ -166,6 +196,6 @@ def map_scans(scans, *, config: LaserConfig = LaserConfig(), progress=None) -> L
     if counting:
         seen = (hits + passes) > 0
         p = np.where(seen, hits / np.maximum(hits + passes, 1), 0.5)
-        return LaserMap(grid, p, seen, usable, hits, passes)
+        return LaserMap(grid, p, seen, usable, cap, hits, passes)
     p, seen = m.occupancy()
-    return LaserMap(grid, p, seen, usable)
+    return LaserMap(grid, p, seen, usable, cap)
