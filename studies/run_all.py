@@ -35,6 +35,8 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fuzz-limit", type=int, default=None, help="at most this many scenario mutations")
+    ap.add_argument("--section", default=None, metavar="HEADING",
+                    help="run this section alone and put it in place in docs/accuracy.md")
     args = ap.parse_args(argv)
     fuzz_argv = [] if args.fuzz_limit is None else ["--limit", str(args.fuzz_limit)]
     sections = [("Chapters 4-6: the thesis's cases", "python studies/reproduce_thesis.py", reproduce_thesis,
@@ -56,7 +58,7 @@ def main(argv=None) -> int:
                      "draws (random domains and seeds kept apart from those the rules were tuned on, beside the "
                      "thesis's own cases), and the input contract over every mutation. How fast it is: "
                      "[performance.md](performance.md).",
-               sections=[(h, cmd.strip(), _what(mod), run) for h, cmd, mod, run in sections])
+               sections=[(h, cmd.strip(), _what(mod), run) for h, cmd, mod, run in sections], only=args.section)
     return 0
 
 
