@@ -89,6 +89,9 @@ def test_cli_explore_writes_the_run_and_counts_the_obstacles(tmp_path, capsys):
     ("[lidar]\nspan_rad = 0.0", "lidar.span_rad"), ("[lidar]\nrange_max_m = -1.0", "lidar.range_max_m"),
     ("[communication]\nbroadcast_range_m = -1.0", "communication.broadcast_range_m"),
     ('[exploration]\nstrategy = "spiral"', "exploration.strategy"),
+    ("[exploration]\nfrontier_beta = -1.0", "exploration.frontier_beta"),
+    ("[exploration]\nfrontier_size_weight = -0.5", "exploration.frontier_size_weight"),
+    ("[communication]\nexchange_every_s = 0.0", "communication.exchange_every_s"),
 ])
 def test_bad_explore_scenarios_name_the_key(tmp_path, capsys, line, key):
     from swarmmap.cli import main

@@ -120,8 +120,10 @@ def field_analyze(ctx, out: Path, force: bool):
 @out_option()
 @force_option()
 @seed_option
-@click.option("--strategy", type=click.Choice(["levy", "mi-levy", "frontier"]), default=None,
-              help="Override exploration.strategy: Lévy walks, information-driven Lévy walks, nearest frontier.")
+@click.option("--strategy", type=click.Choice(["levy", "mi-levy", "frontier", "frontier-nearest", "frontier-coordinated",
+                                               "frontier-cost"]), default=None,
+              help="Override exploration.strategy: Lévy walks, information-driven Lévy walks, the nearest frontier "
+                   "(frontier is its earlier name), Burgard's coordinated frontiers, explore_lite's frontier cost.")
 @click.option("--animate", is_flag=True, help="Also write figures/explore.gif (the swarm beside robot 0's map).")
 @click.pass_obj
 def explore(ctx, scenario_file: str, out: Path, force: bool, seed, strategy, animate: bool):

@@ -16,9 +16,12 @@ def _levy_alpha(v):
 class ExplorationConfig:
     """``[exploration]``: the swarm and its walk (section 7.3; the thesis's speeds are at most 0.4 m/s)."""
 
-    strategy: Literal["levy", "mi-levy", "frontier"] = option(
+    strategy: Literal["levy", "mi-levy", "frontier", "frontier-nearest", "frontier-coordinated",
+                      "frontier-cost"] = option(
         "levy", doc="how robots choose headings: uniform Lévy walks (eq. 7.2) | Lévy steps in the direction of "
-        "the most information (eqs. 7.5-7.9) | to the nearest frontier of the robot's map (Yamauchi's baseline)")
+        "the most information (eqs. 7.5-7.9) | to the nearest frontier of the robot's map (Yamauchi's baseline; "
+        "frontier is its earlier name) | the same | Burgard's coordinated frontiers, knowing the goals of the "
+        "robots in broadcast range | explore_lite's frontier cost")
     robots: int = option(5, check=positive, doc="number of robots")
     duration_s: float = option(120.0, check=positive, doc="exploration time, s")
     dt_s: float = option(0.2, check=positive, doc="time step, s")
@@ -32,6 +35,14 @@ class ExplorationConfig:
     mi_poses: int = option(3, check=at_most(10_000), doc="mi-levy: poses along the segment in eq. 7.9")
     mi_spacing_m: float = option(0.5, check=positive, doc="mi-levy: distance between those poses, m")
     mi_min_bits: float = option(0.05, check=nonneg, doc="mi-levy: beams with less information are left out of 7.9")
+    frontier_beta: float = option(1.0, check=nonneg, doc="frontier-coordinated: weight beta of the path length "
+                                  "(in lidar ranges) against the utility, 1 at a frontier no other robot heads near")
+    frontier_distance_weight: float = option(0.3, check=nonneg, doc="frontier-cost: cost per m of path, 1/m "
+                                             "(explore_lite's potential_scale 3 at 0.1 m cells)")
+    frontier_size_weight: float = option(1.0, check=nonneg, doc="frontier-cost: gain per m of frontier, 1/m "
+                                         "(explore_lite's gain_scale 1)")
+    frontier_heading_weight: float = option(0.0, check=nonneg, doc="frontier-cost: cost per rad of turn "
+                                            "(explore_lite's orientation_scale 0)")
 
     def consistency(self):
         """A step shorter than the cap; a run and a record interval of at least one time step."""

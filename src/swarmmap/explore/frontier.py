@@ -65,14 +65,10 @@ def frontier_cells(p: np.ndarray, observed: np.ndarray, *, free_below: float) ->
     return free & near
 
 
-def nearest_frontier(p: np.ndarray, observed: np.ndarray, start: tuple[int, int], *, free_below: float,
-                     exclude: np.ndarray | None = None, blocked: np.ndarray | None = None,
-                     inflate: int = 1) -> np.ndarray:
-    """The cells (k, 2) [iy, ix] of a shortest 8-connected path over known-free cells from ``start``
-    to the nearest frontier not in ``exclude`` (ny, nx) bool, avoiding the ``blocked`` cells (where
-    the robot bumped into something); empty where none is reachable. Cells within ``inflate`` cells
-    of a known-occupied one are not driven through (a cell that holds an obstacle's edge can read
-    free); the start cell counts as free (the robot stands there)."""
+def drivable(p: np.ndarray, observed: np.ndarray, start: tuple[int, int], *, free_below: float,
+             blocked: np.ndarray | None = None, inflate: int = 1) -> np.ndarray:
+    """The cells (ny, nx) bool a robot at ``start`` plans through: known free, not ``blocked``, not
+    within ``inflate`` cells of a known-occupied one, and the start cell itself."""
     from scipy import ndimage
 
     free = observed & (p < free_below)
@@ -82,6 +78,18 @@ def nearest_frontier(p: np.ndarray, observed: np.ndarray, start: tuple[int, int]
         free &= ~ndimage.binary_dilation(observed & ~free, iterations=inflate,
                                          structure=ndimage.generate_binary_structure(2, 2))
     free[start] = True
+    return free
+
+
+def nearest_frontier(p: np.ndarray, observed: np.ndarray, start: tuple[int, int], *, free_below: float,
+                     exclude: np.ndarray | None = None, blocked: np.ndarray | None = None,
+                     inflate: int = 1) -> np.ndarray:
+    """The cells (k, 2) [iy, ix] of a shortest 8-connected path over known-free cells from ``start``
+    to the nearest frontier not in ``exclude`` (ny, nx) bool, avoiding the ``blocked`` cells (where
+    the robot bumped into something); empty where none is reachable. Cells within ``inflate`` cells
+    of a known-occupied one are not driven through (a cell that holds an obstacle's edge can read
+    free); the start cell counts as free (the robot stands there)."""
+    free = drivable(p, observed, start, free_below=free_below, blocked=blocked, inflate=inflate)
     frontier = frontier_cells(p, observed, free_below=free_below)
     if exclude is not None:
         frontier &= ~exclude
@@ -113,14 +121,18 @@ class NearestFrontier:
         yy, xx = np.mgrid[-self.r:self.r + 1, -self.r:self.r + 1]
         self.disc = yy ** 2 + xx ** 2 <= self.r ** 2
 
+    def _route(self, i: int, p: np.ndarray, obs: np.ndarray, start: tuple[int, int], *, inflate: int) -> np.ndarray:
+        """Robot i's path (k, 2) cells to its next goal; the one place the frontier strategies differ."""
+        return nearest_frontier(p, obs, start, free_below=self.free_below, exclude=self.black[i],
+                                blocked=self.bumped[i], inflate=inflate)
+
     def _plan(self, i: int, m: OccupancyMap, xy) -> None:
         p, obs = m.occupancy()
         iy, ix, _ = self.grid.to_index(np.asarray(xy).reshape(1, 2), outside="mask")
         start = (int(iy[0]), int(ix[0]))
-        kw = dict(free_below=self.free_below, exclude=self.black[i], blocked=self.bumped[i])
-        cells = nearest_frontier(p, obs, start, **kw)
+        cells = self._route(i, p, obs, start, inflate=1)
         if not len(cells):  # hemmed in by the one-cell margin (the robot stands by a wall): without it
-            cells = nearest_frontier(p, obs, start, inflate=0, **kw)
+            cells = self._route(i, p, obs, start, inflate=0)
         if self.goals[i] is None or not len(cells) or tuple(cells[-1]) != self.goals[i]:
             self.bumps[i] = 0
         self.stuck[i] = len(cells) == 0
@@ -129,6 +141,7 @@ class NearestFrontier:
         self.pending[i] = False
 
     def replan(self, k: int, maps, xy) -> None:
+        self.xy = xy  # where every robot is, for the strategies that coordinate
         for i, m in enumerate(maps):
             if k % self.every == 0 and not self.pending[i]:
                 self.pending[i] = self.stuck[i] or (self.goals[i] is not None and not self._still_frontier(m, *self.goals[i]))

@@ -3,8 +3,10 @@
 :func:`explore` advances a swarm of point robots with exact localization (the chapter-7
 assumption) under one of the strategies of :mod:`swarmmap.explore.strategy` (``[exploration]
 strategy``): ``levy`` and ``mi-levy`` (:mod:`swarmmap.explore.levy`: Lévy walks, eq. 7.2, and
-the same steps in the heading of the most information, eqs. 7.5-7.9) and ``frontier``
-(:mod:`swarmmap.explore.frontier`: to the nearest frontier of the robot's own map).
+the same steps in the heading of the most information, eqs. 7.5-7.9), ``frontier-nearest``
+(:mod:`swarmmap.explore.frontier`: to the nearest frontier of the robot's own map; ``frontier``)
+and ``frontier-coordinated`` and ``frontier-cost`` (:mod:`swarmmap.explore.coordinated`: Burgard's
+coordination, explore_lite's cost).
 
 Every scan period each robot scans (:mod:`swarmmap.explore.lidar`) and, every exchange period, robots
 within broadcast range are paired (:func:`swarmmap.explore.consensus.random_matching`) and average their
@@ -141,7 +143,8 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
         if frames > 0 else set()
     times, cov, cov_union, ent, wrong, snaps = [], [], [], [], [], []
     n_free = true_free.sum()
-    walker = STRATEGIES[ex.strategy](first, exploration=ex, lidar=lidar, occupancy=occupancy, grid=maps_grid, xy=xy)
+    walker = STRATEGIES[ex.strategy](first, exploration=ex, lidar=lidar, occupancy=occupancy,
+                                     communication=communication, grid=maps_grid, xy=xy)
     union, tiles = np.zeros(true_free.shape, bool), occupancy.tile_cells
     stats = SwarmStats(maps, true_free, threshold=threshold)
     exchanges = 0

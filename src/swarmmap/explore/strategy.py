@@ -14,6 +14,7 @@ from typing import Protocol
 
 import numpy as np
 
+from .coordinated import CoordinatedFrontier, CostFrontier
 from .frontier import NearestFrontier
 from .levy import InformationLevy, LevyWalk
 
@@ -34,6 +35,8 @@ class Strategy(Protocol):
         those whose path was free; may change ``heading`` in place (new steps)."""
 
 
-STRATEGIES: dict[str, type] = {"levy": LevyWalk, "mi-levy": InformationLevy, "frontier": NearestFrontier}
+STRATEGIES: dict[str, type] = {"levy": LevyWalk, "mi-levy": InformationLevy, "frontier": NearestFrontier,
+                               "frontier-nearest": NearestFrontier, "frontier-coordinated": CoordinatedFrontier,
+                               "frontier-cost": CostFrontier}
 """``[exploration] strategy`` -> its class, made as ``cls(first_steps, exploration=, lidar=,
-occupancy=, grid=, xy=)`` (each takes what it needs)."""
+occupancy=, communication=, grid=, xy=)`` (each takes what it needs)."""

@@ -1,0 +1,155 @@
+"""Stronger frontier baselines than the nearest frontier (:mod:`swarmmap.explore.frontier`):
+
+* ``frontier-coordinated`` (Burgard, Moors, Stachniss and Schneider, "Coordinated multi-robot
+  exploration", IEEE T-RO 21(3), 2005): a robot that plans picks the frontier cell f of largest
+  U(f) - beta V(f), V the path length over its known-free cells in lidar ranges and U its utility,
+  1 less P(|f - t_j|) = max(0, 1 - |f - t_j| / r) for the goal t_j of every robot j within
+  broadcast range (r the lidar range): frontiers that another robot is already heading near are
+  worth less. A robot knows only the goals of the robots in range, so the coordination fades as
+  the communication does; with none in range it drives to the nearest frontier.
+* ``frontier-cost`` (explore_lite's ``frontierCost``): frontier cells grouped into 8-connected
+  frontiers; a robot drives to the frontier of least w_d d - w_s s + w_h |dtheta|, d the path
+  length to its nearest cell (m), s the frontier's length (m, cells times the cell size) and dtheta
+  the turn from the robot's heading, to the frontier cell nearest the frontier's centroid.
+  explore_lite's defaults (potential_scale 3, gain_scale 1, orientation_scale 0, all multiplied by
+  the cell size) at 0.1 m cells are w_d = 0.3 per m, w_s = 1 and w_h = 0.
+
+Both search the whole reachable known-free area from the robot once per plan: a breadth-first
+flood over 8-connected cells (no corner cutting), the same moves as :func:`nearest_frontier`'s
+search but not stopping at the first frontier. scipy.sparse.csgraph would need the grid's graph
+built for every plan, which is why the flood is a numba kernel here.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .frontier import NearestFrontier, drivable, frontier_cells
+
+
+@njit(cache=True)
+def _flood(free, sy, sx):
+    """Breadth-first search over ``free`` from (sy, sx): (parent (ny * nx), steps (ny * nx), -1 where
+    unreached)."""
+    ny, nx = free.shape
+    parent = np.full(ny * nx, -1, np.int64)
+    steps = np.full(ny * nx, -1, np.int64)
+    queue = np.empty(ny * nx, np.int64)
+    start = sy * nx + sx
+    parent[start], steps[start], queue[0] = start, 0, start
+    head, tail = 0, 1
+    while head < tail:
+        c = queue[head]
+        head += 1
+        cy, cx = c // nx, c % nx
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                if dy == 0 and dx == 0:
+                    continue
+                y, x = cy + dy, cx + dx
+                if y < 0 or y >= ny or x < 0 or x >= nx or not free[y, x] or parent[y * nx + x] >= 0:
+                    continue
+                if dy != 0 and dx != 0 and not (free[cy, x] and free[y, cx]):
+                    continue  # no corner cutting
+                parent[y * nx + x] = c
+                steps[y * nx + x] = steps[c] + 1
+                queue[tail] = y * nx + x
+                tail += 1
+    return parent, steps
+
+
+def _path(parent: np.ndarray, goal: int, nx: int) -> np.ndarray:
+    """The cells (k, 2) [iy, ix] from the flood's start to ``goal`` (a flat index it reached)."""
+    cells = [goal]
+    while parent[cells[-1]] != cells[-1]:
+        cells.append(int(parent[cells[-1]]))
+    flat = np.array(cells[::-1], np.int64)
+    return np.column_stack([flat // nx, flat % nx])
+
+
+def reachable_frontiers(p, observed, start, *, free_below: float, exclude=None, blocked=None, inflate: int = 1):
+    """The flood from ``start`` over the drivable cells (:func:`drivable`): (its parents, the
+    frontier cells it reaches as flat indices (k,), their path lengths in cells (k,))."""
+    free = drivable(p, observed, start, free_below=free_below, blocked=blocked, inflate=inflate)
+    parent, steps = _flood(free, int(start[0]), int(start[1]))
+    frontier = frontier_cells(p, observed, free_below=free_below)
+    if exclude is not None:
+        frontier &= ~exclude
+    frontier[start] = False
+    flat = np.flatnonzero(frontier.ravel() & (steps >= 0))
+    return parent, flat, steps[flat]
+
+
+def coordinated_goal(cells_yx: np.ndarray, path_m: np.ndarray, others_yx: np.ndarray, *, radius_cells: float,
+                     beta: float, range_m: float) -> int:
+    """The index into ``cells_yx`` (k, 2) of Burgard's choice: largest U - beta V with V = ``path_m``
+    / ``range_m`` and U = 1 - sum_j max(0, 1 - |f - t_j| / radius) over the others' goals (m, 2)."""
+    utility = np.ones(len(cells_yx))
+    for t in others_yx:
+        d = np.hypot(*(cells_yx - t).T)
+        utility -= np.clip(1.0 - d / radius_cells, 0.0, None)
+    return int(np.argmax(utility - beta * path_m / range_m))
+
+
+class CoordinatedFrontier(NearestFrontier):
+    """``frontier-coordinated`` (see the module docstring): the nearest-frontier robot's bumps,
+    blacklist and re-planning, with Burgard's choice of goal."""
+
+    def __init__(self, first_steps, *, exploration, occupancy, grid, lidar, communication, **kw):
+        super().__init__(first_steps, exploration=exploration, occupancy=occupancy, grid=grid, **kw)
+        self.beta, self.range_m = exploration.frontier_beta, lidar.range_max_m
+        self.radius_cells = lidar.range_max_m / min(grid.cell_m)
+        self.broadcast_m = communication.broadcast_range_m
+
+    def _route(self, i, p, obs, start, *, inflate):
+        parent, flat, steps = reachable_frontiers(p, obs, start, free_below=self.free_below, exclude=self.black[i],
+                                                  blocked=self.bumped[i], inflate=inflate)
+        if not len(flat):
+            return np.zeros((0, 2), np.int64)
+        nx = p.shape[1]
+        near = np.hypot(*(self.xy - self.xy[i]).T) <= self.broadcast_m
+        others = np.array([self.goals[j] for j in np.flatnonzero(near) if j != i and self.goals[j] is not None],
+                          float).reshape(-1, 2)
+        cells = np.column_stack([flat // nx, flat % nx])
+        k = coordinated_goal(cells, steps * min(self.grid.cell_m), others, radius_cells=self.radius_cells,
+                             beta=self.beta, range_m=self.range_m)
+        return _path(parent, int(flat[k]), nx)
+
+
+class CostFrontier(NearestFrontier):
+    """``frontier-cost`` (see the module docstring): explore_lite's frontier cost."""
+
+    def __init__(self, first_steps, *, exploration, occupancy, grid, **kw):
+        super().__init__(first_steps, exploration=exploration, occupancy=occupancy, grid=grid, **kw)
+        self.weights = (exploration.frontier_distance_weight, exploration.frontier_size_weight,
+                        exploration.frontier_heading_weight)
+        self.heading = np.zeros(self.n)
+
+    def steer(self, k, maps, xy, heading, step):
+        self.heading = heading
+        return super().steer(k, maps, xy, heading, step)
+
+    def _route(self, i, p, obs, start, *, inflate):
+        from scipy import ndimage
+
+        parent, flat, steps = reachable_frontiers(p, obs, start, free_below=self.free_below, exclude=self.black[i],
+                                                  blocked=self.bumped[i], inflate=inflate)
+        if not len(flat):
+            return np.zeros((0, 2), np.int64)
+        nx = p.shape[1]
+        labels, _ = ndimage.label(frontier_cells(p, obs, free_below=self.free_below), structure=np.ones((3, 3), bool))
+        length_m = np.bincount(labels.ravel()) * min(self.grid.cell_m)  # each frontier's, reached or not
+        lab = labels.ravel()[flat]  # the frontier each reached cell belongs to
+        order = np.argsort(lab, kind="stable")
+        ids, starts = np.unique(lab[order], return_index=True)
+        cells = np.column_stack([flat // nx, flat % nx]).astype(float)
+        w_d, w_s, w_h = self.weights
+        best, goal = np.inf, -1
+        for g, members in zip(ids, np.split(order, starts[1:])):
+            centre = cells[members].mean(axis=0)
+            to = centre - np.array(start, float)
+            turn = abs(np.angle(np.exp(1j * (np.arctan2(to[0], to[1]) - self.heading[i]))))
+            cost = w_d * steps[members].min() * min(self.grid.cell_m) - w_s * length_m[g] + w_h * turn
+            if cost < best:
+                best, goal = cost, int(flat[members[np.argmin(np.hypot(*(cells[members] - centre).T))]])
+        return _path(parent, goal, nx)
