@@ -223,7 +223,7 @@ def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False
         writer.animation("explore.gif", lambda tmp: viz.save_gif(anim, tmp))
 
     return _stage_run(sc, writer, "explore", compute, domain=domain,
-                      summary=lambda r: {"explore": exploration_summary(*r, sc.exploration),
+                      summary=lambda r: {"explore": exploration_summary(*r, sc.exploration, domain=domain),
                                          "truth": {"betti0": truth.betti0, "betti1": truth.betti1}},
                       write=lambda r: runfiles.write_exploration(writer, r[0], threshold=r[1].threshold),
                       figures=lambda r: viz.exploration_figures(r[0], domain, r[1].persistence),

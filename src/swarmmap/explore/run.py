@@ -40,7 +40,8 @@ class Exploration:
     """Result of :func:`explore`: every robot's final map, the recorded times (s), per-robot coverage,
     entropy (bits) and misclassified fraction of the observed cells at ``threshold`` (times, robots),
     the swarm's union coverage (times,), the final positions and headings (robots, 3), the exchanges
-    made, and with ``frames`` the animation's frames: (t s, positions (robots, 2), robot 0's map as
+    made, each robot's path length so far (times, robots) m, the bytes the swarm exchanged so far
+    (times,; :func:`exchange_bytes`), and with ``frames`` the animation's frames: (t s, positions (robots, 2), robot 0's map as
     uint8 (ny, nx), 254 (1 - P) where observed, 255 where not)."""
 
     maps: tuple[OccupancyMap, ...]
@@ -52,12 +53,23 @@ class Exploration:
     threshold: float
     poses: np.ndarray
     exchanges: int
+    path_m: np.ndarray
+    bytes_exchanged: np.ndarray
     frames: tuple = ()
 
     def consensus_spread(self) -> np.ndarray:
         """Fig. 7.11a: each robot's 2-norm of its P map over the largest such norm (robots,)."""
         norms = np.array([np.linalg.norm(m.occupancy()[0]) for m in self.maps])
         return norms / norms.max()
+
+
+def exchange_bytes(listed: int, averaged: int, tile_cells: int) -> int:
+    """The bytes of one exchange as it would be sent: each robot sends the list of its tiles (a key of
+    two int16 and a content id of eight bytes, 12 bytes a tile; ``listed`` tiles of the two), then
+    each sends every tile the two lists show to differ (``averaged``): its key (4 bytes), its log-odds
+    as float32 (4 bytes a cell) and its observed mask packed one bit a cell."""
+    cells = tile_cells * tile_cells
+    return 12 * listed + 2 * averaged * (4 + 4 * cells + (cells + 7) // 8)
 
 
 def reachable(occupied: np.ndarray) -> np.ndarray:
@@ -141,7 +153,8 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     records = np.unique(np.append(np.arange(0, steps + 1, record_every), steps))
     shots = set(records[np.linspace(0, len(records) - 1, min(frames, len(records))).round().astype(int)].tolist()) \
         if frames > 0 else set()
-    times, cov, cov_union, ent, wrong, snaps = [], [], [], [], [], []
+    times, cov, cov_union, ent, wrong, snaps, paths, sent = [], [], [], [], [], [], [], []
+    travelled, sent_bytes = np.zeros(n), 0
     n_free = true_free.sum()
     walker = STRATEGIES[ex.strategy](first, exploration=ex, lidar=lidar, occupancy=occupancy,
                                      communication=communication, grid=maps_grid, xy=xy)
@@ -151,7 +164,8 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     for k in range(steps + 1):
         if k % share_every == 0 and communication.broadcast_range_m > 0:
             for i, j in random_matching(xy, communication.broadcast_range_m, rng=rng):
-                exchange(maps[i], maps[j])
+                listed = len(maps[i].tiles) + len(maps[j].tiles)
+                sent_bytes += exchange_bytes(listed, exchange(maps[i], maps[j]), tiles)
                 exchanges += 1
         if k % scan_every == 0:
             poses = np.column_stack([xy, heading])
@@ -169,6 +183,8 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
             cov_union.append((union & true_free).sum() / n_free)
             ent.append(bits)
             wrong.append(np.divide(bad, seen, out=np.full(n, np.nan), where=seen > 0))
+            paths.append(travelled.copy())
+            sent.append(sent_bytes)
             if k in shots:
                 snaps.append((k * ex.dt_s, xy.copy(), _frame(maps[0])))
             if progress is not None:
@@ -184,10 +200,12 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
         ok = walker.movable()
         _free_paths(occ_u8, sense.origin_m[0], sense.origin_m[1], sense.cell_m[0], sense.cell_m[1], xy, u, step,
                     int(np.ceil(step.max() / (0.5 * min(sense.cell_m)))), ok)
+        travelled += np.where(ok, step, 0.0)
         xy = np.where(ok[:, None], new, xy)
         walker.moved(maps, xy, new, ok, step, heading, rng)
     return Exploration(maps=maps, times_s=np.array(times), coverage=np.array(cov), coverage_union=np.array(cov_union),
                        entropy_bits=np.array(ent), misclassified=np.array(wrong), threshold=threshold,
-                       poses=np.column_stack([xy, heading]), exchanges=exchanges, frames=tuple(snaps))
+                       poses=np.column_stack([xy, heading]), exchanges=exchanges, path_m=np.array(paths),
+                       bytes_exchanged=np.array(sent, np.int64), frames=tuple(snaps))
 
 
