@@ -71,8 +71,9 @@ def write_page(path: Path, *, title: str, command: str, intro: str, sections, on
     """Run every section (heading, its command as a reader would type it, what it measures, a
     callable) and write the page. A callable that returns a string gives the section's Markdown;
     otherwise what it printed is the section's text block. ``only`` (a heading): run that section
-    alone and put it in place of its old text in the page at ``path``, the page's head saying so, so
-    that one changed study does not cost the whole page's run."""
+    alone and put it in place of its old text in the page at ``path`` (or, new, after the sections
+    before it), the page's head saying so, so that one changed study does not cost the whole page's
+    run."""
     from swarmmap.io.atomic import write_text
 
     os.environ.setdefault("COLUMNS", "170")  # rich's tables, rendered to a file, wide enough for their names
@@ -80,11 +81,16 @@ def write_page(path: Path, *, title: str, command: str, intro: str, sections, on
     if only is not None:
         old = path.read_text()
         blocks = old.split("\n## ")  # the head, then one block per section
-        at = [k for k, b in enumerate(blocks) if b.split("\n", 1)[0] == only]
-        run = [s for s in sections if s[0] == only]
-        if not at or not run:
-            raise SystemExit(f"--section {only!r}: expected one of {[s[0] for s in sections]}, in {path}")
-        blocks[at[0]] = _section(*run[0])[len("## "):]
+        headings = [b.split("\n", 1)[0] for b in blocks]
+        names = [s[0] for s in sections]
+        if only not in names:
+            raise SystemExit(f"--section {only!r}: expected one of {names}")
+        text = _section(*sections[names.index(only)])[len("## "):]
+        if only in headings:
+            blocks[headings.index(only)] = text
+        else:  # a new section: after the last one before it in ``sections`` that the page has
+            before = [headings.index(h) for h in names[:names.index(only)] if h in headings]
+            blocks.insert(max(before, default=0) + 1, text)
         head = [line for line in blocks[0].split("\n") if not line.startswith(f"Section \u201c{only}\u201d")]
         blocks[0] = "\n".join(head).rstrip("\n") + (
             f"\n\nSection \u201c{only}\u201d regenerated on {started:%Y-%m-%d}, commit {measured}, by `{command}`.\n")

@@ -13,6 +13,7 @@ sys.path.insert(0, str(HERE.parent / "benchmarks"))
 
 import counting  # noqa: E402
 import evidence_fast  # noqa: E402
+import frontier_baselines  # noqa: E402
 import fuzz_campaign  # noqa: E402
 import laser_accuracy  # noqa: E402
 import reproduce_ch7  # noqa: E402
@@ -50,6 +51,8 @@ def main(argv=None) -> int:
                  lambda: laser_accuracy.main([])),
                 ("Chapter 7: exploration", "python studies/reproduce_ch7.py", reproduce_ch7,
                  lambda: reproduce_ch7.main([])),
+                ("Chapter 7: strong frontier baselines", "python studies/frontier_baselines.py", frontier_baselines,
+                 lambda: frontier_baselines.main([])),
                 ("The input contract under fuzzing", "python studies/fuzz_campaign.py " + " ".join(fuzz_argv),
                  fuzz_campaign, _fuzz(fuzz_argv))]
     write_page(ROOT / "docs" / "accuracy.md", title="Accuracy", command="make accuracy" + (

@@ -24,5 +24,10 @@ def test_one_section_regenerated_in_place(tmp_path):
     assert again.split("\n\n")[3].startswith("Section \u201cB\u201d regenerated on")
     write_page(page, title="T", command="make x", intro="intro", sections=_sections("b3"), only="B")
     assert page.read_text().count("regenerated on") == 1 and "b3" in page.read_text()
+    more = _sections("b3")
+    more.insert(1, ("A2", "cmd a2", "what a2", lambda: print("new")))
+    write_page(page, title="T", command="make x", intro="intro", sections=more, only="A2")
+    text = page.read_text()
+    assert text.index("## A\n") < text.index("## A2\n") < text.index("## B\n") and text.count("regenerated on") == 2
     with pytest.raises(SystemExit, match="'D'"):
         write_page(page, title="T", command="make x", intro="intro", sections=_sections("b4"), only="D")

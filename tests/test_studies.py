@@ -22,3 +22,11 @@ def test_fig_7_11b_plots_coverage_at_each_requested_time():
     assert labels == ["100 s", "200 s", "600 s"]
     at_100 = ax.containers[0].lines[0].get_ydata()  # the first errorbar's medians
     np.testing.assert_allclose(at_100, [1 / 6, 1 / 3, 0.5])
+
+
+def test_frontier_baselines_rank_runs_that_never_reach_90_percent_last():
+    from frontier_baselines import _median_time
+
+    assert _median_time([10.0, None, 30.0], 300.0) == "30"
+    assert _median_time([None, None, 30.0], 300.0) == "> 300"
+    assert _median_time([10.0, 20.0, 30.0, None], 300.0) == "25"
