@@ -15,7 +15,7 @@
   the cell size) at 0.1 m cells are w_d = 0.3 per m, w_s = 1 and w_h = 0.
 
 Both search the whole reachable known-free area from the robot once per plan: a breadth-first
-flood over 8-connected cells (no corner cutting), the same moves as :func:`nearest_frontier`'s
+flood over 8-connected cells (no corner cutting), the same moves as :func:`~swarmmap.explore.frontier.nearest_frontier`'s
 search but not stopping at the first frontier. scipy.sparse.csgraph would need the grid's graph
 built for every plan, which is why the flood is a numba kernel here.
 """
@@ -24,15 +24,16 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .frontier import NearestFrontier, drivable, frontier_cells
+from .frontier import NearestFrontier, drivable_at, frontier_cells, plan_masks
 
 
 @njit(cache=True)
-def _flood(free, sy, sx):
-    """Breadth-first search over ``free`` from (sy, sx): (parent (ny * nx), steps (ny * nx), -1 where
-    unreached)."""
+def _flood(free, wall, inflate, sy, sx):
+    """Breadth-first search from (sy, sx) over the cells :func:`drivable_at` allows: (parent (ny * nx),
+    steps (ny * nx), -1 where unreached)."""
     ny, nx = free.shape
     parent = np.full(ny * nx, -1, np.int64)
+    ok = np.full(ny * nx, -1, np.int8)
     steps = np.full(ny * nx, -1, np.int64)
     queue = np.empty(ny * nx, np.int64)
     start = sy * nx + sx
@@ -47,9 +48,12 @@ def _flood(free, sy, sx):
                 if dy == 0 and dx == 0:
                     continue
                 y, x = cy + dy, cx + dx
-                if y < 0 or y >= ny or x < 0 or x >= nx or not free[y, x] or parent[y * nx + x] >= 0:
+                if y < 0 or y >= ny or x < 0 or x >= nx or parent[y * nx + x] >= 0:
                     continue
-                if dy != 0 and dx != 0 and not (free[cy, x] and free[y, cx]):
+                if not drivable_at(ok, free, wall, y, x, inflate, sy, sx):
+                    continue
+                if dy != 0 and dx != 0 and not (drivable_at(ok, free, wall, cy, x, inflate, sy, sx)
+                                                and drivable_at(ok, free, wall, y, cx, inflate, sy, sx)):
                     continue  # no corner cutting
                 parent[y * nx + x] = c
                 steps[y * nx + x] = steps[c] + 1
@@ -68,10 +72,10 @@ def _path(parent: np.ndarray, goal: int, nx: int) -> np.ndarray:
 
 
 def reachable_frontiers(p, observed, start, *, free_below: float, exclude=None, blocked=None, inflate: int = 1):
-    """The flood from ``start`` over the drivable cells (:func:`drivable`): (its parents, the
-    frontier cells it reaches as flat indices (k,), their path lengths in cells (k,))."""
-    free = drivable(p, observed, start, free_below=free_below, blocked=blocked, inflate=inflate)
-    parent, steps = _flood(free, int(start[0]), int(start[1]))
+    """The flood from ``start`` over the cells a robot plans through (:func:`drivable_at`): (its
+    parents, the frontier cells it reaches as flat indices (k,), their path lengths in cells (k,))."""
+    free, wall = plan_masks(p, observed, free_below=free_below, blocked=blocked)
+    parent, steps = _flood(free, wall, int(inflate), int(start[0]), int(start[1]))
     frontier = frontier_cells(p, observed, free_below=free_below)
     if exclude is not None:
         frontier &= ~exclude

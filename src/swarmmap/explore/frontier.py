@@ -17,9 +17,28 @@ from .occupancy import OccupancyMap
 
 
 @njit(cache=True)
-def _bfs(free, frontier, sy, sx):
+def drivable_at(ok, free, wall, y, x, inflate, sy, sx):
+    """Whether a robot at (sy, sx) plans through cell (y, x): ``free`` there and no ``wall`` cell
+    within ``inflate`` cells (Chebyshev), or the start cell itself. Asked as a search reaches a
+    cell and kept in ``ok`` (ny * nx int8, -1 not yet asked), so that a search that stops early
+    never inflates the whole map."""
+    ny, nx = free.shape
+    c = y * nx + x
+    if ok[c] < 0:
+        ok[c] = 1 if free[y, x] or (y == sy and x == sx) else 0
+        if ok[c] == 1 and not (y == sy and x == sx):
+            for yy in range(max(y - inflate, 0), min(y + inflate + 1, ny)):
+                for xx in range(max(x - inflate, 0), min(x + inflate + 1, nx)):
+                    if wall[yy, xx]:
+                        ok[c] = 0
+    return ok[c] == 1
+
+
+@njit(cache=True)
+def _bfs(free, wall, inflate, frontier, sy, sx):
     ny, nx = free.shape
     parent = np.full(ny * nx, -1, np.int64)
+    ok = np.full(ny * nx, -1, np.int8)  # drivable_at's answers
     queue = np.empty(ny * nx, np.int64)
     start = sy * nx + sx
     parent[start] = start
@@ -46,9 +65,12 @@ def _bfs(free, frontier, sy, sx):
                 if dy == 0 and dx == 0:
                     continue
                 y, x = cy + dy, cx + dx
-                if y < 0 or y >= ny or x < 0 or x >= nx or not free[y, x] or parent[y * nx + x] >= 0:
+                if y < 0 or y >= ny or x < 0 or x >= nx or parent[y * nx + x] >= 0:
                     continue
-                if dy != 0 and dx != 0 and not (free[cy, x] and free[y, cx]):
+                if not drivable_at(ok, free, wall, y, x, inflate, sy, sx):
+                    continue
+                if dy != 0 and dx != 0 and not (drivable_at(ok, free, wall, cy, x, inflate, sy, sx)
+                                                and drivable_at(ok, free, wall, y, cx, inflate, sy, sx)):
                     continue  # no corner cutting
                 parent[y * nx + x] = c
                 queue[tail] = y * nx + x
@@ -65,20 +87,14 @@ def frontier_cells(p: np.ndarray, observed: np.ndarray, *, free_below: float) ->
     return free & near
 
 
-def drivable(p: np.ndarray, observed: np.ndarray, start: tuple[int, int], *, free_below: float,
-             blocked: np.ndarray | None = None, inflate: int = 1) -> np.ndarray:
-    """The cells (ny, nx) bool a robot at ``start`` plans through: known free, not ``blocked``, not
-    within ``inflate`` cells of a known-occupied one, and the start cell itself."""
-    from scipy import ndimage
-
+def plan_masks(p: np.ndarray, observed: np.ndarray, *, free_below: float,
+               blocked: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(free, wall) (ny, nx) bool of a robot's map for :func:`drivable_at`: known free and not
+    ``blocked`` (where the robot bumped into something); observed and not free."""
     free = observed & (p < free_below)
     if blocked is not None:
         free &= ~blocked
-    if inflate > 0:
-        free &= ~ndimage.binary_dilation(observed & ~free, iterations=inflate,
-                                         structure=ndimage.generate_binary_structure(2, 2))
-    free[start] = True
-    return free
+    return free, observed & ~free
 
 
 def nearest_frontier(p: np.ndarray, observed: np.ndarray, start: tuple[int, int], *, free_below: float,
@@ -89,11 +105,11 @@ def nearest_frontier(p: np.ndarray, observed: np.ndarray, start: tuple[int, int]
     the robot bumped into something); empty where none is reachable. Cells within ``inflate`` cells
     of a known-occupied one are not driven through (a cell that holds an obstacle's edge can read
     free); the start cell counts as free (the robot stands there)."""
-    free = drivable(p, observed, start, free_below=free_below, blocked=blocked, inflate=inflate)
+    free, wall = plan_masks(p, observed, free_below=free_below, blocked=blocked)
     frontier = frontier_cells(p, observed, free_below=free_below)
     if exclude is not None:
         frontier &= ~exclude
-    path = _bfs(free, frontier, int(start[0]), int(start[1]))
+    path = _bfs(free, wall, int(inflate), frontier, int(start[0]), int(start[1]))
     nx = p.shape[1]
     return np.column_stack([path // nx, path % nx])
 
