@@ -155,9 +155,32 @@ def check_7_11b(rows):
             _rises(rho, p))
 
 
+def _median_t90(rows, strategy, generator) -> float:
+    """The median time to 90 % coverage (s) of a strategy's runs in one family; a run that never got
+    there counts as later than every run that did (inf)."""
+    t = [r.get("summary.explore.time_to_90pct_coverage_s") for r in rows
+         if r["param.exploration.strategy"] == strategy and r["param.domain.generator"] == generator]
+    return float(np.median([np.inf if v is None or v != v else v for v in t]))
+
+
+def check_frontier_bed(rows):
+    families = sorted({r["param.domain.generator"] for r in rows})
+    strategies = ("levy", "mi-levy", "frontier-nearest", "frontier-coordinated", "frontier-cost")
+    parts, ok = [], True
+    for g in families:
+        t = {s: _median_t90(rows, s, g) for s in strategies}
+        first = min(t, key=t.get)
+        parts.append(f"{g}: median time to 90 % " + ", ".join(
+            f"{s} {'never' if np.isinf(v) else f'{v:.0f} s'}" for s, v in t.items()) + f" (first: {first})")
+        ok &= t["frontier-coordinated"] <= t["frontier-nearest"]
+    return ("coordinated frontiers reach 90 % coverage no later than the nearest frontier (issue 39's bed)",
+            "; ".join(parts), ok)
+
+
 CHECKS = {"fig4-11-duration": check_4_11, "fig4-12-robots": check_4_12, "fig6-9-robots": check_6_9,
           "fig6-10-duration": check_6_10, "fig6-11-robots": check_6_11, "fig6-12-domains": check_6_12,
-          "fig6-15-noise": check_6_15, "fig7-8-strategies": check_7_8, "fig7-11b-robots": check_7_11b}
+          "fig6-15-noise": check_6_15, "fig7-8-strategies": check_7_8, "fig7-11b-robots": check_7_11b,
+          "ch7-frontier-bed": check_frontier_bed}
 
 
 def _duration(t) -> float:
