@@ -75,3 +75,28 @@ def test_the_summary_reports_the_metrics(pair):
     assert obs.sum() >= max(m.occupancy()[1].sum() for m in r.maps)
     t99 = s["time_to_99pct_coverage_s"]
     assert t99 is None or t99 >= s["time_to_90pct_coverage_s"]
+
+
+def test_overlap_against_a_hand_count():
+    from swarmmap.explore.overlap import Overlap
+
+    o = Overlap(2, (4, 6))
+    win = np.full((3, 3), -1.0)
+    win[:, :2] = 0.5  # touched: 3 x 2 cells
+    o.add(0, win, 0, 0, (0, 3, 0, 2))  # robot 0: cells rows 0-2, columns 0-1
+    assert o.share() == 0.0
+    o.add(0, win, 0, 0, (0, 3, 0, 2))  # the same scan again: its own cells, no overlap
+    assert (o.total, o.union) == (6, 6)
+    o.add(1, win, 0, 1, (0, 3, 1, 3))  # robot 1: columns 1-2; column 1 robot 0 saw too
+    assert (o.total, o.union) == (12, 9) and o.share() == pytest.approx(1 - 9 / 12)
+
+
+def test_the_overlap_of_robots_that_never_exchange_equals_their_maps_overlap(pair):
+    """Without exchanges a robot's map holds exactly its own observations: the recorded overlap is
+    1 - |union of the maps' observed cells| / sum of their observed cells."""
+    d, cfg, r = pair
+    assert r.overlap.shape == r.times_s.shape and ((0 <= r.overlap) & (r.overlap <= 1 - 1 / 3 + 1e-12)).all()
+    quiet = explore(d, exploration=cfg, lidar=LidarConfig(beams=36), occupancy=OccupancyConfig(resolution_m=0.05),
+                    communication=CommunicationConfig(broadcast_range_m=0.0), rng=5)
+    obs = np.array([m.occupancy()[1] for m in quiet.maps])
+    assert quiet.overlap[-1] == pytest.approx(1 - obs.any(axis=0).sum() / obs.sum()) and quiet.overlap[-1] > 0

@@ -355,12 +355,14 @@ def _add_window(m: OccupancyMap, win: np.ndarray, iy0: int, ix0: int, box) -> No
 
 
 def update_scans(maps, poses: np.ndarray, angles: np.ndarray, ranges: np.ndarray, *, range_max: float,
-                 sigma: float = 0.0) -> None:
+                 sigma: float = 0.0):
     """:func:`update` of map i by the scan ``poses[i]``, ``ranges[i]`` (beams ``angles``) for every
     map at once, the same maps as one :func:`update` after another: the scans' windows are computed
-    in one parallel kernel (each scan into its own window), then added to each map's tiles."""
+    in one parallel kernel (each scan into its own window), then added to each map's tiles. Returns
+    the windows (robots, h, w), their cells (0, 0) in the grid (iy0, ix0: (robots,) each) and their
+    touched boxes (robots, 4), as :func:`scan_window` gives them; None without maps."""
     if not maps:
-        return
+        return None
     cfg, g = maps[0].config, maps[0].grid
     ny, nx = g.shape
     dx, dy = g.cell_m
@@ -375,6 +377,7 @@ def update_scans(maps, poses: np.ndarray, angles: np.ndarray, ranges: np.ndarray
                   limits, float(sigma), cfg.model == "thesis", cfg.p_free, cfg.p_far, cfg.p_hit, iy0, ix0, wins, boxes)
     for m, win, wy0, wx0, box in zip(maps, wins, iy0.tolist(), ix0.tolist(), boxes.tolist()):
         _add_window(m, win, wy0, wx0, box)
+    return wins, iy0, ix0, boxes
 
 
 @njit(cache=True)

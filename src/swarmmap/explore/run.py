@@ -31,6 +31,7 @@ from .consensus import exchange, random_matching
 from .levy import levy_steps
 from .lidar import LidarConfig, free_squares, scan
 from .occupancy import OccupancyConfig, OccupancyMap, update_scans
+from .overlap import Overlap
 from .tilestats import SwarmStats
 from .strategy import STRATEGIES
 
@@ -41,7 +42,8 @@ class Exploration:
     entropy (bits) and misclassified fraction of the observed cells at ``threshold`` (times, robots),
     the swarm's union coverage (times,), the final positions and headings (robots, 3), the exchanges
     made, each robot's path length so far (times, robots) m, the bytes the swarm exchanged so far
-    (times,; :func:`exchange_bytes`), and with ``frames`` the animation's frames: (t s, positions (robots, 2), robot 0's map as
+    (times,; :func:`exchange_bytes`), the overlap of the robots' own observations so far (times,;
+    :mod:`swarmmap.explore.overlap`), and with ``frames`` the animation's frames: (t s, positions (robots, 2), robot 0's map as
     uint8 (ny, nx), 254 (1 - P) where observed, 255 where not)."""
 
     maps: tuple[OccupancyMap, ...]
@@ -55,6 +57,7 @@ class Exploration:
     exchanges: int
     path_m: np.ndarray
     bytes_exchanged: np.ndarray
+    overlap: np.ndarray
     frames: tuple = ()
 
     def consensus_spread(self) -> np.ndarray:
@@ -153,8 +156,8 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     records = np.unique(np.append(np.arange(0, steps + 1, record_every), steps))
     shots = set(records[np.linspace(0, len(records) - 1, min(frames, len(records))).round().astype(int)].tolist()) \
         if frames > 0 else set()
-    times, cov, cov_union, ent, wrong, snaps, paths, sent = [], [], [], [], [], [], [], []
-    travelled, sent_bytes = np.zeros(n), 0
+    times, cov, cov_union, ent, wrong, snaps, paths, sent, shared = [], [], [], [], [], [], [], [], []
+    travelled, sent_bytes, overlap = np.zeros(n), 0, Overlap(n, maps_grid.shape)
     n_free = true_free.sum()
     walker = STRATEGIES[ex.strategy](first, exploration=ex, lidar=lidar, occupancy=occupancy,
                                      communication=communication, grid=maps_grid, xy=xy)
@@ -170,7 +173,9 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
         if k % scan_every == 0:
             poses = np.column_stack([xy, heading])
             ranges = scan(occ_u8, sense, poses, lidar, others=xy, rng=rng, free_sq=free_sq)
-            update_scans(maps, poses, angles, ranges, range_max=lidar.range_max_m, sigma=lidar.range_std_m)
+            wins = update_scans(maps, poses, angles, ranges, range_max=lidar.range_max_m, sigma=lidar.range_std_m)
+            for i, window in enumerate(zip(*wins)):
+                overlap.add(i, *window)
         if k % record_every == 0 or k == steps:
             totals, changed = stats()
             covered, bits, seen, bad = totals.T
@@ -185,6 +190,7 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
             wrong.append(np.divide(bad, seen, out=np.full(n, np.nan), where=seen > 0))
             paths.append(travelled.copy())
             sent.append(sent_bytes)
+            shared.append(overlap.share())
             if k in shots:
                 snaps.append((k * ex.dt_s, xy.copy(), _frame(maps[0])))
             if progress is not None:
@@ -206,6 +212,6 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     return Exploration(maps=maps, times_s=np.array(times), coverage=np.array(cov), coverage_union=np.array(cov_union),
                        entropy_bits=np.array(ent), misclassified=np.array(wrong), threshold=threshold,
                        poses=np.column_stack([xy, heading]), exchanges=exchanges, path_m=np.array(paths),
-                       bytes_exchanged=np.array(sent, np.int64), frames=tuple(snaps))
+                       bytes_exchanged=np.array(sent, np.int64), overlap=np.array(shared), frames=tuple(snaps))
 
 

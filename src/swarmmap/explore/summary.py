@@ -64,7 +64,8 @@ def exploration_summary(result: Exploration, assessment: Assessment, exploration
                         domain=None) -> dict:
     """The ``explore`` section of ``summary.json``: the strategy, the final coverage (per robot and
     of the swarm, and its spread between robots: max less min) and entropy, the times to 90 % and
-    99 % union coverage (s, None if never), each robot's path length (mean and max, m), the bytes
+    99 % union coverage (s, None if never), each robot's path length (mean and max, m), the overlap
+    of the robots' own observations (:mod:`swarmmap.explore.overlap`), the bytes
     exchanged (in total and per robot per second; :func:`~swarmmap.explore.run.exchange_bytes`),
     the consensus spread, the map's count and misclassified fraction, with ``domain`` the accuracy
     of each robot's map (mean) and of the union's against the truth at the fixed threshold
@@ -78,6 +79,7 @@ def exploration_summary(result: Exploration, assessment: Assessment, exploration
            "time_to_90pct_coverage_s": _first(result.times_s, result.coverage_union >= 0.9),
            "time_to_99pct_coverage_s": _first(result.times_s, result.coverage_union >= 0.99),
            "path_m_mean": float(result.path_m[-1].mean()), "path_m_max": float(result.path_m[-1].max()),
+           "overlap": float(result.overlap[-1]),
            "bytes_exchanged": int(result.bytes_exchanged[-1]),
            "bytes_per_robot_s": float(result.bytes_exchanged[-1] / exploration.robots / max(result.times_s[-1], 1e-9)),
            "bytes_encoding": "per exchange 12 B per tile listed (key, content id), then each differing tile from "

@@ -169,8 +169,8 @@ def read_field(run_dir: str | Path) -> dict[str, np.ndarray]:
 
 def write_exploration(writer: RunWriter, result, *, threshold: float) -> None:
     """``metrics.parquet`` (t_s, robot, coverage, entropy_bits, misclassified (at the result's fixed
-    threshold), path_m (the robot's path so far), and the swarm's coverage_union and bytes_exchanged
-    so far: one row per robot and recorded time), ``maps.npz`` (every robot's P (robots, ny, nx) and observed
+    threshold), path_m (the robot's path so far), and the swarm's coverage_union, bytes_exchanged
+    and overlap so far: one row per robot and recorded time), ``maps.npz`` (every robot's P (robots, ny, nx) and observed
     mask, the grid) and ``map.yaml`` + ``map.pgm`` (robot 0's map thresholded at ``threshold``,
     unobserved cells unknown) of a :class:`~swarmmap.explore.run.Exploration`."""
     import pyarrow as pa
@@ -184,7 +184,7 @@ def write_exploration(writer: RunWriter, result, *, threshold: float) -> None:
     table = pa.table({"t_s": np.repeat(t, n), "robot": np.tile(np.arange(n), len(t)), "coverage": cov.ravel(),
                       "entropy_bits": ent.ravel(), "misclassified": result.misclassified.ravel(),
                       "coverage_union": np.repeat(result.coverage_union, n), "path_m": result.path_m.ravel(),
-                      "bytes_exchanged": np.repeat(result.bytes_exchanged, n)})
+                      "bytes_exchanged": np.repeat(result.bytes_exchanged, n), "overlap": np.repeat(result.overlap, n)})
     writer.file(METRICS, lambda f: pq.write_table(table, f, compression="zstd"))
     ps, obs = zip(*(m.occupancy() for m in result.maps))
     grid = result.maps[0].grid
