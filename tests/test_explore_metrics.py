@@ -81,13 +81,15 @@ def test_overlap_against_a_hand_count():
     from swarmmap.explore.overlap import Overlap
 
     o = Overlap(2, (4, 6))
-    win = np.full((3, 3), -1.0)
-    win[:, :2] = 0.5  # touched: 3 x 2 cells
-    o.add(0, win, 0, 0, (0, 3, 0, 2))  # robot 0: cells rows 0-2, columns 0-1
+    win = np.full((2, 3, 3), -1.0)
+    win[0, :, :2] = 0.5  # robot 0 touches 3 x 2 cells: rows 0-2, columns 0-1
+    boxes = np.array([[0, 3, 0, 2], [0, 0, 0, 0]])  # robot 1 touches nothing
+    o.add(win, [0, 0], [0, 0], boxes)
     assert o.share() == 0.0
-    o.add(0, win, 0, 0, (0, 3, 0, 2))  # the same scan again: its own cells, no overlap
+    o.add(win, [0, 0], [0, 0], boxes)  # the same scan again: its own cells, no overlap
     assert (o.total, o.union) == (6, 6)
-    o.add(1, win, 0, 1, (0, 3, 1, 3))  # robot 1: columns 1-2; column 1 robot 0 saw too
+    win[1] = win[0]
+    o.add(win, [0, 0], [0, 1], np.array([[0, 3, 0, 2], [0, 3, 1, 3]]))  # robot 1: columns 1-2, robot 0 saw 1
     assert (o.total, o.union) == (12, 9) and o.share() == pytest.approx(1 - 9 / 12)
 
 

@@ -173,9 +173,8 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
         if k % scan_every == 0:
             poses = np.column_stack([xy, heading])
             ranges = scan(occ_u8, sense, poses, lidar, others=xy, rng=rng, free_sq=free_sq)
-            wins = update_scans(maps, poses, angles, ranges, range_max=lidar.range_max_m, sigma=lidar.range_std_m)
-            for i, window in enumerate(zip(*wins)):
-                overlap.add(i, *window)
+            overlap.add(*update_scans(maps, poses, angles, ranges, range_max=lidar.range_max_m,
+                                      sigma=lidar.range_std_m))
         if k % record_every == 0 or k == steps:
             totals, changed = stats()
             covered, bits, seen, bad = totals.T
