@@ -4,8 +4,8 @@ import numpy as np
 
 from swarmmap.explore import ExplorationConfig
 from swarmmap.explore.config import CommunicationConfig
-from swarmmap.explore.coordinated import CoordinatedFrontier, CostFrontier, _flood
-from swarmmap.explore.frontier import NearestFrontier
+from swarmmap.explore.coordinated import CoordinatedFrontier, CostFrontier
+from swarmmap.explore.frontier import NearestFrontier, flood
 from swarmmap.explore.lidar import LidarConfig
 from swarmmap.explore.occupancy import OccupancyConfig
 from swarmmap.grid import GridGeometry
@@ -73,7 +73,8 @@ def test_the_flood_equals_scipys_breadth_first_search():
                             not (dy and dx) or (free[y, xx] and free[yy, x])):
                         g[y * nx + x, yy * nx + xx] = 1
     ref = csgraph.shortest_path(g.tocsr(), unweighted=True, indices=5 * nx + 6)
-    parent, steps = _flood(free, np.zeros_like(free), 0, 5, 6)
+    parent, steps, found = flood(free, np.zeros_like(free), 0, np.zeros_like(free), 5, 6, False)
+    assert found == -1
     np.testing.assert_array_equal(np.where(np.isinf(ref), -1, ref).astype(int), steps)
     for c in np.flatnonzero(steps > 0):  # each parent is one step nearer
         assert steps[parent[c]] == steps[c] - 1

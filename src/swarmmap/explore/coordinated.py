@@ -14,72 +14,26 @@
   explore_lite's defaults (potential_scale 3, gain_scale 1, orientation_scale 0, all multiplied by
   the cell size) at 0.1 m cells are w_d = 0.3 per m, w_s = 1 and w_h = 0.
 
-Both search the whole reachable known-free area from the robot once per plan: a breadth-first
-flood over 8-connected cells (no corner cutting), the same moves as :func:`~swarmmap.explore.frontier.nearest_frontier`'s
-search but not stopping at the first frontier. scipy.sparse.csgraph would need the grid's graph
-built for every plan, which is why the flood is a numba kernel here.
+Both flood the whole reachable known-free area from the robot once per plan
+(:func:`~swarmmap.explore.frontier.flood`, the search of the nearest frontier without its stop).
 """
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from .frontier import NearestFrontier, drivable_at, frontier_cells, plan_masks
-
-
-@njit(cache=True)
-def _flood(free, wall, inflate, sy, sx):
-    """Breadth-first search from (sy, sx) over the cells :func:`drivable_at` allows: (parent (ny * nx),
-    steps (ny * nx), -1 where unreached)."""
-    ny, nx = free.shape
-    parent = np.full(ny * nx, -1, np.int64)
-    ok = np.full(ny * nx, -1, np.int8)
-    steps = np.full(ny * nx, -1, np.int64)
-    queue = np.empty(ny * nx, np.int64)
-    start = sy * nx + sx
-    parent[start], steps[start], queue[0] = start, 0, start
-    head, tail = 0, 1
-    while head < tail:
-        c = queue[head]
-        head += 1
-        cy, cx = c // nx, c % nx
-        for dy in (-1, 0, 1):
-            for dx in (-1, 0, 1):
-                if dy == 0 and dx == 0:
-                    continue
-                y, x = cy + dy, cx + dx
-                if y < 0 or y >= ny or x < 0 or x >= nx or parent[y * nx + x] >= 0:
-                    continue
-                if not drivable_at(ok, free, wall, y, x, inflate, sy, sx):
-                    continue
-                if dy != 0 and dx != 0 and not (drivable_at(ok, free, wall, cy, x, inflate, sy, sx)
-                                                and drivable_at(ok, free, wall, y, cx, inflate, sy, sx)):
-                    continue  # no corner cutting
-                parent[y * nx + x] = c
-                steps[y * nx + x] = steps[c] + 1
-                queue[tail] = y * nx + x
-                tail += 1
-    return parent, steps
-
-
-def _path(parent: np.ndarray, goal: int, nx: int) -> np.ndarray:
-    """The cells (k, 2) [iy, ix] from the flood's start to ``goal`` (a flat index it reached)."""
-    cells = [goal]
-    while parent[cells[-1]] != cells[-1]:
-        cells.append(int(parent[cells[-1]]))
-    flat = np.array(cells[::-1], np.int64)
-    return np.column_stack([flat // nx, flat % nx])
+from .frontier import NearestFrontier, flood, frontier_cells, path_to, plan_masks
 
 
 def reachable_frontiers(p, observed, start, *, free_below: float, exclude=None, blocked=None, inflate: int = 1):
-    """The flood from ``start`` over the cells a robot plans through (:func:`drivable_at`): (its
+    """The flood from ``start`` over the cells a robot plans through
+    (:func:`~swarmmap.explore.frontier.drivable_at`): (its
     parents, the frontier cells it reaches as flat indices (k,), their path lengths in cells (k,))."""
     free, wall = plan_masks(p, observed, free_below=free_below, blocked=blocked)
-    parent, steps = _flood(free, wall, int(inflate), int(start[0]), int(start[1]))
     frontier = frontier_cells(p, observed, free_below=free_below)
     if exclude is not None:
         frontier &= ~exclude
     frontier[start] = False
+    parent, steps, _ = flood(free, wall, int(inflate), frontier, int(start[0]), int(start[1]), False)
     flat = np.flatnonzero(frontier.ravel() & (steps >= 0))
     return parent, flat, steps[flat]
 
@@ -96,15 +50,9 @@ def coordinated_goal(cells_yx: np.ndarray, path_m: np.ndarray, others_yx: np.nda
     return int(np.argmax(utility - beta * path_m / range_m))
 
 
-class CoordinatedFrontier(NearestFrontier):
-    """``frontier-coordinated`` (see the module docstring): the nearest-frontier robot's bumps,
-    blacklist and re-planning, with Burgard's choice of goal."""
-
-    def __init__(self, first_steps, *, exploration, occupancy, grid, lidar, communication, **kw):
-        super().__init__(first_steps, exploration=exploration, occupancy=occupancy, grid=grid, **kw)
-        self.beta, self.range_m = exploration.frontier_beta, lidar.range_max_m
-        self.radius_cells = lidar.range_max_m / min(grid.cell_m)
-        self.broadcast_m = communication.broadcast_range_m
+class _FloodFrontier(NearestFrontier):
+    """The nearest-frontier robot's bumps, blacklist and re-planning, with a goal chosen among every
+    reachable frontier cell by :meth:`choose`."""
 
     def _route(self, i, p, obs, start, *, inflate):
         parent, flat, steps = reachable_frontiers(p, obs, start, free_below=self.free_below, exclude=self.black[i],
@@ -112,16 +60,34 @@ class CoordinatedFrontier(NearestFrontier):
         if not len(flat):
             return np.zeros((0, 2), np.int64)
         nx = p.shape[1]
+        cells = np.column_stack([flat // nx, flat % nx])
+        k = self.choose(i, cells, flat, steps * min(self.grid.cell_m), p, obs, start)
+        return path_to(parent, int(flat[k]), nx)
+
+    def choose(self, i, cells, flat, path_m, p, obs, start) -> int:
+        """Robot i's goal: an index into the reachable frontier cells ``cells`` (k, 2) (flat
+        indices ``flat``, path lengths ``path_m`` m)."""
+        raise NotImplementedError
+
+
+class CoordinatedFrontier(_FloodFrontier):
+    """``frontier-coordinated`` (see the module docstring): Burgard's choice of goal."""
+
+    def __init__(self, first_steps, *, exploration, occupancy, grid, lidar, communication, **kw):
+        super().__init__(first_steps, exploration=exploration, occupancy=occupancy, grid=grid, **kw)
+        self.beta, self.range_m = exploration.frontier_beta, lidar.range_max_m
+        self.radius_cells = lidar.range_max_m / min(grid.cell_m)
+        self.broadcast_m = communication.broadcast_range_m
+
+    def choose(self, i, cells, flat, path_m, p, obs, start) -> int:
         near = np.hypot(*(self.xy - self.xy[i]).T) <= self.broadcast_m
         others = np.array([self.goals[j] for j in np.flatnonzero(near) if j != i and self.goals[j] is not None],
                           float).reshape(-1, 2)
-        cells = np.column_stack([flat // nx, flat % nx])
-        k = coordinated_goal(cells, steps * min(self.grid.cell_m), others, radius_cells=self.radius_cells,
-                             beta=self.beta, range_m=self.range_m)
-        return _path(parent, int(flat[k]), nx)
+        return coordinated_goal(cells, path_m, others, radius_cells=self.radius_cells, beta=self.beta,
+                                range_m=self.range_m)
 
 
-class CostFrontier(NearestFrontier):
+class CostFrontier(_FloodFrontier):
     """``frontier-cost`` (see the module docstring): explore_lite's frontier cost."""
 
     def __init__(self, first_steps, *, exploration, occupancy, grid, **kw):
@@ -134,27 +100,22 @@ class CostFrontier(NearestFrontier):
         self.heading = heading
         return super().steer(k, maps, xy, heading, step)
 
-    def _route(self, i, p, obs, start, *, inflate):
+    def choose(self, i, cells, flat, path_m, p, obs, start) -> int:
         from scipy import ndimage
 
-        parent, flat, steps = reachable_frontiers(p, obs, start, free_below=self.free_below, exclude=self.black[i],
-                                                  blocked=self.bumped[i], inflate=inflate)
-        if not len(flat):
-            return np.zeros((0, 2), np.int64)
-        nx = p.shape[1]
         labels, _ = ndimage.label(frontier_cells(p, obs, free_below=self.free_below), structure=np.ones((3, 3), bool))
         length_m = np.bincount(labels.ravel()) * min(self.grid.cell_m)  # each frontier's, reached or not
         lab = labels.ravel()[flat]  # the frontier each reached cell belongs to
         order = np.argsort(lab, kind="stable")
         ids, starts = np.unique(lab[order], return_index=True)
-        cells = np.column_stack([flat // nx, flat % nx]).astype(float)
+        cells = cells.astype(float)
         w_d, w_s, w_h = self.weights
         best, goal = np.inf, -1
         for g, members in zip(ids, np.split(order, starts[1:])):
             centre = cells[members].mean(axis=0)
             to = centre - np.array(start, float)
             turn = abs(np.angle(np.exp(1j * (np.arctan2(to[0], to[1]) - self.heading[i]))))
-            cost = w_d * steps[members].min() * min(self.grid.cell_m) - w_s * length_m[g] + w_h * turn
+            cost = w_d * path_m[members].min() - w_s * length_m[g] + w_h * turn
             if cost < best:
-                best, goal = cost, int(flat[members[np.argmin(np.hypot(*(cells[members] - centre).T))]])
-        return _path(parent, goal, nx)
+                best, goal = cost, int(members[np.argmin(np.hypot(*(cells[members] - centre).T))])
+        return goal

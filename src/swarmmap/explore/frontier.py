@@ -35,31 +35,27 @@ def drivable_at(ok, free, wall, y, x, inflate, sy, sx):
 
 
 @njit(cache=True)
-def _bfs(free, wall, inflate, frontier, sy, sx):
+def flood(free, wall, inflate, frontier, sy, sx, stop):
+    """Breadth-first search from (sy, sx) over the cells :func:`drivable_at` allows (8-connected, no
+    corner cutting): (parent (ny * nx), steps (ny * nx), -1 where unreached, and the first
+    ``frontier`` cell reached other than the start as a flat index, -1 if none). ``stop``: end the
+    search there (the nearest frontier); otherwise flood the whole reachable area."""
     ny, nx = free.shape
     parent = np.full(ny * nx, -1, np.int64)
+    steps = np.full(ny * nx, -1, np.int64)
     ok = np.full(ny * nx, -1, np.int8)  # drivable_at's answers
     queue = np.empty(ny * nx, np.int64)
     start = sy * nx + sx
-    parent[start] = start
-    queue[0] = start
-    head, tail = 0, 1
+    parent[start], steps[start], queue[0] = start, 0, start
+    head, tail, found = 0, 1, -1
     while head < tail:
         c = queue[head]
         head += 1
         cy, cx = c // nx, c % nx
-        if c != start and frontier[cy, cx]:
-            n = 1
-            k = c
-            while k != start:
-                k = parent[k]
-                n += 1
-            path = np.empty(n, np.int64)
-            k = c
-            for i in range(n - 1, -1, -1):
-                path[i] = k
-                k = parent[k]
-            return path
+        if c != start and frontier[cy, cx] and found < 0:
+            found = c
+            if stop:
+                break
         for dy in (-1, 0, 1):
             for dx in (-1, 0, 1):
                 if dy == 0 and dx == 0:
@@ -73,9 +69,19 @@ def _bfs(free, wall, inflate, frontier, sy, sx):
                                                 and drivable_at(ok, free, wall, y, cx, inflate, sy, sx)):
                     continue  # no corner cutting
                 parent[y * nx + x] = c
+                steps[y * nx + x] = steps[c] + 1
                 queue[tail] = y * nx + x
                 tail += 1
-    return np.empty(0, np.int64)
+    return parent, steps, found
+
+
+def path_to(parent: np.ndarray, goal: int, nx: int) -> np.ndarray:
+    """The cells (k, 2) [iy, ix] from a :func:`flood`'s start to ``goal`` (a flat index it reached)."""
+    cells = [goal]
+    while parent[cells[-1]] != cells[-1]:
+        cells.append(int(parent[cells[-1]]))
+    flat = np.array(cells[::-1], np.int64)
+    return np.column_stack([flat // nx, flat % nx])
 
 
 def frontier_cells(p: np.ndarray, observed: np.ndarray, *, free_below: float) -> np.ndarray:
@@ -109,9 +115,8 @@ def nearest_frontier(p: np.ndarray, observed: np.ndarray, start: tuple[int, int]
     frontier = frontier_cells(p, observed, free_below=free_below)
     if exclude is not None:
         frontier &= ~exclude
-    path = _bfs(free, wall, int(inflate), frontier, int(start[0]), int(start[1]))
-    nx = p.shape[1]
-    return np.column_stack([path // nx, path % nx])
+    parent, _, goal = flood(free, wall, int(inflate), frontier, int(start[0]), int(start[1]), True)
+    return path_to(parent, goal, p.shape[1]) if goal >= 0 else np.zeros((0, 2), np.int64)
 
 
 class NearestFrontier:
