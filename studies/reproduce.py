@@ -155,12 +155,13 @@ def check_7_11b(rows):
             _rises(rho, p))
 
 
-def _median_t90(rows, strategy, generator) -> float:
-    """The median time to 90 % coverage (s) of a strategy's runs in one family; a run that never got
-    there counts as later than every run that did (inf)."""
-    t = [r.get("summary.explore.time_to_90pct_coverage_s") for r in rows
-         if r["param.exploration.strategy"] == strategy and r["param.domain.generator"] == generator]
-    return float(np.median([np.inf if v is None or v != v else v for v in t]))
+def _bed_rank(rows, strategy, generator) -> tuple[float, float]:
+    """(the median time to 90 % coverage, s, a run that never got there counting as later than every
+    run that did: inf; the median final union coverage) of a strategy's runs in one family."""
+    sub = [r for r in rows if r["param.exploration.strategy"] == strategy and r["param.domain.generator"] == generator]
+    t = [r.get("summary.explore.time_to_90pct_coverage_s") for r in sub]
+    return (float(np.median([np.inf if v is None or v != v else v for v in t])),
+            float(np.median([r["summary.explore.coverage_union_final"] for r in sub])))
 
 
 def check_frontier_bed(rows):
@@ -168,13 +169,15 @@ def check_frontier_bed(rows):
     strategies = ("levy", "mi-levy", "frontier-nearest", "frontier-coordinated", "frontier-cost")
     parts, ok = [], True
     for g in families:
-        t = {s: _median_t90(rows, s, g) for s in strategies}
-        first = min(t, key=t.get)
-        parts.append(f"{g}: median time to 90 % " + ", ".join(
-            f"{s} {'never' if np.isinf(v) else f'{v:.0f} s'}" for s, v in t.items()) + f" (first: {first})")
-        ok &= t["frontier-coordinated"] <= t["frontier-nearest"]
-    return ("coordinated frontiers reach 90 % coverage no later than the nearest frontier (issue 39's bed)",
-            "; ".join(parts), ok)
+        rank = {s: _bed_rank(rows, s, g) for s in strategies}
+        first = min(rank, key=lambda s: (rank[s][0], -rank[s][1]))  # earliest to 90 %, then most covered
+        parts.append(f"{g}: median time to 90 % / final coverage " + ", ".join(
+            f"{s} {'never' if np.isinf(t) else f'{t:.0f} s'} / {c:.3f}" for s, (t, c) in rank.items()) + f" (first: {first})")
+        t_c, c_c = rank["frontier-coordinated"]
+        t_n, c_n = rank["frontier-nearest"]
+        ok &= (t_c, -c_c) <= (t_n, -c_n)
+    return ("coordinated frontiers reach 90 % coverage no later than the nearest frontier (or, where neither does, "
+            "cover at least as much; issue 39's bed)", "; ".join(parts), ok)
 
 
 CHECKS = {"fig4-11-duration": check_4_11, "fig4-12-robots": check_4_12, "fig6-9-robots": check_6_9,
