@@ -120,11 +120,12 @@ def nearest_frontier(p: np.ndarray, observed: np.ndarray, start: tuple[int, int]
 
 
 class NearestFrontier:
-    """``frontier``, the baseline strategy (:class:`swarmmap.explore.strategy.Strategy`): per robot
-    the path to its goal (world waypoints), the goal cell, the cells it bumped into (a contact
-    sensor: never planned through again), the goals it gave up (bumped into three times:
-    blacklisted, 0.25 m round) and whether it has no frontier left (then it stands still; every second it looks again, as exchanges may bring
-    new frontiers). A robot re-plans on arrival, when its goal is no longer a frontier of its map
+    """``frontier-nearest`` (``frontier``), the baseline strategy
+    (:class:`swarmmap.explore.strategy.Strategy`): per robot the path to its goal (world waypoints),
+    the goal cell, the cells it bumped into (a contact sensor: never planned through again), the
+    goals it gave up (bumped into three times: blacklisted, 0.25 m round) and whether it has no
+    frontier left (then it stands still; every second it looks again, as exchanges may bring new
+    frontiers). A robot re-plans on arrival, when its goal is no longer a frontier of its map
     (checked every second) and when it is blocked."""
 
     def __init__(self, first_steps: np.ndarray, *, exploration, occupancy, grid: GridGeometry, **_):

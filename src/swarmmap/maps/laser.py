@@ -153,7 +153,7 @@ def map_scans(scans, *, config: LaserConfig = LaserConfig(), progress=None) -> L
     usable range) with ``config.margin_m`` round it.
 
     A beam at or above its scan's ``range_max`` (or +inf) is a no-return: it clears free space up to
-    the usable range and marks no obstacle. A NaN, -inf or non-positive range is left out (REP 117's
+    the usable range (by default no farther than the hits beside it) and marks no obstacle. A NaN, -inf or non-positive range is left out (REP 117's
     invalid readings). ``config.range_cap_m`` (by default the usable range) cuts longer hits there
     and treats them as no-returns; ``config.no_returns`` says how far a no-return clears
     (:func:`no_return_reach`)."""
@@ -161,7 +161,7 @@ def map_scans(scans, *, config: LaserConfig = LaserConfig(), progress=None) -> L
     if usable is None:
         usable = usable_range(scans, range_cap_m=config.range_cap_m)
     cap = config.range_cap_m if config.range_cap_m is not None else usable
-    beams = []  # each scan's beams, read once: (angles, where each ends (m), its limit (m)), hits first
+    beams = []  # each scan's beams, read once: (angles, where each ends (m), its limit (m))
     for k in range(len(scans)):
         a, r, hit, top = _beams(scans, k, cap)
         reach = no_return_reach(r, hit, usable, config.no_returns)
