@@ -180,10 +180,24 @@ def check_frontier_bed(rows):
             "cover at least as much; issue 39's bed)", "; ".join(parts), ok)
 
 
+def check_communication(rows):
+    parts, ok = [], True
+    for strategy in sorted({r["param.exploration.strategy"] for r in rows}):
+        sub = [r for r in rows if r["param.exploration.strategy"] == strategy]
+        rho_s, p_s, spread = _trend(sub, "param.communication.broadcast_range_m", "summary.explore.consensus_spread")
+        rho_b, p_b, sent = _trend(sub, "param.communication.broadcast_range_m", "summary.explore.bytes_per_robot_s")
+        _, _, cover = _trend(sub, "param.communication.broadcast_range_m", "summary.explore.coverage_union_final")
+        parts.append(f"{strategy}: consensus spread by range {spread} (rho {rho_s:+.2f}, p {p_s:.2g}); bytes per robot "
+                     f"per s {sent} (rho {rho_b:+.2f}, p {p_b:.2g}); coverage {cover}")
+        ok &= rho_s < 0 and rho_b > 0
+    return ("a longer broadcast range lowers the consensus spread and costs more bytes (issue 39's radio budget)",
+            "; ".join(parts), ok)
+
+
 CHECKS = {"fig4-11-duration": check_4_11, "fig4-12-robots": check_4_12, "fig6-9-robots": check_6_9,
           "fig6-10-duration": check_6_10, "fig6-11-robots": check_6_11, "fig6-12-domains": check_6_12,
           "fig6-15-noise": check_6_15, "fig7-8-strategies": check_7_8, "fig7-11b-robots": check_7_11b,
-          "ch7-frontier-bed": check_frontier_bed}
+          "ch7-frontier-bed": check_frontier_bed, "ch7-communication": check_communication}
 
 
 def _duration(t) -> float:
