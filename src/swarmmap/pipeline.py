@@ -308,7 +308,8 @@ def occupancy_run(run_dir, writer: RunWriter, *, config, progress=None) -> dict:
     summary = {**rundir.read_summary(run_dir),
                "occupancy": {"model": config.model, "resolution_m": config.resolution_m, **counts,
                              "threshold": config.fixed_threshold, "range_cap_m": m.range_cap_m,
-                             "max_usable_range_m": m.usable_range_m, "no_returns": config.no_returns, "scans_per_s": len(scans) / seconds,
+                             "max_usable_range_m": m.usable_range_m, "no_returns": config.no_returns,
+                             "scans_per_s": len(scans) / seconds,
                              "seconds": round(seconds, 3)}}
     rundir.finish_run(writer, summary, title=f"swarmmap map occupancy: {run_dir}")
     return summary

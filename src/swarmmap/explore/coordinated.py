@@ -15,27 +15,13 @@
   the cell size) at 0.1 m cells are w_d = 0.3 per m, w_s = 1 and w_h = 0.
 
 Both flood the whole reachable known-free area from the robot once per plan
-(:func:`~swarmmap.explore.frontier.flood`, the search of the nearest frontier without its stop).
+(:func:`~swarmmap.explore.frontier.search`, the search of the nearest frontier without its stop).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .frontier import NearestFrontier, flood, frontier_cells, path_to, plan_masks
-
-
-def reachable_frontiers(p, observed, start, *, free_below: float, exclude=None, blocked=None, inflate: int = 1):
-    """The flood from ``start`` over the cells a robot plans through
-    (:func:`~swarmmap.explore.frontier.drivable_at`): (its
-    parents, the frontier cells it reaches as flat indices (k,), their path lengths in cells (k,))."""
-    free, wall = plan_masks(p, observed, free_below=free_below, blocked=blocked)
-    frontier = frontier_cells(p, observed, free_below=free_below)
-    if exclude is not None:
-        frontier &= ~exclude
-    frontier[start] = False
-    parent, steps, _ = flood(free, wall, int(inflate), frontier, int(start[0]), int(start[1]), False)
-    flat = np.flatnonzero(frontier.ravel() & (steps >= 0))
-    return parent, flat, steps[flat]
+from .frontier import NearestFrontier, path_to, search
 
 
 def coordinated_goal(cells_yx: np.ndarray, path_m: np.ndarray, others_yx: np.ndarray, *, radius_cells: float,
@@ -55,18 +41,19 @@ class _FloodFrontier(NearestFrontier):
     reachable frontier cell by :meth:`choose`."""
 
     def _route(self, i, p, obs, start, *, inflate):
-        parent, flat, steps = reachable_frontiers(p, obs, start, free_below=self.free_below, exclude=self.black[i],
-                                                  blocked=self.bumped[i], inflate=inflate)
+        parent, steps, _, goals, frontier = search(p, obs, start, free_below=self.free_below, exclude=self.black[i],
+                                                   blocked=self.bumped[i], inflate=inflate, stop=False)
+        flat = np.flatnonzero(goals.ravel() & (steps >= 0))  # the goal cells the flood reached
         if not len(flat):
             return np.zeros((0, 2), np.int64)
         nx = p.shape[1]
         cells = np.column_stack([flat // nx, flat % nx])
-        k = self.choose(i, cells, flat, steps * min(self.grid.cell_m), p, obs, start)
+        k = self.choose(i, cells, flat, steps[flat] * min(self.grid.cell_m), frontier, start)
         return path_to(parent, int(flat[k]), nx)
 
-    def choose(self, i, cells, flat, path_m, p, obs, start) -> int:
-        """Robot i's goal: an index into the reachable frontier cells ``cells`` (k, 2) (flat
-        indices ``flat``, path lengths ``path_m`` m)."""
+    def choose(self, i, cells, flat, path_m, frontier, start) -> int:
+        """Robot i's goal: an index into the reachable goal cells ``cells`` (k, 2) (flat indices
+        ``flat``, path lengths ``path_m`` m), given every frontier cell of its map (ny, nx)."""
         raise NotImplementedError
 
 
@@ -79,7 +66,7 @@ class CoordinatedFrontier(_FloodFrontier):
         self.radius_cells = lidar.range_max_m / min(grid.cell_m)
         self.broadcast_m = communication.broadcast_range_m
 
-    def choose(self, i, cells, flat, path_m, p, obs, start) -> int:
+    def choose(self, i, cells, flat, path_m, frontier, start) -> int:
         near = np.hypot(*(self.xy - self.xy[i]).T) <= self.broadcast_m
         others = np.array([self.goals[j] for j in np.flatnonzero(near) if j != i and self.goals[j] is not None],
                           float).reshape(-1, 2)
@@ -100,10 +87,10 @@ class CostFrontier(_FloodFrontier):
         self.heading = heading
         return super().steer(k, maps, xy, heading, step)
 
-    def choose(self, i, cells, flat, path_m, p, obs, start) -> int:
+    def choose(self, i, cells, flat, path_m, frontier, start) -> int:
         from scipy import ndimage
 
-        labels, _ = ndimage.label(frontier_cells(p, obs, free_below=self.free_below), structure=np.ones((3, 3), bool))
+        labels, _ = ndimage.label(frontier, structure=np.ones((3, 3), bool))
         length_m = np.bincount(labels.ravel()) * min(self.grid.cell_m)  # each frontier's, reached or not
         lab = labels.ravel()[flat]  # the frontier each reached cell belongs to
         order = np.argsort(lab, kind="stable")

@@ -93,29 +93,33 @@ def frontier_cells(p: np.ndarray, observed: np.ndarray, *, free_below: float) ->
     return free & near
 
 
-def plan_masks(p: np.ndarray, observed: np.ndarray, *, free_below: float,
-               blocked: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(free, wall) (ny, nx) bool of a robot's map for :func:`drivable_at`: known free and not
-    ``blocked`` (where the robot bumped into something); observed and not free."""
+def search(p: np.ndarray, observed: np.ndarray, start: tuple[int, int], *, free_below: float,
+           exclude: np.ndarray | None = None, blocked: np.ndarray | None = None, inflate: int = 1,
+           stop: bool = True):
+    """A :func:`flood` of a robot's map from ``start``: (parent, steps and the first goal reached as
+    :func:`flood` gives them, the goal cells: the frontier cells not in ``exclude`` and not the
+    start, and every frontier cell, both (ny, nx) bool). The robot drives through known-free cells
+    not ``blocked`` (where it bumped into something) and not within ``inflate`` cells of a
+    known-occupied one (a cell that holds an obstacle's edge can read free); the start cell counts as
+    free (the robot stands there). ``stop``: end at the nearest goal."""
     free = observed & (p < free_below)
     if blocked is not None:
         free &= ~blocked
-    return free, observed & ~free
+    frontier = frontier_cells(p, observed, free_below=free_below)
+    goals = frontier & ~exclude if exclude is not None else frontier.copy()
+    goals[start] = False
+    parent, steps, found = flood(free, observed & ~free, int(inflate), goals, int(start[0]), int(start[1]), stop)
+    return parent, steps, found, goals, frontier
 
 
 def nearest_frontier(p: np.ndarray, observed: np.ndarray, start: tuple[int, int], *, free_below: float,
                      exclude: np.ndarray | None = None, blocked: np.ndarray | None = None,
                      inflate: int = 1) -> np.ndarray:
-    """The cells (k, 2) [iy, ix] of a shortest 8-connected path over known-free cells from ``start``
-    to the nearest frontier not in ``exclude`` (ny, nx) bool, avoiding the ``blocked`` cells (where
-    the robot bumped into something); empty where none is reachable. Cells within ``inflate`` cells
-    of a known-occupied one are not driven through (a cell that holds an obstacle's edge can read
-    free); the start cell counts as free (the robot stands there)."""
-    free, wall = plan_masks(p, observed, free_below=free_below, blocked=blocked)
-    frontier = frontier_cells(p, observed, free_below=free_below)
-    if exclude is not None:
-        frontier &= ~exclude
-    parent, _, goal = flood(free, wall, int(inflate), frontier, int(start[0]), int(start[1]), True)
+    """The cells (k, 2) [iy, ix] of a shortest 8-connected path from ``start`` over the cells
+    :func:`search` drives through to the nearest frontier not in ``exclude`` (ny, nx) bool, avoiding
+    the ``blocked`` cells; empty where none is reachable."""
+    parent, _, goal, _, _ = search(p, observed, start, free_below=free_below, exclude=exclude, blocked=blocked,
+                                   inflate=inflate)
     return path_to(parent, goal, p.shape[1]) if goal >= 0 else np.zeros((0, 2), np.int64)
 
 

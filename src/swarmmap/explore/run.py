@@ -43,8 +43,8 @@ class Exploration:
     the swarm's union coverage (times,), the final positions and headings (robots, 3), the exchanges
     made, each robot's path length so far (times, robots) m, the bytes the swarm exchanged so far
     (times,; :func:`exchange_bytes`), the overlap of the robots' own observations so far (times,;
-    :mod:`swarmmap.explore.overlap`), and with ``frames`` the animation's frames: (t s, positions (robots, 2), robot 0's map as
-    uint8 (ny, nx), 254 (1 - P) where observed, 255 where not)."""
+    :mod:`swarmmap.explore.overlap`), and with ``frames`` the animation's frames: (t s, positions
+    (robots, 2), robot 0's map as uint8 (ny, nx), 254 (1 - P) where observed, 255 where not)."""
 
     maps: tuple[OccupancyMap, ...]
     times_s: np.ndarray

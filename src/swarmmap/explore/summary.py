@@ -47,10 +47,12 @@ def map_accuracy(occupied: np.ndarray, observed: np.ndarray, truth: np.ndarray) 
             "iou_occupied": float((pred & true).sum() / union) if union else float("nan")}
 
 
-def union_map(result: Exploration) -> tuple[np.ndarray, np.ndarray]:
+def union_map(result: Exploration, occupancies=None) -> tuple[np.ndarray, np.ndarray]:
     """The swarm's map: (P, the mean over the robots that observed each cell (0.5 where none did);
-    observed by any robot), both (ny, nx)."""
-    ps, obs = (np.array(v) for v in zip(*(m.occupancy() for m in result.maps)))
+    observed by any robot), both (ny, nx). ``occupancies``: every map's ``occupancy()``, where the
+    caller has them."""
+    occupancies = occupancies if occupancies is not None else [m.occupancy() for m in result.maps]
+    ps, obs = (np.array(v) for v in zip(*occupancies))
     seen = obs.sum(axis=0)
     return np.where(seen > 0, (ps * obs).sum(axis=0) / np.maximum(seen, 1), 0.5), seen > 0
 
@@ -95,8 +97,9 @@ def exploration_summary(result: Exploration, assessment: Assessment, exploration
                       "entropy_bits": result.entropy_bits[every].mean(axis=1).tolist()}}
     if domain is not None:
         truth = domain.rasterize(result.maps[0].grid)
-        robots = [map_accuracy(p >= result.threshold, o, truth) for p, o in (m.occupancy() for m in result.maps)]
-        p, o = union_map(result)
+        occupancies = [m.occupancy() for m in result.maps]  # each map's dense arrays, built once
+        robots = [map_accuracy(p >= result.threshold, o, truth) for p, o in occupancies]
+        p, o = union_map(result, occupancies)
         out["map_accuracy"] = {"threshold": result.threshold,
                                "robots_mean": {k: float(np.nanmean([r[k] for r in robots])) for k in robots[0]},
                                "union": map_accuracy(p >= result.threshold, o, truth)}

@@ -170,8 +170,8 @@ def read_field(run_dir: str | Path) -> dict[str, np.ndarray]:
 def write_exploration(writer: RunWriter, result, *, threshold: float) -> None:
     """``metrics.parquet`` (t_s, robot, coverage, entropy_bits, misclassified (at the result's fixed
     threshold), path_m (the robot's path so far), and the swarm's coverage_union, bytes_exchanged
-    and overlap so far: one row per robot and recorded time), ``maps.npz`` (every robot's P (robots, ny, nx) and observed
-    mask, the grid) and ``map.yaml`` + ``map.pgm`` (robot 0's map thresholded at ``threshold``,
+    and overlap so far: one row per robot and recorded time), ``maps.npz`` (every robot's P
+    (robots, ny, nx) and observed mask, the grid) and ``map.yaml`` + ``map.pgm`` (robot 0's map thresholded at ``threshold``,
     unobserved cells unknown) of a :class:`~swarmmap.explore.run.Exploration`."""
     import pyarrow as pa
     import pyarrow.parquet as pq

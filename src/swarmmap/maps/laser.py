@@ -109,11 +109,11 @@ def _beams(scans, k: int, cap: float | None):
     return scans.angles(k)[keep], r, r < top, top
 
 
-def usable_range(scans, *, range_cap_m: float | None = None) -> float:
+def usable_range(scans, *, range_cap_m: float | None = None, beams=None) -> float:
     """The default ``max_usable_range_m``: the 99th percentile of the log's hit ranges (m; those
     below ``range_cap_m``), at most its scanner's ``range_max``; the scanner's range where the log
-    has no hit."""
-    beams = [_beams(scans, k, range_cap_m) for k in range(len(scans))]
+    has no hit. ``beams``: every scan's :func:`_beams` at ``range_cap_m``, where the caller has them."""
+    beams = beams if beams is not None else [_beams(scans, k, range_cap_m) for k in range(len(scans))]
     hits = np.concatenate([r[h] for _, r, h, _ in beams]) if beams else np.zeros(0)
     top = float(np.max(scans["range_max"])) if len(scans) else 1.0
     return float(min(np.quantile(hits, 0.99), top)) if hits.size else top
@@ -153,17 +153,19 @@ def map_scans(scans, *, config: LaserConfig = LaserConfig(), progress=None) -> L
     usable range) with ``config.margin_m`` round it.
 
     A beam at or above its scan's ``range_max`` (or +inf) is a no-return: it clears free space up to
-    the usable range (by default no farther than the hits beside it) and marks no obstacle. A NaN, -inf or non-positive range is left out (REP 117's
-    invalid readings). ``config.range_cap_m`` (by default the usable range) cuts longer hits there
-    and treats them as no-returns; ``config.no_returns`` says how far a no-return clears
-    (:func:`no_return_reach`)."""
+    the usable range (by default no farther than the hits beside it) and marks no obstacle. A NaN,
+    -inf or non-positive range is left out (REP 117's invalid readings). ``config.range_cap_m`` (by
+    default the usable range) cuts longer hits there and treats them as no-returns;
+    ``config.no_returns`` says how far a no-return clears (:func:`no_return_reach`)."""
+    read = [_beams(scans, k, config.range_cap_m) for k in range(len(scans))]  # each scan's, read once
     usable = config.max_usable_range_m
     if usable is None:
-        usable = usable_range(scans, range_cap_m=config.range_cap_m)
+        usable = usable_range(scans, beams=read)
     cap = config.range_cap_m if config.range_cap_m is not None else usable
-    beams = []  # each scan's beams, read once: (angles, where each ends (m), its limit (m))
-    for k in range(len(scans)):
-        a, r, hit, top = _beams(scans, k, cap)
+    beams = []  # (angles, where each beam ends (m), its limit (m)) per scan
+    for a, r, _, top in read:
+        top = min(top, cap)  # without a configured cap, hits stop at the usable range
+        hit = r < top
         reach = no_return_reach(r, hit, usable, config.no_returns)
         keep = hit | (reach > 0)
         # a hit keeps its range (below the scan's top); a no-return reaches its reach, where it ends
