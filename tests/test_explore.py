@@ -165,6 +165,21 @@ def test_frontier_exploration_of_a_closed_room_observes_every_cell(model):
         assert r.coverage_union[-1] == 1.0
 
 
+@pytest.mark.parametrize("strategy", ["frontier-nearest", "frontier-coordinated", "frontier-cost"])
+def test_frontier_robots_give_up_frontiers_they_reach_and_cannot_resolve(strategy):
+    """A block whose faces lie 0.07 m into 0.1 m cells: beams grazing a face read the cell holding
+    it free, beams towards the block end in that cell, so the cells behind the face are never seen
+    and the free cells beside them stay frontiers. A robot that reaches such a frontier gives it up
+    instead of driving between it and its neighbour for the rest of the run."""
+    d = dm.from_shapes((4.0, 3.0), obstacles=[[(1.37, 1.07), (2.67, 1.07), (2.67, 1.97), (1.37, 1.97)]])
+    for seed in (1, 2):
+        # explore_lite's cost returns to the long frontier round the block until every part is given up
+        r = explore(d, exploration=ExplorationConfig(robots=1, duration_s=120.0 if strategy != "frontier-cost" else 200.0,
+                                                     strategy=strategy, speed_mps=0.3),
+                    lidar=LidarConfig(range_max_m=1.0), occupancy=OccupancyConfig(resolution_m=0.1), rng=seed)
+        assert r.coverage_union[-1] == 1.0
+
+
 def test_a_robot_with_no_frontier_left_stands_still():
     d = dm.from_shapes((1.0, 1.0))  # the 2 m lidar sees all of it at once: no frontier after the first scan
     r = explore(d, exploration=ExplorationConfig(robots=2, duration_s=10.0, strategy="frontier"), rng=4, frames=5)

@@ -51,6 +51,22 @@ def test_thesis_model_on_one_beam_is_eqs_7_10_to_7_12():
     np.testing.assert_allclose(L2[5, :20], -np.log(np.where(s < 1.9, ramp, 0.9)))
 
 
+def test_the_cell_holding_a_beams_end_is_hit_wherever_in_it_the_end_lies():
+    """A wall face 0.07 m into a 0.1 m cell: the centre of the cell holding the end is nearer the
+    sensor than z - sigma, yet the cell is hit (eq. 7.11's p_hit holds at s = z, which lies in it),
+    not lowered as free; the cells before it take the ramp."""
+    for z in (0.96, 1.02, 1.12):  # the end 0.01 m into cell 10, 0.07 m into it, 0.07 m into cell 11
+        end = math.floor((0.05 + z) / 0.1)  # the cell holding the end (the sensor at x = 0.05 m)
+        m = _one_cell_map("thesis", p_free=0.4, p_far=0.9, p_hit=1.0)
+        update(m, (0.05, 1.05, 0.0), np.array([0.0]), np.array([z]), range_max=2.0, sigma=0.01)
+        L, obs = m.dense()
+        assert L[10, end] == 0.0 and obs[10, :end + 1].all() and obs.sum() == end + 1
+        assert (L[10, :end] > 0).all()
+        lo = _one_cell_map("log-odds")
+        update(lo, (0.05, 1.05, 0.0), np.array([0.0]), np.array([z]), range_max=2.0, sigma=0.01)
+        assert lo.dense()[0][10, end] == pytest.approx(0.85)
+
+
 def test_log_odds_model_on_one_beam_with_clamping():
     m = _one_cell_map("log-odds")
     for k in range(10):

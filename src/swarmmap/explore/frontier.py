@@ -127,7 +127,8 @@ class NearestFrontier:
     """``frontier-nearest`` (``frontier``), the baseline strategy
     (:class:`swarmmap.explore.strategy.Strategy`): per robot the path to its goal (world waypoints),
     the goal cell, the cells it bumped into (a contact sensor: never planned through again), the
-    goals it gave up (bumped into three times: blacklisted, 0.25 m round) and whether it has no
+    goals it gave up (blacklisted, 0.25 m round: bumped into three times, or reached and still a
+    frontier, its unknown cells hidden from there) and whether it has no
     frontier left (then it stands still; every second it looks again, as exchanges may bring new
     frontiers). A robot re-plans on arrival, when its goal is no longer a frontier of its map
     (checked every second) and when it is blocked."""
@@ -171,7 +172,10 @@ class NearestFrontier:
         for i, m in enumerate(maps):
             if k % self.every == 0 and not self.pending[i]:
                 self.pending[i] = self.stuck[i] or (self.goals[i] is not None and not self._still_frontier(m, *self.goals[i]))
-            if self.pending[i] or (len(self.paths[i]) == 0 and not self.stuck[i]):
+            arrived = len(self.paths[i]) == 0 and not self.stuck[i]
+            if arrived and self.goals[i] is not None and self._still_frontier(m, *self.goals[i]):
+                self._give_up(i)  # seen from up close and still a frontier: its unknown cells cannot be seen
+            if self.pending[i] or arrived:
                 self._plan(i, m, xy[i])
 
     def _still_frontier(self, m: OccupancyMap, gy: int, gx: int) -> bool:
@@ -206,15 +210,19 @@ class NearestFrontier:
         """After a step: robots not ``ok`` and not standing still were blocked on the way to
         ``tried`` (n, 2) m."""
         ok = ok | (step == 0)
-        r, disc = self.r, self.disc
-        ny, nx = self.grid.shape
         for i in np.flatnonzero(~ok):
             iy, ix, _ = self.grid.to_index(tried[i].reshape(1, 2), outside="mask")
             self.bumped[i][iy[0], ix[0]] = True
             self.bumps[i] += 1
-            if self.bumps[i] >= 3 and self.goals[i] is not None:  # give the goal up
-                gy, gx = self.goals[i]
-                y0, x0 = max(gy - r, 0), max(gx - r, 0)
-                self.black[i][y0:gy + r + 1, x0:gx + r + 1] |= disc[y0 - gy + r:min(gy + r + 1, ny) - gy + r,
-                                                                      x0 - gx + r:min(gx + r + 1, nx) - gx + r]
+            if self.bumps[i] >= 3 and self.goals[i] is not None:
+                self._give_up(i)
             self.pending[i] = True
+
+    def _give_up(self, i: int) -> None:
+        """Blacklist robot i's goal and the disc of 0.25 m round it."""
+        r, disc = self.r, self.disc
+        ny, nx = self.grid.shape
+        gy, gx = self.goals[i]
+        y0, x0 = max(gy - r, 0), max(gx - r, 0)
+        self.black[i][y0:gy + r + 1, x0:gx + r + 1] |= disc[y0 - gy + r:min(gy + r + 1, ny) - gy + r,
+                                                              x0 - gx + r:min(gx + r + 1, nx) - gx + r]

@@ -135,10 +135,12 @@ def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, limits, sig
             if iy < 0 or iy >= ny or ix < 0 or ix >= nx or wy < 0 or wx < 0 or wy >= win.shape[0] \
                     or wx >= win.shape[1]:
                 continue
-            if thesis:
+            if hit and c == k - 1:  # the cell holding the beam's end, wherever in it the end lies
+                v = p_hit if thesis else 1.0
+            elif thesis:
                 v = _thesis_l(s_b[c], z, range_max, sigma, p_free, p_far, p_hit)
             else:
-                v = 1.0 if hit and c == k - 1 else 0.5
+                v = 0.5
             win[wy, wx] = max(win[wy, wx], v)
             y_lo, y_hi, x_lo, x_hi = min(y_lo, iy), max(y_hi, iy + 1), min(x_lo, ix), max(x_hi, ix + 1)
     return y_lo, max(y_hi, y_lo), x_lo, max(x_hi, x_lo)
