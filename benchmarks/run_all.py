@@ -8,6 +8,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_field  # noqa: E402
+import bench_frontier  # noqa: E402
 import bench_import  # noqa: E402
 import bench_lidar  # noqa: E402
 import bench_maps  # noqa: E402
@@ -39,6 +40,8 @@ SECTIONS = [("Simulator", "python benchmarks/bench_sim.py", bench_sim, lambda: b
             ("Routes", "python benchmarks/bench_plan.py", bench_plan, lambda: bench_plan.main([])),
             ("Chapter 7: lidar, maps, consensus", "python benchmarks/bench_lidar.py", bench_lidar,
              lambda: bench_lidar.main([])),
+            ("Chapter 7: frontier strategies against Lévy's wall time", "python benchmarks/bench_frontier.py",
+             bench_frontier, lambda: bench_frontier.main([])),
             ("Chapter 7: where the time goes", "python benchmarks/profile_freiburg.py", profile_freiburg,
              lambda: profile_freiburg.main([])),
             ("Chapter 8: fields", "python benchmarks/bench_field.py", bench_field, lambda: bench_field.main()),
@@ -47,9 +50,15 @@ SECTIONS = [("Simulator", "python benchmarks/bench_sim.py", bench_sim, lambda: b
             ("Import", "python benchmarks/bench_import.py", bench_import, lambda: bench_import.main([]))]
 
 if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--section", default=None, metavar="HEADING",
+                    help="run this section alone and put it in place in docs/performance.md")
+    args = ap.parse_args()
     write_page(ROOT / "docs" / "performance.md", title="Performance", command="make bench",
                intro="How fast swarmmap is, today, subsystem by subsystem. Each figure is printed beside a "
                      "reference measured in the same run (a plain NumPy or scipy implementation, the thesis's "
                      "method, or the same step on one thread), so ratios hold on a loaded machine; wall times "
                      "are upper bounds there. How accurate it is: [accuracy.md](accuracy.md).",
-               sections=[(h, cmd, _what(mod), run) for h, cmd, mod, run in SECTIONS])
+               sections=[(h, cmd, _what(mod), run) for h, cmd, mod, run in SECTIONS], only=args.section)

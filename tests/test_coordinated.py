@@ -1,22 +1,30 @@
 """The stronger frontier baselines (swarmmap.explore.coordinated): Burgard's coordination and
 explore_lite's cost, on hand-built maps, and the flood against scipy's breadth-first search."""
 import numpy as np
+import pytest
 
 from swarmmap.explore import ExplorationConfig
 from swarmmap.explore.config import CommunicationConfig
-from swarmmap.explore.coordinated import CoordinatedFrontier, CostFrontier
-from swarmmap.explore.frontier import NearestFrontier, flood
+from swarmmap.explore.coordinated import CoordinatedFrontier, CostFrontier, coordinated_goal
+from swarmmap.explore.frontier import Flood, NearestFrontier
 from swarmmap.explore.lidar import LidarConfig
 from swarmmap.explore.occupancy import OccupancyConfig
 from swarmmap.grid import GridGeometry
 
 
-class _Map:
-    def __init__(self, p, obs):
-        self.p, self.obs = p, obs
+def _Map(p, obs):
+    """A thesis-model map on a 0.1 m grid holding P = ``p`` where ``obs``."""
+    from swarmmap.explore.occupancy import OccupancyMap
 
-    def occupancy(self):
-        return self.p, self.obs
+    ny, nx = p.shape
+    m = OccupancyMap(GridGeometry((0.0, 0.0), (0.1, 0.1), (ny, nx)), OccupancyConfig(tile_cells=16))
+    for ty in range(-(-ny // 16)):
+        for tx in range(-(-nx // 16)):
+            t, ys, xs = m.tile(ty, tx), slice(ty * 16, (ty + 1) * 16), slice(tx * 16, (tx + 1) * 16)
+            h, w = p[ys, xs].shape
+            t.values[:h, :w] = np.where(obs[ys, xs], -np.log(p[ys, xs]), 0.0)
+            t.observed[:h, :w] = obs[ys, xs]
+    return m
 
 
 def _corridor(left_door=3):
@@ -73,8 +81,95 @@ def test_the_flood_equals_scipys_breadth_first_search():
                             not (dy and dx) or (free[y, xx] and free[yy, x])):
                         g[y * nx + x, yy * nx + xx] = 1
     ref = csgraph.shortest_path(g.tocsr(), unweighted=True, indices=5 * nx + 6)
-    parent, steps, found = flood(free, np.zeros_like(free), 0, np.zeros_like(free), 5, 6, False)
-    assert found == -1
-    np.testing.assert_array_equal(np.where(np.isinf(ref), -1, ref).astype(int), steps)
-    for c in np.flatnonzero(steps > 0):  # each parent is one step nearer
-        assert steps[parent[c]] == steps[c] - 1
+    flood = Flood(free.shape)
+    for _ in range(2):  # the second search reuses the first's arrays
+        found, hits = flood(free, np.zeros_like(free), np.zeros_like(free), (5, 6), inflate=0, stop=False)
+        assert found == -1 and len(hits) == 0
+        steps = np.where(flood.seen == flood.gen, flood.steps, -1)
+        np.testing.assert_array_equal(np.where(np.isinf(ref), -1, ref).astype(int), steps)
+        for c in np.flatnonzero(steps > 0):  # each parent is one step nearer
+            assert steps[flood.parent[c]] == steps[c] - 1
+
+
+def test_the_coordinated_flood_chooses_as_a_whole_flood_does():
+    """The flood that scores goals as it goes and stops where no farther goal can win picks
+    coordinated_goal's cell over every goal a whole flood reaches, on random maps."""
+    rng = np.random.default_rng(11)
+    for trial in range(60):
+        ny, nx = rng.integers(8, 40, 2)
+        free = rng.random((ny, nx)) > rng.uniform(0.05, 0.4)
+        observed = free | (rng.random((ny, nx)) > 0.5)
+        frontier = free & (rng.random((ny, nx)) > rng.uniform(0.6, 0.98))
+        start = (int(rng.integers(ny)), int(rng.integers(nx)))
+        others = rng.uniform(0, max(ny, nx), (int(rng.integers(0, 4)), 2)).round()
+        beta, radius = float(rng.choice([0.0, 0.5, 1.0, 3.0])), float(rng.uniform(3, 20))
+        flood = Flood((ny, nx))
+        _, flat = flood(free, observed, frontier, start, inflate=int(trial % 2), stop=False)
+        if not len(flat):
+            continue
+        cells = np.column_stack([flat // nx, flat % nx])
+        want = flat[coordinated_goal(cells, flood.steps[flat] * 0.1, others, radius_cells=radius, beta=beta,
+                                     range_m=2.0)]
+        got, _ = flood(free, observed, frontier, start, inflate=int(trial % 2), stop=False,
+                       score=(others, radius, beta, 0.1, 2.0))
+        assert got == want
+
+
+@pytest.mark.parametrize("model", ["thesis", "log-odds"])
+def test_incremental_frontier_masks_equal_a_whole_map_recomputation(model):
+    """FrontierMasks synced after every scan and exchange (tiles of 16 cells, edge tiles cut by the
+    grid, some syncs of a few tiles only) hold the observed, free and frontier cells that
+    frontier_cells computes from the whole map."""
+    from swarmmap import domains as dm
+    from swarmmap.explore.consensus import exchange
+    from swarmmap.explore.frontier import FrontierMasks, frontier_cells
+    from swarmmap.explore.occupancy import OccupancyMap, update
+
+    rng = np.random.default_rng(5)
+    d = dm.from_shapes((5.3, 4.1), obstacles=[[(1.0, 1.0), (2.0, 1.0), (2.0, 1.6), (1.0, 1.6)]])
+    cfg = OccupancyConfig(model=model, resolution_m=0.1, tile_cells=16)
+    maps = [OccupancyMap.over(d, cfg) for _ in range(2)]
+    masks = [FrontierMasks(maps[0].grid.shape, free_below=cfg.free_below) for _ in range(2)]
+    angles = np.linspace(-np.pi, np.pi, 24, endpoint=False)
+    for step in range(40):
+        k = step % 2
+        update(maps[k], (*rng.uniform(0.2, [5.1, 3.9]), rng.uniform(-np.pi, np.pi)), angles,
+               rng.uniform(0.3, 1.5, 24), range_max=1.2, sigma=0.01)
+        if step % 7 == 6:
+            exchange(*maps)
+        for m, mk in zip(maps, masks):
+            if step % 5 == 4:  # a few tiles first, then the rest
+                mk.sync(m, list(m.tiles)[:2])
+            mk.sync(m)
+            p, obs = m.occupancy()
+            np.testing.assert_array_equal(mk.observed, obs)
+            np.testing.assert_array_equal(mk.free, obs & (p < cfg.free_below))
+            np.testing.assert_array_equal(mk.frontier, frontier_cells(p, obs, free_below=cfg.free_below))
+
+
+def test_frontier_groups_are_scipys_labels_of_the_seeded_groups():
+    from scipy import ndimage
+
+    from swarmmap.explore.coordinated import _frontier_groups
+
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        ny, nx = rng.integers(5, 30, 2)
+        frontier = rng.random((ny, nx)) > rng.uniform(0.4, 0.9)
+        labels, _ = ndimage.label(frontier, structure=np.ones((3, 3), bool))
+        cells = np.flatnonzero(frontier)
+        seeds = np.sort(rng.choice(cells, min(len(cells), int(rng.integers(1, 10))), replace=False)) if len(cells) \
+            else np.zeros(0, np.int64)
+        k = len(seeds)
+        mark, label, queue = np.zeros(ny * nx, np.int32), np.zeros(ny * nx, np.int32), np.empty(ny * nx, np.int64)
+        group_of, size, first = (np.empty(k, np.int64) for _ in range(3))
+        n = _frontier_groups(frontier, seeds, mark, label, 1, queue, group_of, size, first)
+        want = labels.ravel()[seeds]
+        assert n == len(np.unique(want))
+        for g in range(n):  # each group: scipy's cells, its first cell in raster order
+            ids = np.unique(want[group_of == g])
+            assert len(ids) == 1
+            members = np.flatnonzero(labels.ravel() == ids[0])
+            assert size[g] == len(members) and first[g] == members.min()
+        # scipy numbers groups in the order of their first cells
+        assert list(np.argsort(first[:n])) == list(np.argsort([want[group_of == g][0] for g in range(n)]))

@@ -15,13 +15,14 @@
   the cell size) at 0.1 m cells are w_d = 0.3 per m, w_s = 1 and w_h = 0.
 
 Both flood the whole reachable known-free area from the robot once per plan
-(:func:`~swarmmap.explore.frontier.search`, the search of the nearest frontier without its stop).
+(:class:`~swarmmap.explore.frontier.Flood`, the search of the nearest frontier without its stop).
 """
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from .frontier import NearestFrontier, path_to, search
+from .frontier import NearestFrontier
 
 
 def coordinated_goal(cells_yx: np.ndarray, path_m: np.ndarray, others_yx: np.ndarray, *, radius_cells: float,
@@ -36,28 +37,7 @@ def coordinated_goal(cells_yx: np.ndarray, path_m: np.ndarray, others_yx: np.nda
     return int(np.argmax(utility - beta * path_m / range_m))
 
 
-class _FloodFrontier(NearestFrontier):
-    """The nearest-frontier robot's bumps, blacklist and re-planning, with a goal chosen among every
-    reachable frontier cell by :meth:`choose`."""
-
-    def _route(self, i, p, obs, start, *, inflate):
-        parent, steps, _, goals, frontier = search(p, obs, start, free_below=self.free_below, exclude=self.black[i],
-                                                   blocked=self.bumped[i], inflate=inflate, stop=False)
-        flat = np.flatnonzero(goals.ravel() & (steps >= 0))  # the goal cells the flood reached
-        if not len(flat):
-            return np.zeros((0, 2), np.int64)
-        nx = p.shape[1]
-        cells = np.column_stack([flat // nx, flat % nx])
-        k = self.choose(i, cells, flat, steps[flat] * min(self.grid.cell_m), frontier, start)
-        return path_to(parent, int(flat[k]), nx)
-
-    def choose(self, i, cells, flat, path_m, frontier, start) -> int:
-        """Robot i's goal: an index into the reachable goal cells ``cells`` (k, 2) (flat indices
-        ``flat``, path lengths ``path_m`` m), given every frontier cell of its map (ny, nx)."""
-        raise NotImplementedError
-
-
-class CoordinatedFrontier(_FloodFrontier):
+class CoordinatedFrontier(NearestFrontier):
     """``frontier-coordinated`` (see the module docstring): Burgard's choice of goal."""
 
     def __init__(self, first_steps, *, exploration, occupancy, grid, lidar, communication, **kw):
@@ -66,15 +46,48 @@ class CoordinatedFrontier(_FloodFrontier):
         self.radius_cells = lidar.range_max_m / min(grid.cell_m)
         self.broadcast_m = communication.broadcast_range_m
 
-    def choose(self, i, cells, flat, path_m, frontier, start) -> int:
+    def _route(self, i, start, *, inflate):
+        """The flood scores the goals itself and ends where no farther goal can win
+        (:class:`~swarmmap.explore.frontier.Flood`'s ``score``), with :func:`coordinated_goal`'s choice."""
         near = np.hypot(*(self.xy - self.xy[i]).T) <= self.broadcast_m
         others = np.array([self.goals[j] for j in np.flatnonzero(near) if j != i and self.goals[j] is not None],
                           float).reshape(-1, 2)
-        return coordinated_goal(cells, path_m, others, radius_cells=self.radius_cells, beta=self.beta,
-                                range_m=self.range_m)
+        goal, _ = self._search(i, start, inflate=inflate, stop=False, score=(
+            others, float(self.radius_cells), float(self.beta), float(min(self.grid.cell_m)), float(self.range_m)))
+        return self.flood.path_to(goal) if goal >= 0 else np.zeros((0, 2), np.int64)
 
 
-class CostFrontier(_FloodFrontier):
+@njit(cache=True)
+def _frontier_groups(frontier, seeds, mark, label, gen, queue, group_of, size, first):
+    """The 8-connected groups of ``frontier`` (ny, nx) bool that hold the ``seeds`` (flat indices),
+    as scipy.ndimage.label finds them but only those: per seed its group (``group_of``), per group
+    its cells (``size``) and its first cell in raster order (``first``, scipy's label order). A cell
+    belongs to this call's groups where ``mark`` holds ``gen``, its group then in ``label``.
+    Returns the number of groups; costs the seeds' groups, not the map."""
+    ny, nx = frontier.shape
+    groups = 0
+    for k in range(seeds.shape[0]):
+        s = seeds[k]
+        if mark[s] != gen:
+            mark[s], label[s], queue[0] = gen, groups, s
+            head, tail, lo = 0, 1, s
+            while head < tail:
+                c = queue[head]
+                head += 1
+                lo = min(lo, c)
+                cy, cx = c // nx, c % nx
+                for y in range(max(cy - 1, 0), min(cy + 2, ny)):
+                    for x in range(max(cx - 1, 0), min(cx + 2, nx)):
+                        if frontier[y, x] and mark[y * nx + x] != gen:
+                            mark[y * nx + x], label[y * nx + x], queue[tail] = gen, groups, y * nx + x
+                            tail += 1
+            size[groups], first[groups] = tail, lo
+            groups += 1
+        group_of[k] = label[s]
+    return groups
+
+
+class CostFrontier(NearestFrontier):
     """``frontier-cost`` (see the module docstring): explore_lite's frontier cost."""
 
     def __init__(self, first_steps, *, exploration, occupancy, grid, **kw):
@@ -82,27 +95,37 @@ class CostFrontier(_FloodFrontier):
         self.weights = (exploration.frontier_distance_weight, exploration.frontier_size_weight,
                         exploration.frontier_heading_weight)
         self.heading = np.zeros(self.n)
+        size = grid.shape[0] * grid.shape[1]
+        self.mark, self.label, self.queue = np.zeros(size, np.int32), np.zeros(size, np.int32), np.empty(size, np.int64)
+        self.gen = 0
 
     def steer(self, k, maps, xy, heading, step):
         self.heading = heading
         return super().steer(k, maps, xy, heading, step)
 
-    def choose(self, i, cells, flat, path_m, frontier, start) -> int:
-        from scipy import ndimage
-
-        labels, _ = ndimage.label(frontier, structure=np.ones((3, 3), bool))
-        length_m = np.bincount(labels.ravel()) * min(self.grid.cell_m)  # each frontier's, reached or not
-        lab = labels.ravel()[flat]  # the frontier each reached cell belongs to
-        order = np.argsort(lab, kind="stable")
-        ids, starts = np.unique(lab[order], return_index=True)
-        cells = cells.astype(float)
+    def _route(self, i, start, *, inflate):
+        _, flat = self._search(i, start, inflate=inflate, stop=False)  # the goal cells the flood reached
+        if not len(flat):
+            return np.zeros((0, 2), np.int64)
+        nx = self.grid.shape[1]
+        cells = np.column_stack([flat // nx, flat % nx]).astype(float)
+        path_m = self.flood.steps[flat] * min(self.grid.cell_m)
+        self.gen += 1
+        group_of, size, first = np.empty(len(flat), np.int64), np.empty(len(flat), np.int64), np.empty(len(flat), np.int64)
+        n = _frontier_groups(self.masks[i].frontier, flat, self.mark, self.label, self.gen, self.queue, group_of, size,
+                             first)
+        rank = np.empty(n, np.int64)
+        rank[np.argsort(first[:n])] = np.arange(n)  # the groups in scipy's label order
+        g = rank[group_of]
+        count = np.bincount(g, minlength=n)
+        centre = np.column_stack([np.bincount(g, cells[:, 0], n), np.bincount(g, cells[:, 1], n)]) / count[:, None]
+        near = np.full(n, np.inf)
+        np.minimum.at(near, g, path_m)
+        to = centre - np.array(start, float)
+        turn = np.abs(np.angle(np.exp(1j * (np.arctan2(to[:, 0], to[:, 1]) - self.heading[i]))))
         w_d, w_s, w_h = self.weights
-        best, goal = np.inf, -1
-        for g, members in zip(ids, np.split(order, starts[1:])):
-            centre = cells[members].mean(axis=0)
-            to = centre - np.array(start, float)
-            turn = abs(np.angle(np.exp(1j * (np.arctan2(to[0], to[1]) - self.heading[i]))))
-            cost = w_d * path_m[members].min() - w_s * length_m[g] + w_h * turn
-            if cost < best:
-                best, goal = cost, int(members[np.argmin(np.hypot(*(cells[members] - centre).T))])
-        return goal
+        length_m = size[:n][np.argsort(rank)] * min(self.grid.cell_m)  # each group's, reached or not
+        best = int(np.argmin(w_d * near - w_s * length_m + w_h * turn))
+        members = np.flatnonzero(g == best)
+        goal = members[np.argmin(np.hypot(*(cells[members] - centre[best]).T))]
+        return self.flood.path_to(int(flat[goal]))

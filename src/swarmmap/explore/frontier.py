@@ -2,12 +2,16 @@
 multi-robot baseline explore_lite implements): each robot drives to the nearest reachable frontier
 of its own map, a known-free cell next to an unobserved one.
 
-:func:`nearest_frontier` is a breadth-first search over the robot's known-free cells (8-connected,
-no corner cutting between two blocked cells) that stops at the first frontier it reaches, so it
-costs only the area nearer than that frontier; scipy.sparse.csgraph would need the whole grid's
-graph built for every query, which is why the search is written here (a numba kernel).
+The search (:class:`Flood`) is a breadth-first search over the robot's known-free cells
+(8-connected, no corner cutting between two blocked cells) that stops at the first frontier it
+reaches, so it costs only the area nearer than that frontier; its arrays are reused from search to
+search without clearing. scipy.sparse.csgraph would need the whole grid's graph built for every
+query, which is why the search is written here (a numba kernel). The robot's map is read as
+:class:`FrontierMasks`, kept up to date over the tiles that changed since the last plan.
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit
@@ -17,71 +21,125 @@ from .occupancy import OccupancyMap
 
 
 @njit(cache=True)
-def drivable_at(ok, free, wall, y, x, inflate, sy, sx):
-    """Whether a robot at (sy, sx) plans through cell (y, x): ``free`` there and no ``wall`` cell
-    within ``inflate`` cells (Chebyshev), or the start cell itself. Asked as a search reaches a
-    cell and kept in ``ok`` (ny * nx int8, -1 not yet asked), so that a search that stops early
-    never inflates the whole map."""
+def drivable_at(ok, gen, free, observed, blocked, y, x, inflate, sy, sx):
+    """Whether a robot at (sy, sx) plans through cell (y, x): known-free there, not ``blocked``, and
+    no wall (an observed cell not free, or a blocked one) within ``inflate`` cells (Chebyshev), or
+    the start cell itself. Asked as a search reaches a cell and kept in ``ok`` (ny * nx int32: +gen
+    yes, -gen no, anything else not yet asked in this search), so that a search that stops early
+    never inflates the whole map and a new search need not clear it."""
     ny, nx = free.shape
     c = y * nx + x
-    if ok[c] < 0:
-        ok[c] = 1 if free[y, x] or (y == sy and x == sx) else 0
-        if ok[c] == 1 and not (y == sy and x == sx):
+    if ok[c] != gen and ok[c] != -gen:
+        start = y == sy and x == sx
+        good = start or (free[y, x] and not blocked[y, x])
+        if good and not start:
             for yy in range(max(y - inflate, 0), min(y + inflate + 1, ny)):
                 for xx in range(max(x - inflate, 0), min(x + inflate + 1, nx)):
-                    if wall[yy, xx]:
-                        ok[c] = 0
-    return ok[c] == 1
+                    if observed[yy, xx] and (blocked[yy, xx] or not free[yy, xx]):
+                        good = False
+        ok[c] = gen if good else -gen
+    return ok[c] == gen
 
 
 @njit(cache=True)
-def flood(free, wall, inflate, frontier, sy, sx, stop):
+def _flood(free, observed, blocked, frontier, exclude, inflate, sy, sx, stop, parent, steps, seen, ok, queue, hits,
+           gen, score, others, radius, beta, step_m, range_m):
     """Breadth-first search from (sy, sx) over the cells :func:`drivable_at` allows (8-connected, no
-    corner cutting): (parent (ny * nx), steps (ny * nx), -1 where unreached, and the first
-    ``frontier`` cell reached other than the start as a flat index, -1 if none). ``stop``: end the
-    search there (the nearest frontier); otherwise flood the whole reachable area."""
+    corner cutting), in the workspace arrays (ny * nx each; a cell is reached in this search where
+    ``seen`` holds ``gen``, and only there do ``parent`` and ``steps`` hold its values). Goals are
+    the ``frontier`` cells not in ``exclude`` and not the start. Returns (the first goal reached as
+    a flat index, -1 if none; the number of goals reached, written to ``hits`` in the order they
+    were reached). ``stop``: end at the first goal (the nearest frontier); otherwise flood the whole
+    reachable area.
+
+    ``score``: return instead the goal of :func:`~swarmmap.explore.coordinated.coordinated_goal`'s
+    largest U - beta V over the goals reached (the smallest flat index among equals), V = steps x
+    ``step_m`` / ``range_m``, U from the goal cells ``others`` (k, 2) and ``radius`` (cells). As
+    U <= 1, no cell farther than V can score above 1 - beta V: the search ends once that is below
+    the best score so far, with the choice of a whole flood."""
     ny, nx = free.shape
-    parent = np.full(ny * nx, -1, np.int64)
-    steps = np.full(ny * nx, -1, np.int64)
-    ok = np.full(ny * nx, -1, np.int8)  # drivable_at's answers
-    queue = np.empty(ny * nx, np.int64)
     start = sy * nx + sx
-    parent[start], steps[start], queue[0] = start, 0, start
-    head, tail, found = 0, 1, -1
+    parent[start], steps[start], seen[start], queue[0] = start, 0, gen, start
+    head, tail, found, n_hits, best = 0, 1, -1, 0, -math.inf
     while head < tail:
         c = queue[head]
         head += 1
         cy, cx = c // nx, c % nx
-        if c != start and frontier[cy, cx] and found < 0:
-            found = c
-            if stop:
-                break
+        if score and found >= 0 and 1.0 - beta * (steps[c] * step_m) / range_m < best:
+            break
+        if c != start and frontier[cy, cx] and not exclude[cy, cx]:
+            hits[n_hits] = c
+            n_hits += 1
+            if score:
+                u = 1.0
+                for j in range(others.shape[0]):
+                    u -= max(0.0, 1.0 - math.hypot(cy - others[j, 0], cx - others[j, 1]) / radius)
+                v = u - beta * (steps[c] * step_m) / range_m
+                if v > best or (v == best and c < found):
+                    best, found = v, c
+            elif found < 0:
+                found = c
+                if stop:
+                    break
         for dy in (-1, 0, 1):
             for dx in (-1, 0, 1):
                 if dy == 0 and dx == 0:
                     continue
                 y, x = cy + dy, cx + dx
-                if y < 0 or y >= ny or x < 0 or x >= nx or parent[y * nx + x] >= 0:
+                if y < 0 or y >= ny or x < 0 or x >= nx or seen[y * nx + x] == gen:
                     continue
-                if not drivable_at(ok, free, wall, y, x, inflate, sy, sx):
+                if not drivable_at(ok, gen, free, observed, blocked, y, x, inflate, sy, sx):
                     continue
-                if dy != 0 and dx != 0 and not (drivable_at(ok, free, wall, cy, x, inflate, sy, sx)
-                                                and drivable_at(ok, free, wall, y, cx, inflate, sy, sx)):
+                if dy != 0 and dx != 0 and not (drivable_at(ok, gen, free, observed, blocked, cy, x, inflate, sy, sx)
+                                                and drivable_at(ok, gen, free, observed, blocked, y, cx, inflate, sy,
+                                                                sx)):
                     continue  # no corner cutting
-                parent[y * nx + x] = c
-                steps[y * nx + x] = steps[c] + 1
+                parent[y * nx + x], steps[y * nx + x], seen[y * nx + x] = c, steps[c] + 1, gen
                 queue[tail] = y * nx + x
                 tail += 1
-    return parent, steps, found
+    return found, n_hits
 
 
-def path_to(parent: np.ndarray, goal: int, nx: int) -> np.ndarray:
-    """The cells (k, 2) [iy, ix] from a :func:`flood`'s start to ``goal`` (a flat index it reached)."""
-    cells = [goal]
-    while parent[cells[-1]] != cells[-1]:
-        cells.append(int(parent[cells[-1]]))
-    flat = np.array(cells[::-1], np.int64)
-    return np.column_stack([flat // nx, flat % nx])
+class Flood:
+    """The workspace of :func:`_flood` on an (ny, nx) grid, reused by every search of a run: its
+    arrays are never cleared, a search's cells being told apart by a generation number, so that a
+    search costs the area it reaches, not the map. ``parent`` and ``steps`` (ny * nx) of the last
+    search are valid at its reached cells only."""
+
+    def __init__(self, shape: tuple[int, int]):
+        size = shape[0] * shape[1]
+        self.shape = shape
+        self.parent, self.steps, self.queue, self.hits = (np.empty(size, np.int64) for _ in range(4))
+        self.seen, self.ok = np.zeros(size, np.int32), np.zeros(size, np.int32)
+        self.gen = 0
+
+    def __call__(self, free, observed, frontier, start, *, exclude=None, blocked=None, inflate: int = 1,
+                 stop: bool = True, score: tuple | None = None) -> tuple[int, np.ndarray]:
+        """Search from ``start`` (iy, ix) through the known-``free`` cells (ny, nx) bool not
+        ``blocked`` (where the robot bumped into something) and not within ``inflate`` cells of a
+        wall (an ``observed`` cell not free, or a blocked one: a cell that holds an obstacle's edge
+        can read free); the start cell counts as free (the robot stands there). Returns (the nearest
+        goal, a flat index or -1; every goal reached, flat indices in increasing order), the goals
+        being the ``frontier`` cells not in ``exclude`` and not the start. ``stop``: end at the
+        nearest goal. ``score``: (others (k, 2), radius, beta, step_m, range_m) to return the goal of
+        largest U - beta V instead (see :func:`_flood`)."""
+        self.gen += 1
+        if self.gen >= np.iinfo(np.int32).max:  # after 2e9 searches: start the stamps afresh
+            self.seen[:], self.ok[:], self.gen = 0, 0, 1
+        found, n = _flood(free, observed, blocked if blocked is not None else np.zeros_like(free), frontier,
+                          exclude if exclude is not None else np.zeros_like(free), int(inflate), int(start[0]),
+                          int(start[1]), stop, self.parent, self.steps, self.seen, self.ok, self.queue, self.hits,
+                          self.gen, score is not None, *(score or (np.zeros((0, 2)), 1.0, 0.0, 0.0, 1.0)))
+        return found, np.sort(self.hits[:n])
+
+    def path_to(self, goal: int) -> np.ndarray:
+        """The cells (k, 2) [iy, ix] from the last search's start to ``goal`` (a flat index it reached)."""
+        nx = self.shape[1]
+        cells = [goal]
+        while self.parent[cells[-1]] != cells[-1]:
+            cells.append(int(self.parent[cells[-1]]))
+        flat = np.array(cells[::-1], np.int64)
+        return np.column_stack([flat // nx, flat % nx])
 
 
 def frontier_cells(p: np.ndarray, observed: np.ndarray, *, free_below: float) -> np.ndarray:
@@ -93,34 +151,71 @@ def frontier_cells(p: np.ndarray, observed: np.ndarray, *, free_below: float) ->
     return free & near
 
 
-def search(p: np.ndarray, observed: np.ndarray, start: tuple[int, int], *, free_below: float,
-           exclude: np.ndarray | None = None, blocked: np.ndarray | None = None, inflate: int = 1,
-           stop: bool = True):
-    """A :func:`flood` of a robot's map from ``start``: (parent, steps and the first goal reached as
-    :func:`flood` gives them, the goal cells: the frontier cells not in ``exclude`` and not the
-    start, and every frontier cell, both (ny, nx) bool). The robot drives through known-free cells
-    not ``blocked`` (where it bumped into something) and not within ``inflate`` cells of a
-    known-occupied one (a cell that holds an obstacle's edge can read free); the start cell counts as
-    free (the robot stands there). ``stop``: end at the nearest goal."""
-    free = observed & (p < free_below)
-    if blocked is not None:
-        free &= ~blocked
-    frontier = frontier_cells(p, observed, free_below=free_below)
-    goals = frontier & ~exclude if exclude is not None else frontier.copy()
-    goals[start] = False
-    parent, steps, found = flood(free, observed & ~free, int(inflate), goals, int(start[0]), int(start[1]), stop)
-    return parent, steps, found, goals, frontier
+@njit(cache=True)
+def _frontier_box(free, observed, frontier, y0, y1, x0, x1):
+    """:func:`frontier_cells` of the cells [y0, y1) x [x0, x1), written to ``frontier``."""
+    ny, nx = free.shape
+    for y in range(y0, y1):
+        for x in range(x0, x1):
+            frontier[y, x] = free[y, x] and (
+                (y > 0 and not observed[y - 1, x]) or (y < ny - 1 and not observed[y + 1, x])
+                or (x > 0 and not observed[y, x - 1]) or (x < nx - 1 and not observed[y, x + 1]))
+
+
+@njit(cache=True)
+def _read_tile(values, observed, thesis, free_below, obs_out, free_out, y0, x0):
+    """A tile whose cell (0, 0) is the grid's (y0, x0) into the masks: observed, and free where
+    observed with P < ``free_below`` (P as :meth:`OccupancyMap.occupancy` gives it)."""
+    h, w = min(values.shape[0], obs_out.shape[0] - y0), min(values.shape[1], obs_out.shape[1] - x0)
+    for a in range(h):
+        for b in range(w):
+            o = observed[a, b]
+            p = math.exp(-values[a, b]) if thesis else 1.0 / (1.0 + math.exp(-values[a, b]))
+            obs_out[y0 + a, x0 + b] = o
+            free_out[y0 + a, x0 + b] = o and p < free_below
+
+
+class FrontierMasks:
+    """A robot's map as dense masks, kept up to date tile by tile: ``observed``, ``free`` (observed
+    with P < ``free_below``) and ``frontier`` (:func:`frontier_cells`), all (ny, nx) bool. :meth:`sync`
+    reads only the tiles whose contents changed since it last ran (their content ids) and recomputes
+    the frontier cells in them and in the ring of cells round them (a cell's neighbour may lie in
+    the next tile), instead of the whole map per plan."""
+
+    def __init__(self, shape: tuple[int, int], *, free_below: float):
+        self.observed, self.free, self.frontier = (np.zeros(shape, bool) for _ in range(3))
+        self.free_below = free_below
+        self.synced: dict = {}  # tile key -> the content id last read
+
+    def sync(self, m: OccupancyMap, keys=None) -> None:
+        """Read the tiles of ``m`` that changed, or of those only the ones among ``keys`` (tile
+        keys): the masks stay consistent, each cell's frontier bit following the masks round it."""
+        n, (ny, nx) = m.config.tile_cells, self.observed.shape
+        thesis = m.config.model == "thesis"
+        boxes = []
+        tiles = m.tiles.items() if keys is None else ((k, m.tiles[k]) for k in keys if k in m.tiles)
+        for key, t in tiles:
+            if self.synced.get(key) == t.content:
+                continue
+            self.synced[key] = t.content
+            y0, x0 = key[0] * n, key[1] * n
+            _read_tile(t.values, t.observed, thesis, self.free_below, self.observed, self.free, y0, x0)
+            boxes.append((max(y0 - 1, 0), min(y0 + n + 1, ny), max(x0 - 1, 0), min(x0 + n + 1, nx)))
+        for box in boxes:
+            _frontier_box(self.free, self.observed, self.frontier, *box)
 
 
 def nearest_frontier(p: np.ndarray, observed: np.ndarray, start: tuple[int, int], *, free_below: float,
                      exclude: np.ndarray | None = None, blocked: np.ndarray | None = None,
                      inflate: int = 1) -> np.ndarray:
     """The cells (k, 2) [iy, ix] of a shortest 8-connected path from ``start`` over the cells
-    :func:`search` drives through to the nearest frontier not in ``exclude`` (ny, nx) bool, avoiding
-    the ``blocked`` cells; empty where none is reachable."""
-    parent, _, goal, _, _ = search(p, observed, start, free_below=free_below, exclude=exclude, blocked=blocked,
-                                   inflate=inflate)
-    return path_to(parent, goal, p.shape[1]) if goal >= 0 else np.zeros((0, 2), np.int64)
+    :class:`Flood` drives through to the nearest frontier (:func:`frontier_cells`) not in
+    ``exclude`` (ny, nx) bool, avoiding the ``blocked`` cells; empty where none is reachable. For one
+    map held as dense arrays (the strategies keep :class:`FrontierMasks` and one :class:`Flood`)."""
+    flood = Flood(p.shape)
+    goal, _ = flood(observed & (p < free_below), observed, frontier_cells(p, observed, free_below=free_below), start,
+                    exclude=exclude, blocked=blocked, inflate=inflate)
+    return flood.path_to(goal) if goal >= 0 else np.zeros((0, 2), np.int64)
 
 
 class NearestFrontier:
@@ -147,19 +242,32 @@ class NearestFrontier:
         self.r = int(np.ceil(0.25 / min(grid.cell_m)))  # the blacklist's disc, in cells
         yy, xx = np.mgrid[-self.r:self.r + 1, -self.r:self.r + 1]
         self.disc = yy ** 2 + xx ** 2 <= self.r ** 2
+        self.masks = [FrontierMasks(grid.shape, free_below=self.free_below) for _ in range(n)]
+        self.flood = Flood(grid.shape)  # one workspace: each search's result is used before the next
 
-    def _route(self, i: int, p: np.ndarray, obs: np.ndarray, start: tuple[int, int], *, inflate: int) -> np.ndarray:
+    def _cell(self, xy) -> tuple[int, int]:
+        """The map cell (iy, ix) of the point ``xy`` (m), clipped to the map (as ``to_index`` clips)."""
+        (ny, nx), (dx, dy), (x0, y0) = self.grid.shape, self.grid.cell_m, self.grid.origin_m
+        return (min(max(math.floor((float(xy[1]) - y0) / dy), 0), ny - 1),
+                min(max(math.floor((float(xy[0]) - x0) / dx), 0), nx - 1))
+
+    def _search(self, i: int, start: tuple[int, int], *, inflate: int, stop: bool, score=None):
+        """Robot i's :class:`Flood` from ``start`` over its synced masks, its blacklist and bumps."""
+        k = self.masks[i]
+        return self.flood(k.free, k.observed, k.frontier, start, exclude=self.black[i], blocked=self.bumped[i],
+                          inflate=inflate, stop=stop, score=score)
+
+    def _route(self, i: int, start: tuple[int, int], *, inflate: int) -> np.ndarray:
         """Robot i's path (k, 2) cells to its next goal; the one place the frontier strategies differ."""
-        return nearest_frontier(p, obs, start, free_below=self.free_below, exclude=self.black[i],
-                                blocked=self.bumped[i], inflate=inflate)
+        goal, _ = self._search(i, start, inflate=inflate, stop=True)
+        return self.flood.path_to(goal) if goal >= 0 else np.zeros((0, 2), np.int64)
 
     def _plan(self, i: int, m: OccupancyMap, xy) -> None:
-        p, obs = m.occupancy()
-        iy, ix, _ = self.grid.to_index(np.asarray(xy).reshape(1, 2), outside="mask")
-        start = (int(iy[0]), int(ix[0]))
-        cells = self._route(i, p, obs, start, inflate=1)
+        self.masks[i].sync(m)
+        start = self._cell(xy)
+        cells = self._route(i, start, inflate=1)
         if not len(cells):  # hemmed in by the one-cell margin (the robot stands by a wall): without it
-            cells = self._route(i, p, obs, start, inflate=0)
+            cells = self._route(i, start, inflate=0)
         if self.goals[i] is None or not len(cells) or tuple(cells[-1]) != self.goals[i]:
             self.bumps[i] = 0
         self.stuck[i] = len(cells) == 0
@@ -171,22 +279,19 @@ class NearestFrontier:
         self.xy = xy  # where every robot is, for the strategies that coordinate
         for i, m in enumerate(maps):
             if k % self.every == 0 and not self.pending[i]:
-                self.pending[i] = self.stuck[i] or (self.goals[i] is not None and not self._still_frontier(m, *self.goals[i]))
+                self.pending[i] = self.stuck[i] or (self.goals[i] is not None and not self._still_frontier(i, m))
             arrived = len(self.paths[i]) == 0 and not self.stuck[i]
-            if arrived and self.goals[i] is not None and self._still_frontier(m, *self.goals[i]):
+            if arrived and self.goals[i] is not None and self._still_frontier(i, m):
                 self._give_up(i)  # seen from up close and still a frontier: its unknown cells cannot be seen
             if self.pending[i] or arrived:
                 self._plan(i, m, xy[i])
 
-    def _still_frontier(self, m: OccupancyMap, gy: int, gx: int) -> bool:
-        _, p, obs = m.window(gy - 1, gx - 1, 3, 3)
-        inside = np.ones((3, 3), bool)
-        ny, nx = m.grid.shape
-        inside[[gy - 1 < 0, False, gy + 1 >= ny], :] = False
-        inside[:, [gx - 1 < 0, False, gx + 1 >= nx]] = False
-        unknown = ~obs & inside
-        return bool(obs[1, 1] and p[1, 1] < self.free_below
-                    and (unknown[0, 1] or unknown[2, 1] or unknown[1, 0] or unknown[1, 2]))
+    def _still_frontier(self, i: int, m: OccupancyMap) -> bool:
+        """Whether robot i's goal is still a frontier cell of its map ``m``: the tiles of the goal
+        and its 4-neighbours synced."""
+        (gy, gx), n = self.goals[i], m.config.tile_cells
+        self.masks[i].sync(m, {((gy + dy) // n, (gx + dx) // n) for dy, dx in ((0, 0), (-1, 0), (1, 0), (0, -1), (0, 1))})
+        return bool(self.masks[i].frontier[gy, gx])
 
     def steer(self, k: int, maps, xy, heading, step):
         self.replan(k, maps, xy)
@@ -211,8 +316,7 @@ class NearestFrontier:
         ``tried`` (n, 2) m."""
         ok = ok | (step == 0)
         for i in np.flatnonzero(~ok):
-            iy, ix, _ = self.grid.to_index(tried[i].reshape(1, 2), outside="mask")
-            self.bumped[i][iy[0], ix[0]] = True
+            self.bumped[i][self._cell(tried[i])] = True
             self.bumps[i] += 1
             if self.bumps[i] >= 3 and self.goals[i] is not None:
                 self._give_up(i)

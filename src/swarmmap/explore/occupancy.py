@@ -115,8 +115,8 @@ def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, limits, sig
     """One scan's update of every cell it touches, combined over its beams, into ``win`` (a window of
     the grid whose cell (0, 0) is the grid's (iy0, ix0); set to -1 first, and -1 where untouched);
     beam a reaches at most ``limits[a]`` m, and a range at or above ``limits[a] - sigma`` is a
-    no-return there:
-    the thesis's l (the largest over the beams, Algorithm 4's max), or for log-odds 1 where a beam
+    no-return there: the thesis's l, p_hit in the cell that holds a hit's end (the largest over
+    the beams, Algorithm 4's max), or for log-odds 1 where a beam
     ends on a hit and 0.5 where one passes (occupied wins over free). Returns the grid's rows and
     columns [y_lo, y_hi) x [x_lo, x_hi) that hold the touched cells (y_hi = y_lo where none is)."""
     win[:, :] = -1.0
@@ -137,10 +137,8 @@ def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, limits, sig
                 continue
             if hit and c == k - 1:  # the cell holding the beam's end, wherever in it the end lies
                 v = p_hit if thesis else 1.0
-            elif thesis:
-                v = _thesis_l(s_b[c], z, range_max, sigma, p_free, p_far, p_hit)
             else:
-                v = 0.5
+                v = _thesis_l(s_b[c], z, range_max, sigma, p_free, p_far, p_hit) if thesis else 0.5
             win[wy, wx] = max(win[wy, wx], v)
             y_lo, y_hi, x_lo, x_hi = min(y_lo, iy), max(y_hi, iy + 1), min(x_lo, ix), max(x_hi, ix + 1)
     return y_lo, max(y_hi, y_lo), x_lo, max(x_hi, x_lo)
