@@ -111,7 +111,7 @@ def test_the_coordinated_flood_chooses_as_a_whole_flood_does():
         want = flat[coordinated_goal(cells, flood.steps[flat] * 0.1, others, radius_cells=radius, beta=beta,
                                      range_m=2.0)]
         got, _ = flood(free, observed, frontier, start, inflate=int(trial % 2), stop=False,
-                       score=(others, radius, beta, 0.1, 2.0))
+                       score=dict(others=others, radius=radius, beta=beta, step_m=0.1, range_m=2.0))
         assert got == want
 
 
@@ -173,3 +173,34 @@ def test_frontier_groups_are_scipys_labels_of_the_seeded_groups():
             assert size[g] == len(members) and first[g] == members.min()
         # scipy numbers groups in the order of their first cells
         assert list(np.argsort(first[:n])) == list(np.argsort([want[group_of == g][0] for g in range(n)]))
+
+
+def test_the_group_scored_flood_chooses_as_a_whole_flood_does():
+    """Scoring a gain per frontier group at the first cell of it the search reaches, and stopping
+    once no farther group can win, picks the group a whole flood's nearest cells per group pick
+    (largest gain - w V, the first group in raster order among equals), at that group's distance."""
+    from scipy import ndimage
+
+    rng = np.random.default_rng(13)
+    for trial in range(60):
+        ny, nx = rng.integers(8, 40, 2)
+        free = rng.random((ny, nx)) > rng.uniform(0.05, 0.4)
+        observed = free | (rng.random((ny, nx)) > 0.5)
+        frontier = free & (rng.random((ny, nx)) > rng.uniform(0.6, 0.98))
+        labels, n = ndimage.label(frontier, structure=np.ones((3, 3), bool))
+        if not n:
+            continue
+        start = (int(rng.integers(ny)), int(rng.integers(nx)))
+        gain, w = rng.choice([0.0, 0.5, 1.0, 2.0], n), float(rng.choice([0.0, 0.3, 1.0]))
+        flood = Flood((ny, nx))
+        _, flat = flood(free, observed, frontier, start, stop=False)
+        if not len(flat):
+            continue
+        steps, group = flood.steps[flat], labels.ravel()[flat] - 1
+        near = {g: steps[group == g].min() for g in np.unique(group)}
+        value = {g: gain[g] - w * (near[g] * 0.1) / 1.0 for g in near}
+        best = max(near, key=lambda g: (value[g], -g))
+        got, _ = flood(free, observed, frontier, start, stop=False, score=dict(
+            beta=w, step_m=0.1, range_m=1.0, label=(labels.ravel() - 1).astype(np.int32), gain=gain,
+            key=np.arange(n)))
+        assert labels.ravel()[got] - 1 == best and flood.steps[got] == near[best]

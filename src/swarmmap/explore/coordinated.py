@@ -9,13 +9,15 @@
   the communication does; with none in range it drives to the nearest frontier.
 * ``frontier-cost`` (explore_lite's ``frontierCost``): frontier cells grouped into 8-connected
   frontiers; a robot drives to the frontier of least w_d d - w_s s + w_h |dtheta|, d the path
-  length to its nearest cell (m), s the frontier's length (m, cells times the cell size) and dtheta
-  the turn from the robot's heading, to the frontier cell nearest the frontier's centroid.
-  explore_lite's defaults (potential_scale 3, gain_scale 1, orientation_scale 0, all multiplied by
-  the cell size) at 0.1 m cells are w_d = 0.3 per m, w_s = 1 and w_h = 0.
+  length to its nearest reachable cell (m), s the frontier's length (m, cells times the cell size)
+  and dtheta the turn from the robot's heading to the centroid of all its cells (explore_lite's
+  centroid), and its goal is that nearest cell. explore_lite's defaults (potential_scale 3,
+  gain_scale 1, orientation_scale 0, all multiplied by the cell size) at 0.1 m cells are
+  w_d = 0.3 per m, w_s = 1 and w_h = 0 (the goal: ``docs/chapter7.md``).
 
-Both flood the whole reachable known-free area from the robot once per plan
-(:class:`~swarmmap.explore.frontier.Flood`, the search of the nearest frontier without its stop).
+Both score frontiers inside the search of the nearest frontier
+(:class:`~swarmmap.explore.frontier.Flood`) as it reaches them and stop once no farther frontier
+can win, with the choice of a whole flood.
 """
 from __future__ import annotations
 
@@ -52,8 +54,8 @@ class CoordinatedFrontier(NearestFrontier):
         near = np.hypot(*(self.xy - self.xy[i]).T) <= self.broadcast_m
         others = np.array([self.goals[j] for j in np.flatnonzero(near) if j != i and self.goals[j] is not None],
                           float).reshape(-1, 2)
-        goal, _ = self._search(i, start, inflate=inflate, stop=False, score=(
-            others, float(self.radius_cells), float(self.beta), float(min(self.grid.cell_m)), float(self.range_m)))
+        goal, _ = self._search(i, start, inflate=inflate, stop=False, score=dict(
+            others=others, radius=self.radius_cells, beta=self.beta, step_m=min(self.grid.cell_m), range_m=self.range_m))
         return self.flood.path_to(goal) if goal >= 0 else np.zeros((0, 2), np.int64)
 
 
@@ -104,28 +106,25 @@ class CostFrontier(NearestFrontier):
         return super().steer(k, maps, xy, heading, step)
 
     def _route(self, i, start, *, inflate):
-        _, flat = self._search(i, start, inflate=inflate, stop=False)  # the goal cells the flood reached
-        if not len(flat):
+        """Every frontier of the map grouped (8-connected), each group's gain w_s s - w_h |turn|
+        (s its length, the turn to the centroid of all its cells), then the search scores each
+        group at the first of its cells it reaches, d that cell's path length, and ends where no
+        farther group can win (:class:`~swarmmap.explore.frontier.Flood`'s ``score``)."""
+        frontier = self.masks[i].frontier
+        cells = np.flatnonzero(frontier)
+        if not len(cells):
             return np.zeros((0, 2), np.int64)
-        nx = self.grid.shape[1]
-        cells = np.column_stack([flat // nx, flat % nx]).astype(float)
-        path_m = self.flood.steps[flat] * min(self.grid.cell_m)
         self.gen += 1
-        group_of, size, first = np.empty(len(flat), np.int64), np.empty(len(flat), np.int64), np.empty(len(flat), np.int64)
-        n = _frontier_groups(self.masks[i].frontier, flat, self.mark, self.label, self.gen, self.queue, group_of, size,
-                             first)
-        rank = np.empty(n, np.int64)
-        rank[np.argsort(first[:n])] = np.arange(n)  # the groups in scipy's label order
-        g = rank[group_of]
-        count = np.bincount(g, minlength=n)
-        centre = np.column_stack([np.bincount(g, cells[:, 0], n), np.bincount(g, cells[:, 1], n)]) / count[:, None]
-        near = np.full(n, np.inf)
-        np.minimum.at(near, g, path_m)
+        group_of, size, first = np.empty(len(cells), np.int64), np.empty(len(cells), np.int64), np.empty(len(cells), np.int64)
+        n = _frontier_groups(frontier, cells, self.mark, self.label, self.gen, self.queue, group_of, size, first)
+        nx, cell = self.grid.shape[1], min(self.grid.cell_m)
+        centre = np.column_stack([np.bincount(group_of, cells // nx, n), np.bincount(group_of, cells % nx, n)]) \
+            / size[:n, None]
         to = centre - np.array(start, float)
         turn = np.abs(np.angle(np.exp(1j * (np.arctan2(to[:, 0], to[:, 1]) - self.heading[i]))))
         w_d, w_s, w_h = self.weights
-        length_m = size[:n][np.argsort(rank)] * min(self.grid.cell_m)  # each group's, reached or not
-        best = int(np.argmin(w_d * near - w_s * length_m + w_h * turn))
-        members = np.flatnonzero(g == best)
-        goal = members[np.argmin(np.hypot(*(cells[members] - centre[best]).T))]
-        return self.flood.path_to(int(flat[goal]))
+        key = np.empty(n, np.int64)
+        key[np.argsort(first[:n])] = np.arange(n)  # ties go to the group first in raster order
+        goal, _ = self._search(i, start, inflate=inflate, stop=False, score=dict(
+            beta=w_d, step_m=cell, range_m=1.0, label=self.label, gain=w_s * size[:n] * cell - w_h * turn, key=key))
+        return self.flood.path_to(goal) if goal >= 0 else np.zeros((0, 2), np.int64)

@@ -43,7 +43,7 @@ def drivable_at(ok, gen, free, observed, blocked, y, x, inflate, sy, sx):
 
 @njit(cache=True)
 def _flood(free, observed, blocked, frontier, exclude, inflate, sy, sx, stop, parent, steps, seen, ok, queue, hits,
-           gen, score, others, radius, beta, step_m, range_m):
+           gen, score, others, radius, beta, step_m, range_m, label, gain, key, top):
     """Breadth-first search from (sy, sx) over the cells :func:`drivable_at` allows (8-connected, no
     corner cutting), in the workspace arrays (ny * nx each; a cell is reached in this search where
     ``seen`` holds ``gen``, and only there do ``parent`` and ``steps`` hold its values). Goals are
@@ -52,31 +52,44 @@ def _flood(free, observed, blocked, frontier, exclude, inflate, sy, sx, stop, pa
     were reached). ``stop``: end at the first goal (the nearest frontier); otherwise flood the whole
     reachable area.
 
-    ``score``: return instead the goal of :func:`~swarmmap.explore.coordinated.coordinated_goal`'s
-    largest U - beta V over the goals reached (the smallest flat index among equals), V = steps x
-    ``step_m`` / ``range_m``, U from the goal cells ``others`` (k, 2) and ``radius`` (cells). As
-    U <= 1, no cell farther than V can score above 1 - beta V: the search ends once that is below
-    the best score so far, with the choice of a whole flood."""
+    ``score`` 1 or 2: return instead the goal of largest G - beta V over the goals reached, V =
+    steps x ``step_m`` / ``range_m``:
+
+    1. G = U of :func:`~swarmmap.explore.coordinated.coordinated_goal` from the goal cells
+       ``others`` (k, 2) and ``radius`` (cells); the smallest flat index among equals.
+    2. G = ``gain[label[c]]``, a gain per group of goal cells, each group scored at the first of its
+       cells the search reaches; the smallest ``key`` of the group among equals.
+
+    No goal is worth more than ``top`` (1 for U), so no cell farther than V scores above top - beta V:
+    the search ends once that is below the best score so far, with the choice of a whole flood.
+    ``label`` is read at frontier cells only; in 2, a group's ``key`` is made negative once scored."""
     ny, nx = free.shape
     start = sy * nx + sx
     parent[start], steps[start], seen[start], queue[0] = start, 0, gen, start
-    head, tail, found, n_hits, best = 0, 1, -1, 0, -math.inf
+    head, tail, found, n_hits, best, best_key = 0, 1, -1, 0, -math.inf, 0
     while head < tail:
         c = queue[head]
         head += 1
         cy, cx = c // nx, c % nx
-        if score and found >= 0 and 1.0 - beta * (steps[c] * step_m) / range_m < best:
+        if score and found >= 0 and top - beta * (steps[c] * step_m) / range_m < best:
             break
         if c != start and frontier[cy, cx] and not exclude[cy, cx]:
             hits[n_hits] = c
             n_hits += 1
-            if score:
+            if score == 1:
                 u = 1.0
                 for j in range(others.shape[0]):
                     u -= max(0.0, 1.0 - math.hypot(cy - others[j, 0], cx - others[j, 1]) / radius)
                 v = u - beta * (steps[c] * step_m) / range_m
                 if v > best or (v == best and c < found):
                     best, found = v, c
+            elif score == 2:
+                g = label[c]
+                if key[g] >= 0:  # the group's first cell reached
+                    v = gain[g] - beta * (steps[c] * step_m) / range_m
+                    if v > best or (v == best and key[g] < best_key):
+                        best, found, best_key = v, c, key[g]
+                    key[g] = -1 - key[g]
             elif found < 0:
                 found = c
                 if stop:
@@ -114,22 +127,23 @@ class Flood:
         self.gen = 0
 
     def __call__(self, free, observed, frontier, start, *, exclude=None, blocked=None, inflate: int = 1,
-                 stop: bool = True, score: tuple | None = None) -> tuple[int, np.ndarray]:
+                 stop: bool = True, score: dict | None = None) -> tuple[int, np.ndarray]:
         """Search from ``start`` (iy, ix) through the known-``free`` cells (ny, nx) bool not
         ``blocked`` (where the robot bumped into something) and not within ``inflate`` cells of a
         wall (an ``observed`` cell not free, or a blocked one: a cell that holds an obstacle's edge
         can read free); the start cell counts as free (the robot stands there). Returns (the nearest
         goal, a flat index or -1; every goal reached, flat indices in increasing order), the goals
         being the ``frontier`` cells not in ``exclude`` and not the start. ``stop``: end at the
-        nearest goal. ``score``: (others (k, 2), radius, beta, step_m, range_m) to return the goal of
-        largest U - beta V instead (see :func:`_flood`)."""
+        nearest goal. ``score``: return the goal of largest G - beta V instead (see :func:`_flood`):
+        ``dict(beta=, step_m=, range_m=)`` with ``others`` (k, 2) and ``radius`` for Burgard's U, or
+        with ``label`` (ny * nx), ``gain`` and ``key`` (per group) for a gain per group."""
         self.gen += 1
         if self.gen >= np.iinfo(np.int32).max:  # after 2e9 searches: start the stamps afresh
             self.seen[:], self.ok[:], self.gen = 0, 0, 1
         found, n = _flood(free, observed, blocked if blocked is not None else np.zeros_like(free), frontier,
                           exclude if exclude is not None else np.zeros_like(free), int(inflate), int(start[0]),
                           int(start[1]), stop, self.parent, self.steps, self.seen, self.ok, self.queue, self.hits,
-                          self.gen, score is not None, *(score or (np.zeros((0, 2)), 1.0, 0.0, 0.0, 1.0)))
+                          self.gen, *_scoring(score))
         return found, np.sort(self.hits[:n])
 
     def path_to(self, goal: int) -> np.ndarray:
@@ -140,6 +154,19 @@ class Flood:
             cells.append(int(self.parent[cells[-1]]))
         flat = np.array(cells[::-1], np.int64)
         return np.column_stack([flat // nx, flat % nx])
+
+
+def _scoring(score: dict | None) -> tuple:
+    """:func:`_flood`'s arguments from score on: mode, others, radius, beta, step_m, range_m, label,
+    gain, key, top."""
+    score = score or {}
+    groups = "gain" in score
+    none_i, none_f = np.zeros(0, np.int64), np.zeros(0)
+    return ((2 if groups else 1) if score else 0, np.asarray(score.get("others", np.zeros((0, 2))), float),
+            float(score.get("radius", 1.0)), float(score.get("beta", 0.0)), float(score.get("step_m", 0.0)),
+            float(score.get("range_m", 1.0)), score.get("label", np.zeros(0, np.int32)),
+            score.get("gain", none_f), score.get("key", none_i),
+            float(score["gain"].max()) if groups and len(score["gain"]) else 1.0)
 
 
 def frontier_cells(p: np.ndarray, observed: np.ndarray, *, free_below: float) -> np.ndarray:
