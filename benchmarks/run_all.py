@@ -7,6 +7,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import bench_export  # noqa: E402
 import bench_field  # noqa: E402
 import bench_frontier  # noqa: E402
 import bench_import  # noqa: E402
@@ -47,7 +48,8 @@ SECTIONS = [("Simulator", "python benchmarks/bench_sim.py", bench_sim, lambda: b
             ("Chapter 8: fields", "python benchmarks/bench_field.py", bench_field, lambda: bench_field.main()),
             ("Chapter 3: the inversion", "python benchmarks/bench_pde.py", bench_pde, lambda: bench_pde.main([])),
             ("Sweeps", "python benchmarks/bench_sweep.py", bench_sweep, lambda: bench_sweep.main([])),
-            ("Import", "python benchmarks/bench_import.py", bench_import, lambda: bench_import.main([]))]
+            ("Import", "python benchmarks/bench_import.py", bench_import, lambda: bench_import.main([])),
+            ("Export to MCAP", "python benchmarks/bench_export.py", bench_export, lambda: bench_export.main([]))]
 
 if __name__ == "__main__":
     import argparse

@@ -1,7 +1,7 @@
 """The ``swarmmap`` command line. Thin: parse, load the scenario, call the library, write the run.
 
 One module per command family (:mod:`~swarmmap.cli.swarm`, :mod:`~swarmmap.cli.chapters`,
-:mod:`~swarmmap.cli.sweep`, :mod:`~swarmmap.cli.info`) on the root group and shared options of
+:mod:`~swarmmap.cli.sweep`, :mod:`~swarmmap.cli.export`, :mod:`~swarmmap.cli.info`) on the root group and shared options of
 :mod:`~swarmmap.cli.base`. Exit codes: 0 success; 2 bad input (one line on stderr, nothing
 written); 1 internal failure.
 """
@@ -13,10 +13,10 @@ import sys
 import click
 
 from ..errors import SwarmmapError
-from . import chapters, info, swarm, sweep
+from . import chapters, export, info, swarm, sweep
 from .base import cli
 
-COMMAND_MODULES = (swarm, chapters, sweep, info)
+COMMAND_MODULES = (swarm, chapters, sweep, export, info)
 """The modules whose commands the root group holds (importing one registers its commands)."""
 
 __all__ = ["cli", "main", "console_main"]
