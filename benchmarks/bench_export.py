@@ -13,14 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
-SIM = """name = "sim-1000"
-seed = 1
-[domain]
-builtin = "complex-20m"
-[swarm]
-robots = 1000
-duration_s = 60.0
-"""
+from bench_thesis_scale import SIM  # the 1,000-robot run it times
 
 
 def _read_inputs(run: Path) -> None:

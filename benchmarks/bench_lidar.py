@@ -89,6 +89,8 @@ def _python_update(m, pose, angles, ranges, *, range_max, sigma=0.0):
         ok = (out[0][:k] >= 0) & (out[0][:k] < g.shape[0]) & (out[1][:k] >= 0) & (out[1][:k] < g.shape[1])
         vals = thesis_l(out[2][:k], z, range_max=range_max, sigma=sigma, p_free=cfg.p_free, p_far=cfg.p_far,
                         p_hit=cfg.p_hit)
+        if k and z < range_max - sigma:
+            vals[k - 1] = cfg.p_hit  # the cell that holds a hit's end
         for cy, cx, v in zip(out[0][:k][ok].tolist(), out[1][:k][ok].tolist(), vals[ok].tolist()):
             cells[(cy, cx)] = max(cells.get((cy, cx), 0.0), v)
     n = cfg.tile_cells

@@ -91,16 +91,22 @@ def test_the_flood_equals_scipys_breadth_first_search():
             assert steps[flood.parent[c]] == steps[c] - 1
 
 
+def _random_map(rng):
+    """Random free, observed and frontier masks of 8-40 cells a side, and a start cell."""
+    ny, nx = rng.integers(8, 40, 2)
+    free = rng.random((ny, nx)) > rng.uniform(0.05, 0.4)
+    observed = free | (rng.random((ny, nx)) > 0.5)
+    frontier = free & (rng.random((ny, nx)) > rng.uniform(0.6, 0.98))
+    return free, observed, frontier, (int(rng.integers(ny)), int(rng.integers(nx)))
+
+
 def test_the_coordinated_flood_chooses_as_a_whole_flood_does():
     """The flood that scores goals as it goes and stops where no farther goal can win picks
     coordinated_goal's cell over every goal a whole flood reaches, on random maps."""
     rng = np.random.default_rng(11)
     for trial in range(60):
-        ny, nx = rng.integers(8, 40, 2)
-        free = rng.random((ny, nx)) > rng.uniform(0.05, 0.4)
-        observed = free | (rng.random((ny, nx)) > 0.5)
-        frontier = free & (rng.random((ny, nx)) > rng.uniform(0.6, 0.98))
-        start = (int(rng.integers(ny)), int(rng.integers(nx)))
+        free, observed, frontier, start = _random_map(rng)
+        ny, nx = free.shape
         others = rng.uniform(0, max(ny, nx), (int(rng.integers(0, 4)), 2)).round()
         beta, radius = float(rng.choice([0.0, 0.5, 1.0, 3.0])), float(rng.uniform(3, 20))
         flood = Flood((ny, nx))
@@ -183,14 +189,11 @@ def test_the_group_scored_flood_chooses_as_a_whole_flood_does():
 
     rng = np.random.default_rng(13)
     for trial in range(60):
-        ny, nx = rng.integers(8, 40, 2)
-        free = rng.random((ny, nx)) > rng.uniform(0.05, 0.4)
-        observed = free | (rng.random((ny, nx)) > 0.5)
-        frontier = free & (rng.random((ny, nx)) > rng.uniform(0.6, 0.98))
+        free, observed, frontier, start = _random_map(rng)
+        ny, nx = free.shape
         labels, n = ndimage.label(frontier, structure=np.ones((3, 3), bool))
         if not n:
             continue
-        start = (int(rng.integers(ny)), int(rng.integers(nx)))
         gain, w = rng.choice([0.0, 0.5, 1.0, 2.0], n), float(rng.choice([0.0, 0.3, 1.0]))
         flood = Flood((ny, nx))
         _, flat = flood(free, observed, frontier, start, stop=False)

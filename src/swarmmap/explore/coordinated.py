@@ -31,7 +31,9 @@ def coordinated_goal(cells_yx: np.ndarray, path_m: np.ndarray, others_yx: np.nda
                      beta: float, range_m: float) -> int:
     """The index into the frontier cells ``cells_yx`` (k, 2) of Burgard's choice: largest U - beta V
     with V = ``path_m`` (k,) / ``range_m`` and U = 1 - sum_j max(0, 1 - |f - t_j| / radius) over the
-    other robots' goal cells ``others_yx`` (j, 2), distances in cells."""
+    other robots' goal cells ``others_yx`` (j, 2), distances in cells. Over every goal a whole
+    flood reaches, this is the reference the scored search of :class:`CoordinatedFrontier` is tested
+    against."""
     utility = np.ones(len(cells_yx))
     for t in others_yx:
         d = np.hypot(*(cells_yx - t).T)

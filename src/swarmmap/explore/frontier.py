@@ -192,14 +192,18 @@ def _frontier_box(free, observed, frontier, y0, y1, x0, x1):
 @njit(cache=True)
 def _read_tile(values, observed, thesis, free_below, obs_out, free_out, y0, x0):
     """A tile whose cell (0, 0) is the grid's (y0, x0) into the masks: observed, and free where
-    observed with P < ``free_below`` (P as :meth:`OccupancyMap.occupancy` gives it)."""
+    observed with P < ``free_below`` (P as :meth:`OccupancyMap.occupancy` gives it; for the
+    thesis's model compared as -ln P against -ln free_below, without an exp per cell)."""
     h, w = min(values.shape[0], obs_out.shape[0] - y0), min(values.shape[1], obs_out.shape[1] - x0)
+    above = -math.log(free_below)  # thesis: P = exp(-L) < free_below where L > -ln free_below, no exp a cell
     for a in range(h):
         for b in range(w):
             o = observed[a, b]
-            p = math.exp(-values[a, b]) if thesis else 1.0 / (1.0 + math.exp(-values[a, b]))
             obs_out[y0 + a, x0 + b] = o
-            free_out[y0 + a, x0 + b] = o and p < free_below
+            if thesis:
+                free_out[y0 + a, x0 + b] = o and values[a, b] > above
+            else:
+                free_out[y0 + a, x0 + b] = o and 1.0 / (1.0 + math.exp(-values[a, b])) < free_below
 
 
 class FrontierMasks:
