@@ -18,8 +18,6 @@ from bench_thesis_scale import SIM  # the 1,000-robot run it times
 
 def _read_inputs(run: Path) -> None:
     """What the export reads, read alone: the reference."""
-    import numpy as np
-
     from swarmmap.io import runfiles
 
     if (run / "poses.parquet").is_file():
@@ -27,8 +25,7 @@ def _read_inputs(run: Path) -> None:
     if (run / "evidence.npz").is_file():
         runfiles.read_maps(run)
     if (run / "maps.npz").is_file():
-        with np.load(run / "maps.npz") as z:
-            z["p_occupied"], z["observed"]
+        runfiles.read_exploration_maps(run)
 
 
 def measure(run: Path, out: Path) -> dict:

@@ -104,37 +104,35 @@ class _Bag:
 
 
 def _poses(bag: _Bag, run_dir: Path, stamp) -> float:
-    """The PoseLog's messages; returns its last time (s)."""
-    from .runfiles import open_poses
+    """The PoseLog's messages, grouped by recorded time over the whole log (a time's rows may lie
+    anywhere in the file); returns its last time (s)."""
+    from .runfiles import read_poses
 
-    m, last = bag.msgs, 0.0
-    log = open_poses(run_dir)
+    m = bag.msgs
+    c = read_poses(run_dir).columns
     PWC, Cov = m.types["geometry_msgs/msg/PoseWithCovarianceStamped"], m.types["geometry_msgs/msg/PoseWithCovariance"]
     PS, PA, TF = (m.types[n] for n in ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/PoseArray",
                                        "tf2_msgs/msg/TFMessage"))
-    for chunk in log.chunks():
-        c = chunk.columns
-        order = np.lexsort((c["robot"], c["t"]))
-        for t in np.unique(c["t"][order]):  # one PoseArray and one TFMessage per recorded time
-            rows = order[c["t"][order] == t]
-            ns, poses, tfs = stamp(t), [], []
-            for k in rows:
-                robot, x, y = int(c["robot"][k]), float(c["x"][k]), float(c["y"][k])
-                cov = np.zeros(36)
-                if "cxx" in c:
-                    cov[[0, 1, 6, 7]] = c["cxx"][k], c["cxy"][k], c["cxy"][k], c["cyy"][k]
-                pose = m.pose(x, y)
-                bag.write(f"/robot_{robot}/pose", "geometry_msgs/msg/PoseWithCovarianceStamped", ns,
-                          PWC(header=m.header(ns, "map"), pose=Cov(pose=pose, covariance=cov)))
-                if "true_x" in c:
-                    bag.write(f"/robot_{robot}/true_pose", "geometry_msgs/msg/PoseStamped", ns,
-                              PS(header=m.header(ns, "map"), pose=m.pose(c["true_x"][k], c["true_y"][k])))
-                poses.append(pose)
-                tfs.append(m.transform(ns, f"robot_{robot}", x, y))
-            bag.write("/robots/poses", "geometry_msgs/msg/PoseArray", ns, PA(header=m.header(ns, "map"), poses=poses))
-            bag.write("/tf", "tf2_msgs/msg/TFMessage", ns, TF(transforms=tfs))
-            last = max(last, float(t))
-    return last
+    order = np.lexsort((c["robot"], c["t"]))
+    times, starts = np.unique(c["t"][order], return_index=True)
+    for t, rows in zip(times, np.split(order, starts[1:])):  # one PoseArray and one TFMessage per recorded time
+        ns, poses, tfs = stamp(t), [], []
+        for k in rows:
+            robot, x, y = int(c["robot"][k]), float(c["x"][k]), float(c["y"][k])
+            cov = np.zeros(36)
+            if "cxx" in c:
+                cov[[0, 1, 6, 7]] = c["cxx"][k], c["cxy"][k], c["cxy"][k], c["cyy"][k]
+            pose = m.pose(x, y)
+            bag.write(f"/robot_{robot}/pose", "geometry_msgs/msg/PoseWithCovarianceStamped", ns,
+                      PWC(header=m.header(ns, "map"), pose=Cov(pose=pose, covariance=cov)))
+            if "true_x" in c:
+                bag.write(f"/robot_{robot}/true_pose", "geometry_msgs/msg/PoseStamped", ns,
+                          PS(header=m.header(ns, "map"), pose=m.pose(c["true_x"][k], c["true_y"][k])))
+            poses.append(pose)
+            tfs.append(m.transform(ns, f"robot_{robot}", x, y))
+        bag.write("/robots/poses", "geometry_msgs/msg/PoseArray", ns, PA(header=m.header(ns, "map"), poses=poses))
+        bag.write("/tf", "tf2_msgs/msg/TFMessage", ns, TF(transforms=tfs))
+    return float(times[-1]) if len(times) else 0.0
 
 
 def _scans(bag: _Bag, run_dir: Path, stamp) -> float:
@@ -175,14 +173,9 @@ def _maps(bag: _Bag, run_dir: Path, ns: int) -> None:
         ros = read_ros_map(run_dir / rundir.ROS_MAP)
         bag.write("/map/metric", "nav_msgs/msg/OccupancyGrid", ns, m.grid(ns, ros.grid, ros.occupancy))
     if (run_dir / rundir.MAPS).is_file():
-        from ..grid import GridGeometry
+        from .runfiles import read_exploration_maps
 
-        try:
-            with np.load(run_dir / rundir.MAPS, allow_pickle=False) as z:
-                p, obs, origin, cell = z["p_occupied"], z["observed"], tuple(z["origin_m"]), tuple(z["cell_m"])
-        except rundir.DAMAGED as exc:
-            raise rundir.unreadable(run_dir, rundir.MAPS, exc) from None
-        grid = GridGeometry(origin_m=origin, cell_m=cell, shape=p.shape[1:])
+        grid, p, obs = read_exploration_maps(run_dir)
         for i in range(len(p)):
             bag.write(f"/robot_{i}/map", "nav_msgs/msg/OccupancyGrid", ns,
                       m.grid(ns, grid, np.where(obs[i], np.rint(100.0 * p[i]), -1)))

@@ -193,6 +193,19 @@ def write_exploration(writer: RunWriter, result, *, threshold: float) -> None:
     write_ros_map(writer.path(ROS_MAP), grid, metric.occupancy_for_ros(ps[0] >= threshold, observed=obs[0]))
 
 
+def read_exploration_maps(run_dir: str | Path):
+    """``maps.npz`` of an exploration: (the grid, every robot's P (robots, ny, nx), observed)."""
+    from ..grid import GridGeometry
+
+    path = _need(run_dir, MAPS, "make one with `swarmmap explore`")
+    try:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
+            p, obs, origin, cell = z["p_occupied"], z["observed"], tuple(z["origin_m"]), tuple(z["cell_m"])
+    except DAMAGED as exc:
+        raise unreadable(run_dir, MAPS, exc) from None
+    return GridGeometry(origin_m=origin, cell_m=cell, shape=p.shape[1:]), p, obs
+
+
 def write_import(writer: RunWriter, imported) -> None:
     """``poses.parquet`` and, where the log has laser scans, ``scans.parquet`` of an imported log
     (:class:`~swarmmap.io.logs.Imported`)."""
