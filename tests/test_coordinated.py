@@ -6,7 +6,7 @@ import pytest
 from swarmmap.explore import ExplorationConfig
 from swarmmap.explore.config import CommunicationConfig
 from swarmmap.explore.coordinated import CoordinatedFrontier, CostFrontier, coordinated_goal
-from swarmmap.explore.frontier import Flood, NearestFrontier
+from swarmmap.explore.frontier import Flood, NearestFrontier, clearance
 from swarmmap.explore.lidar import LidarConfig
 from swarmmap.explore.occupancy import OccupancyConfig
 from swarmmap.grid import GridGeometry
@@ -83,12 +83,30 @@ def test_the_flood_equals_scipys_breadth_first_search():
     ref = csgraph.shortest_path(g.tocsr(), unweighted=True, indices=5 * nx + 6)
     flood = Flood(free.shape)
     for _ in range(2):  # the second search reuses the first's arrays
-        found, hits = flood(free, np.zeros_like(free), np.zeros_like(free), (5, 6), inflate=0, stop=False)
+        found, hits = flood(free, np.zeros_like(free), (5, 6), stop=False)
         assert found == -1 and len(hits) == 0
         steps = np.where(flood.seen == flood.gen, flood.steps, -1)
         np.testing.assert_array_equal(np.where(np.isinf(ref), -1, ref).astype(int), steps)
         for c in np.flatnonzero(steps > 0):  # each parent is one step nearer
             assert steps[flood.parent[c]] == steps[c] - 1
+
+
+def test_clearance_is_the_per_cell_rule():
+    """clearance equals its definition asked cell by cell: free, not blocked, and no observed
+    non-free or blocked cell within inflate cells (Chebyshev, the window cut by the map)."""
+    rng = np.random.default_rng(17)
+    for trial in range(20):
+        free, observed, _, _ = _random_map(rng)
+        blocked = rng.random(free.shape) > 0.97
+        inflate = trial % 3
+        ny, nx = free.shape
+        want = np.zeros_like(free)
+        for y in range(ny):
+            for x in range(nx):
+                win = np.s_[max(y - inflate, 0):y + inflate + 1, max(x - inflate, 0):x + inflate + 1]
+                wall = (observed[win] & ~free[win]) | blocked[win]
+                want[y, x] = free[y, x] and not blocked[y, x] and not wall.any()
+        np.testing.assert_array_equal(clearance(free, observed, blocked, inflate=inflate), want)
 
 
 def _random_map(rng):
@@ -109,14 +127,14 @@ def test_the_coordinated_flood_chooses_as_a_whole_flood_does():
         ny, nx = free.shape
         others = rng.uniform(0, max(ny, nx), (int(rng.integers(0, 4)), 2)).round()
         beta, radius = float(rng.choice([0.0, 0.5, 1.0, 3.0])), float(rng.uniform(3, 20))
-        flood = Flood((ny, nx))
-        _, flat = flood(free, observed, frontier, start, inflate=int(trial % 2), stop=False)
+        flood, drive = Flood((ny, nx)), clearance(free, observed, inflate=int(trial % 2))
+        _, flat = flood(drive, frontier, start, stop=False)
         if not len(flat):
             continue
         cells = np.column_stack([flat // nx, flat % nx])
         want = flat[coordinated_goal(cells, flood.steps[flat] * 0.1, others, radius_cells=radius, beta=beta,
                                      range_m=2.0)]
-        got, _ = flood(free, observed, frontier, start, inflate=int(trial % 2), stop=False,
+        got, _ = flood(drive, frontier, start, stop=False,
                        score=dict(others=others, radius=radius, beta=beta, step_m=0.1, range_m=2.0))
         assert got == want
 
@@ -125,7 +143,7 @@ def test_the_coordinated_flood_chooses_as_a_whole_flood_does():
 def test_incremental_frontier_masks_equal_a_whole_map_recomputation(model):
     """FrontierMasks synced after every scan and exchange (tiles of 16 cells, edge tiles cut by the
     grid, some syncs of a few tiles only) hold the observed, free and frontier cells that
-    frontier_cells computes from the whole map."""
+    frontier_cells computes from the whole map, and the clear cells clearance does."""
     from swarmmap import domains as dm
     from swarmmap.explore.consensus import exchange
     from swarmmap.explore.frontier import FrontierMasks, frontier_cells
@@ -151,6 +169,7 @@ def test_incremental_frontier_masks_equal_a_whole_map_recomputation(model):
             np.testing.assert_array_equal(mk.observed, obs)
             np.testing.assert_array_equal(mk.free, obs & (p < cfg.free_below))
             np.testing.assert_array_equal(mk.frontier, frontier_cells(p, obs, free_below=cfg.free_below))
+            np.testing.assert_array_equal(mk.clear, clearance(obs & (p < cfg.free_below), obs, inflate=1))
 
 
 def test_frontier_groups_are_scipys_labels_of_the_seeded_groups():
@@ -195,15 +214,15 @@ def test_the_group_scored_flood_chooses_as_a_whole_flood_does():
         if not n:
             continue
         gain, w = rng.choice([0.0, 0.5, 1.0, 2.0], n), float(rng.choice([0.0, 0.3, 1.0]))
-        flood = Flood((ny, nx))
-        _, flat = flood(free, observed, frontier, start, stop=False)
+        flood, drive = Flood((ny, nx)), clearance(free, observed, inflate=1)
+        _, flat = flood(drive, frontier, start, stop=False)
         if not len(flat):
             continue
         steps, group = flood.steps[flat], labels.ravel()[flat] - 1
         near = {g: steps[group == g].min() for g in np.unique(group)}
         value = {g: gain[g] - w * (near[g] * 0.1) / 1.0 for g in near}
         best = max(near, key=lambda g: (value[g], -g))
-        got, _ = flood(free, observed, frontier, start, stop=False, score=dict(
+        got, _ = flood(drive, frontier, start, stop=False, score=dict(
             beta=w, step_m=0.1, range_m=1.0, label=(labels.ravel() - 1).astype(np.int32), gain=gain,
             key=np.arange(n)))
         assert labels.ravel()[got] - 1 == best and flood.steps[got] == near[best]

@@ -15,37 +15,33 @@ import math
 
 import numpy as np
 from numba import njit
+from scipy import ndimage
 
 from ..grid import GridGeometry
 from .occupancy import OccupancyMap
 
 
-@njit(cache=True)
-def drivable_at(ok, gen, free, observed, blocked, y, x, inflate, sy, sx):
-    """Whether a robot at (sy, sx) plans through cell (y, x): known-free there, not ``blocked``, and
-    no wall (an observed cell not free, or a blocked one) within ``inflate`` cells (Chebyshev), or
-    the start cell itself. Asked as a search reaches a cell and kept in ``ok`` (ny * nx int32: +gen
-    yes, -gen no, anything else not yet asked in this search), so that a search that stops early
-    never inflates the whole map and a new search need not clear it."""
-    ny, nx = free.shape
-    c = y * nx + x
-    if ok[c] != gen and ok[c] != -gen:
-        start = y == sy and x == sx
-        good = start or (free[y, x] and not blocked[y, x])
-        if good and not start:
-            for yy in range(max(y - inflate, 0), min(y + inflate + 1, ny)):
-                for xx in range(max(x - inflate, 0), min(x + inflate + 1, nx)):
-                    if observed[yy, xx] and (blocked[yy, xx] or not free[yy, xx]):
-                        good = False
-        ok[c] = gen if good else -gen
-    return ok[c] == gen
+def clearance(free: np.ndarray, observed: np.ndarray, blocked: np.ndarray | None = None, *,
+              inflate: int) -> np.ndarray:
+    """The cells (ny, nx) bool a robot plans through, the cell it stands on aside (that one always
+    counts): known-``free``, not ``blocked`` (where it bumped into something) and no wall (an
+    ``observed`` cell not free, or a blocked one) within ``inflate`` cells (Chebyshev; cells off the
+    map are not walls), since a cell that holds an obstacle's edge can read free. Over the whole
+    map; the strategies keep it up to date tile by tile instead (:class:`FrontierMasks` ``clear``
+    and each robot's bumps)."""
+    wall = observed & ~free
+    if blocked is not None:
+        wall |= blocked
+    if inflate > 0:
+        wall = ndimage.binary_dilation(wall, np.ones((2 * inflate + 1,) * 2, bool))
+    return free & ~wall
 
 
 @njit(cache=True)
-def _flood(free, observed, blocked, frontier, exclude, inflate, sy, sx, stop, parent, steps, seen, ok, queue, hits,
-           gen, score, others, radius, beta, step_m, range_m, label, gain, key, top):
-    """Breadth-first search from (sy, sx) over the cells :func:`drivable_at` allows (8-connected, no
-    corner cutting), in the workspace arrays (ny * nx each; a cell is reached in this search where
+def _flood(drive, avoid, frontier, exclude, sy, sx, stop, parent, steps, seen, queue, hits,
+           gen, score, others, radius, beta, step_m, range_m, label, gain, key, order):
+    """Breadth-first search from (sy, sx) over the ``drive`` cells not in ``avoid`` (and the start
+    cell; 8-connected, no corner cutting between two cells it cannot drive), in the workspace arrays (ny * nx each; a cell is reached in this search where
     ``seen`` holds ``gen``, and only there do ``parent`` and ``steps`` hold its values). Goals are
     the ``frontier`` cells not in ``exclude`` and not the start. Returns (the first goal reached as
     a flat index, -1 if none; the number of goals reached, written to ``hits`` in the order they
@@ -60,13 +56,17 @@ def _flood(free, observed, blocked, frontier, exclude, inflate, sy, sx, stop, pa
     2. G = ``gain[label[c]]``, a gain per group of goal cells, each group scored at the first of its
        cells the search reaches; the smallest ``key`` of the group among equals.
 
-    No goal is worth more than ``top`` (1 for U), so no cell farther than V scores above top - beta V:
-    the search ends once that is below the best score so far, with the choice of a whole flood.
-    ``label`` is read at frontier cells only; in 2, a group's ``key`` is made negative once scored."""
-    ny, nx = free.shape
+    No goal not yet reached is worth more than ``top`` (1 for U; in 2 the largest gain of a group
+    not yet reached, ``order`` listing the groups by decreasing gain), so no cell farther than V
+    scores above top - beta V: the search ends once that is below the best score so far, with the
+    choice of a whole flood. ``label`` is read at frontier cells only; in 2, a group's ``key`` is
+    made negative once scored."""
+    ny, nx = drive.shape
     start = sy * nx + sx
     parent[start], steps[start], seen[start], queue[0] = start, 0, gen, start
-    head, tail, found, n_hits, best, best_key = 0, 1, -1, 0, -math.inf, 0
+    head, tail, found, n_hits, best, best_key, top, p = 0, 1, -1, 0, -math.inf, 0, 1.0, 0
+    if score == 2:
+        top = gain[order[0]] if order.shape[0] else -math.inf
     while head < tail:
         c = queue[head]
         head += 1
@@ -90,6 +90,9 @@ def _flood(free, observed, blocked, frontier, exclude, inflate, sy, sx, stop, pa
                     if v > best or (v == best and key[g] < best_key):
                         best, found, best_key = v, c, key[g]
                     key[g] = -1 - key[g]
+                    while p < order.shape[0] and key[order[p]] < 0:
+                        p += 1
+                    top = gain[order[p]] if p < order.shape[0] else -math.inf
             elif found < 0:
                 found = c
                 if stop:
@@ -101,16 +104,20 @@ def _flood(free, observed, blocked, frontier, exclude, inflate, sy, sx, stop, pa
                 y, x = cy + dy, cx + dx
                 if y < 0 or y >= ny or x < 0 or x >= nx or seen[y * nx + x] == gen:
                     continue
-                if not drivable_at(ok, gen, free, observed, blocked, y, x, inflate, sy, sx):
+                if not _drivable(drive, avoid, y, x, sy, sx):
                     continue
-                if dy != 0 and dx != 0 and not (drivable_at(ok, gen, free, observed, blocked, cy, x, inflate, sy, sx)
-                                                and drivable_at(ok, gen, free, observed, blocked, y, cx, inflate, sy,
-                                                                sx)):
+                if dy != 0 and dx != 0 and not (_drivable(drive, avoid, cy, x, sy, sx)
+                                                and _drivable(drive, avoid, y, cx, sy, sx)):
                     continue  # no corner cutting
                 parent[y * nx + x], steps[y * nx + x], seen[y * nx + x] = c, steps[c] + 1, gen
                 queue[tail] = y * nx + x
                 tail += 1
     return found, n_hits
+
+
+@njit(cache=True, inline="always")
+def _drivable(drive, avoid, y, x, sy, sx):
+    return (y == sy and x == sx) or (drive[y, x] and not avoid[y, x])
 
 
 class Flood:
@@ -123,27 +130,26 @@ class Flood:
         size = shape[0] * shape[1]
         self.shape = shape
         self.parent, self.steps, self.queue, self.hits = (np.empty(size, np.int64) for _ in range(4))
-        self.seen, self.ok = np.zeros(size, np.int32), np.zeros(size, np.int32)
+        self.seen = np.zeros(size, np.int32)
         self.gen = 0
 
-    def __call__(self, free, observed, frontier, start, *, exclude=None, blocked=None, inflate: int = 1,
-                 stop: bool = True, score: dict | None = None) -> tuple[int, np.ndarray]:
-        """Search from ``start`` (iy, ix) through the known-``free`` cells (ny, nx) bool not
-        ``blocked`` (where the robot bumped into something) and not within ``inflate`` cells of a
-        wall (an ``observed`` cell not free, or a blocked one: a cell that holds an obstacle's edge
-        can read free); the start cell counts as free (the robot stands there). Returns (the nearest
-        goal, a flat index or -1; every goal reached, flat indices in increasing order), the goals
-        being the ``frontier`` cells not in ``exclude`` and not the start. ``stop``: end at the
-        nearest goal. ``score``: return the goal of largest G - beta V instead (see :func:`_flood`):
-        ``dict(beta=, step_m=, range_m=)`` with ``others`` (k, 2) and ``radius`` for Burgard's U, or
-        with ``label`` (ny * nx), ``gain`` and ``key`` (per group) for a gain per group."""
+    def __call__(self, drive, frontier, start, *, exclude=None, avoid=None, stop: bool = True,
+                 score: dict | None = None) -> tuple[int, np.ndarray]:
+        """Search from ``start`` (iy, ix) through the cells the robot plans through: ``drive`` (ny, nx)
+        bool (as :func:`clearance` gives them) and not ``avoid``, the start cell always (the robot
+        stands there). Returns (the nearest goal, a flat index or -1; every goal reached, flat indices
+        in increasing order), the goals being the ``frontier`` cells not in ``exclude`` and not the
+        start. ``stop``: end at the nearest goal. ``score``: return the goal of largest G - beta V
+        instead (see :func:`_flood`): ``dict(beta=, step_m=, range_m=)`` with ``others`` (k, 2) and
+        ``radius`` for Burgard's U, or with ``label`` (ny * nx), ``gain`` and ``key`` (per group) for
+        a gain per group."""
         self.gen += 1
         if self.gen >= np.iinfo(np.int32).max:  # after 2e9 searches: start the stamps afresh
-            self.seen[:], self.ok[:], self.gen = 0, 0, 1
-        found, n = _flood(free, observed, blocked if blocked is not None else np.zeros_like(free), frontier,
-                          exclude if exclude is not None else np.zeros_like(free), int(inflate), int(start[0]),
-                          int(start[1]), stop, self.parent, self.steps, self.seen, self.ok, self.queue, self.hits,
-                          self.gen, *_scoring(score))
+            self.seen[:], self.gen = 0, 1
+        none = np.zeros_like(drive)
+        found, n = _flood(drive, avoid if avoid is not None else none, frontier,
+                          exclude if exclude is not None else none, int(start[0]), int(start[1]), stop,
+                          self.parent, self.steps, self.seen, self.queue, self.hits, self.gen, *_scoring(score))
         return found, np.sort(self.hits[:n])
 
     def path_to(self, goal: int) -> np.ndarray:
@@ -158,7 +164,7 @@ class Flood:
 
 def _scoring(score: dict | None) -> tuple:
     """:func:`_flood`'s arguments from score on: mode, others, radius, beta, step_m, range_m, label,
-    gain, key, top."""
+    gain, key, order."""
     score = score or {}
     groups = "gain" in score
     none_i, none_f = np.zeros(0, np.int64), np.zeros(0)
@@ -166,7 +172,7 @@ def _scoring(score: dict | None) -> tuple:
             float(score.get("radius", 1.0)), float(score.get("beta", 0.0)), float(score.get("step_m", 0.0)),
             float(score.get("range_m", 1.0)), score.get("label", np.zeros(0, np.int32)),
             score.get("gain", none_f), score.get("key", none_i),
-            float(score["gain"].max()) if groups and len(score["gain"]) else 1.0)
+            np.argsort(-score["gain"], kind="stable") if groups else none_i)
 
 
 def frontier_cells(p: np.ndarray, observed: np.ndarray, *, free_below: float) -> np.ndarray:
@@ -179,14 +185,23 @@ def frontier_cells(p: np.ndarray, observed: np.ndarray, *, free_below: float) ->
 
 
 @njit(cache=True)
-def _frontier_box(free, observed, frontier, y0, y1, x0, x1):
-    """:func:`frontier_cells` of the cells [y0, y1) x [x0, x1), written to ``frontier``."""
+def _frontier_box(free, observed, frontier, clear, y0, y1, x0, x1):
+    """:func:`frontier_cells` and :func:`clearance` (one cell, no bumps) of the cells
+    [y0, y1) x [x0, x1), written to ``frontier`` and ``clear``."""
     ny, nx = free.shape
+    wall = np.zeros(x1 - x0 + 2, np.bool_)  # per row: a wall in the column x - 1 + x0 within a row of it
     for y in range(y0, y1):
+        for x in range(x0 - 1, x1 + 1):
+            wall[x - x0 + 1] = False
+            if 0 <= x < nx:
+                for yy in range(max(y - 1, 0), min(y + 2, ny)):
+                    if observed[yy, x] and not free[yy, x]:
+                        wall[x - x0 + 1] = True
         for x in range(x0, x1):
             frontier[y, x] = free[y, x] and (
                 (y > 0 and not observed[y - 1, x]) or (y < ny - 1 and not observed[y + 1, x])
                 or (x > 0 and not observed[y, x - 1]) or (x < nx - 1 and not observed[y, x + 1]))
+            clear[y, x] = free[y, x] and not (wall[x - x0] or wall[x - x0 + 1] or wall[x - x0 + 2])
 
 
 @njit(cache=True)
@@ -208,13 +223,14 @@ def _read_tile(values, observed, thesis, free_below, obs_out, free_out, y0, x0):
 
 class FrontierMasks:
     """A robot's map as dense masks, kept up to date tile by tile: ``observed``, ``free`` (observed
-    with P < ``free_below``) and ``frontier`` (:func:`frontier_cells`), all (ny, nx) bool. :meth:`sync`
-    reads only the tiles whose contents changed since it last ran (their content ids) and recomputes
-    the frontier cells in them and in the ring of cells round them (a cell's neighbour may lie in
-    the next tile), instead of the whole map per plan."""
+    with P < ``free_below``), ``frontier`` (:func:`frontier_cells`) and ``clear`` (:func:`clearance`
+    with a one-cell margin, bumps aside), all (ny, nx) bool. :meth:`sync` reads only the tiles whose
+    contents changed since it last ran (their content ids) and recomputes the frontier and clear
+    cells in them and in the ring of cells round them (a cell's neighbour may lie in the next tile),
+    instead of the whole map per plan."""
 
     def __init__(self, shape: tuple[int, int], *, free_below: float):
-        self.observed, self.free, self.frontier = (np.zeros(shape, bool) for _ in range(3))
+        self.observed, self.free, self.frontier, self.clear = (np.zeros(shape, bool) for _ in range(4))
         self.free_below = free_below
         self.synced: dict = {}  # tile key -> the content id last read
 
@@ -233,7 +249,7 @@ class FrontierMasks:
             _read_tile(t.values, t.observed, thesis, self.free_below, self.observed, self.free, y0, x0)
             boxes.append((max(y0 - 1, 0), min(y0 + n + 1, ny), max(x0 - 1, 0), min(x0 + n + 1, nx)))
         for box in boxes:
-            _frontier_box(self.free, self.observed, self.frontier, *box)
+            _frontier_box(self.free, self.observed, self.frontier, self.clear, *box)
 
 
 def nearest_frontier(p: np.ndarray, observed: np.ndarray, start: tuple[int, int], *, free_below: float,
@@ -243,9 +259,9 @@ def nearest_frontier(p: np.ndarray, observed: np.ndarray, start: tuple[int, int]
     :class:`Flood` drives through to the nearest frontier (:func:`frontier_cells`) not in
     ``exclude`` (ny, nx) bool, avoiding the ``blocked`` cells; empty where none is reachable. For one
     map held as dense arrays (the strategies keep :class:`FrontierMasks` and one :class:`Flood`)."""
-    flood = Flood(p.shape)
-    goal, _ = flood(observed & (p < free_below), observed, frontier_cells(p, observed, free_below=free_below), start,
-                    exclude=exclude, blocked=blocked, inflate=inflate)
+    flood, free = Flood(p.shape), observed & (p < free_below)
+    goal, _ = flood(clearance(free, observed, blocked, inflate=inflate), frontier_cells(p, observed, free_below=free_below),
+                    start, exclude=exclude)
     return flood.path_to(goal) if goal >= 0 else np.zeros((0, 2), np.int64)
 
 
@@ -267,6 +283,7 @@ class NearestFrontier:
         self.goals: list = [None] * n
         self.black: list = [np.zeros(grid.shape, bool) for _ in range(n)]  # the given-up goals' discs
         self.bumped: list = [np.zeros(grid.shape, bool) for _ in range(n)]
+        self.near_bumped: list = [np.zeros(grid.shape, bool) for _ in range(n)]  # bumped, one cell round
         self.bumps = np.zeros(n, int)  # bumps on the way to the current goal
         self.stuck = np.zeros(n, bool)
         self.pending = np.ones(n, bool)
@@ -285,8 +302,8 @@ class NearestFrontier:
     def _search(self, i: int, start: tuple[int, int], *, inflate: int, stop: bool, score=None):
         """Robot i's :class:`Flood` from ``start`` over its synced masks, its blacklist and bumps."""
         k = self.masks[i]
-        return self.flood(k.free, k.observed, k.frontier, start, exclude=self.black[i], blocked=self.bumped[i],
-                          inflate=inflate, stop=stop, score=score)
+        drive, avoid = (k.clear, self.near_bumped[i]) if inflate else (k.free, self.bumped[i])
+        return self.flood(drive, k.frontier, start, exclude=self.black[i], avoid=avoid, stop=stop, score=score)
 
     def _route(self, i: int, start: tuple[int, int], *, inflate: int) -> np.ndarray:
         """Robot i's path (k, 2) cells to its next goal; the one place the frontier strategies differ."""
@@ -347,7 +364,9 @@ class NearestFrontier:
         ``tried`` (n, 2) m."""
         ok = ok | (step == 0)
         for i in np.flatnonzero(~ok):
-            self.bumped[i][self._cell(tried[i])] = True
+            y, x = self._cell(tried[i])
+            self.bumped[i][y, x] = True
+            self.near_bumped[i][max(y - 1, 0):y + 2, max(x - 1, 0):x + 2] = True
             self.bumps[i] += 1
             if self.bumps[i] >= 3 and self.goals[i] is not None:
                 self._give_up(i)
