@@ -172,32 +172,27 @@ def test_incremental_frontier_masks_equal_a_whole_map_recomputation(model):
             np.testing.assert_array_equal(mk.clear, clearance(obs & (p < cfg.free_below), obs, inflate=1))
 
 
-def test_frontier_groups_are_scipys_labels_of_the_seeded_groups():
+def test_frontier_groups_are_scipys_labels():
     from scipy import ndimage
 
     from swarmmap.explore.coordinated import _frontier_groups
 
     rng = np.random.default_rng(3)
-    for _ in range(30):
+    for trial in range(30):
         ny, nx = rng.integers(5, 30, 2)
         frontier = rng.random((ny, nx)) > rng.uniform(0.4, 0.9)
-        labels, _ = ndimage.label(frontier, structure=np.ones((3, 3), bool))
+        labels, want_n = ndimage.label(frontier, structure=np.ones((3, 3), bool))
         cells = np.flatnonzero(frontier)
-        seeds = np.sort(rng.choice(cells, min(len(cells), int(rng.integers(1, 10))), replace=False)) if len(cells) \
-            else np.zeros(0, np.int64)
-        k = len(seeds)
         mark, label, queue = np.zeros(ny * nx, np.int32), np.zeros(ny * nx, np.int32), np.empty(ny * nx, np.int64)
-        group_of, size, first = (np.empty(k, np.int64) for _ in range(3))
-        n = _frontier_groups(frontier, seeds, mark, label, 1, queue, group_of, size, first)
-        want = labels.ravel()[seeds]
-        assert n == len(np.unique(want))
-        for g in range(n):  # each group: scipy's cells, its first cell in raster order
-            ids = np.unique(want[group_of == g])
-            assert len(ids) == 1
-            members = np.flatnonzero(labels.ravel() == ids[0])
-            assert size[g] == len(members) and first[g] == members.min()
-        # scipy numbers groups in the order of their first cells
-        assert list(np.argsort(first[:n])) == list(np.argsort([want[group_of == g][0] for g in range(n)]))
+        size, sum_y, sum_x = (np.empty(ny * nx, np.int64) for _ in range(3))
+        for gen in (1, 2):  # a second call over the same arrays
+            n = _frontier_groups(frontier, cells, mark, label, gen, queue, size, sum_y, sum_x)
+            assert n == want_n
+            np.testing.assert_array_equal(label[cells], labels.ravel()[cells] - 1)  # scipy's numbering
+            yy, xx = np.divmod(cells, nx)
+            np.testing.assert_array_equal(size[:n], np.bincount(label[cells], minlength=n))
+            np.testing.assert_array_equal(sum_y[:n], np.bincount(label[cells], yy, n))
+            np.testing.assert_array_equal(sum_x[:n], np.bincount(label[cells], xx, n))
 
 
 def test_the_group_scored_flood_chooses_as_a_whole_flood_does():

@@ -62,32 +62,33 @@ class CoordinatedFrontier(NearestFrontier):
 
 
 @njit(cache=True)
-def _frontier_groups(frontier, seeds, mark, label, gen, queue, group_of, size, first):
-    """The 8-connected groups of ``frontier`` (ny, nx) bool that hold the ``seeds`` (flat indices),
-    as scipy.ndimage.label finds them but only those: per seed its group (``group_of``), per group
-    its cells (``size``) and its first cell in raster order (``first``, scipy's label order). A cell
-    belongs to this call's groups where ``mark`` holds ``gen``, its group then in ``label``.
-    Returns the number of groups; costs the seeds' groups, not the map."""
+def _frontier_groups(frontier, cells, mark, label, gen, queue, size, sum_y, sum_x):
+    """The 8-connected groups of ``frontier`` (ny, nx) bool as scipy.ndimage.label numbers them
+    (in raster order of their first cells), its ``cells`` (flat indices, increasing) given: each
+    frontier cell's group in ``label`` (ny * nx, valid where ``mark`` holds ``gen``), per group its
+    cells (``size``) and the sums of their rows and columns (``sum_y``, ``sum_x``: integers, so the
+    centroid is exact). Returns the number of groups. Written here so that the grouping, the counts
+    and the centroids cost one pass over the frontier, not scipy's labelling of the map plus a
+    bincount per plan."""
     ny, nx = frontier.shape
     groups = 0
-    for k in range(seeds.shape[0]):
-        s = seeds[k]
+    for s in cells:
         if mark[s] != gen:
             mark[s], label[s], queue[0] = gen, groups, s
-            head, tail, lo = 0, 1, s
+            head, tail, sy, sx = 0, 1, 0, 0
             while head < tail:
                 c = queue[head]
                 head += 1
-                lo = min(lo, c)
                 cy, cx = c // nx, c % nx
+                sy += cy
+                sx += cx
                 for y in range(max(cy - 1, 0), min(cy + 2, ny)):
                     for x in range(max(cx - 1, 0), min(cx + 2, nx)):
                         if frontier[y, x] and mark[y * nx + x] != gen:
                             mark[y * nx + x], label[y * nx + x], queue[tail] = gen, groups, y * nx + x
                             tail += 1
-            size[groups], first[groups] = tail, lo
+            size[groups], sum_y[groups], sum_x[groups] = tail, sy, sx
             groups += 1
-        group_of[k] = label[s]
     return groups
 
 
@@ -101,6 +102,7 @@ class CostFrontier(NearestFrontier):
         self.heading = np.zeros(self.n)
         size = grid.shape[0] * grid.shape[1]
         self.mark, self.label, self.queue = np.zeros(size, np.int32), np.zeros(size, np.int32), np.empty(size, np.int64)
+        self.size, self.sum_y, self.sum_x = (np.empty(size, np.int64) for _ in range(3))
         self.gen = 0
 
     def steer(self, k, maps, xy, heading, step):
@@ -112,21 +114,16 @@ class CostFrontier(NearestFrontier):
         (s its length, the turn to the centroid of all its cells), then the search scores each
         group at the first of its cells it reaches, d that cell's path length, and ends where no
         farther group can win (:class:`~swarmmap.explore.frontier.Flood`'s ``score``)."""
-        frontier = self.masks[i].frontier
-        cells = np.flatnonzero(frontier)
-        if not len(cells):
-            return np.zeros((0, 2), np.int64)
         self.gen += 1
-        group_of, size, first = np.empty(len(cells), np.int64), np.empty(len(cells), np.int64), np.empty(len(cells), np.int64)
-        n = _frontier_groups(frontier, cells, self.mark, self.label, self.gen, self.queue, group_of, size, first)
-        nx, cell = self.grid.shape[1], min(self.grid.cell_m)
-        centre = np.column_stack([np.bincount(group_of, cells // nx, n), np.bincount(group_of, cells % nx, n)]) \
-            / size[:n, None]
-        to = centre - np.array(start, float)
+        frontier = self.masks[i].frontier
+        n = _frontier_groups(frontier, np.flatnonzero(frontier), self.mark, self.label, self.gen, self.queue,
+                             self.size, self.sum_y, self.sum_x)
+        if not n:
+            return np.zeros((0, 2), np.int64)
+        size, cell = self.size[:n], min(self.grid.cell_m)
+        to = np.column_stack([self.sum_y[:n], self.sum_x[:n]]) / size[:, None] - np.array(start, float)
         turn = np.abs(np.angle(np.exp(1j * (np.arctan2(to[:, 0], to[:, 1]) - self.heading[i]))))
         w_d, w_s, w_h = self.weights
-        key = np.empty(n, np.int64)
-        key[np.argsort(first[:n])] = np.arange(n)  # ties go to the group first in raster order
-        goal, _ = self._search(i, start, inflate=inflate, stop=False, score=dict(
-            beta=w_d, step_m=cell, range_m=1.0, label=self.label, gain=w_s * size[:n] * cell - w_h * turn, key=key))
+        goal, _ = self._search(i, start, inflate=inflate, stop=False, score=dict(  # ties: the group first in raster order
+            beta=w_d, step_m=cell, range_m=1.0, label=self.label, gain=w_s * size * cell - w_h * turn, key=np.arange(n)))
         return self.flood.path_to(goal) if goal >= 0 else np.zeros((0, 2), np.int64)

@@ -146,20 +146,30 @@ class Flood:
         self.gen += 1
         if self.gen >= np.iinfo(np.int32).max:  # after 2e9 searches: start the stamps afresh
             self.seen[:], self.gen = 0, 1
-        none = np.zeros_like(drive)
-        found, n = _flood(drive, avoid if avoid is not None else none, frontier,
-                          exclude if exclude is not None else none, int(start[0]), int(start[1]), stop,
+        found, n = _flood(drive, avoid if avoid is not None else np.zeros_like(drive), frontier,
+                          exclude if exclude is not None else np.zeros_like(drive), int(start[0]), int(start[1]), stop,
                           self.parent, self.steps, self.seen, self.queue, self.hits, self.gen, *_scoring(score))
         return found, np.sort(self.hits[:n])
 
     def path_to(self, goal: int) -> np.ndarray:
         """The cells (k, 2) [iy, ix] from the last search's start to ``goal`` (a flat index it reached)."""
-        nx = self.shape[1]
-        cells = [goal]
-        while self.parent[cells[-1]] != cells[-1]:
-            cells.append(int(self.parent[cells[-1]]))
-        flat = np.array(cells[::-1], np.int64)
-        return np.column_stack([flat // nx, flat % nx])
+        flat = _walk_back(self.parent, goal)
+        return np.column_stack([flat // self.shape[1], flat % self.shape[1]])
+
+
+@njit(cache=True)
+def _walk_back(parent, goal):
+    """The flat cells from the search's start (its own parent) to ``goal``, following ``parent``."""
+    n, c = 1, goal
+    while parent[c] != c:
+        c = parent[c]
+        n += 1
+    out = np.empty(n, np.int64)
+    c = goal
+    for k in range(n - 1, -1, -1):
+        out[k] = c
+        c = parent[c]
+    return out
 
 
 def _scoring(score: dict | None) -> tuple:
@@ -208,17 +218,23 @@ def _frontier_box(free, observed, frontier, clear, y0, y1, x0, x1):
 def _read_tile(values, observed, thesis, free_below, obs_out, free_out, y0, x0):
     """A tile whose cell (0, 0) is the grid's (y0, x0) into the masks: observed, and free where
     observed with P < ``free_below`` (P as :meth:`OccupancyMap.occupancy` gives it; for the
-    thesis's model compared as -ln P against -ln free_below, without an exp per cell)."""
+    thesis's model compared as -ln P against -ln free_below, without an exp per cell). Returns the
+    box [ya, yb) x [xa, xb) of the cells whose masks changed (ya >= yb if none did)."""
     h, w = min(values.shape[0], obs_out.shape[0] - y0), min(values.shape[1], obs_out.shape[1] - x0)
     above = -math.log(free_below)  # thesis: P = exp(-L) < free_below where L > -ln free_below, no exp a cell
+    ya, yb, xa, xb = y0 + h, y0, x0 + w, x0
     for a in range(h):
         for b in range(w):
             o = observed[a, b]
-            obs_out[y0 + a, x0 + b] = o
             if thesis:
-                free_out[y0 + a, x0 + b] = o and values[a, b] > above
+                f = o and values[a, b] > above
             else:
-                free_out[y0 + a, x0 + b] = o and 1.0 / (1.0 + math.exp(-values[a, b])) < free_below
+                f = o and 1.0 / (1.0 + math.exp(-values[a, b])) < free_below
+            y, x = y0 + a, x0 + b
+            if o != obs_out[y, x] or f != free_out[y, x]:
+                obs_out[y, x], free_out[y, x] = o, f
+                ya, yb, xa, xb = min(ya, y), max(yb, y + 1), min(xa, x), max(xb, x + 1)
+    return ya, yb, xa, xb
 
 
 class FrontierMasks:
@@ -226,8 +242,8 @@ class FrontierMasks:
     with P < ``free_below``), ``frontier`` (:func:`frontier_cells`) and ``clear`` (:func:`clearance`
     with a one-cell margin, bumps aside), all (ny, nx) bool. :meth:`sync` reads only the tiles whose
     contents changed since it last ran (their content ids) and recomputes the frontier and clear
-    cells in them and in the ring of cells round them (a cell's neighbour may lie in the next tile),
-    instead of the whole map per plan."""
+    cells round the cells whose masks changed (a box one cell wider than theirs, which may reach
+    into the next tile), instead of the whole map per plan."""
 
     def __init__(self, shape: tuple[int, int], *, free_below: float):
         self.observed, self.free, self.frontier, self.clear = (np.zeros(shape, bool) for _ in range(4))
@@ -246,8 +262,10 @@ class FrontierMasks:
                 continue
             self.synced[key] = t.content
             y0, x0 = key[0] * n, key[1] * n
-            _read_tile(t.values, t.observed, thesis, self.free_below, self.observed, self.free, y0, x0)
-            boxes.append((max(y0 - 1, 0), min(y0 + n + 1, ny), max(x0 - 1, 0), min(x0 + n + 1, nx)))
+            ya, yb, xa, xb = _read_tile(t.values, t.observed, thesis, self.free_below, self.observed, self.free,
+                                        y0, x0)
+            if ya < yb:
+                boxes.append((max(ya - 1, 0), min(yb + 1, ny), max(xa - 1, 0), min(xb + 1, nx)))
         for box in boxes:
             _frontier_box(self.free, self.observed, self.frontier, self.clear, *box)
 
