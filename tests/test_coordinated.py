@@ -40,11 +40,11 @@ def _corridor(left_door=3):
     return _Map(p, obs)
 
 
-def _goals(cls, xy, *, broadcast_m=5.0, **ex):
+def _goals(cls, xy, *, broadcast_m=5.0, heading=0.0, **ex):
     grid = GridGeometry((0.0, 0.0), (0.1, 0.1), (30, 60))
     s = cls(np.ones(len(xy)), exploration=ExplorationConfig(robots=len(xy), **ex), occupancy=OccupancyConfig(),
             grid=grid, lidar=LidarConfig(range_max_m=2.5), communication=CommunicationConfig(broadcast_range_m=broadcast_m))
-    m = _corridor()
+    m, s.heading = _corridor(), np.full(len(xy), heading)  # the headings frontier-cost reads
     s.replan(0, [m] * len(xy), np.asarray(xy, float))
     return [g[1] for g in s.goals]  # the goals' columns
 
@@ -62,6 +62,13 @@ def test_frontier_cost_prefers_a_long_frontier_a_little_farther():
     assert _goals(CostFrontier, [(2.05, 1.55)]) == [56]  # the west door is 18 cells off, the east 35
     assert _goals(CostFrontier, [(2.05, 1.55)], frontier_size_weight=0.0) == [3]  # on distance alone
     assert _goals(CostFrontier, xy, frontier_distance_weight=1.0, frontier_size_weight=0.0) == [56]
+
+
+def test_frontier_cost_weighs_the_turn_to_a_frontier_only_where_asked():
+    xy, far = [(3.05, 1.55)], dict(frontier_distance_weight=1.0, frontier_size_weight=0.0)  # east is 1 cell nearer
+    assert _goals(CostFrontier, xy, heading=np.pi, **far) == [56]  # facing west, the turn unweighted
+    assert _goals(CostFrontier, xy, heading=np.pi, frontier_heading_weight=1.0, **far) == [3]  # a half turn costs pi
+    assert _goals(CostFrontier, xy, heading=0.0, frontier_heading_weight=1.0, **far) == [56]
 
 
 def test_the_flood_equals_scipys_breadth_first_search():

@@ -120,10 +120,11 @@ class CostFrontier(NearestFrontier):
                              self.size, self.sum_y, self.sum_x)
         if not n:
             return np.zeros((0, 2), np.int64)
-        size, cell = self.size[:n], min(self.grid.cell_m)
-        to = np.column_stack([self.sum_y[:n], self.sum_x[:n]]) / size[:, None] - np.array(start, float)
-        turn = np.abs(np.angle(np.exp(1j * (np.arctan2(to[:, 0], to[:, 1]) - self.heading[i]))))
-        w_d, w_s, w_h = self.weights
+        (w_d, w_s, w_h), size, cell = self.weights, self.size[:n], min(self.grid.cell_m)
+        gain = w_s * size * cell
+        if w_h:  # the turn to each group's centroid, worked out only where it is weighted
+            dy, dx = self.sum_y[:n] / size - start[0], self.sum_x[:n] / size - start[1]
+            gain = gain - w_h * np.abs(np.angle(np.exp(1j * (np.arctan2(dy, dx) - self.heading[i]))))
         goal, _ = self._search(i, start, inflate=inflate, stop=False, score=dict(  # ties: the group first in raster order
-            beta=w_d, step_m=cell, range_m=1.0, label=self.label, gain=w_s * size * cell - w_h * turn, key=np.arange(n)))
+            beta=w_d, step_m=cell, range_m=1.0, label=self.label, gain=gain, key=np.arange(n)))
         return self.flood.path_to(goal) if goal >= 0 else np.zeros((0, 2), np.int64)

@@ -362,16 +362,19 @@ class NearestFrontier:
     def steer(self, k: int, maps, xy, heading, step):
         self.replan(k, maps, xy)
         heading, step = heading.copy(), step.copy()
-        for i, path in enumerate(self.paths):
-            while len(path) and np.hypot(*(path[0] - xy[i])) < 1e-6:
-                path = path[1:]
-            self.paths[i] = path
+        for i, path in enumerate(self.paths):  # per robot in floats: numpy calls on rows would dominate
+            x, y = float(xy[i, 0]), float(xy[i, 1])
+            k = 0
+            while k < len(path) and math.hypot(path[k, 0] - x, path[k, 1] - y) < 1e-6:
+                k += 1
+            if k:
+                self.paths[i] = path = path[k:]
             if not len(path):
                 step[i] = 0.0
                 continue
-            d = path[0] - xy[i]
-            heading[i] = np.arctan2(d[1], d[0])
-            step[i] = min(step[i], float(np.hypot(*d)))
+            dx, dy = path[0, 0] - x, path[0, 1] - y
+            heading[i] = math.atan2(dy, dx)
+            step[i] = min(step[i], float(np.hypot(dx, dy)))  # numpy's hypot, as the runs always took
         return heading, step
 
     def movable(self) -> np.ndarray:
