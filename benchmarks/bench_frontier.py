@@ -3,9 +3,9 @@
 Every strategy explores the same office (``swarmmap.domains.generate("office", seed=7)``, 0.05 m
 cells, the thesis's occupancy model, 2 m broadcast range) from the same start for ``--seconds``
 simulated seconds; after one short run each that compiles the kernels, every strategy is timed
-once per round in this process, ``--repeats`` rounds, and each one's best time is kept. Lévy walks are the reference: they pay for the
-lidar, the map updates, the exchanges and the metrics, which every strategy shares, and plan
-nothing. Issue 39's goal: every frontier strategy within 1.5x of Lévy's wall time.
+once per round in this process, ``--repeats`` rounds, and each one's best time is kept. Lévy walks
+are the reference: they pay for the lidar, the map updates, the exchanges and the metrics, which
+every strategy shares, and plan nothing. Issue 39's goal: every frontier strategy within 1.5x of Lévy's wall time.
 """
 from __future__ import annotations
 
