@@ -38,6 +38,12 @@ def _figures(writer: RunWriter, figures: dict) -> None:
         fig.clear()
 
 
+def _panels(writer: RunWriter, panels: dict) -> None:
+    """Keep each interactive panel for the report."""
+    for name, model in panels.items():
+        writer.panel(name, model)
+
+
 def _header(scenario, *, python: bool = True) -> dict:
     """The first keys of a run's ``summary.json``."""
     head = {"swarmmap": __version__, "python": platform.python_version(), "scenario": scenario.name,
@@ -78,6 +84,7 @@ def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True
                             progress=progress, poses_path=writer.path(rundir.POSES))
         _figures(writer, viz.simulation_figures(sim.log, domain,
                                                 show_transmitters=scenario.localization.model == "rssi"))
+        _panels(writer, viz.simulation_panels(sim.log, domain))
         if animate:
             anim = viz.animate_swarm(sim.log, domain)[1]
             writer.animation("swarm.gif", lambda t: viz.save_gif(anim, t))
@@ -110,6 +117,7 @@ def map_log(log, scenario: Scenario, domain, writer: RunWriter, *, progress: Pro
                      truth_topology=(truth_topology or domain.topology()) if with_truth else None, rng=rips_rng)
     runfiles.write_maps(writer, maps)
     _figures(writer, viz.map_figures(maps))
+    _panels(writer, viz.map_panels(maps, domain if with_truth else None))
     out = maps.summary()
     if with_truth and log.has_truth:  # what the robots' data can at best show (the count's ceiling)
         step = scenario.swarm.speed_mps * scenario.swarm.record_every_s
@@ -140,7 +148,7 @@ def remap_run(run_dir, scenario: Scenario, writer: RunWriter, *, progress: Progr
 
 
 def _stage_run(sc, writer: RunWriter, command: str, compute, *, write, figures, summary=lambda r: r.summary(),
-               after=None, domain=None) -> dict:
+               after=None, domain=None, panels=None) -> dict:
     """The one runner of the pde, field and explore stages: the size check, ``scenario.toml``, the
     stage's result (``compute()``), its artefacts (``write(result)``), its figures
     (``figures(result)``, then ``after(result)``), ``summary.json`` (the header and
@@ -151,6 +159,8 @@ def _stage_run(sc, writer: RunWriter, command: str, compute, *, write, figures, 
     out = {**_header(sc, python=False), **summary(result)}
     write(result)
     _figures(writer, figures(result))
+    if panels is not None:
+        _panels(writer, panels(result))
     if after is not None:
         after(result)
     rundir.finish_run(writer, out, title=f"swarmmap {command}: {sc.name}", scenario_toml=toml_text)
@@ -168,7 +178,7 @@ def field_run(sc: FieldScenario, writer: RunWriter, *, progress: ProgressFn | No
             return estimate_field(sc.field, seed=sc.seed, progress=progress)
 
     return _stage_run(sc, writer, "field", compute, write=lambda r: runfiles.write_field(writer, r),
-                      figures=viz.field_figures)
+                      figures=viz.field_figures, panels=viz.field_panels)
 
 
 def field_analysis_run(writer: RunWriter, *, duration_s: float = 50.0) -> dict:
@@ -227,6 +237,7 @@ def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False
                                          "truth": {"betti0": truth.betti0, "betti1": truth.betti1}},
                       write=lambda r: runfiles.write_exploration(writer, r[0], threshold=r[1].threshold),
                       figures=lambda r: viz.exploration_figures(r[0], domain, r[1].persistence),
+                      panels=lambda r: viz.exploration_panels(r[0], domain),
                       after=animation if animate else None)
 
 

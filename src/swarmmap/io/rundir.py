@@ -111,6 +111,7 @@ class RunWriter:
         self.caught: list = []  # the warnings raised while the run computed (run_directory records them)
         figs = root / "figures"
         self.figures: list[str] = sorted(f"figures/{p.name}" for p in figs.glob("*.png")) if figs.is_dir() else []
+        self.panels: dict = {}  # the report's interactive panels by title (swarmmap.viz.interactive)
 
     def path(self, rel: str) -> Path:
         p = self.root / rel
@@ -141,6 +142,10 @@ class RunWriter:
         p = self.file(rel, save)
         self._remember(rel)
         return p
+
+    def panel(self, name: str, model) -> None:
+        """Keep an interactive panel (a Bokeh model) for the report, shown in the order given."""
+        self.panels[name] = model
 
     def _remember(self, rel: str) -> None:
         if rel not in self.figures:
@@ -255,7 +260,8 @@ def finish_run(writer: RunWriter, summary: dict, *, title: str, scenario_toml: s
     if notes:
         summary["warnings"] = notes
     writer.json(SUMMARY, summary)
-    writer.text(REPORT, render_report(summary, writer.figures, title=title, scenario_toml=scenario_toml))
+    writer.text(REPORT, render_report(summary, writer.figures, title=title, scenario_toml=scenario_toml,
+                                      panels=writer.panels))
 
 
 def unreadable(run_dir, name: str, exc: Exception) -> RunDirError:

@@ -2,7 +2,8 @@
 
 Functions are ``plot_*(..., ax=None)`` (``axes=None`` where they draw several panels) and return
 the axes; the ``*_figures`` functions of :mod:`swarmmap.viz.figures` compose the figures of one
-run, and callers decide where they go. No backend is chosen here: figures are
+run, and callers decide where they go; the ``*_panels`` functions of :mod:`swarmmap.viz.interactive`
+do the same for the report's interactive (Bokeh) panels. No backend is chosen here: figures are
 :class:`matplotlib.figure.Figure` objects, saved without pyplot, so a notebook keeps its own
 backend and the CLI picks a headless one.
 """
@@ -14,6 +15,7 @@ from .field import plot_energy, plot_field_reconstruction, plot_gramian_curves, 
 from .pde import plot_active_fraction, plot_feature_estimate
 from .maps import plot_agvd, plot_barcode, plot_free_probability, plot_metric_map, plot_occupancy, plot_segmentation
 from .swarm import animate_exploration, animate_swarm, plot_error_growth, plot_imported, plot_trajectories, save_gif
+from .interactive import exploration_panels, field_panels, map_panels, simulation_panels
 from .figures import (domain_figure, exploration_figures, feature_figures, field_analysis_figures, field_figures,
                       map_figures, route_figure, simulation_figures, sweep_figure)
 
@@ -22,4 +24,5 @@ __all__ = ["new_figure", "ensure_axes", "plot_domain", "plot_trajectories", "plo
            "plot_field_reconstruction", "plot_residuals", "plot_gramian_curves", "plot_energy",
            "plot_feature_estimate", "plot_active_fraction", "domain_figure", "simulation_figures", "map_figures",
            "route_figure", "feature_figures", "field_figures", "field_analysis_figures",
-           "exploration_figures", "sweep_figure"]
+           "exploration_figures", "sweep_figure", "simulation_panels", "map_panels", "exploration_panels",
+           "field_panels"]

@@ -1,0 +1,84 @@
+"""report.html: one self-contained page with the run's headline and interactive panels, checked
+as text and, where Chromium is installed, in the browser (its one JavaScript callback, the time
+slider, moved)."""
+import re
+import shutil
+
+import numpy as np
+import pytest
+
+from swarmmap.cli import main
+from swarmmap.io import runfiles
+from swarmmap.io.report import headline_rows
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report") / "demo"
+    assert main(["--quiet", "demo", "--out", str(out)]) == 0
+    return out
+
+
+def test_the_report_is_one_page_that_needs_no_network(demo_run):
+    page = (demo_run / "report.html").read_text()
+    assert len(page.encode()) < 5 * 2 ** 20  # the issue's budget for the demo's page
+    assert not [a for a in _links(page) if re.match(r"(https?:)?//", a)]  # no script, style or image fetched
+    assert {a for a in _links(page) if not a.startswith("#")} == {f"figures/{p.name}" for p in (demo_run / "figures").glob("*.png")}
+    for panel in ("swarm", "localization", "NEES", "maps", "barcode"):
+        assert f"<h3>{panel}</h3>" in page
+    assert "<th>counted b0, b1</th><td>1, 2</td>" in page and "<th>true b0, b1</th><td>1, 2</td>" in page
+
+
+def _links(page: str) -> list[str]:
+    """Every src and href of the page's tags (what a browser would fetch or link)."""
+    from html.parser import HTMLParser
+
+    found = []
+
+    class Tags(HTMLParser):
+        def handle_starttag(self, tag, attrs):
+            found.extend(v for k, v in attrs if k in ("src", "href") and v)
+
+    Tags().feed(page)
+    return found
+
+
+def test_the_headline_shows_what_the_summary_holds_and_nothing_it_lacks():
+    rows = dict(headline_rows({"topology": {"betti0": 1, "betti1": 3}, "truth": {"betti0": 1, "betti1": None},
+                               "metric": {"mae": 0.25}, "warnings": ["x"]}))
+    assert rows == {"counted b0, b1": "1, 3", "metric map error (MAE)": "0.25"}
+
+
+def _chromium():
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        if shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+@pytest.mark.skipif(_chromium() is None, reason="no Chromium installed (apt-get install chromium; .ci/run does)")
+def test_the_report_renders_and_its_time_slider_moves_the_robots_in_chromium(demo_run, tmp_path):
+    sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
+    log = runfiles.read_poses(demo_run)
+    first = log.columns["t"] == log.columns["t"].min()
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=_chromium(), args=["--no-sandbox"])
+        page = browser.new_page(viewport={"width": 1300, "height": 1000})
+        errors, fetched = [], []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.on("request", lambda r: fetched.append(r.url) if not r.url.startswith(("file:", "data:", "blob:")) else None)
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.goto((demo_run / "report.html").as_uri())
+        page.locator("canvas").first.wait_for()
+        assert page.locator("canvas").count() >= 5  # every panel drew
+        now = "Bokeh.documents[0].get_model_by_name('swarm_now').data"
+        assert page.evaluate(f"{now}.x.length") == 50  # the last frame: every robot
+        page.evaluate("Bokeh.documents[0].get_model_by_name('time').value = 0")
+        got = np.array(page.evaluate(f"Array.from({now}.x)"))
+        title = page.evaluate("Bokeh.documents[0].get_model_by_name('time').title")
+        page.screenshot(path=str(tmp_path / "report.png"), full_page=True)
+        browser.close()
+    assert not errors, errors
+    assert not fetched, fetched  # viewed without network
+    np.testing.assert_allclose(got, log.columns["x"][first].astype(np.float32), rtol=0, atol=0)
+    assert title == "recorded frame" and (tmp_path / "report.png").stat().st_size > 50_000
