@@ -59,6 +59,10 @@ def test_two_dask_workers_give_the_serial_rows_and_a_rerun_skips(sweep_file, tmp
     assert (s["trials"], s["completed"], s["failed"]) == (4, 4, 0)
     report = (tmp_path / "dask" / "report.html").read_text()  # no [[plot]]: the headline number against N
     assert "figures/plot1_metric_mae.png" in report and (tmp_path / "dask" / "figures" / "plot1_metric_mae.png").is_file()
+    # the same plot interactive: a point per trial, a click opening the trial's record
+    assert "<h3>plot 1: metric.mae</h3>" in report and "trials/@trial.json" in report
+    assert all(f'"{r["trial"]}"' in report and (tmp_path / "dask" / "trials" / f'{r["trial"]}.json').is_file()
+               for r in dask)
     stamps = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "serial" / "trials").iterdir()}
     assert main(["-q", "sweep", str(sweep_file), "--out", str(tmp_path / "serial"), "--workers", "0"]) == 0
     assert stamps == {p.name: p.stat().st_mtime_ns for p in (tmp_path / "serial" / "trials").iterdir()}

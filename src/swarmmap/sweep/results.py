@@ -65,7 +65,7 @@ def default_plots(sweep: Sweep, rows: list[dict]) -> list[dict]:
 
 def write_report(sweep: Sweep, out: str | Path, summary: dict, *, rows: list[dict] | None = None) -> list[str]:
     """``figures/*.png`` of the sweep's plots (its ``[[plot]]`` tables, else :func:`default_plots`)
-    and ``report.html``; returns the figures' paths relative to ``out``. ``rows``: the completed
+    and ``report.html`` (each plot of a number also interactive, a point per trial); returns the figures' paths relative to ``out``. ``rows``: the completed
     trials' records (default: read from ``results.parquet``)."""
     from .. import viz
     from ..io import atomic
@@ -73,7 +73,7 @@ def write_report(sweep: Sweep, out: str | Path, summary: dict, *, rows: list[dic
 
     out = Path(out)
     rows = ok_rows(out) if rows is None else rows
-    figures = []
+    figures, panels = [], {}
     for k, spec in enumerate(sweep.plots or default_plots(sweep, rows)):
         if not rows:
             break
@@ -85,6 +85,9 @@ def write_report(sweep: Sweep, out: str | Path, summary: dict, *, rows: list[dic
         name = f"figures/plot{k + 1}_{cols['y'].split('.', 1)[-1].replace('.', '_')}.png"
         atomic.write_png(out / name, viz.sweep_figure(rows, **cols, stat=spec.get("stat", STATS[0])))
         figures.append(name)
+        panel = viz.sweep_panel(rows, **cols)
+        if panel is not None:
+            panels[f"plot {k + 1}: {cols['y'].split('.', 1)[-1]}"] = panel
     atomic.write_text(out / "report.html", render_report(summary, figures, title=f"swarmmap sweep: {out.name}",
-                                                         scenario_toml=sweep.to_toml()))
+                                                         scenario_toml=sweep.to_toml(), panels=panels))
     return figures

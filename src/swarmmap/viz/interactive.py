@@ -189,34 +189,43 @@ def _roadmap(p, graph, *, label: str = "roadmap") -> None:
         p.scatter(*np.array(nodes).T, size=8, color="#ff7f0e", line_color="black", legend_label=label)
 
 
-def map_panels(maps, domain=None, *, route=None) -> dict:
-    """The panels of a :class:`~swarmmap.maps.stage.MapResult`: its layers over the true domain
-    (p_f, the cells occupied at the count's threshold, the segmentation, the AGVD and roadmap, the
-    metric map, a planned ``route`` (k, 2) m) and the barcode with the counted bars marked."""
-    grid, pf = maps.grid, maps.evidence.p_free
+def map_layers_panel(grid, p_free, *, occupied, threshold: float | None = None, labels=None, truth=None, agvd_cells=None,
+                     roadmap=None, domain=None, route=None):
+    """A run's map layers over the true ``domain``, toggled from the legend: p_f (ny, nx), the cells
+    ``occupied`` (at the count's ``threshold`` where given), the segmentation ``labels``, the true occupancy
+    raster, the AGVD cells and ``roadmap`` (networkx, nodes with x, y in m) and a planned ``route``
+    (k, 2) m; the optional ones where given."""
     bounds = domain.bounds_m if domain is not None else grid.bounds_m
     p = _map_figure(bounds, title="maps (click a legend entry to show or hide it)")
-    _layer(p, pf, grid, label="p_f (free probability)")
-    _layer(p, np.where(maps.occupied, 1.0, np.nan), grid, label=f"occupied at threshold {maps.threshold:.2f}",
+    _layer(p, p_free, grid, label="p_f (free probability)")
+    _layer(p, np.where(occupied, 1.0, np.nan), grid,
+           label="occupied cells" if threshold is None else f"occupied at threshold {threshold:.2f}",
            palette=["#222222"], visible=False, alpha=0.7)
-    labels = maps.segmentation.labels
-    if labels.max() > 0:
-        _layer(p, np.where(labels > 0, labels % 10, np.nan), grid, label=f"segmentation ({maps.segmentation.obstacles})",
+    if labels is not None and labels.max() > 0:
+        _layer(p, np.where(labels > 0, labels % 10, np.nan), grid, label=f"segmentation ({int(labels.max())})",
                palette="Category10_10", low=0, high=9, visible=False, alpha=0.7)
-    if maps.truth is not None:
-        _layer(p, np.where(maps.truth, 1.0, np.nan), grid, label="true occupancy (raster)", palette=["#d62728"],
+    if truth is not None:
+        _layer(p, np.where(truth, 1.0, np.nan), grid, label="true occupancy (raster)", palette=["#d62728"],
                visible=False, alpha=0.4)
     if domain is not None:
         _domain(p, domain)
-    if maps.agvd is not None:
-        _layer(p, np.where(maps.agvd.cells, 1.0, np.nan), grid, label="AGVD cells", palette=["#ffbb78"],
-               visible=False)
-    if maps.roadmap is not None:
-        _roadmap(p, maps.roadmap)
+    if agvd_cells is not None:
+        _layer(p, np.where(agvd_cells, 1.0, np.nan), grid, label="AGVD cells", palette=["#ffbb78"], visible=False)
+    if roadmap is not None:
+        _roadmap(p, roadmap)
     if route is not None and len(route):
         p.line(*np.asarray(route, float).T, color="#2ca02c", line_width=3, legend_label="route")
     _finish_legend(p)
-    return {"maps": p, "barcode": barcode_panel(maps.persistence, maps.count)}
+    return p
+
+
+def map_panels(maps, domain=None) -> dict:
+    """The panels of a :class:`~swarmmap.maps.stage.MapResult`: its layers
+    (:func:`map_layers_panel`) and the barcode with the counted bars marked."""
+    layers = map_layers_panel(maps.grid, maps.evidence.p_free, occupied=maps.occupied, threshold=maps.threshold,
+                              labels=maps.segmentation.labels, truth=maps.truth, domain=domain,
+                              agvd_cells=maps.agvd.cells if maps.agvd is not None else None, roadmap=maps.roadmap)
+    return {"maps": layers, "barcode": barcode_panel(maps.persistence, maps.count)}
 
 
 def simulation_panels(log, domain) -> dict:
@@ -285,3 +294,37 @@ def field_panels(result) -> dict:
     return {"field": row(*panels),
             "residual": curves_panel(np.arange(len(res)), {"relative residual": res}, x_label="iteration",
                                      y_label="residual", title="solver residual", log_y=bool((res > 0).all()))}
+
+
+def sweep_panel(rows: list[dict], *, x: str, y: str, hue: str | None = None, facet: str | None = None):
+    """One ``[[plot]]`` of a sweep: every trial's ``y`` against ``x`` (columns of its records), one
+    colour per ``hue`` value, the per-x mean joined; a trial's point shows its keys on hover and
+    opens its record (``trials/<trial>.json``) on a click. ``facet`` goes into the hover. None
+    where ``y`` is a curve (those stay PNG figures)."""
+    from bokeh.models import ColumnDataSource, HoverTool, OpenURL, TapTool
+    from bokeh.palettes import Category10_10
+    from bokeh.plotting import figure
+
+    rows = [r for r in rows if r.get(y) is not None and r.get(x) is not None]
+    if not rows or isinstance(rows[0][y], (list, np.ndarray)) or isinstance(rows[0][x], (list, np.ndarray)):
+        return None
+    named = isinstance(rows[0][x], str)
+    xs = list(dict.fromkeys(str(r[x]) for r in rows)) if named else None
+    short = lambda k: k.split(".", 1)[-1]  # noqa: E731 (the column names without their table)
+    p = figure(title=f"{short(y)} against {short(x)}: one point per trial (click one for its record)", width=620,
+               height=360, tools=_TOOLS + ",tap", x_axis_label=short(x), y_axis_label=short(y),
+               **({"x_range": xs} if named else {}))
+    for k, g in enumerate(sorted({r.get(hue) for r in rows}, key=str) if hue else [None]):
+        sub = [r for r in rows if hue is None or r.get(hue) == g]
+        data = dict(x=[str(r[x]) if named else float(r[x]) for r in sub], y=[float(r[y]) for r in sub],
+                    trial=[str(r.get("trial")) for r in sub], facet=[str(r.get(facet, "")) for r in sub])
+        label = f"{short(hue)} = {g}" if hue else "trials"
+        p.scatter("x", "y", source=ColumnDataSource(data), size=7, color=Category10_10[k % 10], legend_label=label)
+        at = list(dict.fromkeys(data["x"])) if named else sorted(set(data["x"]))
+        means = [float(np.mean([v for u, v in zip(data["x"], data["y"]) if u == a])) for a in at]
+        p.line(at, means, color=Category10_10[k % 10], legend_label=label)
+    p.add_tools(HoverTool(tooltips=[("trial", "@trial"), (short(x), "@x"), (short(y), "@y{0.[0000]}")]
+                          + ([(short(facet), "@facet")] if facet else [])))
+    p.select(type=TapTool).callback = OpenURL(url="trials/@trial.json")
+    _finish_legend(p)
+    return p
