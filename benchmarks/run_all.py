@@ -17,6 +17,7 @@ import bench_memory  # noqa: E402
 import bench_persistence  # noqa: E402
 import bench_pde  # noqa: E402
 import bench_plan  # noqa: E402
+import bench_report  # noqa: E402
 import bench_sim  # noqa: E402
 import bench_sweep  # noqa: E402
 import bench_thesis_scale  # noqa: E402
@@ -49,7 +50,9 @@ SECTIONS = [("Simulator", "python benchmarks/bench_sim.py", bench_sim, lambda: b
             ("Chapter 3: the inversion", "python benchmarks/bench_pde.py", bench_pde, lambda: bench_pde.main([])),
             ("Sweeps", "python benchmarks/bench_sweep.py", bench_sweep, lambda: bench_sweep.main([])),
             ("Import", "python benchmarks/bench_import.py", bench_import, lambda: bench_import.main([])),
-            ("Export to MCAP", "python benchmarks/bench_export.py", bench_export, lambda: bench_export.main([]))]
+            ("Export to MCAP", "python benchmarks/bench_export.py", bench_export, lambda: bench_export.main([])),
+            ("The report in a browser", "python benchmarks/bench_report.py", bench_report,
+             lambda: bench_report.main([]))]
 
 if __name__ == "__main__":
     import argparse

@@ -160,16 +160,10 @@ class Flood:
 @njit(cache=True)
 def _walk_back(parent, goal):
     """The flat cells from the search's start (its own parent) to ``goal``, following ``parent``."""
-    n, c = 1, goal
-    while parent[c] != c:
-        c = parent[c]
-        n += 1
-    out = np.empty(n, np.int64)
-    c = goal
-    for k in range(n - 1, -1, -1):
-        out[k] = c
-        c = parent[c]
-    return out
+    out = [goal]
+    while parent[out[-1]] != out[-1]:
+        out.append(parent[out[-1]])
+    return np.array(out[::-1])
 
 
 def _scoring(score: dict | None) -> tuple:

@@ -72,7 +72,7 @@ def _ellipses(cxx, cxy, cyy, *, nsigma: float = 2.0):
     return 2 * nsigma * major, 2 * nsigma * minor, 0.5 * np.arctan2(2 * cxy, cxx - cyy)
 
 
-def _frames(log, count: int) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+def recorded_frames(log, count: int) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
     """Up to ``count`` recorded times spread over the log: (times s, the rows at them concatenated
     frame after frame, the offsets (count + 1) of each frame's rows)."""
     from ..poselog import unique_values
@@ -98,7 +98,7 @@ def swarm_panel(log, domain, *, frames: int = 60, nsigma: float = 2.0):
     from bokeh.layouts import column
     from bokeh.models import ColumnDataSource, CustomJS, Slider
 
-    times, rows, offsets = _frames(log, frames)
+    times, rows, offsets = recorded_frames(log, frames)
     data = {"x": rows["x"].astype(np.float32), "y": rows["y"].astype(np.float32)}
     if "cxx" in rows:
         w, h, a = _ellipses(rows["cxx"], rows["cxy"], rows["cyy"], nsigma=nsigma)
