@@ -19,6 +19,13 @@ def demo_run(tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="module")
+def explore_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report") / "explore"
+    assert main(["--quiet", "explore", "explore-demo", "--out", str(out)]) == 0
+    return out
+
+
 def test_the_report_is_one_page_that_needs_no_network(demo_run):
     page = (demo_run / "report.html").read_text()
     assert len(page.encode()) < 5 * 2 ** 20  # the budget for the demo's page
@@ -82,3 +89,24 @@ def test_the_report_renders_and_its_time_slider_moves_the_robots_in_chromium(dem
     assert not fetched, fetched  # viewed without network
     np.testing.assert_allclose(got, log.columns["x"][first].astype(np.float32), rtol=0, atol=0)
     assert title == "recorded frame" and (tmp_path / "report.png").stat().st_size > 50_000
+
+
+@pytest.mark.skipif(_chromium() is None, reason="no Chromium installed (apt-get install chromium; .ci/run does)")
+def test_an_explorations_slider_shows_robot_0s_map_growing_in_chromium(explore_run):
+    sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
+    unseen = "Array.from(Bokeh.documents[0].get_model_by_name('explore_map_now').data.image[0]).filter(v => v == 255).length"
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=_chromium(), args=["--no-sandbox"])
+        page = browser.new_page()
+        errors = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto((explore_run / "report.html").as_uri())
+        page.locator("canvas").first.wait_for()
+        at_end = page.evaluate(unseen)
+        page.evaluate("Bokeh.documents[0].get_model_by_name('explore_time').value = 0")
+        at_start = page.evaluate(unseen)
+        robots = page.evaluate("Bokeh.documents[0].get_model_by_name('explore_now').data.x.length")
+        browser.close()
+    assert not errors, errors
+    assert at_start > at_end  # a robot never forgets a cell: fewer unobserved cells at the end
+    assert robots == 6  # explore-demo's robots

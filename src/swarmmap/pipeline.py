@@ -225,7 +225,7 @@ def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False
     def compute():
         result = explore(domain, exploration=sc.exploration, lidar=sc.lidar, occupancy=sc.occupancy,
                          communication=sc.communication, rng=np.random.default_rng(sc.seed),
-                         frames=60 if animate else 0, progress=progress)
+                         frames=60 if animate else 30, progress=progress)  # 30: the report's time slider
         return result, assess(result, domain)
 
     def animation(r):

@@ -22,7 +22,7 @@ _HEADLINE = (
     ("mean localization error (m)", "simulation.mean_error_m"), ("mean NEES (2 if consistent)", "simulation.mean_nees"),
     ("roadmap", ("roadmap.nodes", "roadmap.edges", "roadmap.length_m")),
     ("route length (m)", "route.length_m"),
-    ("strategy", "explore.strategy"), ("swarm coverage at the end", "explore.coverage_union_final"),
+    ("strategy", "explore.strategy"), ("lidar robots", "explore.robots"), ("explored (s)", "explore.duration_s"), ("swarm coverage at the end", "explore.coverage_union_final"),
     ("time to 90 % coverage (s)", "explore.time_to_90pct_coverage_s"),
     ("map balanced accuracy (union)", "explore.map_accuracy.union.balanced_accuracy"),
     ("occupied IoU (union)", "explore.map_accuracy.union.iou_occupied"),

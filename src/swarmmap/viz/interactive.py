@@ -247,7 +247,8 @@ def simulation_panels(log, domain) -> dict:
 
 def exploration_panels(result, domain) -> dict:
     """The panels of an exploration: each robot's map (P of occupancy, observed cells) and their
-    union over the true domain with the robots' final positions, and coverage and entropy against
+    union over the true domain with the robots' final positions, with kept frames the robots and
+    robot 0's map over time (:func:`exploration_frames_panel`), and coverage and entropy against
     time."""
     maps = result.maps
     grid = maps[0].grid
@@ -263,13 +264,56 @@ def exploration_panels(result, domain) -> dict:
     _domain(p, domain)
     p.scatter(result.poses[:, 0], result.poses[:, 1], size=7, color="#d62728", legend_label="robots (end)")
     _finish_legend(p)
+    out = {"maps": p}
+    if result.frames:
+        out["over time"] = exploration_frames_panel(result, domain)
     t = result.times_s
     cov = {"union": result.coverage_union, "robot mean": result.coverage.mean(axis=1)}
     cov.update({f"robot {i}": result.coverage[:, i] for i in range(min(6, result.coverage.shape[1]))})
-    return {"maps": p,
-            "coverage": curves_panel(t, cov, x_label="t (s)", y_label="coverage", title="coverage"),
+    return {**out, "coverage": curves_panel(t, cov, x_label="t (s)", y_label="coverage", title="coverage"),
             "entropy": curves_panel(t, {"robot mean": result.entropy_bits.mean(axis=1)}, x_label="t (s)",
                                     y_label="bits", title="map entropy")}
+
+
+def exploration_frames_panel(result, domain, *, max_px: int = 120):
+    """An exploration's kept frames (:func:`~swarmmap.explore.run.explore` with ``frames``) behind a
+    slider: the robots over the domain beside robot 0's map at that time (every cell, or every k-th
+    so that neither side exceeds ``max_px``; black occupied, white free, blue-grey unobserved)."""
+    from bokeh.layouts import column, row
+    from bokeh.models import ColumnDataSource, CustomJS, LinearColorMapper, Slider
+
+    grid = result.maps[0].grid
+    step = max(1, -(-max(grid.shape) // max_px))
+    times = [float(t) for t, _, _ in result.frames]
+    every = ColumnDataSource({"x": [xy[:, 0].astype(np.float32) for _, xy, _ in result.frames],
+                              "y": [xy[:, 1].astype(np.float32) for _, xy, _ in result.frames],
+                              "image": [np.ascontiguousarray(img[::step, ::step]) for _, _, img in result.frames]},
+                             name="explore_frames")
+    last = len(times) - 1
+    robots = ColumnDataSource({"x": every.data["x"][last], "y": every.data["y"][last]}, name="explore_now")
+    image = ColumnDataSource({"image": [every.data["image"][last]]}, name="explore_map_now")
+    left = _map_figure(domain.bounds_m, title=f"t = {times[last]:.0f} s", width=420)
+    _domain(left, domain)
+    left.scatter("x", "y", source=robots, size=6, color="#d62728", legend_label="robots")
+    me = ColumnDataSource({"x": robots.data["x"][:1], "y": robots.data["y"][:1]})
+    left.scatter("x", "y", source=me, size=12, fill_alpha=0, line_color="#2ca02c", line_width=2,
+                 legend_label="robot 0")
+    _finish_legend(left)
+    right = _map_figure(grid.bounds_m, title="robot 0's map", width=420)
+    (ny, nx), (dx, dy), (x0, y0) = grid.shape, grid.cell_m, grid.origin_m
+    palette = [f"#{v:02x}{v:02x}{v:02x}" for v in range(255)] + ["#c8d0dc"]  # 254 (1 - P) observed, 255 not
+    right.image("image", source=image, x=x0, y=y0, dw=nx * dx, dh=ny * dy,
+                color_mapper=LinearColorMapper(palette=palette, low=0, high=255))
+    slider = Slider(start=0, end=max(last, 1), value=last, step=1, title="kept frame", width=840,
+                    disabled=last == 0, name="explore_time")
+    slider.js_on_change("value", CustomJS(args=dict(every=every, robots=robots, me=me, image=image, times=times,
+                                                    title=left.title), code="""
+        const k = cb_obj.value, x = every.data.x[k], y = every.data.y[k];
+        robots.data = {x: x, y: y};
+        me.data = {x: x.slice(0, 1), y: y.slice(0, 1)};
+        image.data = {image: [every.data.image[k]]};
+        title.text = `t = ${times[k].toFixed(0)} s`;"""))
+    return column(row(left, right), slider)
 
 
 def field_panels(result) -> dict:
