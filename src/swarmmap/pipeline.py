@@ -206,7 +206,7 @@ def pde_run(sc: PdeScenario, writer: RunWriter, *, progress: ProgressFn | None =
             return map_feature(domain, sc.pde, seed=sc.seed, progress=progress)
 
     return _stage_run(sc, writer, "pde", compute, write=lambda r: runfiles.write_feature(writer, r),
-                      figures=viz.feature_figures, domain=domain)
+                      figures=viz.feature_figures, panels=viz.feature_panels, domain=domain)
 
 
 def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False,

@@ -16,13 +16,15 @@ import numpy as np
 _TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
 
 
-def _map_figure(bounds_m, *, title: str, width: int = 560):
-    """An empty equal-aspect figure over ``bounds_m`` (xmin, xmax, ymin, ymax), metres."""
+def _map_figure(bounds_m, *, title: str, width: int = 420):
+    """An empty figure over ``bounds_m`` (xmin, xmax, ymin, ymax), metres, a metre as long across as
+    up: its plot area ``width`` pixels wide (at most 640 high; the legend and axes outside it)."""
     from bokeh.plotting import figure
 
     xmin, xmax, ymin, ymax = bounds_m
-    height = int(width * (ymax - ymin) / max(xmax - xmin, 1e-9)) + 40
-    p = figure(title=title, width=width, height=min(max(height, 240), 900), match_aspect=True, tools=_TOOLS,
+    ratio = (ymax - ymin) / max(xmax - xmin, 1e-9)
+    width = int(min(width, 640 / ratio))
+    p = figure(title=title, frame_width=width, frame_height=int(round(width * ratio)), tools=_TOOLS,
                x_range=(xmin, xmax), y_range=(ymin, ymax), x_axis_label="x (m)", y_axis_label="y (m)")
     p.grid.visible = False
     return p
@@ -117,7 +119,7 @@ def swarm_panel(log, domain, *, frames: int = 60, nsigma: float = 2.0):
     if "tx" in data:
         p.scatter("tx", "ty", source=now, size=5, color="#d62728", legend_label="true position")
     _finish_legend(p)
-    slider = Slider(start=0, end=max(last, 1), value=last, step=1, title="recorded frame", width=560,
+    slider = Slider(start=0, end=max(last, 1), value=last, step=1, title="recorded frame", width=520,
                     disabled=last == 0, name="time")
     slider.js_on_change("value", CustomJS(args=dict(every=every, now=now, offsets=offsets, times=times.tolist(),
                                                     title=p.title), code="""
@@ -292,19 +294,19 @@ def exploration_frames_panel(result, domain, *, max_px: int = 120):
     last = len(times) - 1
     robots = ColumnDataSource({"x": every.data["x"][last], "y": every.data["y"][last]}, name="explore_now")
     image = ColumnDataSource({"image": [every.data["image"][last]]}, name="explore_map_now")
-    left = _map_figure(domain.bounds_m, title=f"t = {times[last]:.0f} s", width=420)
+    left = _map_figure(domain.bounds_m, title=f"t = {times[last]:.0f} s", width=360)
     _domain(left, domain)
     left.scatter("x", "y", source=robots, size=6, color="#d62728", legend_label="robots")
     me = ColumnDataSource({"x": robots.data["x"][:1], "y": robots.data["y"][:1]})
     left.scatter("x", "y", source=me, size=12, fill_alpha=0, line_color="#2ca02c", line_width=2,
                  legend_label="robot 0")
     _finish_legend(left)
-    right = _map_figure(grid.bounds_m, title="robot 0's map", width=420)
+    right = _map_figure(grid.bounds_m, title="robot 0's map", width=360)
     (ny, nx), (dx, dy), (x0, y0) = grid.shape, grid.cell_m, grid.origin_m
     palette = [f"#{v:02x}{v:02x}{v:02x}" for v in range(255)] + ["#c8d0dc"]  # 254 (1 - P) observed, 255 not
     right.image("image", source=image, x=x0, y=y0, dw=nx * dx, dh=ny * dy,
                 color_mapper=LinearColorMapper(palette=palette, low=0, high=255))
-    slider = Slider(start=0, end=max(last, 1), value=last, step=1, title="kept frame", width=840,
+    slider = Slider(start=0, end=max(last, 1), value=last, step=1, title="kept frame", width=760,
                     disabled=last == 0, name="explore_time")
     slider.js_on_change("value", CustomJS(args=dict(every=every, robots=robots, me=me, image=image, times=times,
                                                     title=left.title), code="""
@@ -372,3 +374,23 @@ def sweep_panel(rows: list[dict], *, x: str, y: str, hue: str | None = None, fac
     p.select(type=TapTool).callback = OpenURL(url="trials/@trial.json")
     _finish_legend(p)
     return p
+
+
+def feature_panels(result) -> dict:
+    """The panels of a chapter-3 feature map (:class:`~swarmmap.pde.experiment.FeatureMap`): the true
+    feature, the estimate K and the indicator as layers over the square, and the objective per
+    iteration."""
+    from ..grid import GridGeometry
+
+    K, size = result.inversion.K, float(result.size_m)
+    grid = GridGeometry((0.0, 0.0), (size / K.shape[1], size / K.shape[0]), K.shape)
+    p = _map_figure((0.0, size, 0.0, size), title="feature (click a legend entry to show or hide it)")
+    _layer(p, K, grid, label="estimated K")
+    _layer(p, np.asarray(result.truth, float), grid, label="true feature", visible=False)
+    _layer(p, np.where(result.indicator.K, 1.0, np.nan), grid, label="indicator", palette=["#d62728"], alpha=0.5,
+           visible=False)
+    _finish_legend(p)
+    history = np.asarray(result.inversion.history, float)
+    return {"feature": p, "objective": curves_panel(np.arange(len(history)), {"J / J0": history / history[0]},
+                                                    x_label="iteration", y_label="J / J0", title="objective",
+                                                    log_y=bool((history > 0).all()))}
