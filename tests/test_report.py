@@ -110,3 +110,18 @@ def test_an_explorations_slider_shows_robot_0s_map_growing_in_chromium(explore_r
     assert not errors, errors
     assert at_start > at_end  # a robot never forgets a cell: fewer unobserved cells at the end
     assert robots == 6  # explore-demo's robots
+
+
+def test_an_imported_logs_and_its_occupancy_grids_reports_draw_the_log(tmp_path):
+    """A CARMEN log (a robot driving 2 m east past a wall 1-2 m to its north) through ``import``
+    and ``map occupancy``: each report has its panel, the laser hits and the path in its data."""
+    lines = [f"FLASER 3 1.5 1.2 1.5 {0.1 * k:.2f} 0.0 0.0 {0.1 * k:.2f} 0.0 0.0 {100 + 0.2 * k:.1f} h 0\n"
+             for k in range(20)]
+    (tmp_path / "a.log").write_text("".join(lines))
+    assert main(["-q", "import", str(tmp_path / "a.log"), "--out", str(tmp_path / "run"), "--sigma-m", "0.1"]) == 0
+    page = (tmp_path / "run" / "report.html").read_text()
+    assert "<h3>log</h3>" in page and "laser hits" in page and "paths (1 robots)" in page
+    assert main(["-q", "map", "occupancy", str(tmp_path / "run")]) == 0
+    page = (tmp_path / "run" / "report.html").read_text()
+    assert "<h3>occupancy</h3>" in page and "1 - P (observed cells)" in page
+    assert "<th>occupied, free, unknown cells</th>" in page

@@ -293,6 +293,7 @@ def import_run(source, writer: RunWriter, *, format: str = "auto", topics=None, 
     viz.plot_imported(imported.log, imported.scans, ax=ax, title=f"{summary['import']['format']}: "
                       f"{summary['import']['samples']} poses, {summary['import']['scans']} scans")
     writer.figure("trajectories.png", fig)
+    _panels(writer, viz.import_panels(imported.log, imported.scans))
     summary["elapsed_s"] = round(time.perf_counter() - t0, 3)
     rundir.finish_run(writer, summary, title=f"swarmmap import: {summary['import']['source']}")
     return summary
@@ -318,6 +319,8 @@ def occupancy_run(run_dir, writer: RunWriter, *, config, progress=None) -> dict:
     viz.plot_occupancy(p, obs, m.grid, ax=ax, threshold=config.fixed_threshold,
                        title=f"occupancy ({config.model}, {config.resolution_m:g} m cells; unknown grey)")
     writer.figure("occupancy.png", fig)
+    writer.panel("occupancy", viz.occupancy_panel(p, obs, m.grid, threshold=config.fixed_threshold,
+                                                  log=runfiles.read_poses(run_dir)))
     seconds = time.perf_counter() - t0
     summary = {**rundir.read_summary(run_dir),
                "occupancy": {"model": config.model, "resolution_m": config.resolution_m, **counts,

@@ -30,7 +30,8 @@ _HEADLINE = (
     ("sensor nodes", "n_nodes"), ("field relative error", "relative_error"),
     ("feature", "feature"), ("feature IoU", "iou"),
     ("imported", ("import.format", "import.samples", "import.scans")),
-    ("occupied, free, unknown cells", ("occupancy.occupied", "occupancy.free", "occupancy.unknown")),
+    ("occupied, free, unknown cells", ("occupancy.occupied_cells", "occupancy.free_cells", "occupancy.unknown_cells")),
+    ("occupancy model, cell (m)", ("occupancy.model", "occupancy.resolution_m")),
     ("trials, completed, failed", ("trials", "completed", "failed")),
 )
 

@@ -15,8 +15,8 @@ from .field import plot_energy, plot_field_reconstruction, plot_gramian_curves, 
 from .pde import plot_active_fraction, plot_feature_estimate
 from .maps import plot_agvd, plot_barcode, plot_free_probability, plot_metric_map, plot_occupancy, plot_segmentation
 from .swarm import animate_exploration, animate_swarm, plot_error_growth, plot_imported, plot_trajectories, save_gif
-from .interactive import (exploration_panels, feature_panels, field_panels, map_layers_panel, map_panels, simulation_panels,
-                          sweep_panel)
+from .interactive import (exploration_panels, feature_panels, field_panels, import_panels, map_layers_panel,
+                          map_panels, occupancy_panel, simulation_panels, sweep_panel)
 from .figures import (domain_figure, exploration_figures, feature_figures, field_analysis_figures, field_figures,
                       map_figures, route_figure, simulation_figures, sweep_figure)
 
@@ -26,4 +26,5 @@ __all__ = ["new_figure", "ensure_axes", "plot_domain", "plot_trajectories", "plo
            "plot_feature_estimate", "plot_active_fraction", "domain_figure", "simulation_figures", "map_figures",
            "route_figure", "feature_figures", "field_figures", "field_analysis_figures",
            "exploration_figures", "sweep_figure", "simulation_panels", "map_panels", "exploration_panels",
-           "field_panels", "map_layers_panel", "sweep_panel", "feature_panels"]
+           "field_panels", "map_layers_panel", "sweep_panel", "feature_panels",
+           "import_panels", "occupancy_panel"]

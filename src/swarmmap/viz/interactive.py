@@ -394,3 +394,58 @@ def feature_panels(result) -> dict:
     return {"feature": p, "objective": curves_panel(np.arange(len(history)), {"J / J0": history / history[0]},
                                                     x_label="iteration", y_label="J / J0", title="objective",
                                                     log_y=bool((history > 0).all()))}
+
+
+def _paths(p, log, *, points: int = 2000) -> None:
+    """Every robot's path of ``log`` (at most ``points`` points each, evenly spread), one legend entry."""
+    xs, ys = [], []
+    for rid in np.unique(log["robot"]):
+        sel = np.flatnonzero(log["robot"] == rid)
+        sel = sel[np.argsort(log["t"][sel], kind="stable")]
+        sel = sel[np.unique(np.linspace(0, len(sel) - 1, min(points, len(sel))).round().astype(int))]
+        xs.append(log["x"][sel].tolist())
+        ys.append(log["y"][sel].tolist())
+    p.multi_line(xs, ys, color="#1f77b4", line_width=1, legend_label=f"paths ({len(xs)} robots)")
+
+
+def import_panels(log, scans=None, *, hits: int = 20000) -> dict:
+    """The panel of an imported log: every robot's path and, where it has laser scans, up to
+    ``hits`` of their hit points spread over the scans (the floor plan a reader recognises)."""
+    x, y = np.asarray(log["x"], float), np.asarray(log["y"], float)
+    pts = [(x.min(), x.max(), y.min(), y.max())]
+    if scans is not None and len(scans):
+        per = max(1, hits // len(scans))
+        hx, hy = [], []
+        for k in range(len(scans)):
+            r = scans.ranges[k]
+            pick = np.linspace(0, len(r) - 1, min(per, len(r))).astype(int)
+            pick = pick[(r[pick] < scans["range_max"][k]) & (r[pick] > 0)]
+            a = scans["theta"][k] + scans.angles(k)[pick]
+            hx.append(scans["x"][k] + r[pick] * np.cos(a))
+            hy.append(scans["y"][k] + r[pick] * np.sin(a))
+        hx, hy = np.concatenate(hx), np.concatenate(hy)
+        if len(hx):
+            pts.append((hx.min(), hx.max(), hy.min(), hy.max()))
+    lo = np.min([q[::2] for q in pts], axis=0)
+    hi = np.max([q[1::2] for q in pts], axis=0)
+    pad = 0.03 * float(max(hi - lo)) + 1e-3
+    p = _map_figure((lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad), title="the log (click a legend entry to "
+                    "show or hide it)", width=560)
+    if scans is not None and len(scans) and len(hx):
+        p.scatter(hx.astype(np.float32), hy.astype(np.float32), size=1.5, color="#555555", legend_label="laser hits")
+    _paths(p, log)
+    _finish_legend(p)
+    return {"log": p}
+
+
+def occupancy_panel(p_occupied, observed, grid, *, threshold: float, log=None):
+    """An occupancy grid of a log's scans: 1 - P in grey where observed (unobserved transparent), the
+    cells at or above ``threshold`` as a layer of their own, and the robots' paths of ``log``."""
+    p = _map_figure(grid.bounds_m, title="occupancy (click a legend entry to show or hide it)", width=560)
+    _layer(p, np.where(observed, 1.0 - p_occupied, np.nan), grid, label="1 - P (observed cells)", palette="Greys256")
+    _layer(p, np.where(observed & (p_occupied >= threshold), 1.0, np.nan), grid, label=f"occupied (P >= {threshold:g})",
+           palette=["#d62728"], visible=False, alpha=0.8)
+    if log is not None:
+        _paths(p, log)
+    _finish_legend(p)
+    return p
