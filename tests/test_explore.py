@@ -133,6 +133,13 @@ def test_frames_and_the_animation(tmp_path):
     p, obs = r.maps[0].occupancy()
     np.testing.assert_array_equal(img == 255, ~obs)
     np.testing.assert_allclose(img[obs] / 254.0, 1 - p[obs], atol=0.5 / 254)
+    lidar = LidarConfig()
+    assert len(r.frame_scans) == 5  # each frame keeps every robot's last scan
+    for (t, xy, _), (ts, poses, ranges) in zip(r.frames, r.frame_scans):
+        assert t - 1.0 / lidar.rate_hz < ts <= t and poses.shape == (3, 3) and ranges.shape == (3, lidar.beams)
+        assert ranges.dtype == np.float32 and (ranges >= 0).all() and (ranges <= lidar.range_max_m).all()
+        if ts == t:
+            np.testing.assert_array_equal(poses[:, :2], xy)
     fig, anim = viz.animate_exploration(r, d)
     viz.save_gif(anim, tmp_path / "e.gif")
     assert (tmp_path / "e.gif").stat().st_size > 1000

@@ -114,6 +114,27 @@ def test_a_carmen_log_through_import_then_export_keeps_every_scan(tmp_path):
                                kept["theta"], atol=1e-12)
 
 
+def test_an_exploration_exports_its_kept_scans_and_every_robots_map(tmp_path):
+    from swarmmap.io.runfiles import read_exploration_maps, read_scans
+
+    run = tmp_path / "run"
+    assert main(["-q", "explore", "explore-demo", "--out", str(run)]) == 0
+    assert main(["-q", "export", str(run), "--to", str(tmp_path / "e.mcap")]) == 0
+    got, _ = _read_mcap(tmp_path / "e.mcap")
+    kept, (_, p, obs) = read_scans(run), read_exploration_maps(run)
+    robots = len(p)
+    assert len(kept) == 30 * robots  # the report's 30 frames, every robot's last scan at each
+    for i in range(robots):
+        rows = np.flatnonzero(kept["robot"] == i)
+        msgs = got[f"/robot_{i}/scan"]
+        assert len(msgs) == len(rows) == 30
+        for k, (_, m) in zip(rows, msgs):
+            np.testing.assert_array_equal(np.asarray(m.ranges), kept.ranges[k].astype(np.float32))
+        (_, grid_msg), = got[f"/robot_{i}/map"]
+        cells = np.asarray(grid_msg.data).reshape(p[i].shape)
+        np.testing.assert_array_equal(cells == -1, ~obs[i])
+
+
 def test_bad_targets_exit_2_and_write_nothing(demo, tmp_path, capsys):
     notrun = tmp_path / "notrun"
     notrun.mkdir()

@@ -106,10 +106,11 @@ def test_an_explorations_slider_shows_robot_0s_map_growing_in_chromium(explore_r
         page.evaluate("Bokeh.documents[0].get_model_by_name('explore_time').value = 0")
         at_start = page.evaluate(unseen)
         robots = page.evaluate("Bokeh.documents[0].get_model_by_name('explore_now').data.x.length")
+        hits = page.evaluate("Bokeh.documents[0].get_model_by_name('explore_frames').data.hx[0].length")
         browser.close()
     assert not errors, errors
     assert at_start > at_end  # a robot never forgets a cell: fewer unobserved cells at the end
-    assert robots == 6  # explore-demo's robots
+    assert robots == 6 and hits > 0  # explore-demo's robots, and their scans' hits at the first frame
 
 
 def test_an_imported_logs_and_its_occupancy_grids_reports_draw_the_log(tmp_path):

@@ -235,9 +235,9 @@ def explore_run(sc: ExploreScenario, writer: RunWriter, *, animate: bool = False
     return _stage_run(sc, writer, "explore", compute, domain=domain,
                       summary=lambda r: {"explore": exploration_summary(*r, sc.exploration, domain=domain),
                                          "truth": {"betti0": truth.betti0, "betti1": truth.betti1}},
-                      write=lambda r: runfiles.write_exploration(writer, r[0], threshold=r[1].threshold),
+                      write=lambda r: runfiles.write_exploration(writer, r[0], threshold=r[1].threshold, lidar=sc.lidar),
                       figures=lambda r: viz.exploration_figures(r[0], domain, r[1].persistence),
-                      panels=lambda r: viz.exploration_panels(r[0], domain),
+                      panels=lambda r: viz.exploration_panels(r[0], domain, lidar=sc.lidar),
                       after=animation if animate else None)
 
 

@@ -44,7 +44,9 @@ class Exploration:
     made, each robot's path length so far (times, robots) m, the bytes the swarm exchanged so far
     (times,; :func:`exchange_bytes`), the overlap of the robots' own observations so far (times,;
     :mod:`swarmmap.explore.overlap`), and with ``frames`` the animation's frames: (t s, positions
-    (robots, 2), robot 0's map as uint8 (ny, nx), 254 (1 - P) where observed, 255 where not)."""
+    (robots, 2), robot 0's map as uint8 (ny, nx), 254 (1 - P) where observed, 255 where not) and
+    in ``frame_scans`` every robot's last scan at each frame: (t s of the scan, the poses it was
+    taken from (robots, 3) m and rad, the ranges (robots, beams) m, float32)."""
 
     maps: tuple[OccupancyMap, ...]
     times_s: np.ndarray
@@ -59,6 +61,7 @@ class Exploration:
     bytes_exchanged: np.ndarray
     overlap: np.ndarray
     frames: tuple = ()
+    frame_scans: tuple = ()
 
     def consensus_spread(self) -> np.ndarray:
         """Fig. 7.11a: each robot's 2-norm of its P map over the largest such norm (robots,)."""
@@ -157,6 +160,7 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     shots = set(records[np.linspace(0, len(records) - 1, min(frames, len(records))).round().astype(int)].tolist()) \
         if frames > 0 else set()
     times, cov, cov_union, ent, wrong, snaps, paths, sent, shared = [], [], [], [], [], [], [], [], []
+    kept_scans, last_scan = [], None
     travelled, sent_bytes, overlap = np.zeros(n), 0, Overlap(n, maps_grid.shape)
     n_free = true_free.sum()
     walker = STRATEGIES[ex.strategy](first, exploration=ex, lidar=lidar, occupancy=occupancy,
@@ -173,6 +177,7 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
         if k % scan_every == 0:
             poses = np.column_stack([xy, heading])
             ranges = scan(occ_u8, sense, poses, lidar, others=xy, rng=rng, free_sq=free_sq)
+            last_scan = (k * ex.dt_s, poses, ranges)
             overlap.add(*update_scans(maps, poses, angles, ranges, range_max=lidar.range_max_m,
                                       sigma=lidar.range_std_m))
         if k % record_every == 0 or k == steps:
@@ -192,6 +197,7 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
             shared.append(overlap.share())
             if k in shots:
                 snaps.append((k * ex.dt_s, xy.copy(), _frame(maps[0])))
+                kept_scans.append((last_scan[0], last_scan[1].copy(), np.array(last_scan[2], np.float32)))
             if progress is not None:
                 progress("explore", k / steps)
         if k == steps:
@@ -211,6 +217,7 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     return Exploration(maps=maps, times_s=np.array(times), coverage=np.array(cov), coverage_union=np.array(cov_union),
                        entropy_bits=np.array(ent), misclassified=np.array(wrong), threshold=threshold,
                        poses=np.column_stack([xy, heading]), exchanges=exchanges, path_m=np.array(paths),
-                       bytes_exchanged=np.array(sent, np.int64), overlap=np.array(shared), frames=tuple(snaps))
+                       bytes_exchanged=np.array(sent, np.int64), overlap=np.array(shared), frames=tuple(snaps),
+                       frame_scans=tuple(kept_scans))
 
 

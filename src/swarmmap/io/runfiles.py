@@ -167,12 +167,13 @@ def read_field(run_dir: str | Path) -> dict[str, np.ndarray]:
         return {k: z[k] for k in z.files}
 
 
-def write_exploration(writer: RunWriter, result, *, threshold: float) -> None:
+def write_exploration(writer: RunWriter, result, *, threshold: float, lidar=None) -> None:
     """``metrics.parquet`` (t_s, robot, coverage, entropy_bits, misclassified (at the result's fixed
     threshold), path_m (the robot's path so far), and the swarm's coverage_union, bytes_exchanged
     and overlap so far: one row per robot and recorded time), ``maps.npz`` (every robot's P
-    (robots, ny, nx) and observed mask, the grid) and ``map.yaml`` + ``map.pgm`` (robot 0's map thresholded at ``threshold``,
-    unobserved cells unknown) of a :class:`~swarmmap.explore.run.Exploration`."""
+    (robots, ny, nx) and observed mask, the grid), ``map.yaml`` + ``map.pgm`` (robot 0's map thresholded at ``threshold``,
+    unobserved cells unknown) and, with ``lidar`` (its LidarConfig) and kept frames, ``scans.parquet`` (every robot's
+    last scan at each frame) of a :class:`~swarmmap.explore.run.Exploration`."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -191,6 +192,13 @@ def write_exploration(writer: RunWriter, result, *, threshold: float) -> None:
     writer.file(MAPS, lambda f: np.savez_compressed(f, p_occupied=np.array(ps), observed=np.array(obs),
                                                     origin_m=np.array(grid.origin_m), cell_m=np.array(grid.cell_m)))
     write_ros_map(writer.path(ROS_MAP), grid, metric.occupancy_for_ros(ps[0] >= threshold, observed=obs[0]))
+    if lidar is not None and result.frame_scans:
+        from . import scans as scans_io
+
+        rows = [(i, t, *pose[i], lidar.angle_min, lidar.angle_increment, lidar.range_max_m)
+                for t, pose, _ in result.frame_scans for i in range(len(pose))]
+        kept = scans_io.Scans.from_rows(rows, [r for _, _, ranges in result.frame_scans for r in ranges])
+        writer.file(SCANS, lambda f: scans_io.write_parquet(f, kept))
 
 
 def read_exploration_maps(run_dir: str | Path):

@@ -247,11 +247,11 @@ def simulation_panels(log, domain) -> dict:
     return out
 
 
-def exploration_panels(result, domain) -> dict:
+def exploration_panels(result, domain, *, lidar=None) -> dict:
     """The panels of an exploration: each robot's map (P of occupancy, observed cells) and their
-    union over the true domain with the robots' final positions, with kept frames the robots and
-    robot 0's map over time (:func:`exploration_frames_panel`), and coverage and entropy against
-    time."""
+    union over the true domain with the robots' final positions, with kept frames the robots, their
+    scans (with ``lidar``, its LidarConfig) and robot 0's map over time
+    (:func:`exploration_frames_panel`), and coverage and entropy against time."""
     maps = result.maps
     grid = maps[0].grid
     p = _map_figure(domain.bounds_m, title="robots' maps (click a legend entry to show or hide it)")
@@ -268,7 +268,7 @@ def exploration_panels(result, domain) -> dict:
     _finish_legend(p)
     out = {"maps": p}
     if result.frames:
-        out["over time"] = exploration_frames_panel(result, domain)
+        out["over time"] = exploration_frames_panel(result, domain, lidar=lidar)
     t = result.times_s
     cov = {"union": result.coverage_union, "robot mean": result.coverage.mean(axis=1)}
     cov.update({f"robot {i}": result.coverage[:, i] for i in range(min(6, result.coverage.shape[1]))})
@@ -277,10 +277,21 @@ def exploration_panels(result, domain) -> dict:
                                     y_label="bits", title="map entropy")}
 
 
-def exploration_frames_panel(result, domain, *, max_px: int = 120):
+def _hits(frame_scan, lidar, *, beams: int = 60) -> tuple[np.ndarray, np.ndarray]:
+    """The hit points (x, y) m of every robot's scan in a kept frame, ``beams`` beams a scan at most."""
+    _, poses, ranges = frame_scan
+    pick = np.unique(np.linspace(0, ranges.shape[1] - 1, min(beams, ranges.shape[1])).round().astype(int))
+    r = ranges[:, pick]
+    a = poses[:, 2:3] + lidar.angles()[pick][None, :]
+    hit = r < lidar.range_max_m
+    return ((poses[:, :1] + r * np.cos(a))[hit].astype(np.float32), (poses[:, 1:2] + r * np.sin(a))[hit].astype(np.float32))
+
+
+def exploration_frames_panel(result, domain, *, lidar=None, max_px: int = 120):
     """An exploration's kept frames (:func:`~swarmmap.explore.run.explore` with ``frames``) behind a
-    slider: the robots over the domain beside robot 0's map at that time (every cell, or every k-th
-    so that neither side exceeds ``max_px``; black occupied, white free, blue-grey unobserved)."""
+    slider: the robots over the domain, with ``lidar`` (its LidarConfig) the hits of their last
+    scans, beside robot 0's map at that time (every cell, or every k-th so that neither side exceeds
+    ``max_px``; black occupied, white free, blue-grey unobserved)."""
     from bokeh.layouts import column, row
     from bokeh.models import ColumnDataSource, CustomJS, LinearColorMapper, Slider
 
@@ -291,11 +302,17 @@ def exploration_frames_panel(result, domain, *, max_px: int = 120):
                               "y": [xy[:, 1].astype(np.float32) for _, xy, _ in result.frames],
                               "image": [np.ascontiguousarray(img[::step, ::step]) for _, _, img in result.frames]},
                              name="explore_frames")
+    hits = [_hits(f, lidar) for f in result.frame_scans] if lidar is not None and result.frame_scans else []
+    if hits:
+        every.data.update(hx=[h[0] for h in hits], hy=[h[1] for h in hits])
     last = len(times) - 1
     robots = ColumnDataSource({"x": every.data["x"][last], "y": every.data["y"][last]}, name="explore_now")
     image = ColumnDataSource({"image": [every.data["image"][last]]}, name="explore_map_now")
     left = _map_figure(domain.bounds_m, title=f"t = {times[last]:.0f} s", width=360)
     _domain(left, domain)
+    scans = ColumnDataSource({"x": hits[last][0], "y": hits[last][1]} if hits else {"x": [], "y": []})
+    if hits:
+        left.scatter("x", "y", source=scans, size=2, color="#1f77b4", legend_label="scan hits")
     left.scatter("x", "y", source=robots, size=6, color="#d62728", legend_label="robots")
     me = ColumnDataSource({"x": robots.data["x"][:1], "y": robots.data["y"][:1]})
     left.scatter("x", "y", source=me, size=12, fill_alpha=0, line_color="#2ca02c", line_width=2,
@@ -308,10 +325,11 @@ def exploration_frames_panel(result, domain, *, max_px: int = 120):
                 color_mapper=LinearColorMapper(palette=palette, low=0, high=255))
     slider = Slider(start=0, end=max(last, 1), value=last, step=1, title="kept frame", width=760,
                     disabled=last == 0, name="explore_time")
-    slider.js_on_change("value", CustomJS(args=dict(every=every, robots=robots, me=me, image=image, times=times,
-                                                    title=left.title), code="""
+    slider.js_on_change("value", CustomJS(args=dict(every=every, robots=robots, me=me, scans=scans, image=image,
+                                                    times=times, title=left.title), code="""
         const k = cb_obj.value, x = every.data.x[k], y = every.data.y[k];
         robots.data = {x: x, y: y};
+        if (every.data.hx) scans.data = {x: every.data.hx[k], y: every.data.hy[k]};
         me.data = {x: x.slice(0, 1), y: y.slice(0, 1)};
         image.data = {image: [every.data.image[k]]};
         title.text = `t = ${times[k].toFixed(0)} s`;"""))
