@@ -30,3 +30,17 @@ def test_frontier_baselines_rank_runs_that_never_reach_90_percent_last():
     assert _median_time([10.0, None, 30.0], 300.0) == "30"
     assert _median_time([None, None, 30.0], 300.0) == "> 300"
     assert _median_time([10.0, 20.0, 30.0, None], 300.0) == "25"
+
+
+def test_the_radio_budget_takes_medians_and_quartiles_per_strategy_period_and_range(tmp_path):
+    from radio_budget import RANGE, PERIOD, STRATEGY, X, YS, budget
+
+    cov, spread = list(YS)
+    rows = [{STRATEGY: "mi-levy", PERIOD: 1.0, RANGE: r, X: b, cov: c, spread: 0.1}
+            for r, b, c in ((2.0, 10.0, 0.5), (2.0, 30.0, 0.7), (2.0, 20.0, 0.9), (5.0, 100.0, 0.95))]
+    rows.append({STRATEGY: "levy", PERIOD: 5.0, RANGE: 2.0, X: 1.0, cov: None, spread: 0.2})  # a missing value
+    out = budget(rows)
+    assert set(out) == {("levy", 5.0), ("mi-levy", 1.0)}
+    assert out[("mi-levy", 1.0)][2.0][X] == (20.0, 15.0, 25.0, 3)
+    assert out[("mi-levy", 1.0)][2.0][cov][:2] == (0.7, 0.6) and out[("mi-levy", 1.0)][5.0][cov][3] == 1
+    assert out[("levy", 5.0)][2.0][cov][3] == 0 and np.isnan(out[("levy", 5.0)][2.0][cov][0])

@@ -18,7 +18,7 @@ from .swarm import animate_exploration, animate_swarm, plot_error_growth, plot_i
 from .interactive import (exploration_panels, feature_panels, field_panels, import_panels, map_layers_panel,
                           map_panels, occupancy_panel, simulation_panels, sweep_panel)
 from .figures import (domain_figure, exploration_figures, feature_figures, field_analysis_figures, field_figures,
-                      map_figures, route_figure, simulation_figures, sweep_figure)
+                      map_figures, route_figure, simulation_figures, sweep_figure, tradeoff_figure)
 
 __all__ = ["new_figure", "ensure_axes", "plot_domain", "plot_trajectories", "plot_imported", "plot_occupancy", "plot_error_growth", "animate_swarm",
            "animate_exploration", "save_gif", "plot_free_probability", "plot_barcode", "plot_segmentation", "plot_agvd", "plot_metric_map",
@@ -26,5 +26,5 @@ __all__ = ["new_figure", "ensure_axes", "plot_domain", "plot_trajectories", "plo
            "plot_feature_estimate", "plot_active_fraction", "domain_figure", "simulation_figures", "map_figures",
            "route_figure", "feature_figures", "field_figures", "field_analysis_figures",
            "exploration_figures", "sweep_figure", "simulation_panels", "map_panels", "exploration_panels",
-           "field_panels", "map_layers_panel", "sweep_panel", "feature_panels",
+           "field_panels", "map_layers_panel", "sweep_panel", "feature_panels", "tradeoff_figure",
            "import_panels", "occupancy_panel"]

@@ -216,3 +216,28 @@ def sweep_figure(rows: list[dict], *, x: str, y: str, hue: str | None = None, fa
         if hue:
             ax.legend(fontsize="small")
     return fig
+
+
+def tradeoff_figure(groups: dict, *, x_label: str, panels: dict, log_x: bool = True):
+    """What a budget buys: per group ({label: {"x": (k,) medians, "x_q": (2, k) 25/75 % quantiles,
+    "notes": k labels, name: (medians, quantiles) for each y of ``panels``}}), the medians of each y
+    against x joined in order, whiskers over the quartiles and each point labelled (a broadcast
+    range, say). ``panels``: {name: y axis label}, one panel each."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.2 * len(panels), 4.2), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(panels)))
+    for ax, (name, y_label) in zip(axes, panels.items()):
+        for k, (label, g) in enumerate(groups.items()):
+            x, (y, yq) = np.asarray(g["x"]), g[name]
+            ax.errorbar(x, y, xerr=np.abs(np.asarray(g["x_q"]) - x), yerr=np.abs(np.asarray(yq) - y), marker="o",
+                        ms=4, capsize=2, color=f"C{k}", label=label, lw=1.2)
+            for xi, yi, note in zip(x, y, g["notes"]):
+                ax.annotate(note, (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7, color=f"C{k}")
+        if log_x:
+            ax.set_xscale("log")
+        ax.set_xlabel(x_label)
+        ax.set_ylabel(y_label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize="small")
+    return fig
