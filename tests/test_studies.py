@@ -44,3 +44,18 @@ def test_the_radio_budget_takes_medians_and_quartiles_per_strategy_period_and_ra
     assert out[("mi-levy", 1.0)][2.0][X] == (20.0, 15.0, 25.0, 3)
     assert out[("mi-levy", 1.0)][2.0][cov][:2] == (0.7, 0.6) and out[("mi-levy", 1.0)][5.0][cov][3] == 1
     assert out[("levy", 5.0)][2.0][cov][3] == 0 and np.isnan(out[("levy", 5.0)][2.0][cov][0])
+
+
+def test_frontier_baselines_verdict_names_the_first_to_90_percent_and_where_mi_levy_stands():
+    from frontier_baselines import _interval, verdict
+
+    def rows(strategy, t90s, cov):
+        return [{"strategy": strategy, "t90": t, "cov_final": cov, "bytes_per_robot_s": 100.0, "balanced": 0.9}
+                for t in t90s]
+
+    bed = rows("levy", [None, None], 0.7) + rows("mi-levy", [200.0, 260.0], 0.95) + rows("frontier-cost", [100.0, 140.0], 0.97)
+    assert verdict(bed, 300.0) == ("frontier-cost reaches 90 % first (120 s), at 100 B per robot per s, balanced accuracy "
+                                   "0.900; information-driven Lévy ranks 2 of 3 (230 s, coverage 0.950)")
+    none = rows("levy", [None], 0.7) + rows("mi-levy", [None], 0.8)
+    assert verdict(none, 300.0).startswith("mi-levy covers most at T (0.800; none reaches 90 %)")
+    assert _interval([100.0, 200.0, 300.0, None, None], 600.0) == "300 [200, > 600]"
