@@ -19,7 +19,6 @@ from pathlib import Path
 
 def plotly_page(run: Path, out: Path, *, frames: int = 60) -> Path:
     """The reference: the demo report's p_f, robots over ``frames`` recorded times and error curve in Plotly."""
-    import numpy as np
     import plotly.graph_objects as go
 
     from swarmmap.io import runfiles

@@ -41,11 +41,11 @@ def clearance(free: np.ndarray, observed: np.ndarray, blocked: np.ndarray | None
 def _flood(drive, avoid, frontier, exclude, sy, sx, stop, parent, steps, seen, queue, hits,
            gen, score, others, radius, beta, step_m, range_m, label, gain, key, order):
     """Breadth-first search from (sy, sx) over the ``drive`` cells not in ``avoid`` (and the start
-    cell; 8-connected, no corner cutting between two cells it cannot drive), in the workspace arrays (ny * nx each; a cell is reached in this search where
-    ``seen`` holds ``gen``, and only there do ``parent`` and ``steps`` hold its values). Goals are
-    the ``frontier`` cells not in ``exclude`` and not the start. Returns (the first goal reached as
-    a flat index, -1 if none; the number of goals reached, written to ``hits`` in the order they
-    were reached). ``stop``: end at the first goal (the nearest frontier); otherwise flood the whole
+    cell; 8-connected, no corner cutting between two cells it cannot drive), in the workspace
+    arrays (ny * nx each; a cell is reached in this search where ``seen`` holds ``gen``, and only
+    there do ``parent`` and ``steps`` hold its values). Goals are the ``frontier`` cells not in
+    ``exclude`` and not the start. Returns (the first goal reached as a flat index, -1 if none; the
+    number of goals reached, written to ``hits`` in the order they were reached). ``stop``: end at the first goal (the nearest frontier); otherwise flood the whole
     reachable area.
 
     ``score`` 1 or 2: return instead the goal of largest G - beta V over the goals reached, V =
@@ -117,6 +117,7 @@ def _flood(drive, avoid, frontier, exclude, sy, sx, stop, parent, steps, seen, q
 
 @njit(cache=True, inline="always")
 def _drivable(drive, avoid, y, x, sy, sx):
+    """Whether the search from (sy, sx) may enter cell (y, x): the start, or a drive cell not avoided."""
     return (y == sy and x == sx) or (drive[y, x] and not avoid[y, x])
 
 
@@ -272,8 +273,8 @@ def nearest_frontier(p: np.ndarray, observed: np.ndarray, start: tuple[int, int]
     ``exclude`` (ny, nx) bool, avoiding the ``blocked`` cells; empty where none is reachable. For one
     map held as dense arrays (the strategies keep :class:`FrontierMasks` and one :class:`Flood`)."""
     flood, free = Flood(p.shape), observed & (p < free_below)
-    goal, _ = flood(clearance(free, observed, blocked, inflate=inflate), frontier_cells(p, observed, free_below=free_below),
-                    start, exclude=exclude)
+    goal, _ = flood(clearance(free, observed, blocked, inflate=inflate),
+                    frontier_cells(p, observed, free_below=free_below), start, exclude=exclude)
     return flood.path_to(goal) if goal >= 0 else np.zeros((0, 2), np.int64)
 
 

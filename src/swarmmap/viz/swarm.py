@@ -133,20 +133,26 @@ def animate_exploration(result, domain, *, size_in=(9.0, 4.5)):
     return fig, FuncAnimation(fig, draw, frames=len(result.frames), blit=False)
 
 
+def scan_hits(scans, *, per_scan: int) -> tuple[np.ndarray, np.ndarray]:
+    """The hit points (x, y) m of a Scans table, ``per_scan`` beams of each scan spread over it
+    (no-returns and zero ranges left out)."""
+    xs, ys = [np.zeros(0)], [np.zeros(0)]
+    for k in range(len(scans)):
+        r = scans.ranges[k]
+        pick = np.linspace(0, len(r) - 1, min(per_scan, len(r))).astype(int)
+        pick = pick[(r[pick] < scans["range_max"][k]) & (r[pick] > 0)]
+        a = scans["theta"][k] + scans.angles(k)[pick]
+        xs.append(scans["x"][k] + r[pick] * np.cos(a))
+        ys.append(scans["y"][k] + r[pick] * np.sin(a))
+    return np.concatenate(xs), np.concatenate(ys)
+
+
 def plot_imported(log, scans=None, *, ax=None, title: str = "imported log", hits_per_scan: int = 30):
     """An imported log: every robot's path (m) and, where it has laser scans, a sample of their hit
     points (``hits_per_scan`` beams of each scan), the floor plan a reader recognises."""
     ax = ensure_axes(ax, size_in=(6.0, 6.0))
     if scans is not None and len(scans):
-        xs, ys = [], []
-        for k in range(len(scans)):
-            r = scans.ranges[k]
-            pick = np.linspace(0, len(r) - 1, min(hits_per_scan, len(r))).astype(int)
-            pick = pick[(r[pick] < scans["range_max"][k]) & (r[pick] > 0)]
-            a = scans["theta"][k] + scans.angles(k)[pick]
-            xs.append(scans["x"][k] + r[pick] * np.cos(a))
-            ys.append(scans["y"][k] + r[pick] * np.sin(a))
-        ax.plot(np.concatenate(xs), np.concatenate(ys), ",", color="0.4", label="laser hits")
+        ax.plot(*scan_hits(scans, per_scan=hits_per_scan), ",", color="0.4", label="laser hits")
     ids = np.unique(log["robot"])
     for k, rid in enumerate(ids):
         sel = log["robot"] == rid
