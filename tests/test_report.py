@@ -126,3 +126,68 @@ def test_an_imported_logs_and_its_occupancy_grids_reports_draw_the_log(tmp_path)
     page = (tmp_path / "run" / "report.html").read_text()
     assert "<h3>occupancy</h3>" in page and "1 - P (observed cells)" in page
     assert "<th>occupied, free, unknown cells</th>" in page
+
+
+def _legend_entry(page, legend: str, entry: int) -> tuple[float, float]:
+    """The page coordinates (px) of entry ``entry`` of the Bokeh legend named ``legend``: its figure's
+    element plus the legend's box inside it, entries 23 px apart below 10 px of padding (Bokeh's
+    defaults: 20 px labels, 3 px spacing)."""
+    box = page.evaluate("""(name) => {
+        const walk = (v, fig) => {
+            if (v.model.type === 'Figure') fig = v;
+            if (v.model.type === 'Legend' && v.model.name === name) {
+                const r = fig.el.getBoundingClientRect();
+                return [r.left + v.bbox.x, r.top + v.bbox.y];
+            }
+            for (const c of Array.from(v.children())) { const f = walk(c, fig); if (f) return f; }
+            return null;
+        };
+        for (const v of Object.values(Bokeh.index)) { const f = walk(v, null); if (f) return f; }
+        return null; }""", legend)
+    assert box is not None, legend
+    return box[0] + 20, box[1] + 10 + 23 * entry + 10
+
+
+@pytest.mark.skipif(_chromium() is None, reason="no Chromium installed (apt-get install chromium; .ci/run does)")
+def test_a_click_on_a_legend_entry_hides_its_map_layer_in_chromium(demo_run, tmp_path):
+    """The maps panel's first layer is p_f (viridis): a click on its legend entry hides it, in the
+    model and on the screen (the panel's yellow-green pixels go); a click on the occupied cells'
+    entry shows them (dark pixels come)."""
+    from PIL import Image
+
+    sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
+    visible = "(n) => Bokeh.documents[0].get_model_by_name(n).visible"
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=_chromium(), args=["--no-sandbox"])
+        page = browser.new_page(viewport={"width": 1300, "height": 1000})
+        page.goto((demo_run / "report.html").as_uri())
+        page.locator("canvas").first.wait_for()
+        maps = page.locator("section.panel", has=page.locator("h3", has_text="maps"))
+        maps.scroll_into_view_if_needed()
+
+        def shot(name):
+            maps.screenshot(path=str(tmp_path / name))
+            return np.asarray(Image.open(tmp_path / name).convert("RGB"), int)
+
+        before = shot("before.png")
+        assert page.evaluate(visible, "layer: p_f (free probability)")
+        page.mouse.click(*_legend_entry(page, "maps legend", 0))
+        page.wait_for_timeout(300)
+        assert not page.evaluate(visible, "layer: p_f (free probability)")
+        hidden = shot("hidden.png")
+        page.mouse.click(*_legend_entry(page, "maps legend", 1))
+        page.wait_for_timeout(300)
+        occupied = page.evaluate("""() => { for (const m of Bokeh.documents[0].all_models)
+            if (m.name && m.name.startsWith('layer: occupied')) return m.visible; return null; }""")
+        shown = shot("shown.png")
+        browser.close()
+    assert occupied is True
+
+    def share(img, test):
+        r, g, b = img[..., 0], img[..., 1], img[..., 2]
+        return float(test(r, g, b).mean())
+
+    yellow = lambda r, g, b: (r > 150) & (g > 180) & (b < 120)  # noqa: E731 (viridis' free end)
+    dark = lambda r, g, b: (r < 130) & (abs(r - g) < 8) & (abs(g - b) < 8)  # noqa: E731 (#222222 at alpha 0.7)
+    assert share(before, yellow) > 0.2 and share(hidden, yellow) < 0.01
+    assert share(shown, dark) > share(hidden, dark) + 0.02

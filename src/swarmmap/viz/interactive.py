@@ -31,10 +31,12 @@ def map_figure(bounds_m, *, title: str, width: int = 420):
     return p
 
 
-def finish_legend(p) -> None:
-    """Legend beside the plot; a click on an entry hides or shows its layer."""
+def finish_legend(p, *, name: str | None = None) -> None:
+    """Legend beside the plot (``name``: the legend model's, for the page's scripts and tests); a
+    click on an entry hides or shows its layer."""
     if p.legend:
         p.legend.click_policy = "hide"
+        p.legend[0].name = name
         p.legend.label_text_font_size = "9pt"
         p.add_layout(p.legend[0], "right")
 
@@ -47,7 +49,7 @@ def raster_layer(p, image, grid, *, label: str, palette="Viridis256", low=0.0, h
     (ny, nx), (dx, dy), (x0, y0) = grid.shape, grid.cell_m, grid.origin_m
     mapper = LinearColorMapper(palette=palette, low=low, high=high, nan_color="rgba(0,0,0,0)")
     r = p.image(image=[np.asarray(image, np.float32)], x=x0, y=y0, dw=nx * dx, dh=ny * dy, color_mapper=mapper,
-                legend_label=label, global_alpha=alpha)
+                legend_label=label, global_alpha=alpha, name=f"layer: {label}")
     r.visible = visible
     return r
 
@@ -220,7 +222,7 @@ def map_layers_panel(grid, p_free, *, occupied, threshold: float | None = None, 
         _roadmap(p, roadmap)
     if route is not None and len(route):
         p.line(*np.asarray(route, float).T, color="#2ca02c", line_width=3, legend_label="route")
-    finish_legend(p)
+    finish_legend(p, name="maps legend")
     return p
 
 
