@@ -98,8 +98,10 @@ def test_an_explorations_slider_shows_robot_0s_map_growing_in_chromium(explore_r
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=_chromium(), args=["--no-sandbox"])
         page = browser.new_page()
-        errors = []
+        errors, fetched = [], []
         page.on("pageerror", lambda e: errors.append(str(e)))
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.on("request", lambda r: fetched.append(r.url) if not r.url.startswith(("file:", "data:", "blob:")) else None)
         page.goto((explore_run / "report.html").as_uri())
         page.locator("canvas").first.wait_for()
         at_end = page.evaluate(unseen)
@@ -108,7 +110,7 @@ def test_an_explorations_slider_shows_robot_0s_map_growing_in_chromium(explore_r
         robots = page.evaluate("Bokeh.documents[0].get_model_by_name('explore_now').data.x.length")
         hits = page.evaluate("Bokeh.documents[0].get_model_by_name('explore_frames').data.hx[0].length")
         browser.close()
-    assert not errors, errors
+    assert not errors and not fetched, (errors, fetched)
     assert at_start > at_end  # a robot never forgets a cell: fewer unobserved cells at the end
     assert robots == 6 and hits > 0  # explore-demo's robots, and their scans' hits at the first frame
 
