@@ -266,3 +266,22 @@ def test_a_shown_builtin_scenario_runs_where_it_is_saved(tmp_path, capsys, monke
     monkeypatch.chdir(tmp_path)
     assert main(["-q", "field", "s.toml", "--out", str(tmp_path / "out")]) == 0
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["accessible"] == 30
+
+
+def test_the_field_over_time_is_the_matrix_exponential_of_both_initial_fields():
+    """FieldEstimate.over_time (the report's slider) against e^{-L t} x0 by scipy.linalg.expm, for
+    the true field and the reconstructed one; at t = 0 both are the initial fields."""
+    from scipy.linalg import expm
+
+    from swarmmap.field.config import FieldConfig
+    from swarmmap.field.experiment import estimate_field
+
+    r = estimate_field(FieldConfig(network="grid", side=5, duration_s=5.0, k=8), seed=3)
+    times, truth, est = r.over_time(frames=4)
+    np.testing.assert_allclose(times, [0.0, 5 / 3, 10 / 3, 5.0])
+    np.testing.assert_allclose(truth[0], r.x_true)
+    np.testing.assert_allclose(est[0], r.reconstruction.x0)
+    L = r.network.laplacian.toarray()
+    for t, a, b in zip(times, truth, est):
+        np.testing.assert_allclose(a, expm(-L * t) @ r.x_true, atol=1e-9)
+        np.testing.assert_allclose(b, expm(-L * t) @ r.reconstruction.x0, atol=1e-9)

@@ -58,6 +58,18 @@ class FieldEstimate:
     baseline: np.ndarray
     reconstruction_s: float
 
+    def over_time(self, *, frames: int = 20) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+        """The field at every node at ``frames`` times over the horizon, x(t) = e^{-L t} x0 (eq. 8.1):
+        (times (F,) s, the true field (F, N) or None where it is unknown, the one the reconstructed
+        x0 gives (F, N)), propagated by scipy's expm_multiply."""
+        from scipy.sparse.linalg import expm_multiply
+
+        x0 = self.reconstruction.x0 if self.x_true is None else np.column_stack([self.x_true, self.reconstruction.x0])
+        xs = expm_multiply(-self.network.laplacian, np.asarray(x0, float), start=0.0, stop=self.config.duration_s,
+                           num=frames, endpoint=True)
+        times = np.linspace(0.0, self.config.duration_s, frames)
+        return (times, None, xs) if self.x_true is None else (times, xs[..., 0], xs[..., 1])
+
     def summary(self) -> dict:
         """The numbers of ``summary.json`` (docs/outputs.md)."""
         cfg, rec, x_true = self.config, self.reconstruction, self.x_true

@@ -99,26 +99,42 @@ def exploration_frames_panel(result, domain, *, lidar=None, max_px: int = 120):
     return column(row(left, right), slider)
 
 
-def field_panels(result) -> dict:
-    """The panels of a field estimate: the true field and the reconstruction at the sensor nodes,
-    and the solver's relative residual per iteration."""
-    from bokeh.layouts import row
-    from bokeh.models import ColumnDataSource, LinearColorMapper
+def field_panels(result, *, frames: int = 20) -> dict:
+    """The panels of a field estimate: the true field (where known) and the one the reconstruction
+    gives at the sensor nodes, at a time over the horizon chosen with a slider (``frames`` times,
+    :meth:`~swarmmap.field.experiment.FieldEstimate.over_time`; values on hover), and the solver's
+    relative residual per iteration."""
+    from bokeh.layouts import column, row
+    from bokeh.models import ColumnDataSource, CustomJS, LinearColorMapper, Slider
     from bokeh.plotting import figure
 
     pos = np.asarray(result.network.positions, float)
-    truth, est = np.asarray(result.x_true, float).ravel(), np.asarray(result.reconstruction.x0, float).ravel()
-    lo, hi = float(min(truth.min(), est.min())), float(max(truth.max(), est.max()))
-    src = ColumnDataSource(dict(x=pos[:, 0], y=pos[:, 1], truth=truth, est=est, err=est - truth))
+    times, truth, est = result.over_time(frames=frames)
+    shown = est if truth is None else np.concatenate([truth, est])
+    mapper = LinearColorMapper(palette="Viridis256", low=float(shown.min()), high=float(shown.max()))
+    every = ColumnDataSource({"est": list(est.astype(np.float32)),
+                              **({"truth": list(truth.astype(np.float32))} if truth is not None else {})},
+                             name="field_frames")
+    now = ColumnDataSource(dict(x=pos[:, 0], y=pos[:, 1], est=est[0],
+                                **({"truth": truth[0], "err": est[0] - truth[0]} if truth is not None else {})),
+                           name="field_now")
+    tips = [("estimate", "@est{0.000}")] + ([("true", "@truth{0.000}"), ("error", "@err{0.000}")] if truth is not None else [])
     panels = []
-    for col, title in (("truth", "true field"), ("est", "reconstruction")):
-        p = figure(title=title, width=380, height=380, match_aspect=True, tools=TOOLS + ",hover",
-                   tooltips=[("true", "@truth{0.000}"), ("estimate", "@est{0.000}"), ("error", "@err{0.000}")])
-        p.scatter("x", "y", source=src, size=6, line_color=None,
-                  fill_color={"field": col, "transform": LinearColorMapper(palette="Viridis256", low=lo, high=hi)})
+    for col, title in (("truth", "true field"), ("est", "reconstruction")) if truth is not None else (("est", "reconstruction"),):
+        p = figure(title=f"{title}, t = 0 s", width=380, height=380, match_aspect=True, tools=TOOLS + ",hover",
+                   tooltips=tips)
+        p.scatter("x", "y", source=now, size=6, line_color=None, fill_color={"field": col, "transform": mapper})
         panels.append(p)
+    slider = Slider(start=0, end=len(times) - 1, value=0, step=1, title="time frame", width=760, name="field_time")
+    slider.js_on_change("value", CustomJS(args=dict(every=every, now=now, times=times.tolist(),
+                                                    titles=[p.title for p in panels]), code="""
+        const k = cb_obj.value, d = {...now.data};
+        d.est = every.data.est[k];
+        if (every.data.truth) { d.truth = every.data.truth[k]; d.err = d.est.map((v, i) => v - d.truth[i]); }
+        now.data = d;
+        for (const t of titles) t.text = t.text.replace(/t = [0-9.]+ s/, `t = ${times[k].toFixed(1)} s`);"""))
     res = np.asarray(result.reconstruction.residuals, float)
-    return {"field": row(*panels),
+    return {"field": column(row(*panels), slider),
             "residual": curves_panel(np.arange(len(res)), {"relative residual": res}, x_label="iteration",
                                      y_label="residual", title="solver residual", log_y=bool((res > 0).all()))}
 
