@@ -132,7 +132,7 @@ def explore(ctx, scenario_file: str, out: Path, force: bool, seed, strategy, ani
     SCENARIO is an [exploration] scenario file or a built-in name (explore-demo, explore-plain,
     explore-cave, explore-office). Writes metrics.parquet (coverage, entropy and misclassified
     cells over time), maps.npz (every robot's map), map.yaml + map.pgm (robot 0's thresholded
-    map), scans.parquet (every robot's last scan at the report's 30 frames), summary.json
+    map), scans.parquet (every robot's last scan at the report's frames, 30 at most), summary.json
     {explore, truth}, figures and report.html.
 
     \b
