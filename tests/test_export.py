@@ -115,7 +115,7 @@ def test_a_carmen_log_through_import_then_export_keeps_every_scan(tmp_path):
 
 
 def test_an_exploration_exports_its_kept_scans_and_every_robots_map(tmp_path):
-    from swarmmap.io.runfiles import read_exploration_maps, read_scans
+    from swarmmap.io.runfiles import read_exploration_frames, read_exploration_maps, read_scans
 
     run = tmp_path / "run"
     assert main(["-q", "explore", "explore-demo", "--out", str(run)]) == 0
@@ -130,9 +130,16 @@ def test_an_exploration_exports_its_kept_scans_and_every_robots_map(tmp_path):
         assert len(msgs) == len(rows) == 30
         for k, (_, m) in zip(rows, msgs):
             np.testing.assert_array_equal(np.asarray(m.ranges), kept.ranges[k].astype(np.float32))
-        (_, grid_msg), = got[f"/robot_{i}/map"]
+        *growing, (_, grid_msg) = got[f"/robot_{i}/map"]  # robot 0's map also at each kept frame
         cells = np.asarray(grid_msg.data).reshape(p[i].shape)
         np.testing.assert_array_equal(cells == -1, ~obs[i])
+        assert len(growing) == (30 if i == 0 else 0)
+    times, frames = read_exploration_frames(run)
+    stamps = [ns for ns, _ in got["/robot_0/map"][:-1]]
+    assert stamps == sorted(stamps) and len(set(stamps)) == 30
+    np.testing.assert_allclose(np.diff(stamps) / 1e9, np.diff(times), atol=1e-6)
+    unseen = [int((np.asarray(m.data) == -1).sum()) for _, m in got["/robot_0/map"][:-1]]
+    assert unseen == [int((f == 255).sum()) for f in frames] and unseen[0] > unseen[-1]  # the map grows
 
 
 def test_bad_targets_exit_2_and_write_nothing(demo, tmp_path, capsys):

@@ -14,7 +14,7 @@ for every frame a message names:
 * ``evidence.npz``: ``/map/p_free`` (``nav_msgs/OccupancyGrid``, 100 (1 - p_f) rounded); ``map.yaml``:
   ``/map/metric``; ``roadmap.graphml``: ``/roadmap`` (``visualization_msgs/MarkerArray``, a line
   list of the edges' polylines); ``maps.npz`` (an exploration): ``/robot_<i>/map``, each robot's
-  final map (-1 where unobserved), at the run's last time.
+  final map (-1 where unobserved) at the run's last time, robot 0's also at each kept frame.
 
 Stamps are the run's time from a fixed epoch: an imported log's own start (``import.start_time_s``)
 or :data:`EPOCH_S` (ROS time 0 reads as "latest" to tf). The MCAP is chunked, zstd-compressed and
@@ -156,8 +156,9 @@ def _scans(bag: _Bag, run_dir: Path, stamp) -> float:
     return last
 
 
-def _maps(bag: _Bag, run_dir: Path, ns: int) -> None:
-    """The run's grids and roadmap, stamped ``ns`` (the run's last time)."""
+def _maps(bag: _Bag, run_dir: Path, ns: int, stamp) -> None:
+    """The run's grids and roadmap, stamped ``ns`` (the run's last time); an exploration's robot 0
+    map also at each kept frame (``stamp``: the run's time to ns)."""
     m = bag.msgs
     if (run_dir / rundir.EVIDENCE).is_file():
         from .runfiles import read_maps
@@ -173,9 +174,12 @@ def _maps(bag: _Bag, run_dir: Path, ns: int) -> None:
         ros = read_ros_map(run_dir / rundir.ROS_MAP)
         bag.write("/map/metric", "nav_msgs/msg/OccupancyGrid", ns, m.grid(ns, ros.grid, ros.occupancy))
     if (run_dir / rundir.MAPS).is_file():
-        from .runfiles import read_exploration_maps
+        from .runfiles import read_exploration_frames, read_exploration_maps
 
         grid, p, obs = read_exploration_maps(run_dir)
+        for t, img in zip(*read_exploration_frames(run_dir)):  # robot 0's map as it grew
+            bag.write("/robot_0/map", "nav_msgs/msg/OccupancyGrid", stamp(t),
+                      m.grid(stamp(t), grid, np.where(img == 255, -1, np.rint(100.0 * (1.0 - img / 254.0)))))
         for i in range(len(p)):
             bag.write(f"/robot_{i}/map", "nav_msgs/msg/OccupancyGrid", ns,
                       m.grid(ns, grid, np.where(obs[i], np.rint(100.0 * p[i]), -1)))
@@ -247,7 +251,7 @@ def export_run(run_dir: str | Path, to: str | Path, *, fmt: Literal["mcap", "ros
                 last = max(last, _scans(bag, run_dir, stamp))
             if (run_dir / rundir.MAPS).is_file():
                 last = max(last, float((summary.get("explore") or {}).get("duration_s", 0.0)))
-            _maps(bag, run_dir, stamp(last))
+            _maps(bag, run_dir, stamp(last), stamp)
         finally:
             bag.close()
         if not bag.counts:

@@ -171,7 +171,8 @@ def write_exploration(writer: RunWriter, result, *, threshold: float, lidar=None
     """``metrics.parquet`` (t_s, robot, coverage, entropy_bits, misclassified (at the result's fixed
     threshold), path_m (the robot's path so far), and the swarm's coverage_union, bytes_exchanged
     and overlap so far: one row per robot and recorded time), ``maps.npz`` (every robot's P
-    (robots, ny, nx) and observed mask, the grid), ``map.yaml`` + ``map.pgm`` (robot 0's map thresholded at ``threshold``,
+    (robots, ny, nx) and observed mask, the grid, and with kept frames their times and robot 0's
+    map at each as uint8, 254 (1 - P) observed and 255 not), ``map.yaml`` + ``map.pgm`` (robot 0's map thresholded at ``threshold``,
     unobserved cells unknown) and, with ``lidar`` (its LidarConfig) and kept frames, ``scans.parquet`` (every robot's
     last scan at each frame) of a :class:`~swarmmap.explore.run.Exploration`."""
     import pyarrow as pa
@@ -189,8 +190,11 @@ def write_exploration(writer: RunWriter, result, *, threshold: float, lidar=None
     writer.file(METRICS, lambda f: pq.write_table(table, f, compression="zstd"))
     ps, obs = zip(*(m.occupancy() for m in result.maps))
     grid = result.maps[0].grid
+    frames = {"frame_t_s": np.array([t for t, _, _ in result.frames]),
+              "frame_robot0": np.array([img for _, _, img in result.frames], np.uint8)} if result.frames else {}
     writer.file(MAPS, lambda f: np.savez_compressed(f, p_occupied=np.array(ps), observed=np.array(obs),
-                                                    origin_m=np.array(grid.origin_m), cell_m=np.array(grid.cell_m)))
+                                                    origin_m=np.array(grid.origin_m), cell_m=np.array(grid.cell_m),
+                                                    **frames))
     write_ros_map(writer.path(ROS_MAP), grid, metric.occupancy_for_ros(ps[0] >= threshold, observed=obs[0]))
     if lidar is not None and result.frame_scans:
         from . import scans as scans_io
@@ -212,6 +216,19 @@ def read_exploration_maps(run_dir: str | Path):
     except DAMAGED as exc:
         raise unreadable(run_dir, MAPS, exc) from None
     return GridGeometry(origin_m=origin, cell_m=cell, shape=p.shape[1:]), p, obs
+
+
+def read_exploration_frames(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """The kept frames of ``maps.npz``: (times (F,) s, robot 0's map at each (F, ny, nx) uint8, 254
+    (1 - P) where observed, 255 where not); empty where the run kept none."""
+    path = _need(run_dir, MAPS, "make one with `swarmmap explore`")
+    try:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
+            if "frame_t_s" not in z.files:
+                return np.zeros(0), np.zeros((0, 0, 0), np.uint8)
+            return z["frame_t_s"], z["frame_robot0"]
+    except DAMAGED as exc:
+        raise unreadable(run_dir, MAPS, exc) from None
 
 
 def write_import(writer: RunWriter, imported) -> None:
