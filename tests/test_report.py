@@ -193,3 +193,18 @@ def test_a_click_on_a_legend_entry_hides_its_map_layer_in_chromium(demo_run, tmp
     dark = lambda r, g, b: (r < 130) & (abs(r - g) < 8) & (abs(g - b) < 8)  # noqa: E731 (#222222 at alpha 0.7)
     assert share(before, yellow) > 0.2 and share(hidden, yellow) < 0.01
     assert share(shown, dark) > share(hidden, dark) + 0.02
+
+
+def test_a_large_map_layer_is_shown_every_kth_cell_over_the_same_extent():
+    from bokeh.plotting import figure
+
+    from swarmmap.grid import GridGeometry
+    from swarmmap.viz.interactive import raster_layer
+
+    values = np.arange(1000 * 900, dtype=float).reshape(1000, 900)
+    r = raster_layer(figure(), values, GridGeometry((1.0, 2.0), (0.02, 0.02), values.shape), label="big")
+    shown = r.data_source.data["image"][0]
+    assert shown.shape == (334, 300) and shown[1, 1] == values[3, 3]  # every 3rd cell, 400 at most a side
+    assert (r.glyph.x, r.glyph.y) == (1.0, 2.0) and r.glyph.dw == pytest.approx(18.0) and r.glyph.dh == pytest.approx(20.04)
+    small = raster_layer(figure(), values[:100, :80], GridGeometry((0.0, 0.0), (0.02, 0.02), (100, 80)), label="small")
+    np.testing.assert_array_equal(small.data_source.data["image"][0], values[:100, :80])

@@ -262,13 +262,13 @@ def plan_run(run_dir, writer: RunWriter, *, start, goal, clearance_m: float | No
     route = planner.plan(start, goal, clearance_m=clearance_m, mode=mode)
     runfiles.write_route(writer, route.geojson())
     writer.figure("route.png", viz.route_figure(saved, route, route.corridor(saved.grid)))
-    scenario = Path(run_dir) / rundir.SCENARIO
     writer.panel("route", viz.map_layers_panel(saved.grid, saved.p_free, occupied=saved.occupied,
                                                threshold=summary.get("metric", {}).get("threshold"),
                                                agvd_cells=saved.agvd_cells, roadmap=saved.roadmap, route=route.points))
     summary["route"] = {"start_m": [float(v) for v in start], "goal_m": [float(v) for v in goal], "mode": route.mode,
                         "length_m": route.length_m, "min_clearance_m": route.min_clearance_m,
                         "clearance_requested_m": route.clearance_requested_m, "clearance_source": source}
+    scenario = Path(run_dir) / rundir.SCENARIO
     rundir.finish_run(writer, summary, title=f"swarmmap run: {summary.get('scenario', Path(run_dir).name)}",
                       scenario_toml=scenario.read_text() if scenario.is_file() else None)
     return summary

@@ -42,13 +42,17 @@ def finish_legend(p, *, name: str | None = None) -> None:
 
 
 def raster_layer(p, image, grid, *, label: str, palette="Viridis256", low=0.0, high=1.0, visible=True,
-                 alpha=1.0):
-    """One raster layer (ny, nx) over ``grid`` (NaN transparent), toggled from the legend."""
+                 alpha=1.0, max_cells: int = 400):
+    """One raster layer (ny, nx) over ``grid`` (NaN transparent), toggled from the legend; a grid
+    wider than ``max_cells`` either way is shown every k-th cell, so that a 20 m map at 0.02 m keeps
+    the page a few MB, not tens."""
     from bokeh.models import LinearColorMapper
 
     (ny, nx), (dx, dy), (x0, y0) = grid.shape, grid.cell_m, grid.origin_m
+    k = max(1, -(-max(ny, nx) // max_cells))
     mapper = LinearColorMapper(palette=palette, low=low, high=high, nan_color="rgba(0,0,0,0)")
-    r = p.image(image=[np.asarray(image, np.float32)], x=x0, y=y0, dw=nx * dx, dh=ny * dy, color_mapper=mapper,
+    shown = np.ascontiguousarray(np.asarray(image, np.float32)[::k, ::k])
+    r = p.image(image=[shown], x=x0, y=y0, dw=shown.shape[1] * k * dx, dh=shown.shape[0] * k * dy, color_mapper=mapper,
                 legend_label=label, global_alpha=alpha, name=f"layer: {label}")
     r.visible = visible
     return r
