@@ -65,7 +65,7 @@ def test_plotting_imports_live_in_viz_and_cli():
         tree = ast.parse(path.read_text())
         names = [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
         names += [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
-        assert not [m for m in names if m.startswith("matplotlib")], rel
+        assert not [m for m in names if m.startswith(("matplotlib", "bokeh", "plotly"))], rel
 
 
 def test_readme_python_example_runs():

@@ -56,19 +56,6 @@ def headline_rows(summary: dict) -> list[tuple[str, str]]:
     return out
 
 
-def _panels_html(panels: dict) -> tuple[str, str]:
-    """(the scripts for the page's head, the panels' sections) of {title: Bokeh model}."""
-    if not panels:
-        return "", ""
-    from bokeh.embed import components
-    from bokeh.resources import Resources
-
-    script, divs = components(dict(panels))
-    body = "\n".join(f'<section class="panel"><h3>{html.escape(name)}</h3>{div}</section>' for name, div in divs.items())
-    # BokehJS and its widgets only: MathJax, WebGL and the tables would add 2.5 MB that no panel uses
-    return Resources(mode="inline", components=["bokeh", "bokeh-widgets"]).render() + script, body
-
-
 def render_report(summary: dict, figures: list[str], *, title: str, scenario_toml: str | None = None,
                   panels: dict | None = None) -> str:
     """HTML text of a report; ``figures`` are paths relative to the run directory, ``panels``
@@ -80,7 +67,9 @@ def render_report(summary: dict, figures: list[str], *, title: str, scenario_tom
     rows = "\n".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(_fmt(v))}</td></tr>" for k, v in dotted(summary))
     figs = "\n".join(f'<figure><img src="{html.escape(f)}" alt="{html.escape(Path(f).stem)}" loading="lazy">'
                      f"<figcaption>{html.escape(Path(f).stem)}</figcaption></figure>" for f in figures)
-    scripts, body = _panels_html(panels or {})
+    from ..viz.interactive import embed
+
+    scripts, body = embed(panels or {})
     scen = (f"<details><summary>Scenario (resolved)</summary><pre>{html.escape(scenario_toml)}</pre></details>"
             if scenario_toml else "")
     return f"""<!DOCTYPE html>

@@ -254,3 +254,19 @@ def simulation_panels(log, domain) -> dict:
     out = {"swarm": out["swarm"], "localization": curves_panel(m["t_s"], series, x_label="t (s)", y_label="m",
                                                                title="localization error"), **out}
     return out
+
+
+def embed(panels: dict) -> tuple[str, str]:
+    """The page parts of {title: Bokeh model}: (the scripts for the head, BokehJS inline, and the
+    panels' sections for the body); empty strings for no panels."""
+    import html
+
+    if not panels:
+        return "", ""
+    from bokeh.embed import components
+    from bokeh.resources import Resources
+
+    script, divs = components(dict(panels))
+    body = "\n".join(f'<section class="panel"><h3>{html.escape(name)}</h3>{div}</section>' for name, div in divs.items())
+    # BokehJS and its widgets only: MathJax, WebGL and the tables would add 2.5 MB that no panel uses
+    return Resources(mode="inline", components=["bokeh", "bokeh-widgets"]).render() + script, body
