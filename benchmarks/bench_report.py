@@ -47,8 +47,9 @@ def _chromium() -> str | None:
     return next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None)
 
 
-def load_s(pages: list[Path], *, repeats: int) -> list[float | None]:
-    """Best seconds from the request to every canvas (Bokeh) or plot (Plotly) drawn, per page."""
+def load_s(pages: list[tuple[Path, bool]], *, repeats: int) -> list[float | None]:
+    """Best seconds from the request to every canvas drawn (Bokeh) or both plots (Plotly: the page's
+    flag), per page."""
     exe = _chromium()
     if exe is None:
         return [None] * len(pages)
@@ -57,15 +58,14 @@ def load_s(pages: list[Path], *, repeats: int) -> list[float | None]:
     out = []
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=exe, args=["--no-sandbox"])
-        for page_path in pages:
-            html = page_path.read_text()
-            want = html.count('class="panel"') or 1
+        for page_path, plotly in pages:
+            want = page_path.read_text().count('class="panel"') or 1
             best = float("inf")
             for _ in range(repeats):
                 page = browser.new_page()
                 t0 = time.perf_counter()
                 page.goto(page_path.as_uri())
-                if "plotly" in html[:2000].lower() or "Plotly.newPlot" in html:
+                if plotly:
                     page.wait_for_function("document.querySelectorAll('.main-svg').length >= 2")
                 else:  # each panel draws at least one canvas inside Bokeh's shadow roots
                     page.wait_for_function(f"""(() => {{ let n = 0; const walk = (r) => {{ for (const e of r.querySelectorAll('*')) {{
@@ -90,7 +90,7 @@ def main(argv=None) -> dict:
         assert cli(["-q", "explore", "explore-demo", "--out", str(tmp / "explore")]) == 0
         pages = {"demo": tmp / "demo" / "report.html", "exploration (explore-demo)": tmp / "explore" / "report.html",
                  "reference: the demo's p_f, robots and curve in Plotly": plotly_page(tmp / "demo", tmp / "plotly.html")}
-        times = load_s(list(pages.values()), repeats=args.repeats)
+        times = load_s([(page, name.startswith("reference")) for name, page in pages.items()], repeats=args.repeats)
         out = {}
         for (name, page), t in zip(pages.items(), times):
             mib = page.stat().st_size / 2 ** 20

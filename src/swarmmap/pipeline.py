@@ -38,12 +38,6 @@ def _figures(writer: RunWriter, figures: dict) -> None:
         fig.clear()
 
 
-def _panels(writer: RunWriter, panels: dict) -> None:
-    """Keep each interactive panel for the report."""
-    for name, model in panels.items():
-        writer.panel(name, model)
-
-
 def _header(scenario, *, python: bool = True) -> dict:
     """The first keys of a run's ``summary.json``."""
     head = {"swarmmap": __version__, "python": platform.python_version(), "scenario": scenario.name,
@@ -84,7 +78,7 @@ def run_scenario(scenario: Scenario, writer: RunWriter, *, simulate: bool = True
                             progress=progress, poses_path=writer.path(rundir.POSES))
         _figures(writer, viz.simulation_figures(sim.log, domain,
                                                 show_transmitters=scenario.localization.model == "rssi"))
-        _panels(writer, viz.simulation_panels(sim.log, domain))
+        writer.panels.update(viz.simulation_panels(sim.log, domain))
         if animate:
             anim = viz.animate_swarm(sim.log, domain)[1]
             writer.animation("swarm.gif", lambda t: viz.save_gif(anim, t))
@@ -117,7 +111,7 @@ def map_log(log, scenario: Scenario, domain, writer: RunWriter, *, progress: Pro
                      truth_topology=(truth_topology or domain.topology()) if with_truth else None, rng=rips_rng)
     runfiles.write_maps(writer, maps)
     _figures(writer, viz.map_figures(maps))
-    _panels(writer, viz.map_panels(maps, domain if with_truth else None))
+    writer.panels.update(viz.map_panels(maps, domain if with_truth else None))
     out = maps.summary()
     if with_truth and log.has_truth:  # what the robots' data can at best show (the count's ceiling)
         step = scenario.swarm.speed_mps * scenario.swarm.record_every_s
@@ -160,7 +154,7 @@ def _stage_run(sc, writer: RunWriter, command: str, compute, *, write, figures, 
     write(result)
     _figures(writer, figures(result))
     if panels is not None:
-        _panels(writer, panels(result))
+        writer.panels.update(panels(result))
     if after is not None:
         after(result)
     rundir.finish_run(writer, out, title=f"swarmmap {command}: {sc.name}", scenario_toml=toml_text)
@@ -262,9 +256,10 @@ def plan_run(run_dir, writer: RunWriter, *, start, goal, clearance_m: float | No
     route = planner.plan(start, goal, clearance_m=clearance_m, mode=mode)
     runfiles.write_route(writer, route.geojson())
     writer.figure("route.png", viz.route_figure(saved, route, route.corridor(saved.grid)))
-    writer.panel("route", viz.map_layers_panel(saved.grid, saved.p_free, occupied=saved.occupied,
-                                               threshold=summary.get("metric", {}).get("threshold"),
-                                               agvd_cells=saved.agvd_cells, roadmap=saved.roadmap, route=route.points))
+    writer.panels["route"] = viz.map_layers_panel(saved.grid, saved.p_free, occupied=saved.occupied,
+                                                  threshold=summary.get("metric", {}).get("threshold"),
+                                                  agvd_cells=saved.agvd_cells, roadmap=saved.roadmap,
+                                                  route=route.points)
     summary["route"] = {"start_m": [float(v) for v in start], "goal_m": [float(v) for v in goal], "mode": route.mode,
                         "length_m": route.length_m, "min_clearance_m": route.min_clearance_m,
                         "clearance_requested_m": route.clearance_requested_m, "clearance_source": source}
@@ -293,7 +288,7 @@ def import_run(source, writer: RunWriter, *, format: str = "auto", topics=None, 
     viz.plot_imported(imported.log, imported.scans, ax=ax, title=f"{summary['import']['format']}: "
                       f"{summary['import']['samples']} poses, {summary['import']['scans']} scans")
     writer.figure("trajectories.png", fig)
-    _panels(writer, viz.import_panels(imported.log, imported.scans))
+    writer.panels.update(viz.import_panels(imported.log, imported.scans))
     summary["elapsed_s"] = round(time.perf_counter() - t0, 3)
     rundir.finish_run(writer, summary, title=f"swarmmap import: {summary['import']['source']}")
     return summary
@@ -319,8 +314,8 @@ def occupancy_run(run_dir, writer: RunWriter, *, config, progress=None) -> dict:
     viz.plot_occupancy(p, obs, m.grid, ax=ax, threshold=config.fixed_threshold,
                        title=f"occupancy ({config.model}, {config.resolution_m:g} m cells; unknown grey)")
     writer.figure("occupancy.png", fig)
-    writer.panel("occupancy", viz.occupancy_panel(p, obs, m.grid, threshold=config.fixed_threshold,
-                                                  log=runfiles.read_poses(run_dir)))
+    writer.panels["occupancy"] = viz.occupancy_panel(p, obs, m.grid, threshold=config.fixed_threshold,
+                                                     log=runfiles.read_poses(run_dir))
     seconds = time.perf_counter() - t0
     summary = {**rundir.read_summary(run_dir),
                "occupancy": {"model": config.model, "resolution_m": config.resolution_m, **counts,

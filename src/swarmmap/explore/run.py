@@ -197,7 +197,7 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
             shared.append(overlap.share())
             if k in shots:
                 snaps.append((k * ex.dt_s, xy.copy(), _frame(maps[0])))
-                kept_scans.append((last_scan[0], last_scan[1].copy(), np.array(last_scan[2], np.float32)))
+                kept_scans.append((last_scan[0], last_scan[1], np.array(last_scan[2], np.float32)))  # poses: new each scan
             if progress is not None:
                 progress("explore", k / steps)
         if k == steps:

@@ -111,7 +111,7 @@ class RunWriter:
         self.caught: list = []  # the warnings raised while the run computed (run_directory records them)
         figs = root / "figures"
         self.figures: list[str] = sorted(f"figures/{p.name}" for p in figs.glob("*.png")) if figs.is_dir() else []
-        self.panels: dict = {}  # the report's interactive panels by title (swarmmap.viz.interactive)
+        self.panels: dict = {}  # the report's interactive panels (Bokeh models) by title, in the order shown
 
     def path(self, rel: str) -> Path:
         p = self.root / rel
@@ -142,10 +142,6 @@ class RunWriter:
         p = self.file(rel, save)
         self._remember(rel)
         return p
-
-    def panel(self, name: str, model) -> None:
-        """Keep an interactive panel (a Bokeh model) for the report, shown in the order given."""
-        self.panels[name] = model
 
     def _remember(self, rel: str) -> None:
         if rel not in self.figures:
