@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .occupancy import beam_cells
 
@@ -106,16 +106,18 @@ def _beam(pmap, gx0, gy0, dx, x, y, ux, uy, s_max, sigma, iy_b, ix_b, s_b, pc, d
     return _mixture_information(w[:n], mu[:n], sigma, False)
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _scores(pmap, gx0, gy0, dx, x, y, theta, headings, length, s_max, sigma, beam_angles, poses, spacing,
             min_bits, speed, blocked_p):
+    """The headings' scores (see :func:`heading_scores`), the headings in parallel (each its own
+    scratch arrays: a heading's score does not depend on the others')."""
     n_h = headings.shape[0]
     cap = int(2.0 * s_max / dx) + 8
-    iy_b, ix_b, s_b = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap)
-    pc, dc, w, mu = np.empty(cap), np.empty(cap), np.empty(cap + 1), np.empty(cap + 1)
     out = np.zeros(n_h)
     ny, nx = pmap.shape
-    for h in range(n_h):
+    for h in prange(n_h):
+        iy_b, ix_b, s_b = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap)
+        pc, dc, w, mu = np.empty(cap), np.empty(cap), np.empty(cap + 1), np.empty(cap + 1)
         ux, uy = math.cos(headings[h]), math.sin(headings[h])
         # the straight segment, stopped at the first likely-occupied cell of the map
         reach = length
