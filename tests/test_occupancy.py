@@ -10,6 +10,7 @@ from swarmmap.explore.consensus import exchange, random_matching
 from swarmmap.explore.occupancy import (OccupancyConfig, OccupancyMap, beam_cells, thesis_l, update,
                                         update_scans)
 from swarmmap.explore.tilestats import SwarmStats
+from swarmmap.explore.tiles import TilePool
 
 
 def test_beam_cells_match_dense_sampling(rng):
@@ -168,20 +169,25 @@ def test_memory_grows_with_the_explored_area():
     assert m.memory_bytes() <= 4 * (64 * 64 * 9)  # a 3 m wide scan touches at most four 6.4 m tiles
 
 
-def test_cached_metrics_equal_a_fresh_count(rng):
-    """The exploration's per-tile counts of coverage, entropy and misclassified cells, kept on the
-    tiles and shared by the two tiles of an exchange, must follow every update and exchange."""
+def test_a_pool_that_grows_keeps_every_tile(rng):
+    """Tiles live in a pool's arrays, which double when full: the maps of a pool made with room for
+    one tile, through updates and exchanges, equal maps each in a pool of its own."""
     d = dm.builtin("two-obstacles")
-    maps = [OccupancyMap.over(d, OccupancyConfig(resolution_m=0.05, tile_cells=8)) for _ in range(2)]
-    free = ~d.rasterize(maps[0].grid)
+    cfg = OccupancyConfig(resolution_m=0.05, tile_cells=8)
+    grid = OccupancyMap.over(d, cfg).grid
+    pool = TilePool(cfg.tile_cells, OccupancyMap.tile_shape(grid, cfg), capacity=1)
+    shared = [OccupancyMap(grid, cfg, pool) for _ in range(3)]
+    alone = [OccupancyMap(grid, cfg) for _ in range(3)]
     angles = np.linspace(-np.pi, np.pi, 36, endpoint=False)
-    for _ in range(15):
-        for m in maps:
-            update(m, (*rng.uniform(0.1, 1.9, 2), 0.0), angles, rng.uniform(0.1, 2.0, 36), range_max=2.0)
-            assert m.metrics(free, threshold=0.8, cache="k") == m.metrics(free, threshold=0.8)
-        exchange(*maps)
-        for m in maps:
-            assert m.metrics(free, threshold=0.8, cache="k") == m.metrics(free, threshold=0.8)
+    for k in range(10):
+        pose, z = (*rng.uniform(0.1, 1.9, 2), 0.0), rng.uniform(0.1, 2.0, 36)
+        for maps in (shared, alone):
+            update(maps[k % 3], pose, angles, z, range_max=2.0)
+            exchange(maps[k % 3], maps[(k + 1) % 3])
+    assert len(pool.content) > 8 and pool.size == sum(len(m.tiles) for m in shared)
+    for a, b in zip(shared, alone):
+        np.testing.assert_array_equal(a.dense()[0], b.dense()[0])
+        np.testing.assert_array_equal(a.dense()[1], b.dense()[1])
 
 
 @pytest.mark.parametrize("model", ["thesis", "log-odds"])
@@ -192,7 +198,8 @@ def test_batched_scans_and_stats_equal_one_map_at_a_time(rng, model):
     row and column partial."""
     d = dm.builtin("two-obstacles")
     cfg = OccupancyConfig(model=model, resolution_m=0.05, tile_cells=6)
-    batched, single = ([OccupancyMap.over(d, cfg) for _ in range(4)] for _ in range(2))
+    single = [OccupancyMap.over(d, cfg) for _ in range(4)]
+    batched = OccupancyMap.swarm(single[0].grid, cfg, 4)
     free = ~d.rasterize(batched[0].grid)
     stats = SwarmStats(batched, free, threshold=0.8 if model == "thesis" else 0.5)
     angles = np.linspace(-np.pi, np.pi, 36, endpoint=False)
@@ -209,11 +216,13 @@ def test_batched_scans_and_stats_equal_one_map_at_a_time(rng, model):
                 exchange(maps[2], maps[0])
         if k % 2:
             continue
-        totals, changed = stats()
-        for m, s, row, keys in zip(batched, single, totals, changed):
+        totals = stats()
+        for m, s, row in zip(batched, single, totals):
             np.testing.assert_array_equal(m.dense()[0], s.dense()[0])
             np.testing.assert_array_equal(m.dense()[1], s.dense()[1])
             assert tuple(row) == m.metrics(free, threshold=stats.threshold) == s.metrics(free, threshold=stats.threshold)
-            assert set(keys) <= set(m.tiles) and not m.changed
-    stats()
-    assert stats()[1] == [[], [], [], []]  # nothing changed since the last call
+            assert not m.changed
+    pool = batched[0].pool
+    assert pool.changed[:pool.size].any()
+    np.testing.assert_array_equal(stats(), stats())
+    assert not pool.changed[:pool.size].any()  # nothing changed since the last call

@@ -10,6 +10,7 @@ averaging stays doubly stochastic), without using identities.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from .occupancy import OccupancyMap
 
@@ -17,21 +18,36 @@ from .occupancy import OccupancyMap
 def exchange(a: OccupancyMap, b: OccupancyMap) -> int:
     """One consensus exchange between two maps (eq. 7.13, weights 1/2): both become the average of
     the two, tile by tile (a tile one map lacks counts as untouched: L = 0, unobserved). Tiles known to
-    agree (the same content id) are skipped. Returns the number of tiles averaged."""
-    done = 0
-    for key in set(a.tiles) | set(b.tiles):
-        ta, tb = a.tile(*key), b.tile(*key)
-        if ta.content == tb.content:
-            continue
-        avg = 0.5 * (ta.values + tb.values)
-        obs = ta.observed | tb.observed
-        ta.values, tb.values = avg, avg.copy()
-        ta.observed, tb.observed = obs, obs.copy()
-        ta.touch()
-        tb.touch()
-        tb.content, tb.memo = ta.content, ta.memo  # the same contents: counted once for both
-        done += 1
-    return done
+    agree (the same content id) are skipped; the others are averaged in one kernel. Returns the
+    number of tiles averaged."""
+    ty, tx = np.nonzero((a.pool.table[a.index] >= 0) | (b.pool.table[b.index] >= 0))
+    for m in (a, b):  # the tiles one map lacks, made untouched
+        for key in zip(*(v[m.pool.table[m.index][ty, tx] < 0].tolist() for v in (ty, tx))):
+            m.tile(*key)
+    sa, sb = a.pool.table[a.index][ty, tx], b.pool.table[b.index][ty, tx]
+    differ = a.pool.content[sa] != b.pool.content[sb]
+    sa, sb = sa[differ], sb[differ]
+    _average(a.pool.values, a.pool.observed, sa, b.pool.values, b.pool.observed, sb)
+    a.pool.touch(sa)
+    b.pool.touch(sb)
+    b.pool.content[sb] = a.pool.content[sa]  # the same contents: counted once for both
+    return len(sa)
+
+
+@njit(cache=True)
+def _average(va, oa, sa, vb, ob, sb):
+    """Tiles ``sa[k]`` of (``va``, ``oa``) and ``sb[k]`` of (``vb``, ``ob``) both become their
+    average, and the union of their observed masks."""
+    for k in range(sa.shape[0]):
+        i, j = sa[k], sb[k]
+        for y in range(va.shape[1]):
+            for x in range(va.shape[2]):
+                v = 0.5 * (va[i, y, x] + vb[j, y, x])
+                va[i, y, x] = v
+                vb[j, y, x] = v
+                o = oa[i, y, x] or ob[j, y, x]
+                oa[i, y, x] = o
+                ob[j, y, x] = o
 
 
 def random_matching(positions: np.ndarray, broadcast_range_m: float, *,

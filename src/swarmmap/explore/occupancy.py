@@ -17,7 +17,6 @@ carries a content id, fresh on every change, so that the consensus protocol
 """
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Literal
@@ -28,6 +27,7 @@ from numba import njit, prange
 from ..config import at_most, cell, option, probability
 from ..grid import GridGeometry
 from .lidar import traversal_start, traversal_step
+from .tiles import Tile, TilePool
 from .tilestats import tile_stats
 
 
@@ -155,45 +155,40 @@ def _scan_windows(gx0, gy0, dx, dy, ny, nx, poses, angles, ranges, limits, sigma
             thesis, p_free, p_far, p_hit, iy0[i], ix0[i], wins[i])
 
 
-_CONTENTS = itertools.count(1)
 _WINDOWS: dict = {}
 """update()'s scan windows by shape, reused from scan to scan."""
 
 
 @dataclass(eq=False)
-class Tile:
-    """One tile: the stored quantity (T, T) and the observed mask; ``version`` counts the changes
-    (:meth:`touch` after every change) and ``content`` names the contents: tiles with the same
-    content hold the same values (0: untouched, all zero). Comparing ids instead of hashing the
-    contents keeps an exchange O(1) per tile: with 50 robots in range of each other every second,
-    hashing both maps' tiles took most of an hour's run."""
-
-    values: np.ndarray
-    observed: np.ndarray
-    version: int = 0
-    content: int = 0
-    memo: dict = field(default_factory=dict)  # what OccupancyMap.metrics counted in this content
-    key: tuple = ()  # (ty, tx) in its map
-    row: int = 0  # its place among its map's tiles, in the order they were made
-    changed: set | None = None  # its map's keys of the tiles changed since a SwarmStats last read them
-
-    def touch(self) -> None:
-        """Mark the tile changed."""
-        self.version += 1
-        self.content = next(_CONTENTS)
-        self.memo = {}
-        if self.changed is not None:
-            self.changed.add(self.key)
-
-
-@dataclass(eq=False)
 class OccupancyMap:
-    """A robot's map over ``grid`` (the domain's cells at ``config.resolution_m``) in tiles."""
+    """A robot's map over ``grid`` (the domain's cells at ``config.resolution_m``) in tiles
+    (:class:`~swarmmap.explore.tiles.Tile`, keyed (ty, tx)), kept in ``pool``: its own, or one
+    shared by the maps of a swarm (:meth:`swarm`)."""
 
     grid: GridGeometry
     config: OccupancyConfig
-    tiles: dict = field(default_factory=dict)
-    changed: set = field(default_factory=set)  # the keys of tiles touched since a SwarmStats last read them
+    pool: TilePool | None = None
+    tiles: dict = field(default_factory=dict, init=False)
+
+    def __post_init__(self):
+        if self.pool is None:
+            self.pool = TilePool(self.config.tile_cells, self.tile_shape(self.grid, self.config))
+        self.index = self.pool.register()
+
+    @staticmethod
+    def tile_shape(grid: GridGeometry, config: OccupancyConfig) -> tuple[int, int]:
+        """The (rows, columns) of tiles that cover ``grid``."""
+        n = config.tile_cells
+        return -(-grid.shape[0] // n), -(-grid.shape[1] // n)
+
+    @classmethod
+    def swarm(cls, grid: GridGeometry, config: OccupancyConfig, robots: int) -> tuple[OccupancyMap, ...]:
+        """``robots`` empty maps sharing one pool, with room for every tile of every map up to
+        256 MiB of capacity (pages are committed only where tiles are made; beyond it, the pool grows)."""
+        shape = cls.tile_shape(grid, config)
+        room = min(robots * shape[0] * shape[1], max(16, 2**28 // (9 * config.tile_cells ** 2)))
+        pool = TilePool(config.tile_cells, shape, capacity=room)
+        return tuple(cls(grid, config, pool) for _ in range(robots))
 
     @classmethod
     def over(cls, domain, config: OccupancyConfig) -> OccupancyMap:
@@ -202,11 +197,14 @@ class OccupancyMap:
     def tile(self, ty: int, tx: int) -> Tile:
         t = self.tiles.get((ty, tx))
         if t is None:
-            n = self.config.tile_cells
-            t = Tile(np.zeros((n, n)), np.zeros((n, n), bool), key=(ty, tx), row=len(self.tiles),
-                     changed=self.changed)
-            self.tiles[(ty, tx)] = t
+            t = self.tiles[(ty, tx)] = Tile(self.pool, self.pool.add(self.index, ty, tx), (ty, tx), len(self.tiles))
         return t
+
+    @property
+    def changed(self) -> set:
+        """The keys of its tiles changed since a :class:`~swarmmap.explore.tilestats.SwarmStats` last read them."""
+        slots = np.array([t.slot for t in self.tiles.values()], np.int64)
+        return {t.key for t, c in zip(self.tiles.values(), self.pool.changed[slots]) if c}
 
     def dense(self) -> tuple[np.ndarray, np.ndarray]:
         """(stored values, observed) as full (ny, nx) arrays; untouched cells 0 and False."""
@@ -224,26 +222,9 @@ class OccupancyMap:
         (its grid, P (height, width), observed) with unobserved cells at 0.5 (unknown, not
         "unexplored" = 1) and cells off the map at 1 (the outer walls). For the information of a
         robot's beams."""
-        n = self.config.tile_cells
-        ny, nx = self.grid.shape
-        p = np.ones((height, width))
-        seen = np.zeros((height, width), bool)
-        y_lo, y_hi, x_lo, x_hi = max(iy0, 0), min(iy0 + height, ny), max(ix0, 0), min(ix0 + width, nx)
-        if y_lo < y_hi and x_lo < x_hi:
-            p[y_lo - iy0:y_hi - iy0, x_lo - ix0:x_hi - ix0] = 0.5
-        for ty in range(y_lo // n, (y_hi - 1) // n + 1 if y_hi > y_lo else 0):
-            for tx in range(x_lo // n, (x_hi - 1) // n + 1 if x_hi > x_lo else 0):
-                t = self.tiles.get((ty, tx))
-                if t is None:
-                    continue
-                ys = slice(max(y_lo, ty * n), min(y_hi, (ty + 1) * n))
-                xs = slice(max(x_lo, tx * n), min(x_hi, (tx + 1) * n))
-                vals = t.values[ys.start - ty * n:ys.stop - ty * n, xs.start - tx * n:xs.stop - tx * n]
-                obs = t.observed[ys.start - ty * n:ys.stop - ty * n, xs.start - tx * n:xs.stop - tx * n]
-                prob = np.exp(-vals) if self.config.model == "thesis" else 1.0 / (1.0 + np.exp(-vals))
-                part = p[ys.start - iy0:ys.stop - iy0, xs.start - ix0:xs.stop - ix0]
-                part[obs] = prob[obs]
-                seen[ys.start - iy0:ys.stop - iy0, xs.start - ix0:xs.stop - ix0] = obs
+        p, seen = np.empty((height, width)), np.zeros((height, width), bool)
+        _window(self.pool.values, self.pool.observed, self.pool.table[self.index], iy0, ix0, *self.grid.shape,
+                self.config.model == "thesis", p, seen)
         dx, dy = self.grid.cell_m
         origin = (self.grid.origin_m[0] + ix0 * dx, self.grid.origin_m[1] + iy0 * dy)
         return GridGeometry(origin, (dx, dy), (height, width)), p, seen
@@ -261,31 +242,27 @@ class OccupancyMap:
         width, height (cells), origin_m, occupied_cells, free_cells, unknown_cells)."""
         return census(self.grid, p, obs, threshold)
 
-    def metrics(self, free: np.ndarray, *, threshold: float, cache=None) -> tuple[int, float, int, int]:
+    def metrics(self, free: np.ndarray, *, threshold: float) -> tuple[int, float, int, int]:
         """From the tiles alone: (the observed cells that are True in ``free`` (ny, nx), the map's
         entropy in bits (eq. 7.1 with its minus sign, unobserved cells at p = 0.5, 1 bit each), the
         observed cells, and those of them misclassified: P >= ``threshold`` where ``free`` is True or
-        P < ``threshold`` where it is False). ``cache``: a key the caller keeps for ``free`` and
-        ``threshold`` (the same for every map of one exploration); each tile's counts are kept on
-        the tile under it until the tile changes, and the two tiles an exchange averages share
-        them, so a tile is counted once for both robots."""
+        P < ``threshold`` where it is False), summed over the tiles in the order they were made.
+        :class:`~swarmmap.explore.tilestats.SwarmStats` gives the same figures counting only the
+        changed tiles."""
         n = self.config.tile_cells
         ny, nx = self.grid.shape
         thesis = self.config.model == "thesis"
         covered = bits = observed = wrong = 0.0
-        for key, t in self.tiles.items():
-            hit = t.memo.get(cache) if cache is not None else None
-            if hit is None:
-                ty, tx = key
-                part = free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n]
-                hit = tuple(float(v) for v in tile_stats(t.values, t.observed, part, thesis, float(threshold)))
-                if cache is not None:
-                    t.memo[cache] = hit
+        for (ty, tx), t in self.tiles.items():
+            part = free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n]
+            hit = tile_stats(t.values, t.observed, part, thesis, float(threshold))
             covered, bits, observed, wrong = covered + hit[0], bits + hit[1], observed + hit[2], wrong + hit[3]
         return int(covered), float(bits + ny * nx - observed), int(observed), int(wrong)
 
     def memory_bytes(self) -> int:
-        return sum(t.values.nbytes + t.observed.nbytes for t in self.tiles.values())
+        """The bytes its tiles hold (values and observed mask)."""
+        n = self.config.tile_cells
+        return len(self.tiles) * n * n * (8 + 1)
 
 
 def scan_window(grid: GridGeometry, pose, angles: np.ndarray, ranges: np.ndarray, limits: np.ndarray, *,
@@ -338,27 +315,44 @@ def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, ran
     overlaps."""
     limits = np.ascontiguousarray(np.broadcast_to(np.asarray(range_max, float), np.shape(angles)))
     win, iy0, ix0, box = scan_window(m.grid, pose, angles, ranges, limits, sigma=sigma, config=m.config)
-    _add_window(m, win, iy0, ix0, box)
+    _add_windows([m], win[None], np.array([iy0]), np.array([ix0]), np.array([box]))
 
 
-def _add_window(m: OccupancyMap, win: np.ndarray, iy0: int, ix0: int, box) -> None:
-    """Add a scan window (:func:`scan_window`) whose cell (0, 0) is the grid's (iy0, ix0) to the
-    tiles of ``m`` its touched cells ``box`` = (y_lo, y_hi, x_lo, x_hi) overlap."""
-    cfg, (ny, nx), n = m.config, m.grid.shape, m.config.tile_cells
-    y_lo, y_hi, x_lo, x_hi = box
-    for ty in range(y_lo // n, (y_hi - 1) // n + 1 if y_hi > y_lo else 0):
-        for tx in range(x_lo // n, (x_hi - 1) // n + 1 if x_hi > x_lo else 0):
-            t = m.tile(ty, tx)
-            _apply_window(t.values, t.observed, win, iy0, ix0, ty * n, tx * n, ny, nx, cfg.model == "thesis",
-                          cfg.l_occ, cfg.l_free, cfg.l_min, cfg.l_max)
-            t.touch()
+def _add_windows(maps, wins: np.ndarray, iy0: np.ndarray, ix0: np.ndarray, boxes: np.ndarray) -> None:
+    """Add scan window i (:func:`scan_window`), whose cell (0, 0) is the grid's (iy0[i], ix0[i]), to
+    the tiles of ``maps[i]`` that its touched cells ``boxes[i]`` = (y_lo, y_hi, x_lo, x_hi) overlap:
+    the maps of one pool in one parallel kernel, one (window, tile) pair a task."""
+    pool = maps[0].pool
+    if any(m.pool is not pool for m in maps) or len(set(map(id, maps))) < len(maps):
+        for i, m in enumerate(maps):  # maps of several pools, or one map twice: one after another
+            _add_windows([m], wins[i:i + 1], iy0[i:i + 1], ix0[i:i + 1], boxes[i:i + 1])
+        return
+    cfg, (ny, nx), n = maps[0].config, maps[0].grid.shape, maps[0].config.tile_cells
+    boxes = np.asarray(boxes, np.int64).reshape(-1, 4)
+    some = boxes[:, 1] > boxes[:, 0]
+    ty0, tx0 = boxes[:, 0] // n, boxes[:, 2] // n  # each box's tiles [ty0, ty1) x [tx0, tx1)
+    ty1, tx1 = np.where(some, (boxes[:, 1] - 1) // n + 1, ty0), np.where(some, (boxes[:, 3] - 1) // n + 1, tx0)
+    span_y, span_x = int((ty1 - ty0).max()), int((tx1 - tx0).max())
+    dy, dx = np.divmod(np.arange(span_y * span_x), max(span_x, 1))
+    ty, tx = ty0[:, None] + dy, tx0[:, None] + dx
+    which, k = np.nonzero((ty < ty1[:, None]) & (tx < tx1[:, None]))  # robot-major, each box's tiles row by row
+    ty, tx = ty[which, k], tx[which, k]
+    owners = np.array([m.index for m in maps], np.int64)[which]
+    slots = pool.table[owners, ty, tx]
+    for i in np.flatnonzero(slots < 0).tolist():  # tiles touched for the first time, made in that order
+        slots[i] = maps[which[i]].tile(int(ty[i]), int(tx[i])).slot
+    if len(slots):
+        _apply_windows(pool.values, pool.observed, wins, np.asarray(iy0, np.int64), np.asarray(ix0, np.int64),
+                       which, slots, pool.ty, pool.tx, ny, nx, cfg.model == "thesis", cfg.l_occ, cfg.l_free,
+                       cfg.l_min, cfg.l_max)
+        pool.touch(slots)
 
 
 def update_scans(maps, poses: np.ndarray, angles: np.ndarray, ranges: np.ndarray, *, range_max: float,
                  sigma: float = 0.0):
     """:func:`update` of map i by the scan ``poses[i]``, ``ranges[i]`` (beams ``angles``) for every
     map at once, the same maps as one :func:`update` after another: the scans' windows are computed
-    in one parallel kernel (each scan into its own window), then added to each map's tiles. Returns
+    in one parallel kernel (each scan into its own window), then added to the maps' tiles in another. Returns
     the windows (robots, h, w), their cells (0, 0) in the grid (iy0, ix0: (robots,) each) and their
     touched boxes (robots, 4), as :func:`scan_window` gives them; None without maps."""
     if not maps:
@@ -375,8 +369,7 @@ def update_scans(maps, poses: np.ndarray, angles: np.ndarray, ranges: np.ndarray
     wins, boxes = np.empty((len(poses), *shape)), np.empty((len(poses), 4), np.int64)
     _scan_windows(g.origin_m[0], g.origin_m[1], dx, dy, ny, nx, poses, angles, np.ascontiguousarray(ranges, float),
                   limits, float(sigma), cfg.model == "thesis", cfg.p_free, cfg.p_far, cfg.p_hit, iy0, ix0, wins, boxes)
-    for m, win, wy0, wx0, box in zip(maps, wins, iy0.tolist(), ix0.tolist(), boxes.tolist()):
-        _add_window(m, win, wy0, wx0, box)
+    _add_windows(maps, wins, iy0, ix0, boxes)
     return wins, iy0, ix0, boxes
 
 
@@ -397,3 +390,36 @@ def _apply_window(values, observed, win, iy0, ix0, cy0, cx0, ny, nx, thesis, l_o
             else:
                 values[a, b] = min(l_max, max(l_min, values[a, b] + (l_occ if v == 1.0 else l_free)))
             observed[a, b] = True
+
+
+@njit(cache=True, parallel=True)
+def _apply_windows(values, observed, wins, iy0, ix0, which, slots, ty, tx, ny, nx, thesis, l_occ, l_free, l_min,
+                   l_max):
+    """:func:`_apply_window` of window ``which[k]`` to the pool's tile ``slots[k]`` (tile ``ty``,
+    ``tx`` of the grid), k = 0.. in parallel (the slots are distinct)."""
+    n = values.shape[1]
+    for k in prange(slots.shape[0]):
+        s, i = slots[k], which[k]
+        _apply_window(values[s], observed[s], wins[i], iy0[i], ix0[i], ty[s] * n, tx[s] * n, ny, nx, thesis, l_occ,
+                      l_free, l_min, l_max)
+
+
+@njit(cache=True)
+def _window(values, observed, table, iy0, ix0, ny, nx, thesis, p, seen):
+    """:meth:`OccupancyMap.window` into ``p`` and ``seen`` from a pool's tiles (``table``: the map's
+    slot of each tile, -1 where it has none)."""
+    n = values.shape[1]
+    for a in range(p.shape[0]):
+        y = iy0 + a
+        for b in range(p.shape[1]):
+            x = ix0 + b
+            if y < 0 or y >= ny or x < 0 or x >= nx:
+                p[a, b] = 1.0
+                continue
+            s = table[y // n, x // n]
+            if s < 0 or not observed[s, y % n, x % n]:
+                p[a, b] = 0.5
+                continue
+            v = values[s, y % n, x % n]
+            p[a, b] = math.exp(-v) if thesis else 1.0 / (1.0 + math.exp(-v))
+            seen[a, b] = True

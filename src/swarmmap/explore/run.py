@@ -149,7 +149,7 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
     xy = sense.to_world(start[:, 0], start[:, 1]).reshape(-1, 2)
     heading = rng.uniform(-np.pi, np.pi, n)
     first = levy_steps(n, alpha=ex.levy_alpha, l_min=ex.levy_min_m, l_max=ex.levy_max_m, rng=rng)
-    maps = tuple(OccupancyMap(maps_grid, occupancy) for _ in range(n))
+    maps = OccupancyMap.swarm(maps_grid, occupancy, n)
     angles = lidar.angles()
     threshold = occupancy.fixed_threshold
     steps = max(1, int(round(ex.duration_s / ex.dt_s)))
@@ -161,11 +161,11 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
         if frames > 0 else set()
     times, cov, cov_union, ent, wrong, snaps, paths, sent, shared = [], [], [], [], [], [], [], [], []
     kept_scans, last_scan = [], None
-    travelled, sent_bytes, overlap = np.zeros(n), 0, Overlap(n, maps_grid.shape)
+    travelled, sent_bytes, overlap = np.zeros(n), 0, Overlap(n, maps_grid.shape, free=true_free)
     n_free = true_free.sum()
     walker = STRATEGIES[ex.strategy](first, exploration=ex, lidar=lidar, occupancy=occupancy,
                                      communication=communication, grid=maps_grid, xy=xy)
-    union, tiles = np.zeros(true_free.shape, bool), occupancy.tile_cells
+    tiles = occupancy.tile_cells
     stats = SwarmStats(maps, true_free, threshold=threshold)
     exchanges = 0
     for k in range(steps + 1):
@@ -181,15 +181,10 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
             overlap.add(*update_scans(maps, poses, angles, ranges, range_max=lidar.range_max_m,
                                       sigma=lidar.range_std_m))
         if k % record_every == 0 or k == steps:
-            totals, changed = stats()
-            covered, bits, seen, bad = totals.T
-            for m, keys in zip(maps, changed):  # the swarm's observed cells (they only grow)
-                for ty, tx in keys:
-                    cells = union[ty * tiles:(ty + 1) * tiles, tx * tiles:(tx + 1) * tiles]
-                    cells |= m.tiles[ty, tx].observed[:cells.shape[0], :cells.shape[1]]
+            covered, bits, seen, bad = stats().T
             times.append(k * ex.dt_s)
             cov.append(covered / n_free)
-            cov_union.append((union & true_free).sum() / n_free)
+            cov_union.append(overlap.union_free / n_free)  # the union of the maps' observed cells
             ent.append(bits)
             wrong.append(np.divide(bad, seen, out=np.full(n, np.nan), where=seen > 0))
             paths.append(travelled.copy())

@@ -9,6 +9,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+LOG2E = 1.0 / math.log(2.0)
+
 
 @njit(cache=True)
 def _stats(values, observed, free, thesis, threshold):
@@ -25,8 +27,11 @@ def _stats(values, observed, free, thesis, threshold):
                 covered += 1.0
             if (p >= threshold) == free[a, b]:
                 wrong += 1.0
-            p = min(max(p, 1e-12), 1.0 - 1e-12)
-            bits -= p * math.log2(p) + (1.0 - p) * math.log2(1.0 - p)
+            if thesis and 1e-12 <= p <= 1.0 - 1e-12:  # log P = -L: one logarithm fewer (the most of the time)
+                bits -= (p * -values[a, b] + (1.0 - p) * math.log1p(-p)) * LOG2E
+            else:
+                p = min(max(p, 1e-12), 1.0 - 1e-12)
+                bits -= p * math.log2(p) + (1.0 - p) * math.log2(1.0 - p)
     return covered, bits, seen, wrong
 
 
@@ -37,65 +42,73 @@ def tile_stats(values, observed, free, thesis, threshold):
 
 
 @njit(cache=True, parallel=True)
-def _tiles_stats(values, observed, free_tiles, ty, tx, thesis, threshold, out):
-    """:func:`_stats` of tiles i = 0.. (``values[i]``, ``observed[i]`` (T, T)) into ``out[i]``, in
-    parallel; tile i's truth is ``free_tiles[ty[i], tx[i]]`` (the truth cut into tiles, False off
-    the map, where no tile is ever observed)."""
-    for i in prange(values.shape[0]):
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = _stats(values[i], observed[i], free_tiles[ty[i], tx[i]],
-                                                             thesis, threshold)
+def _tiles_stats(values, observed, slots, ty, tx, free_tiles, thesis, threshold, out):
+    """:func:`_stats` of a pool's tiles ``slots[i]`` (``values``, ``observed`` (slots, T, T)) into
+    ``out[i]``, in parallel; slot s is tile (``ty[s]``, ``tx[s]``) of the grid, whose truth is
+    ``free_tiles[ty[s], tx[s]]`` (the truth cut into tiles, False off the map)."""
+    for i in prange(slots.shape[0]):
+        s = slots[i]
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = _stats(values[s], observed[s], free_tiles[ty[s], tx[s]], thesis,
+                                                             threshold)
+
+
+@njit(cache=True)
+def _sum_rows(rows, order, offsets, out):
+    """out[i] = the rows ``order[offsets[i]:offsets[i + 1]]`` of ``rows`` summed one after another
+    from 0, in that order (the order :meth:`OccupancyMap.metrics` adds its tiles' counts in)."""
+    for i in range(offsets.shape[0] - 1):
+        for c in range(rows.shape[1]):
+            total = 0.0
+            for k in range(offsets[i], offsets[i + 1]):
+                total += rows[order[k], c]
+            out[i, c] = total
 
 
 class SwarmStats:
-    """The metrics of many maps over one truth, as :meth:`OccupancyMap.metrics` gives them, each call
-    counting only the tiles changed since the last one: those are counted together in one parallel
-    kernel (once for the two tiles of an exchange, which share their contents), and each map's
-    totals are summed over its tiles in the order :meth:`OccupancyMap.metrics` sums them, so the
-    figures are the same to the last bit. For the record step of
-    :func:`swarmmap.explore.run.explore`, where 50 maps of an hour's exploration hold a few hundred
-    tiles each and a few of them change between records."""
+    """The metrics of maps of one pool (:meth:`OccupancyMap.swarm`) over one truth, as
+    :meth:`OccupancyMap.metrics` gives them, each call counting only the tiles changed since the last
+    one: those are counted together in one parallel kernel (once for tiles that share their
+    contents, as the two tiles of an exchange do), and each map's totals are summed over its tiles
+    in the order :meth:`OccupancyMap.metrics` sums them, so the figures are the same to the last
+    bit. For the record step of :func:`swarmmap.explore.run.explore`, where 50 maps of an hour's
+    exploration hold a few hundred tiles each and a few of them change between records."""
 
     def __init__(self, maps, free: np.ndarray, *, threshold: float):
         self.maps, self.threshold = tuple(maps), float(threshold)
+        self.pool = self.maps[0].pool
+        if any(m.pool is not self.pool for m in self.maps):
+            raise ValueError("SwarmStats counts the maps of one pool (OccupancyMap.swarm)")
         cfg = self.maps[0].config
         n, (ny, nx) = cfg.tile_cells, self.maps[0].grid.shape
         self.thesis, self.cells = cfg.model == "thesis", ny * nx
         padded = np.zeros((-(-ny // n) * n, -(-nx // n) * n), bool)
         padded[:ny, :nx] = free
         self.free_tiles = np.ascontiguousarray(padded.reshape(padded.shape[0] // n, n, -1, n).transpose(0, 2, 1, 3))
-        self.rows = [np.zeros((0, 4)) for _ in self.maps]
-        self.key = object()  # the tiles' memo entry of this truth and threshold
+        self.indices = np.array([m.index for m in self.maps], np.int64)
+        self.counts = np.zeros((0, 4))  # per slot: its counts, as last counted
+        self.order, self.offsets, self.made = np.zeros(0, np.int64), np.zeros(len(self.maps) + 1, np.int64), 0
 
-    def __call__(self) -> tuple[np.ndarray, list[list[tuple]]]:
-        """(each map's (covered, bits, observed, misclassified) (maps, 4), as :meth:`OccupancyMap.metrics`
-        gives them, and each map's keys of the tiles changed since the last call)."""
-        changed = []
-        todo: dict = {}  # id of a memo -> a tile with it: a content counted once
-        for m in self.maps:
-            keys = sorted(m.changed)
-            m.changed.clear()
-            changed.append(keys)
-            for key in keys:
-                t = m.tiles[key]
-                if self.key not in t.memo:
-                    todo.setdefault(id(t.memo), t)
-        if todo:
-            tiles = list(todo.values())
-            out = np.empty((len(tiles), 4))
-            _tiles_stats(np.stack([t.values for t in tiles]), np.stack([t.observed for t in tiles]), self.free_tiles,
-                         np.array([t.key[0] for t in tiles]), np.array([t.key[1] for t in tiles]), self.thesis,
+    def __call__(self) -> np.ndarray:
+        """Each map's (covered, bits, observed, misclassified) (maps, 4), as :meth:`OccupancyMap.metrics`
+        gives them; clears the changed flags of the maps' tiles."""
+        pool = self.pool
+        flagged = np.flatnonzero(pool.changed[:pool.size])
+        mine = flagged[np.isin(pool.owner[flagged], self.indices)]
+        pool.changed[mine] = False
+        if len(self.counts) < pool.size:
+            self.counts = np.concatenate([self.counts, np.zeros((len(pool.content) - len(self.counts), 4))])
+        if len(mine):
+            _, first, inverse = np.unique(pool.content[mine], return_index=True, return_inverse=True)
+            out = np.empty((len(first), 4))
+            _tiles_stats(pool.values, pool.observed, mine[first], pool.ty, pool.tx, self.free_tiles, self.thesis,
                          self.threshold, out)
-            for t, row in zip(tiles, out):
-                t.memo[self.key] = row
+            self.counts[mine] = out[inverse]
+        made = sum(len(m.tiles) for m in self.maps)
+        if made != self.made:  # new tiles: each map's slots in the order they were made
+            self.order = np.array([t.slot for m in self.maps for t in m.tiles.values()], np.int64)
+            self.offsets = np.cumsum([0] + [len(m.tiles) for m in self.maps]).astype(np.int64)
+            self.made = made
         totals = np.empty((len(self.maps), 4))
-        for i, (m, keys) in enumerate(zip(self.maps, changed)):
-            rows = self.rows[i]
-            if len(m.tiles) > len(rows):
-                rows = self.rows[i] = np.concatenate([rows, np.zeros((max(len(m.tiles), 2 * len(rows)) - len(rows), 4))])
-            for key in keys:
-                t = m.tiles[key]
-                rows[t.row] = t.memo[self.key]
-            # a running sum from 0 in the tiles' order: the order OccupancyMap.metrics adds them in
-            totals[i] = np.cumsum(rows[:len(m.tiles)], axis=0)[-1] if m.tiles else 0.0
+        _sum_rows(self.counts, self.order, self.offsets, totals)
         totals[:, 1] = totals[:, 1] + self.cells - totals[:, 2]  # as metrics has it, to the bit
-        return totals, changed
+        return totals
