@@ -221,7 +221,6 @@ def test_batched_scans_and_stats_equal_one_map_at_a_time(rng, model):
             np.testing.assert_array_equal(m.dense()[0], s.dense()[0])
             np.testing.assert_array_equal(m.dense()[1], s.dense()[1])
             assert tuple(row) == m.metrics(free, threshold=stats.threshold) == s.metrics(free, threshold=stats.threshold)
-            assert not m.changed
     pool = batched[0].pool
     assert pool.changed[:pool.size].any()
     np.testing.assert_array_equal(stats(), stats())

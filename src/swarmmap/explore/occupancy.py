@@ -2,7 +2,8 @@
 
 One :class:`OccupancyMap` per robot (or per log): a grid over the domain stored in square tiles
 allocated on first touch, so memory grows with the explored area, not with the domain. Each tile
-holds the stored quantity and an observed mask. Two inverse sensor models (``[occupancy] model``):
+holds the stored quantity and an observed mask, in a pool of arrays (:mod:`swarmmap.explore.tiles`)
+that the maps of a swarm share. Two inverse sensor models (``[occupancy] model``):
 
 * ``"thesis"``: the update rule u of Algorithm 4 with l_r and l_u of eqs. 7.10-7.12. P starts at 1
   ("unexplored") and is multiplied by u; it is stored as L = -ln P, so products are sums. A cell
@@ -27,7 +28,7 @@ from numba import njit, prange
 from ..config import at_most, cell, option, probability
 from ..grid import GridGeometry
 from .lidar import traversal_start, traversal_step
-from .tiles import Tile, TilePool
+from .tiles import Tile, TilePool, read_window
 from .tilestats import tile_stats
 
 
@@ -184,9 +185,9 @@ class OccupancyMap:
     @classmethod
     def swarm(cls, grid: GridGeometry, config: OccupancyConfig, robots: int) -> tuple[OccupancyMap, ...]:
         """``robots`` empty maps sharing one pool, with room for every tile of every map up to
-        256 MiB of capacity (pages are committed only where tiles are made; beyond it, the pool grows)."""
+        1 GiB of capacity (pages are committed only where tiles are made; beyond it, the pool grows)."""
         shape = cls.tile_shape(grid, config)
-        room = min(robots * shape[0] * shape[1], max(16, 2**28 // (9 * config.tile_cells ** 2)))
+        room = min(robots * shape[0] * shape[1], max(16, 2**30 // (9 * config.tile_cells ** 2)))
         pool = TilePool(config.tile_cells, shape, capacity=room)
         return tuple(cls(grid, config, pool) for _ in range(robots))
 
@@ -199,12 +200,6 @@ class OccupancyMap:
         if t is None:
             t = self.tiles[(ty, tx)] = Tile(self.pool, self.pool.add(self.index, ty, tx), (ty, tx), len(self.tiles))
         return t
-
-    @property
-    def changed(self) -> set:
-        """The keys of its tiles changed since a :class:`~swarmmap.explore.tilestats.SwarmStats` last read them."""
-        slots = np.array([t.slot for t in self.tiles.values()], np.int64)
-        return {t.key for t, c in zip(self.tiles.values(), self.pool.changed[slots]) if c}
 
     def dense(self) -> tuple[np.ndarray, np.ndarray]:
         """(stored values, observed) as full (ny, nx) arrays; untouched cells 0 and False."""
@@ -223,7 +218,7 @@ class OccupancyMap:
         "unexplored" = 1) and cells off the map at 1 (the outer walls). For the information of a
         robot's beams."""
         p, seen = np.empty((height, width)), np.zeros((height, width), bool)
-        _window(self.pool.values, self.pool.observed, self.pool.table[self.index], iy0, ix0, *self.grid.shape,
+        read_window(self.pool.values, self.pool.observed, self.pool.table[self.index], iy0, ix0, *self.grid.shape,
                 self.config.model == "thesis", p, seen)
         dx, dy = self.grid.cell_m
         origin = (self.grid.origin_m[0] + ix0 * dx, self.grid.origin_m[1] + iy0 * dy)
@@ -403,23 +398,3 @@ def _apply_windows(values, observed, wins, iy0, ix0, which, slots, ty, tx, ny, n
         _apply_window(values[s], observed[s], wins[i], iy0[i], ix0[i], ty[s] * n, tx[s] * n, ny, nx, thesis, l_occ,
                       l_free, l_min, l_max)
 
-
-@njit(cache=True)
-def _window(values, observed, table, iy0, ix0, ny, nx, thesis, p, seen):
-    """:meth:`OccupancyMap.window` into ``p`` and ``seen`` from a pool's tiles (``table``: the map's
-    slot of each tile, -1 where it has none)."""
-    n = values.shape[1]
-    for a in range(p.shape[0]):
-        y = iy0 + a
-        for b in range(p.shape[1]):
-            x = ix0 + b
-            if y < 0 or y >= ny or x < 0 or x >= nx:
-                p[a, b] = 1.0
-                continue
-            s = table[y // n, x // n]
-            if s < 0 or not observed[s, y % n, x % n]:
-                p[a, b] = 0.5
-                continue
-            v = values[s, y % n, x % n]
-            p[a, b] = math.exp(-v) if thesis else 1.0 / (1.0 + math.exp(-v))
-            seen[a, b] = True

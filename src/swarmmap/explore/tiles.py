@@ -16,7 +16,10 @@ maps only when first written, and a tile's slot is written only once the tile ex
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 _NEXT_ID = [1]  # content ids are unique across pools: an exchange compares two maps' ids; 0 is "untouched"
 
@@ -108,3 +111,26 @@ class Tile:
         """Mark the tile changed (after every change to its arrays)."""
         self.pool.touch([self.slot])
 
+
+@njit(cache=True)
+def read_window(values, observed, table, iy0, ix0, ny, nx, thesis, p, seen):
+    """P (``p``) and the observed mask (``seen``, False at first) over the cells [iy0, iy0 + h) x
+    [ix0, ix0 + w) of a grid of ``ny`` x ``nx`` cells, (h, w) = ``p.shape``, from a map's tiles in a
+    pool (``table``: its slot of each tile, -1 where it has none): exp(-L) (``thesis``) or the
+    logistic of the log-odds where observed, 0.5 where not, 1 off the grid (for
+    :meth:`~swarmmap.explore.occupancy.OccupancyMap.window`)."""
+    n = values.shape[1]
+    for a in range(p.shape[0]):
+        y = iy0 + a
+        for b in range(p.shape[1]):
+            x = ix0 + b
+            if y < 0 or y >= ny or x < 0 or x >= nx:
+                p[a, b] = 1.0
+                continue
+            s = table[y // n, x // n]
+            if s < 0 or not observed[s, y % n, x % n]:
+                p[a, b] = 0.5
+                continue
+            v = values[s, y % n, x % n]
+            p[a, b] = math.exp(-v) if thesis else 1.0 / (1.0 + math.exp(-v))
+            seen[a, b] = True
