@@ -29,7 +29,7 @@ from ..config import at_most, cell, option, probability
 from ..grid import GridGeometry
 from .lidar import traversal_start, traversal_step
 from .tiles import Tile, TilePool, read_window
-from .tilestats import tile_stats
+from .tilestats import map_metrics
 
 
 @dataclass(frozen=True)
@@ -219,7 +219,7 @@ class OccupancyMap:
         robot's beams."""
         p, seen = np.empty((height, width)), np.zeros((height, width), bool)
         read_window(self.pool.values, self.pool.observed, self.pool.table[self.index], iy0, ix0, *self.grid.shape,
-                self.config.model == "thesis", p, seen)
+                    self.config.model == "thesis", p, seen)
         dx, dy = self.grid.cell_m
         origin = (self.grid.origin_m[0] + ix0 * dx, self.grid.origin_m[1] + iy0 * dy)
         return GridGeometry(origin, (dx, dy), (height, width)), p, seen
@@ -238,21 +238,9 @@ class OccupancyMap:
         return census(self.grid, p, obs, threshold)
 
     def metrics(self, free: np.ndarray, *, threshold: float) -> tuple[int, float, int, int]:
-        """From the tiles alone: (the observed cells that are True in ``free`` (ny, nx), the map's
-        entropy in bits (eq. 7.1 with its minus sign, unobserved cells at p = 0.5, 1 bit each), the
-        observed cells, and those of them misclassified: P >= ``threshold`` where ``free`` is True or
-        P < ``threshold`` where it is False), summed over the tiles in the order they were made.
-        :class:`~swarmmap.explore.tilestats.SwarmStats` gives the same figures counting only the
-        changed tiles."""
-        n = self.config.tile_cells
-        ny, nx = self.grid.shape
-        thesis = self.config.model == "thesis"
-        covered = bits = observed = wrong = 0.0
-        for (ty, tx), t in self.tiles.items():
-            part = free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n]
-            hit = tile_stats(t.values, t.observed, part, thesis, float(threshold))
-            covered, bits, observed, wrong = covered + hit[0], bits + hit[1], observed + hit[2], wrong + hit[3]
-        return int(covered), float(bits + ny * nx - observed), int(observed), int(wrong)
+        """Its coverage of ``free``, entropy, observed and misclassified cells
+        (:func:`~swarmmap.explore.tilestats.map_metrics`)."""
+        return map_metrics(self, free, threshold=threshold)
 
     def memory_bytes(self) -> int:
         """The bytes its tiles hold (values and observed mask)."""
@@ -309,8 +297,17 @@ def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, ran
     s_max), combined per cell there (:func:`scan_window`), and the window is added to the tiles it
     overlaps."""
     limits = np.ascontiguousarray(np.broadcast_to(np.asarray(range_max, float), np.shape(angles)))
-    win, iy0, ix0, box = scan_window(m.grid, pose, angles, ranges, limits, sigma=sigma, config=m.config)
-    _add_windows([m], win[None], np.array([iy0]), np.array([ix0]), np.array([box]))
+    win, iy0, ix0, (y_lo, y_hi, x_lo, x_hi) = scan_window(m.grid, pose, angles, ranges, limits, sigma=sigma,
+                                                         config=m.config)
+    cfg, (ny, nx), n = m.config, m.grid.shape, m.config.tile_cells
+    touched = []  # one map's few tiles: a kernel call each costs less than setting up the batched one
+    for ty in range(y_lo // n, (y_hi - 1) // n + 1 if y_hi > y_lo else 0):
+        for tx in range(x_lo // n, (x_hi - 1) // n + 1 if x_hi > x_lo else 0):
+            t = m.tile(ty, tx)
+            _apply_window(t.values, t.observed, win, iy0, ix0, ty * n, tx * n, ny, nx, cfg.model == "thesis",
+                          cfg.l_occ, cfg.l_free, cfg.l_min, cfg.l_max)
+            touched.append(t.slot)
+    m.pool.touch(touched)
 
 
 def _add_windows(maps, wins: np.ndarray, iy0: np.ndarray, ix0: np.ndarray, boxes: np.ndarray) -> None:

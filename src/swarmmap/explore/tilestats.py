@@ -41,6 +41,23 @@ def tile_stats(values, observed, free, thesis, threshold):
     return np.array(_stats(values, observed, free, thesis, threshold))
 
 
+def map_metrics(m, free: np.ndarray, *, threshold: float) -> tuple[int, float, int, int]:
+    """From the tiles of the map ``m`` alone: (the observed cells that are True in ``free`` (ny, nx),
+    the map's entropy in bits (eq. 7.1 with its minus sign, unobserved cells at p = 0.5, 1 bit each),
+    the observed cells, and those of them misclassified: P >= ``threshold`` where ``free`` is True or
+    P < ``threshold`` where it is False), summed over the tiles in the order they were made.
+    :class:`SwarmStats` gives the same figures counting only the changed tiles."""
+    n = m.config.tile_cells
+    ny, nx = m.grid.shape
+    thesis = m.config.model == "thesis"
+    covered = bits = observed = wrong = 0.0
+    for (ty, tx), t in m.tiles.items():
+        part = free[ty * n:(ty + 1) * n, tx * n:(tx + 1) * n]
+        hit = tile_stats(t.values, t.observed, part, thesis, float(threshold))
+        covered, bits, observed, wrong = covered + hit[0], bits + hit[1], observed + hit[2], wrong + hit[3]
+    return int(covered), float(bits + ny * nx - observed), int(observed), int(wrong)
+
+
 @njit(cache=True, parallel=True)
 def _tiles_stats(values, observed, slots, ty, tx, free_tiles, thesis, threshold, out):
     """:func:`_stats` of a pool's tiles ``slots[i]`` (``values``, ``observed`` (slots, T, T)) into
