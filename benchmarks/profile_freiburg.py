@@ -14,7 +14,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "studies"))
 
-KERNELS = ("_tiles_stats", "_scan_windows", "_apply_window", "_scores", "cast_rays", "_free_paths")
+KERNELS = ("_tiles_stats", "_scan_windows", "_apply_windows", "_scores", "cast_rays", "_own_cells", "read_window",
+           "_average", "_free_paths")
 
 
 def main(argv=None) -> dict:
