@@ -1,11 +1,12 @@
-"""The ``[exploration]`` and ``[communication]`` options of chapter 7 (the ``[lidar]`` and
-``[occupancy]`` ones are declared beside their modules)."""
+"""The ``[exploration]``, ``[communication]`` and ``[occupancy]`` options of chapter 7 (the
+``[lidar]`` ones are declared beside their module; :mod:`swarmmap.explore.occupancy` gives
+``OccupancyConfig`` too)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Literal
 
-from ..config import at_most, nonneg, option, positive, positive_speed
+from ..config import at_most, cell, nonneg, option, positive, positive_speed, probability
 
 
 def _levy_alpha(v):
@@ -60,3 +61,45 @@ class CommunicationConfig:
 
     broadcast_range_m: float = option(2.0, check=nonneg, doc="robots closer than b_r exchange maps, m")
     exchange_every_s: float = option(1.0, check=positive, doc="interval between exchanges, s")
+
+
+@dataclass(frozen=True)
+class OccupancyConfig:
+    """``[occupancy]``: the robots' maps and their inverse sensor model (section 7.4.1)."""
+
+    model: Literal["thesis", "log-odds"] = option("thesis", doc="Algorithm 4 in -ln P | log-odds with clamping")
+    resolution_m: float = option(0.05, check=cell, doc="map cell size, m")
+    tile_cells: int = option(64, check=at_most(4096), doc="cells per side of a tile (allocated on first touch)")
+    p_free: float = option(0.4, check=probability, doc="thesis: l at the sensor (s = 0), p_f of eqs. 7.11-7.12")
+    p_far: float = option(0.95, check=probability, doc="thesis: l at s_max, p_a of eqs. 7.11-7.12")
+    p_hit: float = option(1.0, check=probability, doc="thesis: l at a beam's end, p_hit of eq. 7.11")
+    l_occ: float = option(0.85, doc="log-odds: added where a beam ends, logit(0.7)")
+    l_free: float = option(-0.4, doc="log-odds: added where a beam passes, logit(0.4)")
+    l_min: float = option(-2.0, doc="log-odds: clamp below, logit(0.12)")
+    l_max: float = option(3.5, doc="log-odds: clamp above, logit(0.97)")
+    threshold: float | None = option(
+        None, check=probability, doc="P at or above which an observed cell counts as occupied in the metrics over "
+        "time (default 0.8 for the thesis's model, section 7.5.2's pixel 204 of 255; 0.5 for log-odds)")
+
+    def consistency(self):
+        """The log-odds model's clamps and steps: l_min <= 0 <= l_max, l_min < l_max, l_free < 0 < l_occ."""
+        if not self.l_min < self.l_max:
+            return "l_min", self.l_min, f"a clamp below l_max = {self.l_max}"
+        if not self.l_min <= 0.0 <= self.l_max:
+            return ("l_min", self.l_min, "a clamp <= 0") if self.l_min > 0 else ("l_max", self.l_max, "a clamp >= 0")
+        if not self.l_free < 0.0:
+            return "l_free", self.l_free, "a negative log-odds step (a pass makes a cell freer)"
+        if not self.l_occ > 0.0:
+            return "l_occ", self.l_occ, "a positive log-odds step (a hit makes a cell more occupied)"
+        return None
+
+    @property
+    def free_below(self) -> float:
+        """P below which an observed cell is known free, for driving on the map: (1 + p_far) / 2 for the
+        thesis's model (one free reading leaves P at most p_far, hits keep it at 1), 0.5 for log-odds."""
+        return 0.5 * (1.0 + self.p_far) if self.model == "thesis" else 0.5
+
+    @property
+    def fixed_threshold(self) -> float:
+        """``threshold``, or the model's default."""
+        return self.threshold if self.threshold is not None else (0.8 if self.model == "thesis" else 0.5)
