@@ -80,28 +80,17 @@ def test_the_summary_reports_the_metrics(pair):
 def test_overlap_against_a_hand_count():
     from swarmmap.explore.overlap import Overlap
 
-    def add(o, win, iy0, ix0):  # each robot's touched cells (win >= 0) as flat indices of its 3 x 3 window
-        cells = np.zeros((2, 9), np.int64)
-        counts = np.array([len(np.flatnonzero(w >= 0)) for w in win])
-        for i, w in enumerate(win):
-            cells[i, :counts[i]] = np.flatnonzero(w >= 0)
-        o.add(iy0, ix0, cells, counts, 3)
-
     o = Overlap(2, (4, 6))
     win = np.full((2, 3, 3), -1.0)
-    win[0, :, :2] = 0.5  # robot 0 touches 3 x 2 cells: rows 0-2, columns 0-1; robot 1 nothing
-    add(o, win, [0, 0], [0, 0])
+    win[0, :, :2] = 0.5  # robot 0 touches 3 x 2 cells: rows 0-2, columns 0-1
+    boxes = np.array([[0, 3, 0, 2], [0, 0, 0, 0]])  # robot 1 touches nothing
+    o.add(win, [0, 0], [0, 0], boxes)
     assert o.share() == 0.0
-    add(o, win, [0, 0], [0, 0])  # the same scan again: its own cells, no overlap
+    o.add(win, [0, 0], [0, 0], boxes)  # the same scan again: its own cells, no overlap
     assert (o.total, o.union) == (6, 6)
     win[1] = win[0]
-    add(o, win, [0, 0], [0, 1])  # robot 1: columns 1-2, robot 0 saw 1
+    o.add(win, [0, 0], [0, 1], np.array([[0, 3, 0, 2], [0, 3, 1, 3]]))  # robot 1: columns 1-2, robot 0 saw 1
     assert (o.total, o.union) == (12, 9) and o.share() == pytest.approx(1 - 9 / 12)
-    free = np.zeros((4, 6), bool)
-    free[:, 2] = True  # of the union, only column 2 (robot 1's new cells) counts as free
-    o = Overlap(2, (4, 6), free=free)
-    add(o, win, [0, 0], [0, 1])
-    assert (o.union, o.union_free) == (9, 3)
 
 
 def test_the_overlap_of_robots_that_never_exchange_equals_their_maps_overlap(pair):

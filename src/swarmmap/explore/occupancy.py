@@ -69,17 +69,16 @@ def thesis_l(s: np.ndarray, z: float, *, range_max: float, sigma: float, p_free:
 
 @njit(cache=True)
 def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, limits, sigma, thesis, p_free, p_far,
-                 p_hit, iy0, ix0, win, cells):
+                 p_hit, iy0, ix0, win):
     """One scan's update of every cell it touches, combined over its beams, into ``win`` (a window of
     the grid whose cell (0, 0) is the grid's (iy0, ix0); set to -1 first, and -1 where untouched);
     beam a reaches at most ``limits[a]`` m, and a range at or above ``limits[a] - sigma`` is a
     no-return there: the thesis's l, p_hit in the cell that holds a hit's end (the largest over
     the beams, Algorithm 4's max), or for log-odds 1 where a beam
     ends on a hit and 0.5 where one passes (occupied wins over free). Returns the grid's rows and
-    columns [y_lo, y_hi) x [x_lo, x_hi) that hold the touched cells (y_hi = y_lo where none is) and
-    their number, listed in ``cells`` as flat indices of the window (unless ``cells`` is empty)."""
+    columns [y_lo, y_hi) x [x_lo, x_hi) that hold the touched cells (y_hi = y_lo where none is)."""
     win[:, :] = -1.0
-    y_lo, y_hi, x_lo, x_hi, touched = ny, 0, nx, 0, 0
+    y_lo, y_hi, x_lo, x_hi = ny, 0, nx, 0
     cap = win.shape[0] + win.shape[1] + 4
     iy_b, ix_b, s_b = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap)
     for a in range(angles.shape[0]):
@@ -98,25 +97,20 @@ def _scan_window(gx0, gy0, dx, dy, ny, nx, x, y, th, angles, ranges, limits, sig
                 v = p_hit if thesis else 1.0
             else:
                 v = _thesis_l(s_b[c], z, range_max, sigma, p_free, p_far, p_hit) if thesis else 0.5
-            if win[wy, wx] < 0:
-                if cells.shape[0] > 0:
-                    cells[touched] = wy * win.shape[1] + wx
-                touched += 1
             win[wy, wx] = max(win[wy, wx], v)
             y_lo, y_hi, x_lo, x_hi = min(y_lo, iy), max(y_hi, iy + 1), min(x_lo, ix), max(x_hi, ix + 1)
-    return y_lo, max(y_hi, y_lo), x_lo, max(x_hi, x_lo), touched
+    return y_lo, max(y_hi, y_lo), x_lo, max(x_hi, x_lo)
 
 
 @njit(cache=True, parallel=True)
 def _scan_windows(gx0, gy0, dx, dy, ny, nx, poses, angles, ranges, limits, sigma, thesis, p_free, p_far, p_hit,
-                  iy0, ix0, wins, boxes, cells, counts):
+                  iy0, ix0, wins, boxes):
     """:func:`_scan_window` of scans i = 0.. (``poses[i]``, ``ranges[i]``) into ``wins[i]`` from the
-    grid's (``iy0[i]``, ``ix0[i]``), their boxes into ``boxes[i]``, their touched cells into
-    ``cells[i]`` (``counts[i]`` of them), in parallel."""
+    grid's (``iy0[i]``, ``ix0[i]``), their boxes into ``boxes[i]``, in parallel."""
     for i in prange(poses.shape[0]):
-        boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3], counts[i] = _scan_window(
+        boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3] = _scan_window(
             gx0, gy0, dx, dy, ny, nx, poses[i, 0], poses[i, 1], poses[i, 2], angles, ranges[i], limits, sigma,
-            thesis, p_free, p_far, p_hit, iy0[i], ix0[i], wins[i], cells[i])
+            thesis, p_free, p_far, p_hit, iy0[i], ix0[i], wins[i])
 
 
 _WINDOWS: dict = {}
@@ -227,10 +221,10 @@ def scan_window(grid: GridGeometry, pose, angles: np.ndarray, ranges: np.ndarray
     win = _WINDOWS.get(shape)
     if win is None:
         win = _WINDOWS[shape] = np.empty(shape)  # reused: the kernel sets it to -1 first
-    *box, _ = _scan_window(grid.origin_m[0], grid.origin_m[1], dx, dy, ny, nx, x, y, th, np.asarray(angles, float),
-                           np.asarray(ranges, float), limits, float(sigma), config.model == "thesis", config.p_free,
-                           config.p_far, config.p_hit, iy0, ix0, win, np.empty(0, np.int64))
-    return win, iy0, ix0, tuple(box)
+    box = _scan_window(grid.origin_m[0], grid.origin_m[1], dx, dy, ny, nx, x, y, th, np.asarray(angles, float),
+                       np.asarray(ranges, float), limits, float(sigma), config.model == "thesis", config.p_free,
+                       config.p_far, config.p_hit, iy0, ix0, win)
+    return win, iy0, ix0, box
 
 
 def _window_shape(grid: GridGeometry, limits: np.ndarray) -> tuple[tuple[int, int], float]:
@@ -273,18 +267,16 @@ def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, ran
     m.pool.touch(touched)
 
 
-def _add_windows(maps, wins: np.ndarray, iy0: np.ndarray, ix0: np.ndarray, boxes: np.ndarray, cells: np.ndarray,
-                 counts: np.ndarray) -> None:
+def _add_windows(maps, wins: np.ndarray, iy0: np.ndarray, ix0: np.ndarray, boxes: np.ndarray) -> None:
     """Add scan window i (:func:`scan_window`), whose cell (0, 0) is the grid's (iy0[i], ix0[i]), to
-    ``maps[i]``: its touched cells, ``cells[i, :counts[i]]`` (flat indices of the window), in one
-    parallel kernel for the maps of one pool, after the tiles that their box ``boxes[i]`` = (y_lo,
-    y_hi, x_lo, x_hi) overlaps are made where missing; those tiles are marked changed."""
+    the tiles of ``maps[i]`` that its touched cells ``boxes[i]`` = (y_lo, y_hi, x_lo, x_hi) overlap:
+    the maps of one pool in one parallel kernel, one (window, tile) pair a task."""
     pool = maps[0].pool
     if any(m.pool is not pool for m in maps) or len(set(map(id, maps))) < len(maps):
         for i, m in enumerate(maps):  # maps of several pools, or one map twice: one after another
-            _add_windows([m], *(a[i:i + 1] for a in (wins, iy0, ix0, boxes, cells, counts)))
+            _add_windows([m], wins[i:i + 1], iy0[i:i + 1], ix0[i:i + 1], boxes[i:i + 1])
         return
-    cfg, n = maps[0].config, maps[0].config.tile_cells
+    cfg, (ny, nx), n = maps[0].config, maps[0].grid.shape, maps[0].config.tile_cells
     boxes = np.asarray(boxes, np.int64).reshape(-1, 4)
     some = boxes[:, 1] > boxes[:, 0]
     ty0, tx0 = boxes[:, 0] // n, boxes[:, 2] // n  # each box's tiles [ty0, ty1) x [tx0, tx1)
@@ -294,14 +286,14 @@ def _add_windows(maps, wins: np.ndarray, iy0: np.ndarray, ix0: np.ndarray, boxes
     ty, tx = ty0[:, None] + dy, tx0[:, None] + dx
     which, k = np.nonzero((ty < ty1[:, None]) & (tx < tx1[:, None]))  # robot-major, each box's tiles row by row
     ty, tx = ty[which, k], tx[which, k]
-    owners = np.array([m.index for m in maps], np.int64)
-    slots = pool.table[owners[which], ty, tx]
+    owners = np.array([m.index for m in maps], np.int64)[which]
+    slots = pool.table[owners, ty, tx]
     for i in np.flatnonzero(slots < 0).tolist():  # tiles touched for the first time, made in that order
         slots[i] = maps[which[i]].tile(int(ty[i]), int(tx[i])).slot
     if len(slots):
-        _apply_cells(pool.values, pool.observed, pool.table, owners, wins, np.asarray(iy0, np.int64),
-                     np.asarray(ix0, np.int64), cells, counts, cfg.model == "thesis", cfg.l_occ, cfg.l_free, cfg.l_min,
-                     cfg.l_max)
+        _apply_windows(pool.values, pool.observed, wins, np.asarray(iy0, np.int64), np.asarray(ix0, np.int64),
+                       which, slots, pool.ty, pool.tx, ny, nx, cfg.model == "thesis", cfg.l_occ, cfg.l_free,
+                       cfg.l_min, cfg.l_max)
         pool.touch(slots)
 
 
@@ -309,10 +301,9 @@ def update_scans(maps, poses: np.ndarray, angles: np.ndarray, ranges: np.ndarray
                  sigma: float = 0.0):
     """:func:`update` of map i by the scan ``poses[i]``, ``ranges[i]`` (beams ``angles``) for every
     map at once, the same maps as one :func:`update` after another: the scans' windows are computed
-    in one parallel kernel (each scan into its own window), then added to the maps' tiles in another.
-    Returns the windows (robots, h, w), their cells (0, 0) in the grid (iy0, ix0: (robots,) each) and
-    their touched boxes (robots, 4), as :func:`scan_window` gives them, and the touched cells of each
-    (flat indices of its window, the first ``counts[i]`` of ``cells[i]``); None without maps."""
+    in one parallel kernel (each scan into its own window), then added to the maps' tiles in another. Returns
+    the windows (robots, h, w), their cells (0, 0) in the grid (iy0, ix0: (robots,) each) and their
+    touched boxes (robots, 4), as :func:`scan_window` gives them; None without maps."""
     if not maps:
         return None
     cfg, g = maps[0].config, maps[0].grid
@@ -325,48 +316,39 @@ def update_scans(maps, poses: np.ndarray, angles: np.ndarray, ranges: np.ndarray
     iy0 = np.floor((poses[:, 1] - reach - g.origin_m[1]) / dy).astype(np.int64)
     ix0 = np.floor((poses[:, 0] - reach - g.origin_m[0]) / dx).astype(np.int64)
     wins, boxes = np.empty((len(poses), *shape)), np.empty((len(poses), 4), np.int64)
-    cells, counts = np.empty((len(poses), shape[0] * shape[1]), np.int64), np.empty(len(poses), np.int64)
     _scan_windows(g.origin_m[0], g.origin_m[1], dx, dy, ny, nx, poses, angles, np.ascontiguousarray(ranges, float),
-                  limits, float(sigma), cfg.model == "thesis", cfg.p_free, cfg.p_far, cfg.p_hit, iy0, ix0, wins, boxes,
-                  cells, counts)
-    _add_windows(maps, wins, iy0, ix0, boxes, cells, counts)
-    return wins, iy0, ix0, boxes, cells, counts
-
-
-@njit(cache=True)
-def _added(old, v, thesis, l_occ, l_free, l_min, l_max):
-    """A cell's stored value ``old`` after a scan's ``v`` (:func:`scan_window`): the thesis's -ln l
-    added (50 where l = 0) or the clamped log-odds step."""
-    if thesis:
-        return old + (-math.log(v) if v > 0 else 50.0)
-    return min(l_max, max(l_min, old + (l_occ if v == 1.0 else l_free)))
+                  limits, float(sigma), cfg.model == "thesis", cfg.p_free, cfg.p_far, cfg.p_hit, iy0, ix0, wins, boxes)
+    _add_windows(maps, wins, iy0, ix0, boxes)
+    return wins, iy0, ix0, boxes
 
 
 @njit(cache=True)
 def _apply_window(values, observed, win, iy0, ix0, cy0, cx0, ny, nx, thesis, l_occ, l_free, l_min, l_max):
-    """Add the window's touched cells to the tile whose cell (0, 0) is the grid's (cy0, cx0)
-    (:func:`_added`); mark them observed."""
+    """Add the window's touched cells to the tile whose cell (0, 0) is the grid's (cy0, cx0): the
+    thesis's -ln l (50 where l = 0) or the clamped log-odds step; mark them observed."""
     n = values.shape[0]
     for a in range(max(0, iy0 - cy0), min(n, iy0 + win.shape[0] - cy0, ny - cy0)):  # the tile's rows in the window
         wy = cy0 + a - iy0
         for b in range(max(0, ix0 - cx0), min(n, ix0 + win.shape[1] - cx0, nx - cx0)):
-            v = win[wy, cx0 + b - ix0]
-            if v >= 0:
-                values[a, b] = _added(values[a, b], v, thesis, l_occ, l_free, l_min, l_max)
-                observed[a, b] = True
+            wx = cx0 + b - ix0
+            v = win[wy, wx]
+            if v < 0:
+                continue
+            if thesis:
+                values[a, b] += -math.log(v) if v > 0 else 50.0
+            else:
+                values[a, b] = min(l_max, max(l_min, values[a, b] + (l_occ if v == 1.0 else l_free)))
+            observed[a, b] = True
 
 
 @njit(cache=True, parallel=True)
-def _apply_cells(values, observed, table, owners, wins, iy0, ix0, cells, counts, thesis, l_occ, l_free, l_min,
-                 l_max):
-    """Add window i's touched cells ``cells[i, :counts[i]]`` (flat indices of ``wins[i]``, whose cell
-    (0, 0) is the grid's (iy0[i], ix0[i])) to map ``owners[i]``'s tiles in a pool (``table``: each
-    map's slot of each tile, made beforehand), the windows in parallel (one map each)."""
-    n, w = values.shape[1], wins.shape[2]
-    for i in prange(wins.shape[0]):
-        for k in range(counts[i]):
-            wy, wx = cells[i, k] // w, cells[i, k] % w
-            y, x = iy0[i] + wy, ix0[i] + wx
-            s, a, b = table[owners[i], y // n, x // n], y % n, x % n
-            values[s, a, b] = _added(values[s, a, b], wins[i, wy, wx], thesis, l_occ, l_free, l_min, l_max)
-            observed[s, a, b] = True
+def _apply_windows(values, observed, wins, iy0, ix0, which, slots, ty, tx, ny, nx, thesis, l_occ, l_free, l_min,
+                   l_max):
+    """:func:`_apply_window` of window ``which[k]`` to the pool's tile ``slots[k]`` (tile ``ty``,
+    ``tx`` of the grid), k = 0.. in parallel (the slots are distinct)."""
+    n = values.shape[1]
+    for k in prange(slots.shape[0]):
+        s, i = slots[k], which[k]
+        _apply_window(values[s], observed[s], wins[i], iy0[i], ix0[i], ty[s] * n, tx[s] * n, ny, nx, thesis, l_occ,
+                      l_free, l_min, l_max)
+

@@ -12,26 +12,25 @@ from numba import njit, prange
 
 
 @njit(cache=True, parallel=True)
-def _own_cells(own, iy0, ix0, width, cells, counts, new_y, new_x, new):
-    """Mark every robot's touched cells ``cells[i, :counts[i]]`` (flat indices of a window ``width``
-    cells wide whose cell (0, 0) is the grid's (iy0[i], ix0[i])) as its own, the robots in
-    parallel, listing the cells new to robot i in ``new_y[i]``, ``new_x[i]`` (``new[i]`` of them)."""
-    for i in prange(counts.shape[0]):
+def _own_cells(own, wins, iy0, ix0, boxes, new_y, new_x, counts):
+    """Mark every robot's touched window cells as its own, the robots in parallel, listing the cells
+    new to robot i in ``new_y[i]``, ``new_x[i]`` (``counts[i]`` of them)."""
+    for i in prange(wins.shape[0]):
         k = 0
-        for j in range(counts[i]):
-            y, x = iy0[i] + cells[i, j] // width, ix0[i] + cells[i, j] % width
-            if not own[i, y, x]:
-                own[i, y, x] = True
-                new_y[i, k], new_x[i, k] = y, x
-                k += 1
-        new[i] = k
+        for y in range(boxes[i, 0], boxes[i, 1]):
+            for x in range(boxes[i, 2], boxes[i, 3]):
+                if wins[i, y - iy0[i], x - ix0[i]] >= 0 and not own[i, y, x]:
+                    own[i, y, x] = True
+                    new_y[i, k], new_x[i, k] = y, x
+                    k += 1
+        counts[i] = k
 
 
 @njit(cache=True)
 def _count_new(anyone, free, new_y, new_x, counts):
     """(cells new to their robot, cells new to every robot, those of them in ``free``), marking the
     latter in ``anyone``. A loop over the few new cells: the robots' cells are marked in parallel by
-    :func:`_own_cells`."""
+    :func:`_own_cells` (with 50 robots, one scan step's windows hold about 350,000 cells)."""
     total, union, union_free = 0, 0, 0
     for i in range(counts.shape[0]):
         total += counts[i]
@@ -60,17 +59,16 @@ class Overlap:
         self.union_free = 0  # of those, the cells in free
         self._new = (np.zeros((robots, 0), np.int64),) * 2
 
-    def add(self, iy0: np.ndarray, ix0: np.ndarray, cells: np.ndarray, counts: np.ndarray, width: int) -> None:
-        """Every robot's touched cells of a scan as :func:`~swarmmap.explore.occupancy.update_scans`
-        gives them: ``cells[i, :counts[i]]``, flat indices of a window ``width`` cells wide whose
-        cell (0, 0) is the grid's (iy0[i], ix0[i])."""
-        cells = np.asarray(cells, np.int64).reshape(len(self.own), -1)
-        if self._new[0].shape[1] < cells.shape[1]:  # room for a whole window each, kept
-            self._new = tuple(np.empty((len(self.own), cells.shape[1]), np.int64) for _ in range(2))
-        new = np.zeros(len(self.own), np.int64)
-        _own_cells(self.own, np.asarray(iy0, np.int64), np.asarray(ix0, np.int64), int(width), cells,
-                   np.asarray(counts, np.int64), *self._new, new)
-        total, union, union_free = _count_new(self.anyone, self.free, *self._new, new)
+    def add(self, wins: np.ndarray, iy0: np.ndarray, ix0: np.ndarray, boxes: np.ndarray) -> None:
+        """Every robot's scan window (robots, h, w) as :func:`~swarmmap.explore.occupancy.update_scans`
+        gives them: cell (0, 0) at the grid's (iy0[i], ix0[i]), touched cells within boxes[i] =
+        (y_lo, y_hi, x_lo, x_hi)."""
+        boxes = np.asarray(boxes, np.int64)
+        if self._new[0].shape[1] < wins.shape[1] * wins.shape[2]:  # room for a whole window each, kept
+            self._new = tuple(np.empty((len(self.own), wins.shape[1] * wins.shape[2]), np.int64) for _ in range(2))
+        counts = np.zeros(len(wins), np.int64)
+        _own_cells(self.own, wins, np.asarray(iy0, np.int64), np.asarray(ix0, np.int64), boxes, *self._new, counts)
+        total, union, union_free = _count_new(self.anyone, self.free, *self._new, counts)
         self.total += total
         self.union += union
         self.union_free += union_free

@@ -178,9 +178,8 @@ def explore(domain, *, exploration: ExplorationConfig = ExplorationConfig(), lid
             poses = np.column_stack([xy, heading])
             ranges = scan(occ_u8, sense, poses, lidar, others=xy, rng=rng, free_sq=free_sq)
             last_scan = (k * ex.dt_s, poses, ranges)
-            wins, iy0, ix0, _, cells, counts = update_scans(maps, poses, angles, ranges, range_max=lidar.range_max_m,
-                                                            sigma=lidar.range_std_m)
-            overlap.add(iy0, ix0, cells, counts, wins.shape[2])
+            overlap.add(*update_scans(maps, poses, angles, ranges, range_max=lidar.range_max_m,
+                                      sigma=lidar.range_std_m))
         if k % record_every == 0 or k == steps:
             covered, bits, seen, bad = stats().T
             times.append(k * ex.dt_s)
