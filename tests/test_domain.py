@@ -52,6 +52,21 @@ def test_is_free_vectorised_shapes():
     assert free.tolist() == [[True, False], [True, False], [False, True]]
 
 
+@pytest.mark.parametrize("name", ["cave-16m", "office-40x30m"])
+def test_a_bitmaps_raster_equals_its_cells_tested_one_by_one(rng, name):
+    """rasterize() of a bitmap domain tests rows and columns apart; the cells must be those of
+    is_free() at every cell centre, on grids finer and coarser than the bitmap, shifted past its edges."""
+    d = dm.builtin(name)
+    for _ in range(6):
+        cell = rng.uniform(0.01, 0.3)
+        origin = (d.origin_m[0] + rng.uniform(-1.0, 1.0), d.origin_m[1] + rng.uniform(-1.0, 1.0))
+        g = GridGeometry.covering(origin, (d.size_m[0] * rng.uniform(0.5, 1.2), d.size_m[1] * rng.uniform(0.5, 1.2)),
+                                  cell)
+        occ = d.rasterize(g)
+        np.testing.assert_array_equal(occ, ~d.is_free(g.centres()))
+        assert occ.any() and not occ.all()
+
+
 def test_point_in_polygon_against_area(rng):
     tri = np.array([[0.3, 0.3], [0.7, 0.3], [0.5, 0.7]])
     pts = rng.uniform(0, 1, size=(200_000, 2))

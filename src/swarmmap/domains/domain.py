@@ -139,8 +139,23 @@ class Domain:
         return free.reshape(shape)
 
     def rasterize(self, grid: GridGeometry) -> np.ndarray:
-        """Occupancy of ``grid``: bool array (ny, nx), True = obstacle or outside, sampled at cell centres."""
-        return ~self.is_free(grid.centres())
+        """Occupancy of ``grid``: bool array (ny, nx), True = obstacle or outside, sampled at cell centres.
+
+        Without polygons or circles, the rectangle's and the bitmap's tests at a cell centre depend
+        on its x and on its y apart, so they are made per column and per row and combined: the cells
+        of :meth:`is_free` at the centres, in a fraction of the time on fine grids (the 0.02 m
+        sensing raster of a 90 m x 80 m plan holds 18 million cells)."""
+        if self.polygons or self.circles:
+            return ~self.is_free(grid.centres())
+        x, y = grid.x_centres(), grid.y_centres()
+        xmin, xmax, ymin, ymax = self.bounds_m
+        free = ((y >= ymin) & (y <= ymax))[:, None] & ((x >= xmin) & (x <= xmax))[None, :]
+        if self.bitmap is not None:
+            geom, occ = self.bitmap
+            _, ix, x_in = geom.to_index(np.column_stack([x, np.full_like(x, geom.origin_m[1])]), outside="mask")
+            iy, _, y_in = geom.to_index(np.column_stack([np.full_like(y, geom.origin_m[0]), y]), outside="mask")
+            free &= (y_in[:, None] & x_in[None, :]) & ~occ[np.ix_(iy, ix)]
+        return ~free
 
     def default_grid(self, *, max_cells: int = 500) -> GridGeometry:
         """A grid over the rectangle: the bitmap's own grid, or square cells with at most ``max_cells`` per side."""

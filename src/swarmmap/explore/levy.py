@@ -6,6 +6,8 @@ same steps in the heading of the most information (eqs. 7.5-7.9,
 :mod:`swarmmap.explore.information`). Both follow :class:`swarmmap.explore.strategy.Strategy`."""
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .config import ExplorationConfig
@@ -18,6 +20,19 @@ def levy_steps(n: int, *, alpha: float, l_min: float, l_max: float, rng: np.rand
     ``l_max`` (m). Below the cap they follow the Pareto law P(L > l) = (l_min / l)^(alpha - 1)."""
     u = 1.0 - rng.random(n)  # in (0, 1]
     return np.minimum(l_min * u ** (-1.0 / (alpha - 1.0)), l_max)
+
+
+@functools.lru_cache(maxsize=16)
+def _fan(n: int, span_rad: float) -> np.ndarray:
+    """``n`` angles evenly over ``span_rad`` centred on 0 (rad), both ends included, or over the
+    whole turn without its end where the span is a full turn (kept: mi_heading asks for the same
+    ones at every step)."""
+    if span_rad >= 2 * np.pi - 1e-9:
+        fan = np.linspace(-np.pi, np.pi, n, endpoint=False)
+    else:
+        fan = np.linspace(-0.5 * span_rad, 0.5 * span_rad, n)
+    fan.flags.writeable = False
+    return fan
 
 
 def mi_heading(m: OccupancyMap, xy, theta: float, length: float, ex: ExplorationConfig, lidar: LidarConfig,
@@ -34,9 +49,8 @@ def mi_heading(m: OccupancyMap, xy, theta: float, length: float, ex: Exploration
     iy0 = int(np.floor((xy[1] - reach - m.grid.origin_m[1]) / dy))
     ix0 = int(np.floor((xy[0] - reach - m.grid.origin_m[0]) / dx))
     grid, p, _ = m.window(iy0, ix0, int(np.ceil(2 * reach / dy)) + 1, int(np.ceil(2 * reach / dx)) + 1)
-    headings = rng.uniform(0, 2 * np.pi / ex.mi_headings) + np.linspace(-np.pi, np.pi, ex.mi_headings, endpoint=False)
-    beams = (np.linspace(-np.pi, np.pi, ex.mi_beams, endpoint=False) if lidar.span_rad >= 2 * np.pi - 1e-9
-             else np.linspace(-0.5 * lidar.span_rad, 0.5 * lidar.span_rad, ex.mi_beams))
+    headings = rng.uniform(0, 2 * np.pi / ex.mi_headings) + _fan(ex.mi_headings, 2 * np.pi)
+    beams = _fan(ex.mi_beams, lidar.span_rad)
     scores = heading_scores(p, grid, (xy[0], xy[1], theta), headings, length_m=length,
                             range_max=lidar.range_max_m, sigma=max(lidar.range_std_m, 1e-3), beam_angles=beams,
                             poses=ex.mi_poses, spacing_m=ex.mi_spacing_m, min_bits=ex.mi_min_bits,

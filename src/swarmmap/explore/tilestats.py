@@ -120,11 +120,13 @@ class SwarmStats:
             _tiles_stats(pool.values, pool.observed, mine[first], pool.ty, pool.tx, self.free_tiles, self.thesis,
                          self.threshold, out)
             self.counts[mine] = out[inverse]
-        made = sum(len(m.tiles) for m in self.maps)
-        if made != self.made:  # new tiles: each map's slots in the order they were made
-            self.order = np.array([t.slot for m in self.maps for t in m.tiles.values()], np.int64)
-            self.offsets = np.cumsum([0] + [len(m.tiles) for m in self.maps]).astype(np.int64)
-            self.made = made
+        if pool.size != self.made:  # new tiles: each map's slots in the order they were made (increasing)
+            where = np.full(len(pool.table), len(self.maps), np.int64)
+            where[self.indices] = np.arange(len(self.maps))
+            rank = where[pool.owner[:pool.size]]  # each slot's map among self.maps, len(maps) if not one of them
+            self.order = np.argsort(rank, kind="stable")
+            self.offsets = np.concatenate([[0], np.cumsum(np.bincount(rank, minlength=len(self.maps) + 1))])[:-1]
+            self.made = pool.size
         totals = np.empty((len(self.maps), 4))
         _sum_rows(self.counts, self.order, self.offsets, totals)
         totals[:, 1] = totals[:, 1] + self.cells - totals[:, 2]  # as metrics has it, to the bit
