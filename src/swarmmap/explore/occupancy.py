@@ -155,7 +155,7 @@ class OccupancyMap:
     def tile(self, ty: int, tx: int) -> Tile:
         t = self.tiles.get((ty, tx))
         if t is None:
-            t = self.tiles[(ty, tx)] = Tile(self.pool, self.pool.add(self.index, ty, tx), (ty, tx), len(self.tiles))
+            t = self.tiles[(ty, tx)] = Tile(self.pool, self.pool.add(self.index, ty, tx), (ty, tx))
         return t
 
     def dense(self) -> tuple[np.ndarray, np.ndarray]:

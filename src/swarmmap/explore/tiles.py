@@ -80,12 +80,12 @@ class Tile:
     """One tile of a map: a handle on its slot of the pool. ``values`` and ``observed`` (T, T) are
     the pool's arrays at the slot (views: valid until the pool grows, so fetched anew each time);
     ``content`` names the contents (tiles with the same content hold the same values); ``key`` is
-    (ty, tx) in its map and ``row`` its place among its map's tiles, in the order they were made."""
+    (ty, tx) in its map. A map's tiles hold increasing slots in the order they were made."""
 
-    __slots__ = ("pool", "slot", "key", "row")
+    __slots__ = ("pool", "slot", "key")
 
-    def __init__(self, pool: TilePool, slot: int, key: tuple, row: int):
-        self.pool, self.slot, self.key, self.row = pool, slot, key, row
+    def __init__(self, pool: TilePool, slot: int, key: tuple):
+        self.pool, self.slot, self.key = pool, slot, key
 
     @property
     def values(self) -> np.ndarray:
