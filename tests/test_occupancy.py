@@ -190,14 +190,15 @@ def test_a_pool_that_grows_keeps_every_tile(rng):
         np.testing.assert_array_equal(a.dense()[1], b.dense()[1])
 
 
-@pytest.mark.parametrize("model", ["thesis", "log-odds"])
-def test_batched_scans_and_stats_equal_one_map_at_a_time(rng, model):
+@pytest.mark.parametrize("model, tile", [("thesis", 6), ("log-odds", 6), ("thesis", 18), ("log-odds", 18)])
+def test_batched_scans_and_stats_equal_one_map_at_a_time(rng, model, tile):
     """The exploration's batched path (every robot's scan in one kernel, the record step's counts of
     the changed tiles only) gives, to the bit, the maps and metrics of update() one map after another
-    and of a fresh metrics() count, through updates and exchanges; maps of 7 x 7 tiles, the last
+    and of a fresh metrics() count, through updates and exchanges (which recount only the blocks of
+    cells that changed); maps of 7 x 7 tiles of one block, or of 3 x 3 tiles of 3 x 3 blocks, the last
     row and column partial."""
     d = dm.builtin("two-obstacles")
-    cfg = OccupancyConfig(model=model, resolution_m=0.05, tile_cells=6)
+    cfg = OccupancyConfig(model=model, resolution_m=0.05, tile_cells=tile)
     single = [OccupancyMap.over(d, cfg) for _ in range(4)]
     batched = OccupancyMap.swarm(single[0].grid, cfg, 4)
     free = ~d.rasterize(batched[0].grid)

@@ -13,6 +13,7 @@ import numpy as np
 from numba import njit
 
 from .occupancy import OccupancyMap
+from .tiles import BLOCK
 
 
 def exchange(a: OccupancyMap, b: OccupancyMap) -> int:
@@ -27,27 +28,38 @@ def exchange(a: OccupancyMap, b: OccupancyMap) -> int:
     sa, sb = a.pool.table[a.index][ty, tx], b.pool.table[b.index][ty, tx]
     differ = a.pool.content[sa] != b.pool.content[sb]
     sa, sb = sa[differ], sb[differ]
-    _average(a.pool.values, a.pool.observed, sa, b.pool.values, b.pool.observed, sb)
-    a.pool.touch(sa)
-    b.pool.touch(sb)
+    _average(a.pool.values, a.pool.observed, a.pool.dirty, sa, b.pool.values, b.pool.observed, b.pool.dirty, sb)
+    a.pool.touch(sa, blocks=False)
+    b.pool.touch(sb, blocks=False)
     b.pool.content[sb] = a.pool.content[sa]  # the same contents: counted once for both
     return len(sa)
 
 
 @njit(cache=True)
-def _average(va, oa, sa, vb, ob, sb):
+def _average(va, oa, da, sa, vb, ob, db, sb):
     """Tiles ``sa[k]`` of (``va``, ``oa``) and ``sb[k]`` of (``vb``, ``ob``) both become their
-    average, and the union of their observed masks."""
+    average, and the union of their observed masks. A block of cells (``da``, ``db``: the tiles'
+    blocks, :data:`~swarmmap.explore.tiles.BLOCK` cells a side) is dirty in both after it where it
+    was in either or where their cells differed; elsewhere both tiles hold the cells they held."""
+    n = va.shape[1]
     for k in range(sa.shape[0]):
         i, j = sa[k], sb[k]
-        for y in range(va.shape[1]):
-            for x in range(va.shape[2]):
-                v = 0.5 * (va[i, y, x] + vb[j, y, x])
-                va[i, y, x] = v
-                vb[j, y, x] = v
-                o = oa[i, y, x] or ob[j, y, x]
-                oa[i, y, x] = o
-                ob[j, y, x] = o
+        for by in range(da.shape[1]):
+            for bx in range(da.shape[2]):
+                differ = False
+                for y in range(by * BLOCK, min(n, (by + 1) * BLOCK)):
+                    for x in range(bx * BLOCK, min(n, (bx + 1) * BLOCK)):
+                        if va[i, y, x] != vb[j, y, x] or oa[i, y, x] != ob[j, y, x]:
+                            differ = True
+                            v = 0.5 * (va[i, y, x] + vb[j, y, x])
+                            va[i, y, x] = v
+                            vb[j, y, x] = v
+                            o = oa[i, y, x] or ob[j, y, x]
+                            oa[i, y, x] = o
+                            ob[j, y, x] = o
+                d = differ or da[i, by, bx] or db[j, by, bx]
+                da[i, by, bx] = d
+                db[j, by, bx] = d
 
 
 def random_matching(positions: np.ndarray, broadcast_range_m: float, *,

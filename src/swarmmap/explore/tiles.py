@@ -23,7 +23,11 @@ from numba import njit
 
 _NEXT_ID = [1]  # content ids are unique across pools: an exchange compares two maps' ids; 0 is "untouched"
 
-_GROWN = ("values", "observed", "content", "changed", "owner", "ty", "tx")
+_GROWN = ("values", "observed", "content", "changed", "dirty", "owner", "ty", "tx")
+
+BLOCK = 8
+"""Cells per side of the blocks a tile's counts are kept in (:class:`~swarmmap.explore.tilestats.SwarmStats`
+recounts only the blocks whose cells changed)."""
 
 
 def fresh_ids(k: int) -> np.ndarray:
@@ -45,6 +49,8 @@ class TilePool:
         self.observed = np.zeros((cap, n, n), bool)
         self.content = np.zeros(cap, np.int64)  # 0: untouched, all zero
         self.changed = np.zeros(cap, bool)  # changed since a SwarmStats last read it
+        nb = -(-n // BLOCK)
+        self.dirty = np.zeros((cap, nb, nb), bool)  # the blocks of each tile changed since a SwarmStats counted them
         self.owner, self.ty, self.tx = (np.zeros(cap, np.int64) for _ in range(3))  # map number, tile row, column
         self.table = np.zeros((0, *self.tiles), np.int64)
         self.size = 0
@@ -69,11 +75,14 @@ class TilePool:
         self.table[owner, ty, tx] = s
         return s
 
-    def touch(self, slots) -> None:
-        """Mark ``slots`` changed: fresh content ids, changed flags set."""
+    def touch(self, slots, *, blocks: bool = True) -> None:
+        """Mark ``slots`` changed: fresh content ids, changed flags set, and with ``blocks`` every block
+        dirty (without, the caller has marked the blocks it changed)."""
         slots = np.asarray(slots, np.int64)
         self.content[slots] = fresh_ids(len(slots))
         self.changed[slots] = True
+        if blocks:
+            self.dirty[slots] = True
 
 
 class Tile:

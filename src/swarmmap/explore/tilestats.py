@@ -9,16 +9,19 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .tiles import BLOCK
+
 LOG2E = 1.0 / math.log(2.0)
 
 
 @njit(cache=True)
-def _stats(values, observed, free, thesis, threshold):
+def _stats(values, observed, free, thesis, threshold, y0, y1, x0, x1):
     """(observed true-free cells, entropy bits of the observed cells, observed cells, misclassified
-    ones) of one tile; ``free`` is the truth over the tile's part inside the map."""
+    ones) of the cells [y0, y1) x [x0, x1) of a tile; ``free`` is the truth over the tile's part
+    inside the map (cells beyond it are never observed)."""
     covered, bits, seen, wrong = 0.0, 0.0, 0.0, 0.0
-    for a in range(free.shape[0]):
-        for b in range(free.shape[1]):
+    for a in range(y0, min(y1, free.shape[0])):
+        for b in range(x0, min(x1, free.shape[1])):
             if not observed[a, b]:
                 continue
             p = math.exp(-values[a, b]) if thesis else 1.0 / (1.0 + math.exp(-values[a, b]))
@@ -36,9 +39,29 @@ def _stats(values, observed, free, thesis, threshold):
 
 
 @njit(cache=True)
-def tile_stats(values, observed, free, thesis, threshold):
-    """:func:`_stats` as an array."""
-    return np.array(_stats(values, observed, free, thesis, threshold))
+def _count_blocks(values, observed, free, thesis, threshold, dirty, blocks, out):
+    """Count the ``dirty`` blocks of a tile (:data:`~swarmmap.explore.tiles.BLOCK` cells a side) into
+    ``blocks`` (nb, nb, 4) by :func:`_stats`, clear ``dirty``, and add every block's counts from 0
+    in row order into ``out`` (4,): the tile's counts, summed the same way whichever blocks changed."""
+    out[:] = 0.0
+    for by in range(blocks.shape[0]):
+        for bx in range(blocks.shape[1]):
+            if dirty[by, bx]:
+                blocks[by, bx, 0], blocks[by, bx, 1], blocks[by, bx, 2], blocks[by, bx, 3] = _stats(
+                    values, observed, free, thesis, threshold, by * BLOCK, (by + 1) * BLOCK, bx * BLOCK,
+                    (bx + 1) * BLOCK)
+                dirty[by, bx] = False
+            for c in range(4):
+                out[c] += blocks[by, bx, c]
+
+
+def tile_stats(values, observed, free, thesis: bool, threshold: float) -> np.ndarray:
+    """A tile's counts (covered, bits, observed, misclassified), counted afresh block by block as
+    :class:`SwarmStats` keeps them."""
+    nb = -(-values.shape[0] // BLOCK)
+    out = np.zeros(4)
+    _count_blocks(values, observed, free, thesis, threshold, np.ones((nb, nb), bool), np.zeros((nb, nb, 4)), out)
+    return out
 
 
 def map_metrics(m, free: np.ndarray, *, threshold: float) -> tuple[int, float, int, int]:
@@ -59,14 +82,14 @@ def map_metrics(m, free: np.ndarray, *, threshold: float) -> tuple[int, float, i
 
 
 @njit(cache=True, parallel=True)
-def _tiles_stats(values, observed, slots, ty, tx, free_tiles, thesis, threshold, out):
-    """:func:`_stats` of a pool's tiles ``slots[i]`` (``values``, ``observed`` (slots, T, T)) into
-    ``out[i]``, in parallel; slot s is tile (``ty[s]``, ``tx[s]``) of the grid, whose truth is
-    ``free_tiles[ty[s], tx[s]]`` (the truth cut into tiles, False off the map)."""
+def _tiles_stats(values, observed, dirty, blocks, slots, ty, tx, free_tiles, thesis, threshold, out):
+    """:func:`_count_blocks` of a pool's tiles ``slots[i]`` (``values``, ``observed`` (slots, T, T),
+    their dirty blocks and block counts) into ``out[i]``, in parallel; slot s is tile (``ty[s]``,
+    ``tx[s]``) of the grid, whose truth is ``free_tiles[ty[s], tx[s]]`` (the truth cut into tiles,
+    False off the map)."""
     for i in prange(slots.shape[0]):
         s = slots[i]
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = _stats(values[s], observed[s], free_tiles[ty[s], tx[s]], thesis,
-                                                             threshold)
+        _count_blocks(values[s], observed[s], free_tiles[ty[s], tx[s]], thesis, threshold, dirty[s], blocks[s], out[i])
 
 
 @njit(cache=True)
@@ -103,6 +126,8 @@ class SwarmStats:
         self.free_tiles = np.ascontiguousarray(padded.reshape(padded.shape[0] // n, n, -1, n).transpose(0, 2, 1, 3))
         self.indices = np.array([m.index for m in self.maps], np.int64)
         self.counts = np.zeros((0, 4))  # per slot: its counts, as last counted
+        nb = -(-n // BLOCK)
+        self.blocks = np.zeros((0, nb, nb, 4))  # per slot: its blocks' counts, valid where not dirty
         self.order, self.offsets, self.made = np.zeros(0, np.int64), np.zeros(len(self.maps) + 1, np.int64), 0
 
     def __call__(self) -> np.ndarray:
@@ -113,13 +138,17 @@ class SwarmStats:
         mine = flagged[np.isin(pool.owner[flagged], self.indices)]
         pool.changed[mine] = False
         if len(self.counts) < pool.size:
-            self.counts = np.concatenate([self.counts, np.zeros((len(pool.content) - len(self.counts), 4))])
+            more = len(pool.content) - len(self.counts)
+            self.counts = np.concatenate([self.counts, np.zeros((more, 4))])
+            self.blocks = np.concatenate([self.blocks, np.zeros((more, *self.blocks.shape[1:]))])
         if len(mine):
             _, first, inverse = np.unique(pool.content[mine], return_index=True, return_inverse=True)
             out = np.empty((len(first), 4))
-            _tiles_stats(pool.values, pool.observed, mine[first], pool.ty, pool.tx, self.free_tiles, self.thesis,
-                         self.threshold, out)
+            _tiles_stats(pool.values, pool.observed, pool.dirty, self.blocks, mine[first], pool.ty, pool.tx,
+                         self.free_tiles, self.thesis, self.threshold, out)
             self.counts[mine] = out[inverse]
+            self.blocks[mine] = self.blocks[mine[first][inverse]]  # tiles of one content: the same blocks
+            pool.dirty[mine] = False
         if pool.size != self.made:  # new tiles: each map's slots in the order they were made (increasing)
             where = np.full(len(pool.table), len(self.maps), np.int64)
             where[self.indices] = np.arange(len(self.maps))
