@@ -41,25 +41,22 @@ def _average(va, oa, da, sa, vb, ob, db, sb):
     average, and the union of their observed masks. A block of cells (``da``, ``db``: the tiles'
     blocks, :data:`~swarmmap.explore.tiles.BLOCK` cells a side) is dirty in both after it where it
     was in either or where their cells differed; elsewhere both tiles hold the cells they held."""
-    n = va.shape[1]
+    n, nb = va.shape[1], da.shape[2]
     for k in range(sa.shape[0]):
         i, j = sa[k], sb[k]
-        for by in range(da.shape[1]):
-            for bx in range(da.shape[2]):
+        for y in range(n):
+            for bx in range(nb):
                 differ = False
-                for y in range(by * BLOCK, min(n, (by + 1) * BLOCK)):
-                    for x in range(bx * BLOCK, min(n, (bx + 1) * BLOCK)):
-                        if va[i, y, x] != vb[j, y, x] or oa[i, y, x] != ob[j, y, x]:
-                            differ = True
-                            v = 0.5 * (va[i, y, x] + vb[j, y, x])
-                            va[i, y, x] = v
-                            vb[j, y, x] = v
-                            o = oa[i, y, x] or ob[j, y, x]
-                            oa[i, y, x] = o
-                            ob[j, y, x] = o
-                d = differ or da[i, by, bx] or db[j, by, bx]
-                da[i, by, bx] = d
-                db[j, by, bx] = d
+                for x in range(bx * BLOCK, min(n, (bx + 1) * BLOCK)):
+                    a, b, p, q = va[i, y, x], vb[j, y, x], oa[i, y, x], ob[j, y, x]
+                    differ |= (a != b) | (p != q)
+                    va[i, y, x] = vb[j, y, x] = 0.5 * (a + b)
+                    oa[i, y, x] = ob[j, y, x] = p | q
+                if differ:
+                    da[i, y // BLOCK, bx] = db[j, y // BLOCK, bx] = True
+        for by in range(nb):
+            for bx in range(nb):
+                da[i, by, bx] = db[j, by, bx] = da[i, by, bx] | db[j, by, bx]
 
 
 def random_matching(positions: np.ndarray, broadcast_range_m: float, *,

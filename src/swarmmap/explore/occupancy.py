@@ -261,8 +261,8 @@ def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, ran
     for ty in range(y_lo // n, (y_hi - 1) // n + 1 if y_hi > y_lo else 0):
         for tx in range(x_lo // n, (x_hi - 1) // n + 1 if x_hi > x_lo else 0):
             t = m.tile(ty, tx)
-            _apply_window(t.values, t.observed, m.pool.dirty[t.slot], win, iy0, ix0, ty * n, tx * n, ny, nx,
-                          cfg.model == "thesis", cfg.l_occ, cfg.l_free, cfg.l_min, cfg.l_max)
+            _apply_window(t.values, t.observed, m.pool.dirty[t.slot], win, iy0, ix0, np.array([y_lo, y_hi, x_lo, x_hi]),
+                          ty * n, tx * n, ny, nx, cfg.model == "thesis", cfg.l_occ, cfg.l_free, cfg.l_min, cfg.l_max)
             touched.append(t.slot)
     m.pool.touch(touched, blocks=False)
 
@@ -292,7 +292,7 @@ def _add_windows(maps, wins: np.ndarray, iy0: np.ndarray, ix0: np.ndarray, boxes
         slots[i] = maps[which[i]].tile(int(ty[i]), int(tx[i])).slot
     if len(slots):
         _apply_windows(pool.values, pool.observed, pool.dirty, wins, np.asarray(iy0, np.int64),
-                       np.asarray(ix0, np.int64), which, slots, pool.ty, pool.tx, ny, nx, cfg.model == "thesis",
+                       np.asarray(ix0, np.int64), boxes, which, slots, pool.ty, pool.tx, ny, nx, cfg.model == "thesis",
                        cfg.l_occ, cfg.l_free, cfg.l_min, cfg.l_max)
         pool.touch(slots, blocks=False)
 
@@ -323,12 +323,13 @@ def update_scans(maps, poses: np.ndarray, angles: np.ndarray, ranges: np.ndarray
 
 
 @njit(cache=True)
-def _apply_window(values, observed, dirty, win, iy0, ix0, cy0, cx0, ny, nx, thesis, l_occ, l_free, l_min, l_max):
+def _apply_window(values, observed, dirty, win, iy0, ix0, box, cy0, cx0, ny, nx, thesis, l_occ, l_free, l_min,
+                  l_max):
     """Add the window's touched cells to the tile whose cell (0, 0) is the grid's (cy0, cx0): the
     thesis's -ln l (50 where l = 0) or the clamped log-odds step; mark them observed, and the tile's
-    blocks (``dirty``, :data:`~swarmmap.explore.tiles.BLOCK` cells a side) that hold them."""
+    blocks (``dirty``, :data:`~swarmmap.explore.tiles.BLOCK` cells a side) that the touched cells'
+    ``box`` (y_lo, y_hi, x_lo, x_hi) of the grid overlaps."""
     n = values.shape[0]
-    a_lo, a_hi, b_lo, b_hi = n, -1, n, -1
     for a in range(max(0, iy0 - cy0), min(n, iy0 + win.shape[0] - cy0, ny - cy0)):  # the tile's rows in the window
         wy = cy0 + a - iy0
         for b in range(max(0, ix0 - cx0), min(n, ix0 + win.shape[1] - cx0, nx - cx0)):
@@ -341,18 +342,19 @@ def _apply_window(values, observed, dirty, win, iy0, ix0, cy0, cx0, ny, nx, thes
             else:
                 values[a, b] = min(l_max, max(l_min, values[a, b] + (l_occ if v == 1.0 else l_free)))
             observed[a, b] = True
-            a_lo, a_hi, b_lo, b_hi = min(a_lo, a), max(a_hi, a), min(b_lo, b), max(b_hi, b)
-    if a_hi >= 0:
-        dirty[a_lo // BLOCK:a_hi // BLOCK + 1, b_lo // BLOCK:b_hi // BLOCK + 1] = True
+    a0, a1 = max(box[0] - cy0, 0), min(box[1] - cy0, n)  # the touched cells' box in the tile
+    b0, b1 = max(box[2] - cx0, 0), min(box[3] - cx0, n)
+    if a0 < a1 and b0 < b1:
+        dirty[a0 // BLOCK:(a1 - 1) // BLOCK + 1, b0 // BLOCK:(b1 - 1) // BLOCK + 1] = True
 
 
 @njit(cache=True, parallel=True)
-def _apply_windows(values, observed, dirty, wins, iy0, ix0, which, slots, ty, tx, ny, nx, thesis, l_occ, l_free,
-                   l_min, l_max):
+def _apply_windows(values, observed, dirty, wins, iy0, ix0, boxes, which, slots, ty, tx, ny, nx, thesis, l_occ,
+                   l_free, l_min, l_max):
     """:func:`_apply_window` of window ``which[k]`` to the pool's tile ``slots[k]`` (tile ``ty``,
     ``tx`` of the grid), k = 0.. in parallel (the slots are distinct)."""
     n = values.shape[1]
     for k in prange(slots.shape[0]):
         s, i = slots[k], which[k]
-        _apply_window(values[s], observed[s], dirty[s], wins[i], iy0[i], ix0[i], ty[s] * n, tx[s] * n, ny, nx, thesis,
-                      l_occ, l_free, l_min, l_max)
+        _apply_window(values[s], observed[s], dirty[s], wins[i], iy0[i], ix0[i], boxes[i], ty[s] * n, tx[s] * n, ny,
+                      nx, thesis, l_occ, l_free, l_min, l_max)
