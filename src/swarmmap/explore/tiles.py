@@ -4,8 +4,9 @@ of a swarm.
 A map (:class:`~swarmmap.explore.occupancy.OccupancyMap`) is stored in square tiles allocated on
 first touch. Its tiles are slots of a pool, which holds, for every slot, the stored quantity and
 the observed mask (slots x T x T), a content id (fresh on every change, shared by the two tiles an
-exchange averages: :mod:`swarmmap.explore.consensus`) and a changed flag (set on every change,
-cleared by :class:`~swarmmap.explore.tilestats.SwarmStats`). The maps of one exploration share one
+exchange averages: :mod:`swarmmap.explore.consensus`), a changed flag (set on every change,
+cleared by :class:`~swarmmap.explore.tilestats.SwarmStats`) and which of its blocks of
+:data:`BLOCK` x :data:`BLOCK` cells changed since they were last counted. The maps of one exploration share one
 pool (:meth:`OccupancyMap.swarm <swarmmap.explore.occupancy.OccupancyMap.swarm>`), so that one
 numba kernel reaches every robot's tiles at once (a scan step's windows, the record step's counts,
 an exchange's averages) instead of one Python call per tile: an hour's run of 50 robots made 2.2
@@ -26,8 +27,8 @@ _NEXT_ID = [1]  # content ids are unique across pools: an exchange compares two 
 _GROWN = ("values", "observed", "content", "changed", "dirty", "owner", "ty", "tx")
 
 BLOCK = 8
-"""Cells per side of the blocks a tile's counts are kept in (:class:`~swarmmap.explore.tilestats.SwarmStats`
-recounts only the blocks whose cells changed)."""
+"""Cells per side of the blocks a tile's counts are kept in: :class:`~swarmmap.explore.tilestats.SwarmStats`
+recounts only the blocks whose cells changed."""
 
 
 def fresh_ids(k: int) -> np.ndarray:
