@@ -256,13 +256,13 @@ def update(m: OccupancyMap, pose, angles: np.ndarray, ranges: np.ndarray, *, ran
     limits = np.ascontiguousarray(np.broadcast_to(np.asarray(range_max, float), np.shape(angles)))
     win, iy0, ix0, (y_lo, y_hi, x_lo, x_hi) = scan_window(m.grid, pose, angles, ranges, limits, sigma=sigma,
                                                          config=m.config)
-    cfg, (ny, nx), n = m.config, m.grid.shape, m.config.tile_cells
+    cfg, n = m.config, m.config.tile_cells
     touched = []  # one map's few tiles: a kernel call each costs less than setting up the batched one
     for ty in range(y_lo // n, (y_hi - 1) // n + 1 if y_hi > y_lo else 0):
         for tx in range(x_lo // n, (x_hi - 1) // n + 1 if x_hi > x_lo else 0):
             t = m.tile(ty, tx)
             _apply_window(t.values, t.observed, m.pool.dirty[t.slot], win, iy0, ix0, np.array([y_lo, y_hi, x_lo, x_hi]),
-                          ty * n, tx * n, ny, nx, cfg.model == "thesis", cfg.l_occ, cfg.l_free, cfg.l_min, cfg.l_max)
+                          ty * n, tx * n, cfg.model == "thesis", cfg.l_occ, cfg.l_free, cfg.l_min, cfg.l_max)
             touched.append(t.slot)
     m.pool.touch(touched, blocks=False)
 
@@ -276,7 +276,7 @@ def _add_windows(maps, wins: np.ndarray, iy0: np.ndarray, ix0: np.ndarray, boxes
         for i, m in enumerate(maps):  # maps of several pools, or one map twice: one after another
             _add_windows([m], wins[i:i + 1], iy0[i:i + 1], ix0[i:i + 1], boxes[i:i + 1])
         return
-    cfg, (ny, nx), n = maps[0].config, maps[0].grid.shape, maps[0].config.tile_cells
+    cfg, n = maps[0].config, maps[0].config.tile_cells
     boxes = np.asarray(boxes, np.int64).reshape(-1, 4)
     some = boxes[:, 1] > boxes[:, 0]
     ty0, tx0 = boxes[:, 0] // n, boxes[:, 2] // n  # each box's tiles [ty0, ty1) x [tx0, tx1)
@@ -292,7 +292,7 @@ def _add_windows(maps, wins: np.ndarray, iy0: np.ndarray, ix0: np.ndarray, boxes
         slots[i] = maps[which[i]].tile(int(ty[i]), int(tx[i])).slot
     if len(slots):
         _apply_windows(pool.values, pool.observed, pool.dirty, wins, np.asarray(iy0, np.int64),
-                       np.asarray(ix0, np.int64), boxes, which, slots, pool.ty, pool.tx, ny, nx, cfg.model == "thesis",
+                       np.asarray(ix0, np.int64), boxes, which, slots, pool.ty, pool.tx, cfg.model == "thesis",
                        cfg.l_occ, cfg.l_free, cfg.l_min, cfg.l_max)
         pool.touch(slots, blocks=False)
 
@@ -323,18 +323,19 @@ def update_scans(maps, poses: np.ndarray, angles: np.ndarray, ranges: np.ndarray
 
 
 @njit(cache=True)
-def _apply_window(values, observed, dirty, win, iy0, ix0, box, cy0, cx0, ny, nx, thesis, l_occ, l_free, l_min,
-                  l_max):
+def _apply_window(values, observed, dirty, win, iy0, ix0, box, cy0, cx0, thesis, l_occ, l_free, l_min, l_max):
     """Add the window's touched cells to the tile whose cell (0, 0) is the grid's (cy0, cx0): the
     thesis's -ln l (50 where l = 0) or the clamped log-odds step; mark them observed, and the tile's
     blocks (``dirty``, :data:`~swarmmap.explore.tiles.BLOCK` cells a side) that the touched cells'
-    ``box`` (y_lo, y_hi, x_lo, x_hi) of the grid overlaps."""
+    ``box`` (y_lo, y_hi, x_lo, x_hi) of the grid overlaps; only cells in the box are read (it lies
+    in the window and in the grid)."""
     n = values.shape[0]
-    for a in range(max(0, iy0 - cy0), min(n, iy0 + win.shape[0] - cy0, ny - cy0)):  # the tile's rows in the window
+    a0, a1 = max(box[0] - cy0, 0), min(box[1] - cy0, n)  # the touched cells' box in the tile
+    b0, b1 = max(box[2] - cx0, 0), min(box[3] - cx0, n)
+    for a in range(a0, a1):
         wy = cy0 + a - iy0
-        for b in range(max(0, ix0 - cx0), min(n, ix0 + win.shape[1] - cx0, nx - cx0)):
-            wx = cx0 + b - ix0
-            v = win[wy, wx]
+        for b in range(b0, b1):
+            v = win[wy, cx0 + b - ix0]
             if v < 0:
                 continue
             if thesis:
@@ -342,19 +343,17 @@ def _apply_window(values, observed, dirty, win, iy0, ix0, box, cy0, cx0, ny, nx,
             else:
                 values[a, b] = min(l_max, max(l_min, values[a, b] + (l_occ if v == 1.0 else l_free)))
             observed[a, b] = True
-    a0, a1 = max(box[0] - cy0, 0), min(box[1] - cy0, n)  # the touched cells' box in the tile
-    b0, b1 = max(box[2] - cx0, 0), min(box[3] - cx0, n)
     if a0 < a1 and b0 < b1:
         dirty[a0 // BLOCK:(a1 - 1) // BLOCK + 1, b0 // BLOCK:(b1 - 1) // BLOCK + 1] = True
 
 
 @njit(cache=True, parallel=True)
-def _apply_windows(values, observed, dirty, wins, iy0, ix0, boxes, which, slots, ty, tx, ny, nx, thesis, l_occ,
-                   l_free, l_min, l_max):
+def _apply_windows(values, observed, dirty, wins, iy0, ix0, boxes, which, slots, ty, tx, thesis, l_occ, l_free, l_min,
+                   l_max):
     """:func:`_apply_window` of window ``which[k]`` to the pool's tile ``slots[k]`` (tile ``ty``,
     ``tx`` of the grid), k = 0.. in parallel (the slots are distinct)."""
     n = values.shape[1]
     for k in prange(slots.shape[0]):
         s, i = slots[k], which[k]
-        _apply_window(values[s], observed[s], dirty[s], wins[i], iy0[i], ix0[i], boxes[i], ty[s] * n, tx[s] * n, ny,
-                      nx, thesis, l_occ, l_free, l_min, l_max)
+        _apply_window(values[s], observed[s], dirty[s], wins[i], iy0[i], ix0[i], boxes[i], ty[s] * n, tx[s] * n, thesis,
+                      l_occ, l_free, l_min, l_max)
