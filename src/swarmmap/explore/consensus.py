@@ -21,11 +21,12 @@ def exchange(a: OccupancyMap, b: OccupancyMap) -> int:
     the two, tile by tile (a tile one map lacks counts as untouched: L = 0, unobserved). Tiles known to
     agree (the same content id) are skipped; the others are averaged in one kernel. Returns the
     number of tiles averaged."""
-    ty, tx = np.nonzero((a.pool.table[a.index] >= 0) | (b.pool.table[b.index] >= 0))
+    ty, tx = np.nonzero((a.slots >= 0) | (b.slots >= 0))
     for m in (a, b):  # the tiles one map lacks, made untouched
-        for key in zip(*(v[m.pool.table[m.index][ty, tx] < 0].tolist() for v in (ty, tx))):
+        lacks = m.slots[ty, tx] < 0
+        for key in zip(ty[lacks].tolist(), tx[lacks].tolist()):
             m.tile(*key)
-    sa, sb = a.pool.table[a.index][ty, tx], b.pool.table[b.index][ty, tx]
+    sa, sb = a.slots[ty, tx], b.slots[ty, tx]
     differ = a.pool.content[sa] != b.pool.content[sb]
     sa, sb = sa[differ], sb[differ]
     _average(a.pool.values, a.pool.observed, a.pool.dirty, sa, b.pool.values, b.pool.observed, b.pool.dirty, sb)

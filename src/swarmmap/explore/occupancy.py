@@ -148,6 +148,11 @@ class OccupancyMap:
         pool = TilePool(config.tile_cells, shape, capacity=room)
         return tuple(cls(grid, config, pool) for _ in range(robots))
 
+    @property
+    def slots(self) -> np.ndarray:
+        """Its slot of each tile in the pool (rows, columns of tiles), -1 where it has none."""
+        return self.pool.table[self.index]
+
     @classmethod
     def over(cls, domain, config: OccupancyConfig) -> OccupancyMap:
         return cls(GridGeometry.covering(domain.origin_m, domain.size_m, config.resolution_m), config)
@@ -175,7 +180,7 @@ class OccupancyMap:
         "unexplored" = 1) and cells off the map at 1 (the outer walls). For the information of a
         robot's beams."""
         p, seen = np.empty((height, width)), np.zeros((height, width), bool)
-        read_window(self.pool.values, self.pool.observed, self.pool.table[self.index], iy0, ix0, *self.grid.shape,
+        read_window(self.pool.values, self.pool.observed, self.slots, iy0, ix0, *self.grid.shape,
                     self.config.model == "thesis", p, seen)
         dx, dy = self.grid.cell_m
         origin = (self.grid.origin_m[0] + ix0 * dx, self.grid.origin_m[1] + iy0 * dy)

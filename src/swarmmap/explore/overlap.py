@@ -30,7 +30,7 @@ def _own_cells(own, wins, iy0, ix0, boxes, new_y, new_x, counts):
 def _count_new(anyone, free, new_y, new_x, counts):
     """(cells new to their robot, cells new to every robot, those of them in ``free``), marking the
     latter in ``anyone``. A loop over the few new cells: the robots' cells are marked in parallel by
-    :func:`_own_cells` (with 50 robots, one scan step's windows hold about 350,000 cells)."""
+    :func:`_own_cells`."""
     total, union, union_free = 0, 0, 0
     for i in range(counts.shape[0]):
         total += counts[i]

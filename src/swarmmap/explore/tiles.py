@@ -101,17 +101,9 @@ class Tile:
     def values(self) -> np.ndarray:
         return self.pool.values[self.slot]
 
-    @values.setter
-    def values(self, v) -> None:
-        self.pool.values[self.slot] = v
-
     @property
     def observed(self) -> np.ndarray:
         return self.pool.observed[self.slot]
-
-    @observed.setter
-    def observed(self, v) -> None:
-        self.pool.observed[self.slot] = v
 
     @property
     def content(self) -> int:

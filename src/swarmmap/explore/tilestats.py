@@ -1,7 +1,7 @@
 """The exploration's per-tile counts (thesis section 7.5.2): of a map's observed cells, those truly
 free (its coverage), their entropy (eq. 7.1) and those misclassified at a threshold, counted per
-tile in a numba kernel; :class:`SwarmStats` counts many maps' changed tiles at once for the record
-step of :func:`swarmmap.explore.run.explore`."""
+block of a tile in a numba kernel; :class:`SwarmStats` counts many maps' changed blocks at once for
+the record step of :func:`swarmmap.explore.run.explore`."""
 from __future__ import annotations
 
 import math
